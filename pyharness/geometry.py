@@ -1,0 +1,434 @@
+"""Float64 geometry stage: scene -> screen-space primitives for the span engine.
+
+Conventions
+-----------
+* World and eye space are right-handed; the camera looks down -z in eye space
+  (OpenGL).  :func:`perspective` maps eye depth ``-near .. -far`` to NDC
+  ``-1 .. 1``; window depth is ``z = (ndc_z + 1) / 2`` in [0, 1], 0 at near.
+* Screen space is in pixels with the origin at the top-left corner of the
+  image, x to the right and y DOWN.  Pixel (i, j) covers [i, i+1) x [j, j+1);
+  its centre is (i + 0.5, j + 0.5).  The camera target projects to
+  (width / 2, height / 2).
+* Faces are counter-clockwise seen from the front (OBJ convention).  Since
+  screen y points down, a front face has a negative shoelace area in screen
+  coordinates.  Objects with a mirroring model matrix (odd number of negative
+  scale factors) are handled.
+
+Pipeline of :func:`screen_primitives`, per object: model matrix; vertex
+normals (area / angle / average computed on the polygon mesh, or the file's);
+eye space (normals with the inverse transpose); primitives (polygons fan-
+triangulated unless ``keep_polygons``; a kept polygon that is not convex on
+screen is fan-triangulated anyway); then each primitive is, in this order,
+dropped if any vertex is in front of the near plane (``culled_near``; no
+clipping yet), dropped if back-facing or of zero screen area
+(``culled_backface``), dropped if any vertex lies beyond the far plane, any
+vertex is outside the guard band ``|x|, |y| < guard`` or it is entirely
+outside the image (``culled_outside``).  ``faces_in`` counts primitives after
+triangulation, so ``faces_in = culled_backface + culled_near + culled_outside
++ prims_out``.  The survivors of all objects are sorted back to front by mean
+window depth (stable: ties keep object order, then face order).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .mesh import Mesh, fan_triangulate, vertex_normals
+from .scene import SceneError, object_mesh
+
+__all__ = [
+    "look_at",
+    "perspective",
+    "model_matrix",
+    "viewport",
+    "shade_vertices",
+    "ScreenPrims",
+    "screen_primitives",
+    "SHADING_CODES",
+]
+
+SHADING_CODES = {"flat": 0, "gouraud": 1, "phong": 2}
+_VIEWER = np.array([0.0, 0.0, 1.0])
+
+
+# ----------------------------------------------------------------------------
+# matrices
+# ----------------------------------------------------------------------------
+
+
+def _vec3(v, name: str) -> np.ndarray:
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (3,):
+        raise ValueError(f"{name}: expected 3 numbers, got {a.size}")
+    return a
+
+
+def look_at(eye, target, up) -> np.ndarray:
+    """4x4 view matrix (gluLookAt): eye at the origin looking down -z, ``up`` roughly +y."""
+    eye = _vec3(eye, "eye")
+    target = _vec3(target, "target")
+    up = _vec3(up, "up")
+    f = target - eye
+    fn = np.linalg.norm(f)
+    if fn == 0:
+        raise ValueError("look_at: eye and target coincide")
+    f = f / fn
+    s = np.cross(f, up)
+    sn = np.linalg.norm(s)
+    if sn <= 1e-12 * max(np.linalg.norm(up), 1e-300):
+        raise ValueError("look_at: up is parallel to the viewing direction")
+    s = s / sn
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[0, 3], m[1, 3], m[2, 3] = -s @ eye, -u @ eye, f @ eye
+    return m
+
+
+def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """4x4 OpenGL projection (gluPerspective): eye z in [-near, -far] -> NDC z in [-1, 1]."""
+    if not (0 < fov_y_deg < 180):
+        raise ValueError(f"perspective: fov_y_deg must be in (0, 180), got {fov_y_deg}")
+    if not (aspect > 0 and 0 < near < far):
+        raise ValueError(f"perspective: need aspect > 0 and 0 < near < far (got {aspect}, {near}, {far})")
+    f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def _rot(axis: int, deg: float) -> np.ndarray:
+    r = math.radians(deg)
+    c, s = math.cos(r), math.sin(r)
+    m = np.eye(4)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+    return m
+
+
+def model_matrix(translate=(0.0, 0.0, 0.0), rotate_deg=(0.0, 0.0, 0.0), scale=1.0) -> np.ndarray:
+    """4x4 model matrix T * Rz * Ry * Rx * S: scale, then rotate about X, then Y, then Z, then translate."""
+    t = _vec3(translate, "translate")
+    r = _vec3(rotate_deg, "rotate_deg")
+    s = np.asarray(scale, dtype=np.float64).reshape(-1)
+    if s.size == 1:
+        s = np.repeat(s, 3)
+    if s.shape != (3,):
+        raise ValueError(f"scale: expected 1 or 3 numbers, got {s.size}")
+    m = np.diag([s[0], s[1], s[2], 1.0])
+    m = _rot(0, r[0]) @ m
+    m = _rot(1, r[1]) @ m
+    m = _rot(2, r[2]) @ m
+    m[:3, 3] += t
+    return m
+
+
+def viewport(ndc_xyz: np.ndarray, width: int, height: int):
+    """NDC (N, 3) -> (x, y, z) pixel coordinates (y down) and window depth [0, 1]."""
+    x = (ndc_xyz[:, 0] + 1.0) * (0.5 * width)
+    y = (1.0 - ndc_xyz[:, 1]) * (0.5 * height)
+    z = (ndc_xyz[:, 2] + 1.0) * 0.5
+    return x, y, z
+
+
+# ----------------------------------------------------------------------------
+# lighting
+# ----------------------------------------------------------------------------
+
+
+def _unit_rows(v: np.ndarray, fallback=(0.0, 0.0, 1.0)) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    ok = (n > 0) & np.isfinite(n)
+    out = np.where(ok, v / np.where(ok, n, 1.0), np.asarray(fallback, dtype=np.float64))
+    return out
+
+
+def shade_vertices(
+    normal_eye: np.ndarray,
+    pos_eye: np.ndarray,
+    material,
+    lights: Iterable,
+    ambient_light: Sequence[float] = (0.0, 0.0, 0.0),
+    view: np.ndarray | None = None,
+) -> np.ndarray:
+    """(N, 3) float64 colours (not clamped), the model shared by Gouraud and flat shading.
+
+    colour = ambient * ambient_light + sum_l intensity * colour_l *
+             (diffuse * max(0, N.L) + specular * max(0, N.H)^shininess * [N.L > 0])
+
+    with L = normalize(-direction) the direction toward a directional light, in
+    eye space, V = (0, 0, 1) (infinite viewer) and H = normalize(L + V).  If
+    ``view`` (the 4x4 view matrix) is given, light directions are taken as
+    world space and rotated into eye space; otherwise they are already eye
+    space.  ``pos_eye`` is unused by directional lights with an infinite
+    viewer; it is accepted for later point lights.
+    """
+    N = _unit_rows(np.asarray(normal_eye, dtype=np.float64).reshape(-1, 3))
+    del pos_eye
+    amb = np.asarray(material.ambient, dtype=np.float64)
+    dif = np.asarray(material.diffuse, dtype=np.float64)
+    spe = np.asarray(material.specular, dtype=np.float64)
+    shin = float(material.shininess)
+    out = np.broadcast_to(amb * np.asarray(ambient_light, dtype=np.float64), N.shape).copy()
+    rot = None if view is None else np.asarray(view, dtype=np.float64)[:3, :3]
+    for light in lights:
+        d = -np.asarray(light.direction, dtype=np.float64)
+        if rot is not None:
+            d = rot @ d
+        dn = np.linalg.norm(d)
+        if dn == 0:
+            continue
+        L = d / dn
+        h = L + _VIEWER
+        hn = np.linalg.norm(h)
+        H = h / hn if hn > 1e-12 else np.zeros(3)
+        ndl = N @ L
+        ndh = np.maximum(N @ H, 0.0)
+        diff = np.maximum(ndl, 0.0)
+        spec = np.where(ndl > 0, ndh**shin, 0.0)
+        lc = float(light.intensity) * np.asarray(light.color, dtype=np.float64)
+        out += lc * (dif * diff[:, None] + spe * spec[:, None])
+    return out
+
+
+# ----------------------------------------------------------------------------
+# screen primitives
+# ----------------------------------------------------------------------------
+
+
+@dataclass
+class ScreenPrims:
+    """Screen-space primitives in drawing (painter's) order.
+
+    Vertices are per primitive: vertex k of primitive p is ``prim_offsets[p] + k``.
+    """
+
+    width: int
+    height: int
+    prim_offsets: np.ndarray  # (P+1,) int64
+    prim_shading: np.ndarray  # (P,) uint8: 0 flat, 1 gouraud, 2 phong
+    x: np.ndarray  # (V,) float64 pixels, right
+    y: np.ndarray  # (V,) float64 pixels, down
+    z: np.ndarray  # (V,) float64 window depth [0, 1], 0 near
+    color: np.ndarray  # (V, 3) float64 lit vertex colour
+    flat_color: np.ndarray  # (P, 3) float64 colour at the centroid with the face normal
+    normal: np.ndarray  # (V, 3) float64 unit eye-space vertex normal
+    stats: dict = field(default_factory=dict)
+
+
+def _next_in_prim(offsets: np.ndarray) -> np.ndarray:
+    C = int(offsets[-1])
+    nxt = np.arange(1, C + 1, dtype=np.int64)
+    if offsets.size > 1:
+        nxt[offsets[1:] - 1] = offsets[:-1]
+    return nxt
+
+
+def _prim_sum(values: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    if offsets.size <= 1:
+        return np.zeros((0,) + values.shape[1:], dtype=np.float64)
+    return np.add.reduceat(values, offsets[:-1], axis=0)
+
+
+def _convex_mask(sx, sy, offsets, corner_v) -> np.ndarray:
+    """(P,) True where the polygon is strictly convex on screen (either orientation)."""
+    nxt = _next_in_prim(offsets)
+    x, y = sx[corner_v], sy[corner_v]
+    ex, ey = x[nxt] - x, y[nxt] - y  # edge from corner c to next
+    ex2, ey2 = ex[nxt], ey[nxt]  # following edge
+    cr = ex * ey2 - ey * ex2
+    turn = np.arctan2(cr, ex * ex2 + ey * ey2)
+    pos = _prim_sum((cr > 0).astype(np.int64), offsets)
+    neg = _prim_sum((cr < 0).astype(np.int64), offsets)
+    tot = np.abs(_prim_sum(turn, offsets))
+    return ((pos == 0) | (neg == 0)) & (np.abs(tot - 2 * np.pi) < 1e-6)
+
+
+def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarray, scene, width: int, height: int,
+                  guard: float, stats: dict):
+    """Screen primitives of one object (unsorted): dict of per-prim / per-corner arrays."""
+    M = model_matrix(obj.translate, obj.rotate_deg, obj.scale)
+    MV = view @ M
+    # --- vertex normals in model space
+    if obj.normals == "file":
+        if mesh.normals is None:
+            fname = scene.path.name if getattr(scene, "path", None) is not None else scene.name
+            raise SceneError(
+                f"{fname}: objects[{index}].normals: 'file' needs a mesh with one normal per position "
+                f"(mesh {mesh.name!r} has none or inconsistent ones); use area, angle or average"
+            )
+        nrm = mesh.normals
+    else:
+        nrm = vertex_normals(mesh, obj.normals)
+
+    P = mesh.positions
+    V = P.shape[0]
+    ph = np.hstack([P, np.ones((V, 1))])
+    eye = ph @ MV.T  # (V, 4)
+    eye3 = eye[:, :3]
+    nmat = np.linalg.inv(MV[:3, :3]).T
+    n_eye = _unit_rows(nrm @ nmat.T)
+    clip = eye @ proj.T
+    w = clip[:, 3]
+    near, far = scene.camera.near, scene.camera.far
+    before_near = eye3[:, 2] > -near  # between the near plane and the eye, or behind the eye
+    beyond_far = eye3[:, 2] < -far
+    safe_w = np.where(before_near, 1.0, w)
+    ndc = clip[:, :3] / safe_w[:, None]
+    sx, sy, sz = viewport(ndc, width, height)
+
+    # --- primitives (corner lists)
+    offs = mesh.face_offsets
+    fi = mesh.face_indices
+    sizes = np.diff(offs)
+    if obj.keep_polygons:
+        p_offs, corner_v = offs, fi
+        big = sizes > 3
+        if np.any(big):
+            ok_near = ~_prim_any(before_near, offs, fi)
+            split = big & ok_near & ~_convex_mask(sx, sy, offs, fi)
+            if np.any(split):
+                # fan-triangulate polygons that are not convex on screen, in place in face order
+                keep_f = np.nonzero(~split)[0]
+                split_f = np.nonzero(split)[0]
+                k_offs, k_corner = _gather(offs, fi, keep_f)
+                s_offs, s_corner = _gather(offs, fi, split_f)
+                tris, tri_face = fan_triangulate(s_offs, s_corner)
+                all_offs = np.concatenate([k_offs, k_offs[-1] + 3 * np.arange(1, len(tris) + 1)])
+                all_corner = np.concatenate([k_corner, tris.reshape(-1)])
+                key = np.concatenate([keep_f.astype(np.float64), split_f[tri_face] + 0.5])
+                p_offs, corner_v = _gather(all_offs, all_corner, np.argsort(key, kind="stable"))
+    elif np.all(sizes == 3):
+        p_offs, corner_v = offs, fi
+    else:
+        tris, _ = fan_triangulate(offs, fi)
+        p_offs = np.arange(0, 3 * len(tris) + 1, 3, dtype=np.int64)
+        corner_v = tris.reshape(-1)
+    p_offs = np.asarray(p_offs, dtype=np.int64)
+    corner_v = np.asarray(corner_v, dtype=np.int64)
+    nprim = p_offs.size - 1
+    stats["faces_in"] += nprim
+
+    # --- culling
+    cull_near = _prim_any(before_near[corner_v], p_offs)
+    nxt = _next_in_prim(p_offs)
+    cx, cy = sx[corner_v], sy[corner_v]
+    shoelace = 0.5 * _prim_sum(cx * cy[nxt] - cx[nxt] * cy, p_offs)
+    front_area = -shoelace  # y is down: counter-clockwise fronts have negative shoelace area
+    if np.linalg.det(M[:3, :3]) < 0:
+        front_area = -front_area
+    cull_back = ~cull_near & ~(front_area > 0)
+    alive = ~cull_near & ~cull_back
+    out_far = _prim_any(beyond_far[corner_v], p_offs)
+    out_guard = _prim_any((np.abs(sx) >= guard) | (np.abs(sy) >= guard), p_offs, corner_v)
+    minx = np.minimum.reduceat(cx, p_offs[:-1]) if nprim else np.zeros(0)
+    maxx = np.maximum.reduceat(cx, p_offs[:-1]) if nprim else np.zeros(0)
+    miny = np.minimum.reduceat(cy, p_offs[:-1]) if nprim else np.zeros(0)
+    maxy = np.maximum.reduceat(cy, p_offs[:-1]) if nprim else np.zeros(0)
+    off_screen = (maxx <= 0) | (minx >= width) | (maxy <= 0) | (miny >= height)
+    cull_out = alive & (out_far | out_guard | off_screen)
+    alive &= ~cull_out
+    stats["culled_near"] += int(cull_near.sum())
+    stats["culled_backface"] += int(cull_back.sum())
+    stats["culled_outside"] += int(cull_out.sum())
+
+    # --- survivors
+    keep = np.nonzero(alive)[0]
+    k_offs, kv = _gather(p_offs, corner_v, keep)
+    k_sizes = np.diff(k_offs)
+
+    mat = obj.material
+    vcol = shade_vertices(n_eye, eye3, mat, scene.lights, scene.ambient_light, view=view)
+    # flat: face normal (Newell, eye space) at the centroid
+    knxt = _next_in_prim(k_offs)
+    pe = eye3[kv]
+    if keep.size:
+        p0 = np.repeat(pe[k_offs[:-1]], k_sizes, axis=0)
+        fnorm = _prim_sum(np.cross(pe - p0, pe[knxt] - p0), k_offs)
+        if np.linalg.det(M[:3, :3]) < 0:
+            fnorm = -fnorm
+        centroid = _prim_sum(pe, k_offs) / k_sizes[:, None]
+        fcol = shade_vertices(_unit_rows(fnorm), centroid, mat, scene.lights, scene.ambient_light, view=view)
+        depth = _prim_sum(sz[kv], k_offs) / k_sizes
+    else:
+        fcol = np.zeros((0, 3))
+        depth = np.zeros(0)
+    return {
+        "sizes": k_sizes,
+        "corner_x": sx[kv],
+        "corner_y": sy[kv],
+        "corner_z": sz[kv],
+        "corner_color": vcol[kv],
+        "corner_normal": n_eye[kv],
+        "flat_color": fcol,
+        "depth": depth,
+        "shading": np.full(keep.size, SHADING_CODES[obj.shading], dtype=np.uint8),
+    }
+
+
+def _gather(offsets: np.ndarray, corners: np.ndarray, sel: np.ndarray):
+    """Select primitives ``sel`` (in that order) from (offsets, corners) -> (new offsets, new corners)."""
+    sizes = np.diff(offsets)[sel]
+    new = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    pos = np.repeat(offsets[:-1][sel], sizes) + (np.arange(new[-1]) - np.repeat(new[:-1], sizes))
+    return new, corners[pos]
+
+
+def _prim_any(flags: np.ndarray, offsets: np.ndarray, corner_v: np.ndarray | None = None) -> np.ndarray:
+    """(P,) any(flag) per primitive; flags per corner, or per vertex if corner_v given."""
+    if corner_v is not None:
+        flags = flags[corner_v]
+    if offsets.size <= 1:
+        return np.zeros(0, dtype=bool)
+    return np.add.reduceat(flags.astype(np.int64), offsets[:-1]) > 0
+
+
+def screen_primitives(scene, width: int | None = None, height: int | None = None,
+                      guard: float = 8192.0) -> ScreenPrims:
+    """Build the engine's screen-space primitive stream for ``scene`` (a :class:`pyharness.scene.Scene`).
+
+    ``width`` / ``height`` override the scene's image size (the aspect ratio
+    follows the override).
+    """
+    width = int(scene.width if width is None else width)
+    height = int(scene.height if height is None else height)
+    if width <= 0 or height <= 0:
+        raise ValueError(f"screen_primitives: width and height must be positive, got {width}x{height}")
+    cam = scene.camera
+    view = look_at(cam.position, cam.target, cam.up)
+    proj = perspective(cam.fov_deg, width / height, cam.near, cam.far)
+    stats = {"faces_in": 0, "culled_backface": 0, "culled_near": 0, "culled_outside": 0, "prims_out": 0}
+    parts = [
+        _object_prims(i, obj, object_mesh(obj), view, proj, scene, width, height, float(guard), stats)
+        for i, obj in enumerate(scene.objects)
+    ]
+    if not parts:
+        raise ValueError("screen_primitives: the scene has no objects")
+    cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    sizes = cat["sizes"].astype(np.int64)
+    offs = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    # painter's order: farthest first; stable so that ties keep stream order
+    order = np.argsort(-cat["depth"], kind="stable")
+    o_offs, sel = _gather(offs, np.arange(offs[-1], dtype=np.int64), order)
+    stats["prims_out"] = int(order.size)
+    return ScreenPrims(
+        width=width,
+        height=height,
+        prim_offsets=o_offs,
+        prim_shading=cat["shading"][order].astype(np.uint8),
+        x=cat["corner_x"][sel].astype(np.float64),
+        y=cat["corner_y"][sel].astype(np.float64),
+        z=cat["corner_z"][sel].astype(np.float64),
+        color=cat["corner_color"][sel].astype(np.float64).reshape(-1, 3),
+        flat_color=cat["flat_color"][order].astype(np.float64).reshape(-1, 3),
+        normal=cat["corner_normal"][sel].astype(np.float64).reshape(-1, 3),
+        stats=stats,
+    )

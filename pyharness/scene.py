@@ -1,0 +1,568 @@
+"""Scene files for the spanfx harness.
+
+A scene is a TOML file with exactly these tables and keys (all others are
+errors)::
+
+    description = "..."                # optional, default ""
+    [image]                            # required
+    width = 1280                       # required, integer > 0
+    height = 720                       # required, integer > 0
+    [camera]                           # required
+    position = [0, 3, 8]               # required
+    target = [0, 1, 0]                 # required
+    up = [0, 1, 0]                     # default [0, 1, 0]
+    fov_deg = 40                       # vertical field of view, default 45, 0 < fov < 180
+    near = 0.1                         # default 0.1, > 0
+    far = 100                          # default 100, > near
+    [ambient]                          # optional
+    color = [0.1, 0.1, 0.1]            # ambient light, default [0, 0, 0]
+    [[lights]]                         # at least one; directional lights
+    direction = [-0.5, -1, -0.6]       # direction the light travels, world space; default [0, 0, -1]
+    color = [1, 1, 1]                  # default [1, 1, 1]
+    intensity = 1.0                    # default 1.0, >= 0
+    [[materials]]                      # optional, any number
+    name = "porcelain"                 # required, unique
+    ambient = [0.2, 0.25, 0.8]         # default [0.2, 0.2, 0.2]
+    diffuse = [0.2, 0.3, 0.85]         # default [0.8, 0.8, 0.8]
+    specular = [0.5, 0.5, 0.5]         # default [0, 0, 0]
+    shininess = 32                     # default 32, >= 1
+    [[objects]]                        # at least one
+    mesh = "../data/meshes/teapot.obj" # exactly one of mesh / shape
+    shape = "sphere"                   # "sphere" (segments, rings, radius) or "quad" (size, tilt_deg)
+    shape_args = { segments = 12 }     # only with shape; defaults as in pyharness.mesh
+    material = "porcelain"             # name of a [[materials]] entry, default: "default"
+    translate = [0, 0, 0]              # default [0, 0, 0]
+    rotate_deg = [0, 30, 0]            # Euler degrees, applied X then Y then Z; default 0
+    scale = 1.0                        # number or 3 numbers, non-zero; default 1
+    shading = "gouraud"                # flat | gouraud | phong, default gouraud
+    normals = "area"                   # area | angle | average | file, default area
+    keep_polygons = false              # default false (polygons are fan-triangulated)
+
+Colours are non-negative; every number must be finite.
+
+Mesh references: ``mesh = "some/path.obj"`` is relative to the directory of the
+scene file (absolute paths are allowed); ``mesh = "builtin:NAME"`` names the
+mesh ``pyharness/data/meshes/NAME.obj`` shipped with the harness.  The built-in
+scenes use the relative form ``../data/meshes/teapot.obj``.  The loaded
+:class:`Object` carries the resolved absolute path in ``mesh``.
+
+The material named ``"default"`` always exists (the defaults above) unless a
+scene defines its own material of that name.
+
+Errors raise :class:`SceneError` with a message ``FILE: KEY: what was expected``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import lru_cache
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+from .mesh import Mesh, load_obj, quad, uv_sphere
+
+__all__ = [
+    "SceneError",
+    "Camera",
+    "Light",
+    "Material",
+    "Object",
+    "Scene",
+    "load_scene",
+    "builtin_scenes",
+    "object_mesh",
+    "SCENES_DIR",
+    "MESHES_DIR",
+    "SHADINGS",
+    "NORMAL_SOURCES",
+    "SHAPES",
+]
+
+SCENES_DIR = Path(__file__).parent / "scenes"
+MESHES_DIR = Path(__file__).parent / "data" / "meshes"
+
+SHADINGS = ("flat", "gouraud", "phong")
+NORMAL_SOURCES = ("area", "angle", "average", "file")
+SHAPES: dict[str, dict[str, tuple[type, Any]]] = {
+    # arg name -> (type, default)
+    "sphere": {"segments": (int, 32), "rings": (int, 16), "radius": (float, 1.0)},
+    "quad": {"size": (float, 2.0), "tilt_deg": (float, 0.0)},
+}
+
+
+class SceneError(ValueError):
+    """A scene file is invalid; the message names the file and the key."""
+
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Camera:
+    position: Vec3
+    target: Vec3
+    up: Vec3 = (0.0, 1.0, 0.0)
+    fov_deg: float = 45.0
+    near: float = 0.1
+    far: float = 100.0
+
+
+@dataclass(frozen=True)
+class Light:
+    """A directional light; ``direction`` is the way the light travels (world space)."""
+
+    direction: Vec3 = (0.0, 0.0, -1.0)
+    color: Vec3 = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+
+
+@dataclass(frozen=True)
+class Material:
+    ambient: Vec3 = (0.2, 0.2, 0.2)
+    diffuse: Vec3 = (0.8, 0.8, 0.8)
+    specular: Vec3 = (0.0, 0.0, 0.0)
+    shininess: float = 32.0
+
+
+DEFAULT_MATERIAL = Material()
+
+
+@dataclass
+class Object:
+    mesh: str | None = None  # resolved absolute path of an OBJ file
+    shape: str | None = None  # "sphere" | "quad"
+    shape_args: dict = field(default_factory=dict)
+    translate: Vec3 = (0.0, 0.0, 0.0)
+    rotate_deg: Vec3 = (0.0, 0.0, 0.0)
+    scale: Vec3 = (1.0, 1.0, 1.0)
+    shading: str = "gouraud"
+    normals: str = "area"
+    keep_polygons: bool = False
+    material: Material = DEFAULT_MATERIAL
+
+
+@dataclass
+class Scene:
+    name: str
+    path: Path | None
+    width: int
+    height: int
+    camera: Camera
+    ambient_light: Vec3
+    lights: list[Light]
+    objects: list[Object]
+    description: str = ""
+
+
+# ----------------------------------------------------------------------------
+# validation helpers
+# ----------------------------------------------------------------------------
+
+
+class _Ctx:
+    def __init__(self, fname: str):
+        self.fname = fname
+
+    def err(self, key: str, msg: str) -> SceneError:
+        return SceneError(f"{self.fname}: {key}: {msg}")
+
+    # -- structure
+    def table(self, value: Any, key: str) -> dict:
+        if not isinstance(value, dict):
+            raise self.err(key, f"expected a table, got {_tname(value)}")
+        return value
+
+    def keys(self, tbl: dict, key: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> None:
+        for k in tbl:
+            if k not in allowed:
+                where = f"{key}.{k}" if key else k
+                raise self.err(where, f"unknown key (allowed keys: {', '.join(allowed)})")
+        for k in required:
+            if k not in tbl:
+                where = f"{key}.{k}" if key else k
+                raise self.err(where, "missing required key")
+
+    def array_of_tables(self, value: Any, key: str) -> list[dict]:
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise self.err(key, f"expected an array of tables ([[{key}]]), got {_tname(value)}")
+        return value
+
+    # -- scalars
+    def number(self, value: Any, key: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.err(key, f"expected a number, got {_tname(value)}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise self.err(key, f"expected a finite number, got {value}")
+        return v
+
+    def integer(self, value: Any, key: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.err(key, f"expected an integer, got {_tname(value)}")
+        return int(value)
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str):
+            raise self.err(key, f"expected a string, got {_tname(value)}")
+        return value
+
+    def boolean(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.err(key, f"expected true or false, got {_tname(value)}")
+        return value
+
+    def enum(self, value: Any, key: str, choices: tuple[str, ...]) -> str:
+        s = self.string(value, key)
+        if s not in choices:
+            raise self.err(key, f"expected one of {', '.join(repr(c) for c in choices)}, got {s!r}")
+        return s
+
+    def vec3(self, value: Any, key: str) -> Vec3:
+        if not isinstance(value, list):
+            raise self.err(key, f"expected 3 numbers, got {_tname(value)}")
+        if len(value) != 3:
+            raise self.err(key, f"expected 3 numbers, got {len(value)}")
+        return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
+
+    def color(self, value: Any, key: str) -> Vec3:
+        c = self.vec3(value, key)
+        if min(c) < 0:
+            raise self.err(key, f"expected non-negative colour components, got {list(c)}")
+        return c
+
+    def positive(self, value: Any, key: str) -> float:
+        v = self.number(value, key)
+        if v <= 0:
+            raise self.err(key, f"expected a positive number, got {value}")
+        return v
+
+
+def _tname(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, int):
+        return f"integer {value}"
+    if isinstance(value, float):
+        return f"float {value}"
+    if isinstance(value, str):
+        return f"string {value!r}"
+    if isinstance(value, list):
+        return f"an array of {len(value)}"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+def _norm(v: Vec3) -> float:
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+# ----------------------------------------------------------------------------
+# loading
+# ----------------------------------------------------------------------------
+
+_TOP_KEYS = ("description", "image", "camera", "ambient", "lights", "materials", "objects")
+_IMAGE_KEYS = ("width", "height")
+_CAMERA_KEYS = ("position", "target", "up", "fov_deg", "near", "far")
+_AMBIENT_KEYS = ("color",)
+_LIGHT_KEYS = ("direction", "color", "intensity")
+_MATERIAL_KEYS = ("name", "ambient", "diffuse", "specular", "shininess")
+_OBJECT_KEYS = (
+    "mesh",
+    "shape",
+    "shape_args",
+    "material",
+    "translate",
+    "rotate_deg",
+    "scale",
+    "shading",
+    "normals",
+    "keep_polygons",
+)
+
+
+def _resolve(name_or_path: str | PathLike) -> tuple[Path, str, str]:
+    """-> (path, name, display file name)."""
+    if isinstance(name_or_path, PathLike):
+        p = Path(name_or_path)
+        return p, p.stem, str(name_or_path)
+    s = str(name_or_path)
+    if "/" in s or "\\" in s or s.endswith(".toml"):
+        p = Path(s)
+        return p, p.stem, s
+    p = SCENES_DIR / f"{s}.toml"
+    if not p.is_file():
+        names = ", ".join(n for n, _ in builtin_scenes())
+        raise SceneError(f"{s}.toml: no built-in scene named {s!r} (built-in scenes: {names})")
+    return p, s, p.name
+
+
+def load_scene(name_or_path: str | PathLike) -> Scene:
+    """Load a built-in scene by name (``"teapot"``) or a scene file by path."""
+    path, name, fname = _resolve(name_or_path)
+    ctx = _Ctx(fname)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SceneError(f"{fname}: cannot read scene file: {exc.strerror or exc}") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{fname}: not UTF-8 text: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{fname}: TOML syntax error: {exc}") from None
+    return _build_scene(doc, ctx, name, path)
+
+
+def _build_scene(doc: dict, ctx: _Ctx, name: str, path: Path) -> Scene:
+    ctx.keys(doc, "", _TOP_KEYS, required=("image", "camera", "lights", "objects"))
+    description = ctx.string(doc.get("description", ""), "description")
+
+    image = ctx.table(doc["image"], "image")
+    ctx.keys(image, "image", _IMAGE_KEYS, required=_IMAGE_KEYS)
+    width = ctx.integer(image["width"], "image.width")
+    height = ctx.integer(image["height"], "image.height")
+    if width <= 0:
+        raise ctx.err("image.width", f"expected a positive integer, got {width}")
+    if height <= 0:
+        raise ctx.err("image.height", f"expected a positive integer, got {height}")
+
+    camera = _build_camera(doc["camera"], ctx)
+
+    ambient_light: Vec3 = (0.0, 0.0, 0.0)
+    if "ambient" in doc:
+        amb = ctx.table(doc["ambient"], "ambient")
+        ctx.keys(amb, "ambient", _AMBIENT_KEYS)
+        if "color" in amb:
+            ambient_light = ctx.color(amb["color"], "ambient.color")
+
+    lights_raw = ctx.array_of_tables(doc["lights"], "lights")
+    if not lights_raw:
+        raise ctx.err("lights", "expected at least one [[lights]] entry")
+    lights = [_build_light(t, ctx, f"lights[{i}]") for i, t in enumerate(lights_raw)]
+
+    materials: dict[str, Material] = {"default": DEFAULT_MATERIAL}
+    defined: set[str] = set()
+    if "materials" in doc:
+        for i, t in enumerate(ctx.array_of_tables(doc["materials"], "materials")):
+            key = f"materials[{i}]"
+            mname, mat = _build_material(t, ctx, key)
+            if mname in defined:
+                raise ctx.err(f"{key}.name", f"material {mname!r} is defined twice")
+            defined.add(mname)
+            materials[mname] = mat
+
+    objects_raw = ctx.array_of_tables(doc["objects"], "objects")
+    if not objects_raw:
+        raise ctx.err("objects", "expected at least one [[objects]] entry")
+    base = path.parent
+    objects = [_build_object(t, ctx, f"objects[{i}]", materials, base) for i, t in enumerate(objects_raw)]
+
+    return Scene(
+        name=name,
+        path=path.resolve(),
+        width=width,
+        height=height,
+        camera=camera,
+        ambient_light=ambient_light,
+        lights=lights,
+        objects=objects,
+        description=description,
+    )
+
+
+def _build_camera(value: Any, ctx: _Ctx) -> Camera:
+    cam = ctx.table(value, "camera")
+    ctx.keys(cam, "camera", _CAMERA_KEYS, required=("position", "target"))
+    position = ctx.vec3(cam["position"], "camera.position")
+    target = ctx.vec3(cam["target"], "camera.target")
+    up = ctx.vec3(cam["up"], "camera.up") if "up" in cam else (0.0, 1.0, 0.0)
+    fov = ctx.positive(cam["fov_deg"], "camera.fov_deg") if "fov_deg" in cam else 45.0
+    if fov >= 180.0:
+        raise ctx.err("camera.fov_deg", f"expected a number between 0 and 180, got {cam['fov_deg']}")
+    near = ctx.positive(cam["near"], "camera.near") if "near" in cam else 0.1
+    far = ctx.number(cam["far"], "camera.far") if "far" in cam else 100.0
+    if far <= near:
+        raise ctx.err("camera.far", f"expected a number greater than camera.near ({near}), got {far}")
+    view = tuple(t - p for t, p in zip(target, position))
+    if _norm(view) == 0.0:
+        raise ctx.err("camera.target", "expected a point different from camera.position")
+    if _norm(up) == 0.0:
+        raise ctx.err("camera.up", "expected a non-zero vector")
+    cross = (
+        view[1] * up[2] - view[2] * up[1],
+        view[2] * up[0] - view[0] * up[2],
+        view[0] * up[1] - view[1] * up[0],
+    )
+    if _norm(cross) <= 1e-9 * _norm(view) * _norm(up):
+        raise ctx.err("camera.up", "expected a vector not parallel to the viewing direction")
+    return Camera(position=position, target=target, up=up, fov_deg=fov, near=near, far=far)
+
+
+def _build_light(t: dict, ctx: _Ctx, key: str) -> Light:
+    ctx.keys(t, key, _LIGHT_KEYS)
+    direction = ctx.vec3(t["direction"], f"{key}.direction") if "direction" in t else (0.0, 0.0, -1.0)
+    if _norm(direction) == 0.0:
+        raise ctx.err(f"{key}.direction", "expected a non-zero vector")
+    color = ctx.color(t["color"], f"{key}.color") if "color" in t else (1.0, 1.0, 1.0)
+    intensity = 1.0
+    if "intensity" in t:
+        intensity = ctx.number(t["intensity"], f"{key}.intensity")
+        if intensity < 0:
+            raise ctx.err(f"{key}.intensity", f"expected a number >= 0, got {t['intensity']}")
+    return Light(direction=direction, color=color, intensity=intensity)
+
+
+def _build_material(t: dict, ctx: _Ctx, key: str) -> tuple[str, Material]:
+    ctx.keys(t, key, _MATERIAL_KEYS, required=("name",))
+    mname = ctx.string(t["name"], f"{key}.name")
+    d = DEFAULT_MATERIAL
+    ambient = ctx.color(t["ambient"], f"{key}.ambient") if "ambient" in t else d.ambient
+    diffuse = ctx.color(t["diffuse"], f"{key}.diffuse") if "diffuse" in t else d.diffuse
+    specular = ctx.color(t["specular"], f"{key}.specular") if "specular" in t else d.specular
+    shininess = d.shininess
+    if "shininess" in t:
+        shininess = ctx.number(t["shininess"], f"{key}.shininess")
+        if shininess < 1:
+            raise ctx.err(f"{key}.shininess", f"expected a number >= 1, got {t['shininess']}")
+    return mname, Material(ambient=ambient, diffuse=diffuse, specular=specular, shininess=shininess)
+
+
+def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], base: Path) -> Object:
+    ctx.keys(t, key, _OBJECT_KEYS)
+    has_mesh, has_shape = "mesh" in t, "shape" in t
+    if has_mesh == has_shape:
+        raise ctx.err(f"{key}.mesh", "expected exactly one of 'mesh' or 'shape'")
+    mesh_path: str | None = None
+    shape: str | None = None
+    shape_args: dict = {}
+    if has_mesh:
+        if "shape_args" in t:
+            raise ctx.err(f"{key}.shape_args", "only allowed together with 'shape'")
+        ref = ctx.string(t["mesh"], f"{key}.mesh")
+        if ref.startswith("builtin:"):
+            p = MESHES_DIR / f"{ref[len('builtin:'):]}.obj"
+            if not p.is_file():
+                avail = ", ".join(sorted("builtin:" + q.stem for q in MESHES_DIR.glob("*.obj")))
+                raise ctx.err(f"{key}.mesh", f"no built-in mesh {ref!r} (available: {avail})")
+        else:
+            p = Path(ref)
+            if not p.is_absolute():
+                p = base / p
+            if not p.is_file():
+                raise ctx.err(f"{key}.mesh", f"mesh file not found: {ref!r} (looked for {p})")
+        mesh_path = str(p.resolve())
+    else:
+        shape = ctx.enum(t["shape"], f"{key}.shape", tuple(SHAPES))
+        spec = SHAPES[shape]
+        args_raw = ctx.table(t.get("shape_args", {}), f"{key}.shape_args")
+        ctx.keys(args_raw, f"{key}.shape_args", tuple(spec))
+        for arg, (typ, default) in spec.items():
+            akey = f"{key}.shape_args.{arg}"
+            if arg not in args_raw:
+                shape_args[arg] = default
+            elif typ is int:
+                shape_args[arg] = ctx.integer(args_raw[arg], akey)
+            elif arg == "tilt_deg":
+                shape_args[arg] = ctx.number(args_raw[arg], akey)
+                if abs(shape_args[arg]) >= 90.0:
+                    raise ctx.err(akey, f"expected a number between -90 and 90, got {args_raw[arg]}")
+            else:
+                shape_args[arg] = ctx.positive(args_raw[arg], akey)
+        if shape == "sphere":
+            if shape_args["segments"] < 3:
+                raise ctx.err(f"{key}.shape_args.segments", f"expected an integer >= 3, got {shape_args['segments']}")
+            if shape_args["rings"] < 2:
+                raise ctx.err(f"{key}.shape_args.rings", f"expected an integer >= 2, got {shape_args['rings']}")
+
+    material = DEFAULT_MATERIAL
+    if "material" in t:
+        mname = ctx.string(t["material"], f"{key}.material")
+        if mname not in materials:
+            raise ctx.err(
+                f"{key}.material",
+                f"unknown material {mname!r} (defined: {', '.join(sorted(materials))})",
+            )
+        material = materials[mname]
+
+    translate = ctx.vec3(t["translate"], f"{key}.translate") if "translate" in t else (0.0, 0.0, 0.0)
+    rotate = ctx.vec3(t["rotate_deg"], f"{key}.rotate_deg") if "rotate_deg" in t else (0.0, 0.0, 0.0)
+    scale: Vec3 = (1.0, 1.0, 1.0)
+    if "scale" in t:
+        s = t["scale"]
+        if isinstance(s, list):
+            scale = ctx.vec3(s, f"{key}.scale")
+        elif isinstance(s, (int, float)) and not isinstance(s, bool):
+            v = ctx.number(s, f"{key}.scale")
+            scale = (v, v, v)
+        else:
+            raise ctx.err(f"{key}.scale", f"expected a number or 3 numbers, got {_tname(s)}")
+        if 0.0 in scale:
+            raise ctx.err(f"{key}.scale", f"expected non-zero scale factors, got {list(scale)}")
+    shading = ctx.enum(t["shading"], f"{key}.shading", SHADINGS) if "shading" in t else "gouraud"
+    normals = ctx.enum(t["normals"], f"{key}.normals", NORMAL_SOURCES) if "normals" in t else "area"
+    keep = ctx.boolean(t["keep_polygons"], f"{key}.keep_polygons") if "keep_polygons" in t else False
+    return Object(
+        mesh=mesh_path,
+        shape=shape,
+        shape_args=shape_args,
+        translate=translate,
+        rotate_deg=rotate,
+        scale=scale,
+        shading=shading,
+        normals=normals,
+        keep_polygons=keep,
+        material=material,
+    )
+
+
+def builtin_scenes() -> list[tuple[str, str]]:
+    """[(name, description)] of the scene files shipped in pyharness/scenes, sorted by name."""
+    out = []
+    for p in sorted(SCENES_DIR.glob("*.toml")):
+        try:
+            desc = tomllib.loads(p.read_text(encoding="utf-8")).get("description", "")
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            desc = ""
+        out.append((p.stem, desc if isinstance(desc, str) else ""))
+    out.sort(key=lambda nd: nd[0])
+    return out
+
+
+# ----------------------------------------------------------------------------
+# meshes of objects
+# ----------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=16)
+def _cached_obj(path: str, mtime_ns: int, size: int) -> Mesh:
+    m = load_obj(path)
+    _freeze(m)
+    return m
+
+
+@lru_cache(maxsize=32)
+def _cached_shape(shape: str, args: tuple) -> Mesh:
+    kw = dict(args)
+    m = uv_sphere(**kw) if shape == "sphere" else quad(**kw)
+    _freeze(m)
+    return m
+
+
+def _freeze(m: Mesh) -> None:
+    for a in (m.positions, m.face_offsets, m.face_indices, m.normals):
+        if a is not None:
+            a.flags.writeable = False
+
+
+def object_mesh(obj: Object) -> Mesh:
+    """The (cached, read-only) mesh of a scene object: its OBJ file or its procedural shape."""
+    if obj.mesh is not None:
+        st = Path(obj.mesh).stat()
+        return _cached_obj(obj.mesh, st.st_mtime_ns, st.st_size)
+    if obj.shape is None:
+        raise ValueError("object has neither a mesh nor a shape")
+    return _cached_shape(obj.shape, tuple(sorted(obj.shape_args.items())))

@@ -1,0 +1,51 @@
+# spanfx: the one entry point. `make demo` and `make test` do all the set-up themselves.
+CC      ?= cc
+PYTHON  ?= python3
+OPT     ?= -O2
+WARN     = -std=c11 -Wall -Wextra -Wshadow -Wconversion -Werror
+CFLAGS  ?=
+ALL_CFLAGS = $(WARN) $(OPT) -fPIC $(CFLAGS)
+VENV     = .venv
+VPY      = $(VENV)/bin/python
+
+MODEL_SRC = $(wildcard rtl_model/*.c)
+LIB_SRC   = $(MODEL_SRC) csrc/api.c csrc/reference.c
+HEADERS   = $(wildcard rtl_model/*.h csrc/*.h)
+C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
+
+.PHONY: all lib ctest test demo venv clean bench
+
+all: lib
+
+lib: build/libspanfx.so
+
+build/libspanfx.so: $(LIB_SRC) $(HEADERS)
+	@mkdir -p build
+	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_SRC) -lm
+
+build/test_%: tests/c/test_%.c $(LIB_SRC) $(HEADERS) $(wildcard tests/c/*.h)
+	@mkdir -p build
+	$(CC) $(ALL_CFLAGS) -o $@ $< $(LIB_SRC) -lm
+
+ctest: $(C_TESTS)
+	@for t in $(C_TESTS); do ./$$t || exit 1; done
+
+# The virtual environment: pinned dependencies, then the harness itself (editable; the native
+# library comes from build/, so the package's own C build is skipped here).
+venv: $(VENV)/.stamp
+
+$(VENV)/.stamp: requirements.txt pyproject.toml setup.py
+	$(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --upgrade pip
+	$(VPY) -m pip install --quiet -r requirements.txt
+	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps -e .
+	@touch $@
+
+demo: venv lib
+	$(VENV)/bin/spanfx render teapot --out out/demo
+
+test: venv lib ctest
+	$(VPY) -m pytest -q tests
+
+clean:
+	rm -rf build out pyharness/*.so

@@ -1,0 +1,102 @@
+/* reference.c: the double-precision reference renderer (contract in spanfx.h).
+ *
+ * A separate code path from the model, written from the mathematical definition: for every
+ * pixel centre of a triangle's bounding box, the three edge functions are evaluated exactly in
+ * integers on the quantised positions (doubled units, see rtl_model/setup.h), a centre on an
+ * edge is inside only for left edges and top edges, and the colour is the barycentric
+ * combination of the float vertex colours. Later primitives overwrite earlier ones.
+ */
+#include "spanfx.h"
+
+#include <string.h>
+
+/* E_ab(p) = (b.x - a.x)(p.y - a.y) - (b.y - a.y)(p.x - a.x); positive inside a triangle
+ * whose doubled area is positive. A centre on the edge counts iff the interior lies toward +x
+ * (dy < 0) or, for a horizontal edge, toward +y (dx > 0): the top-left rule. */
+typedef struct ref_edge {
+    int64_t ax, ay, dx, dy;
+    int tie_in;
+} ref_edge;
+
+static ref_edge make_edge(int64_t ax, int64_t ay, int64_t bx, int64_t by)
+{
+    ref_edge e = {ax, ay, bx - ax, by - ay, 0};
+    e.tie_in = e.dy < 0 || (e.dy == 0 && e.dx > 0);
+    return e;
+}
+
+static int64_t edge_eval(const ref_edge *e, int64_t px, int64_t py)
+{
+    return e->dx * (py - e->ay) - e->dy * (px - e->ax);
+}
+
+static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
+static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
+
+int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const double *color,
+                     const double *flat, double *rgb, int32_t *prim_id, char *err, size_t errlen)
+{
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    if (spanfx_stream_check(d, s, err, errlen) != 0) return -1;
+    const int64_t W = d->width, H = d->height;
+    const int64_t h = INT64_C(1) << d->subpixel_bits;
+    memset(rgb, 0, (size_t)(W * H * 3) * sizeof *rgb);
+    for (int64_t k = 0; k < W * H; k++) prim_id[k] = -1;
+
+    for (int64_t p = 0; p < s->n_prims; p++) {
+        int64_t v[3] = {s->prim_offsets[p], s->prim_offsets[p] + 1, s->prim_offsets[p] + 2};
+        int64_t x[3], y[3];
+        for (int k = 0; k < 3; k++) {
+            x[k] = 2 * s->xq[v[k]];
+            y[k] = 2 * s->yq[v[k]];
+        }
+        int64_t area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
+        if (area == 0) continue;
+        if (area < 0) {
+            int64_t t;
+            t = x[1]; x[1] = x[2]; x[2] = t;
+            t = y[1]; y[1] = y[2]; y[2] = t;
+            t = v[1]; v[1] = v[2]; v[2] = t;
+            area = -area;
+        }
+        /* Edge k is opposite vertex k, so E_k / area is vertex k's barycentric weight. */
+        ref_edge e[3] = {make_edge(x[1], y[1], x[2], y[2]), make_edge(x[2], y[2], x[0], y[0]),
+                         make_edge(x[0], y[0], x[1], y[1])};
+        const double inv_area = 1.0 / (double)area;
+        const int gouraud = s->prim_shading[p] == SPANFX_SHADE_GOURAUD;
+        /* Pixel columns and rows whose centres (2i+1)h can fall inside the bounding box. */
+        int64_t i0 = fx_div_floor(min3(x[0], x[1], x[2]) - h, 2 * h);
+        int64_t i1 = fx_div_ceil(max3(x[0], x[1], x[2]) - h, 2 * h);
+        int64_t j0 = fx_div_floor(min3(y[0], y[1], y[2]) - h, 2 * h);
+        int64_t j1 = fx_div_ceil(max3(y[0], y[1], y[2]) - h, 2 * h);
+        if (i0 < 0) i0 = 0;
+        if (j0 < 0) j0 = 0;
+        if (i1 > W - 1) i1 = W - 1;
+        if (j1 > H - 1) j1 = H - 1;
+        for (int64_t j = j0; j <= j1; j++) {
+            const int64_t py = (2 * j + 1) * h;
+            for (int64_t i = i0; i <= i1; i++) {
+                const int64_t px = (2 * i + 1) * h;
+                int64_t ev[3];
+                int inside = 1;
+                for (int k = 0; k < 3; k++) {
+                    ev[k] = edge_eval(&e[k], px, py);
+                    if (ev[k] < 0 || (ev[k] == 0 && !e[k].tie_in)) inside = 0;
+                }
+                if (!inside) continue;
+                double *out = rgb + (j * W + i) * 3;
+                for (int ch = 0; ch < 3; ch++) {
+                    if (gouraud) {
+                        double acc = 0.0;
+                        for (int k = 0; k < 3; k++) acc += (double)ev[k] * inv_area * color[v[k] * 3 + ch];
+                        out[ch] = acc;
+                    } else {
+                        out[ch] = flat[p * 3 + ch];
+                    }
+                }
+                prim_id[j * W + i] = (int32_t)p;
+            }
+        }
+    }
+    return 0;
+}

@@ -1,0 +1,37 @@
+/* counters.h: the one counters struct every unit reports into.
+ *
+ * busy[u] is the number of cycles unit u was doing work (see cycles.h for how each unit
+ * counts); sat[u] and wrap[u] count narrowings of unit u whose value did not fit its format,
+ * saturated or wrapped. The engine composes the frame total from the per-primitive figures.
+ */
+#ifndef SPANFX_COUNTERS_H
+#define SPANFX_COUNTERS_H
+
+#include <stdint.h>
+
+typedef enum spanfx_unit {
+    SPANFX_UNIT_INPUT = 0,   /* host-side quantiser of the engine input stream (not a chip unit) */
+    SPANFX_UNIT_SETUP,       /* edge setup and attribute gradients */
+    SPANFX_UNIT_RECIP,       /* reciprocal unit used by setup */
+    SPANFX_UNIT_EDGE_WALK,   /* scanline DDA along the left and right edges */
+    SPANFX_UNIT_SPAN_DDA,    /* incremental attribute adders across each span */
+    SPANFX_UNIT_OUTPUT,      /* output quantiser */
+    SPANFX_UNIT_COUNT
+} spanfx_unit;
+
+typedef struct spanfx_counters {
+    uint64_t busy[SPANFX_UNIT_COUNT];
+    uint64_t sat[SPANFX_UNIT_COUNT];
+    uint64_t wrap[SPANFX_UNIT_COUNT];
+    uint64_t cycles_total;      /* frame cycles, composed as documented in cycles.h */
+    uint64_t prims_in;          /* primitives in the stream */
+    uint64_t prims_drawn;       /* primitives that produced at least one span */
+    uint64_t prims_degenerate;  /* zero-area primitives, rejected by setup */
+    uint64_t scanlines;         /* scanlines walked (inside the screen) */
+    uint64_t spans;             /* non-empty spans */
+    uint64_t pixels_shaded;     /* pixel writes, overdraw included */
+} spanfx_counters;
+
+const char *spanfx_unit_name(int unit);
+
+#endif

@@ -1,0 +1,58 @@
+/* cycles.h: the cycle model: what each unit costs and how the frame total is composed.
+ *
+ * Units and their busy cycles (ci = coord_int_bits, P = pixels_per_clock, ch = 3 attribute
+ * channels for Gouraud, 0 for flat):
+ *   setup      setup_cycles (vertex sort, deltas, area)
+ *              + 2 (ci + 2) for the edge dividers: three restoring dividers, one per edge, work
+ *                in parallel; each produces the start quotient and the step quotient of its
+ *                edge, ci + 2 quotient bits each, one bit per cycle
+ *              + for Gouraud: the reciprocal (recip.h: rf + 2 exact, 1 + 2 n Newton-Raphson)
+ *                and 2 ch gradient products on one multiplier, one per cycle.
+ *   recip      its own latency per Gouraud triangle (also included in setup's figure above,
+ *              since setup waits for it).
+ *   edge_walk  scanline_cycles per visible scanline, plus 1 + ch at the start of each left edge
+ *              (the prestep multiply-add of each channel).
+ *   span_dda   ceil(n / P) per span of n visible pixels: P adder lanes per channel.
+ *   output     ceil(n / P) per span: the quantiser runs beside the span DDA, one pixel per lane.
+ *
+ * Composition. The edge walker and the span DDA are decoupled by a one-span FIFO, so a
+ * scanline costs max(walker cycles, span cycles). A triangle's raster time is the sum over its
+ * scanlines (the left-edge start cost added to its scanline). With setup_overlap, setup of
+ * triangle k+1 runs while triangle k is rasterised (a one-entry setup FIFO):
+ *     total = setup_0 + sum_k max(raster_k, setup_{k+1}) + raster_last + SPANFX_PIPE_LATENCY
+ * without it, total = sum_k (setup_k + raster_k) + SPANFX_PIPE_LATENCY. Degenerate triangles
+ * cost their setup and nothing else. Frame time = total / clock.
+ */
+#ifndef SPANFX_CYCLES_H
+#define SPANFX_CYCLES_H
+
+#include <stdint.h>
+
+#include "counters.h"
+#include "design.h"
+#include "recip.h"
+
+/* Pipeline fill of span DDA -> output quantiser -> framebuffer write, once per frame. */
+#define SPANFX_PIPE_LATENCY 3
+
+/* Frame composition state. */
+typedef struct spanfx_cycle_acc {
+    int overlap;
+    uint64_t total;
+    uint64_t pending_raster;   /* raster cycles of the previous primitive, not yet composed */
+    int have_pending;
+} spanfx_cycle_acc;
+
+uint64_t spanfx_cycles_setup(const spanfx_design *d, const spanfx_recip_unit *r, int channels);
+
+static inline uint64_t spanfx_cycles_span(int64_t n, int lanes)
+{
+    return (uint64_t)((n + lanes - 1) / lanes);
+}
+
+void spanfx_cycles_begin(spanfx_cycle_acc *a, const spanfx_design *d);
+/* One primitive: its setup and raster cycles. */
+void spanfx_cycles_add(spanfx_cycle_acc *a, uint64_t setup, uint64_t raster);
+uint64_t spanfx_cycles_end(spanfx_cycle_acc *a);
+
+#endif

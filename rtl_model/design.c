@@ -1,0 +1,142 @@
+/* design.c: the design point's field table, defaults and validation (contract in design.h). */
+#include "design.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define ROUND_CHOICES "trunc,half_up,half_even"
+#define F(name, kind, lo, hi, choices, doc) \
+    { #name, kind, offsetof(spanfx_design, name), lo, hi, choices, doc }
+
+static const spanfx_field fields[] = {
+    F(width, SPANFX_FIELD_INT, 1, 8192, NULL, "frame width in pixels (at most 2^coord_int_bits)"),
+    F(height, SPANFX_FIELD_INT, 1, 8192, NULL, "frame height in pixels (at most 2^coord_int_bits)"),
+    F(coord_int_bits, SPANFX_FIELD_INT, 8, 15, NULL, "integer bits of screen positions sQi.f (range +-2^i pixels)"),
+    F(subpixel_bits, SPANFX_FIELD_INT, 0, 8, NULL, "fraction bits of screen positions"),
+    F(pos_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of host positions to subpixel codes"),
+    F(prestep, SPANFX_FIELD_BOOL, 0, 1, NULL, "step start values from the plane origin to the first pixel centre"),
+    F(color_int_bits, SPANFX_FIELD_INT, 0, 2, NULL, "integer bits of boundary colours uQi.f (saturating)"),
+    F(color_frac_bits, SPANFX_FIELD_INT, 4, 16, NULL, "fraction bits of boundary colours"),
+    F(color_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of host colours to boundary codes"),
+    F(recip_method, SPANFX_FIELD_ENUM, 0, 1, "exact,nr", "reciprocal unit: restoring divider or table seed + Newton-Raphson"),
+    F(recip_frac_bits, SPANFX_FIELD_INT, 8, 28, NULL, "fraction bits of the reciprocal mantissa uQ1.f"),
+    F(recip_seed_bits, SPANFX_FIELD_INT, 2, 10, NULL, "index bits of the reciprocal seed table (nr)"),
+    F(recip_iterations, SPANFX_FIELD_INT, 0, 4, NULL, "Newton-Raphson iterations after the seed (nr)"),
+    F(dda_int_bits, SPANFX_FIELD_INT, 1, 4, NULL, "integer bits of gradients and DDA accumulators sQi.f (wrap-around)"),
+    F(dda_frac_bits, SPANFX_FIELD_INT, 4, 32, NULL, "fraction bits of gradients and DDA accumulators (>= color_frac_bits)"),
+    F(grad_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of gradient and prestep products"),
+    F(out_bits, SPANFX_FIELD_INT, 8, 16, "8,10,12,16", "output code bits (unorm)"),
+    F(out_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of the output quantiser"),
+    F(clock_mhz, SPANFX_FIELD_REAL, 1, 10000, NULL, "design clock in MHz"),
+    F(pixels_per_clock, SPANFX_FIELD_INT, 1, 16, "1,2,4,8,16", "span DDA lanes: pixels produced per clock"),
+    F(setup_cycles, SPANFX_FIELD_INT, 1, 64, NULL, "fixed setup latency per primitive (sort, deltas, area)"),
+    F(scanline_cycles, SPANFX_FIELD_INT, 1, 16, NULL, "edge walker cycles per scanline"),
+    F(setup_overlap, SPANFX_FIELD_BOOL, 0, 1, NULL, "setup of the next primitive overlaps the raster of the current"),
+};
+
+const spanfx_field *spanfx_design_fields(int *count)
+{
+    *count = (int)(sizeof fields / sizeof fields[0]);
+    return fields;
+}
+
+void spanfx_design_set_default(spanfx_design *d)
+{
+    memset(d, 0, sizeof *d);
+    d->width = 1280;
+    d->height = 720;
+    d->coord_int_bits = 13;
+    d->subpixel_bits = 4;
+    d->pos_round = FX_HALF_EVEN;
+    d->prestep = 1;
+    d->color_int_bits = 1;
+    d->color_frac_bits = 12;
+    d->color_round = FX_HALF_EVEN;
+    d->recip_method = SPANFX_RECIP_EXACT;
+    d->recip_frac_bits = 24;
+    d->recip_seed_bits = 6;
+    d->recip_iterations = 2;
+    d->dda_int_bits = 2;
+    d->dda_frac_bits = 24;
+    d->grad_round = FX_HALF_EVEN;
+    d->out_bits = 8;
+    d->out_round = FX_HALF_UP;
+    d->clock_mhz = 500.0;
+    d->pixels_per_clock = 1;
+    d->setup_cycles = 4;
+    d->scanline_cycles = 1;
+    d->setup_overlap = 1;
+}
+
+static int in_list(long v, const char *list)
+{
+    const char *p = list;
+    while (*p) {
+        char *end;
+        long x = strtol(p, &end, 10);
+        if (end == p) return 0;
+        if (x == v) return 1;
+        p = *end == ',' ? end + 1 : end;
+    }
+    return 0;
+}
+
+int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
+{
+    int n;
+    const spanfx_field *f = spanfx_design_fields(&n);
+    for (int i = 0; i < n; i++) {
+        const char *p = (const char *)d + f[i].offset;
+        double v;
+        if (f[i].kind == SPANFX_FIELD_REAL) {
+            memcpy(&v, p, sizeof v);
+        } else {
+            int32_t x;
+            memcpy(&x, p, sizeof x);
+            v = x;
+        }
+        if (!(v >= f[i].min && v <= f[i].max)) {
+            snprintf(err, errlen, "design field %s = %g is out of range [%g, %g] (%s)", f[i].name, v,
+                     f[i].min, f[i].max, f[i].doc);
+            return -1;
+        }
+        if (f[i].kind == SPANFX_FIELD_INT && f[i].choices && !in_list((long)v, f[i].choices)) {
+            snprintf(err, errlen, "design field %s = %g is not one of {%s}", f[i].name, v, f[i].choices);
+            return -1;
+        }
+    }
+    long lim = 1L << d->coord_int_bits;
+    if (d->width > lim || d->height > lim) {
+        snprintf(err, errlen,
+                 "design fields width = %d, height = %d exceed 2^coord_int_bits = %ld: positions would not fit sQ%d.%d",
+                 (int)d->width, (int)d->height, lim, (int)d->coord_int_bits, (int)d->subpixel_bits);
+        return -1;
+    }
+    if (d->dda_frac_bits < d->color_frac_bits) {
+        snprintf(err, errlen, "design field dda_frac_bits = %d must be >= color_frac_bits = %d",
+                 (int)d->dda_frac_bits, (int)d->color_frac_bits);
+        return -1;
+    }
+    if (d->dda_int_bits < d->color_int_bits) {
+        snprintf(err, errlen, "design field dda_int_bits = %d must be >= color_int_bits = %d",
+                 (int)d->dda_int_bits, (int)d->color_int_bits);
+        return -1;
+    }
+    if (d->recip_seed_bits > d->recip_frac_bits) {
+        snprintf(err, errlen, "design field recip_seed_bits = %d must be <= recip_frac_bits = %d",
+                 (int)d->recip_seed_bits, (int)d->recip_frac_bits);
+        return -1;
+    }
+    /* The prestep product (gradient x offset in half-subpixel units, two terms summed) must
+     * stay inside the 63-bit signed container: see setup.h. */
+    int prod_bits = d->dda_int_bits + d->dda_frac_bits + d->coord_int_bits + d->subpixel_bits + 4;
+    if (prod_bits > 62) {
+        snprintf(err, errlen,
+                 "design fields dda_int_bits + dda_frac_bits + coord_int_bits + subpixel_bits = %d exceed 58: "
+                 "the prestep product would not fit the 62-bit datapath",
+                 prod_bits - 4);
+        return -1;
+    }
+    return 0;
+}

@@ -1,0 +1,79 @@
+/* design.h: the design point, every width, method and rounding choice of the modelled chip.
+ *
+ * One plain struct passed by pointer; the model keeps no other configuration and no global
+ * state. Field names carry the format they set. design.c holds the table of fields (name,
+ * range, meaning) from which validation, the harness's design files and the report of the
+ * resolved design point are all derived, so a field is described in exactly one place.
+ *
+ * Bit budget of the attribute path (the defaults follow it):
+ *   A span of L pixels accumulates at most L * e_step of drift, where e_step = 2^-(f+1) is the
+ *   rounding error of the gradient register with f = dda_frac_bits (round to nearest). To keep
+ *   drift under a quarter of an output LSB of an n-bit output across the longest span the
+ *   screen allows (2^coord_int_bits pixels), f >= coord_int_bits + n + 1. The default
+ *   (coord 13 bits, 8-bit output) needs 22 and gets 24. Below that, long spans on wide screens
+ *   show drift first at their right end; the prestep keeps the start exact to half an LSB.
+ */
+#ifndef SPANFX_DESIGN_H
+#define SPANFX_DESIGN_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fixed.h"
+
+typedef enum spanfx_recip_method { SPANFX_RECIP_EXACT = 0, SPANFX_RECIP_NR = 1 } spanfx_recip_method;
+
+typedef struct spanfx_design {
+    /* frame */
+    int32_t width;             /* pixels, 1..8192 and at most 2^coord_int_bits */
+    int32_t height;            /* pixels, 1..8192 and at most 2^coord_int_bits */
+    /* screen positions: sQ(coord_int_bits).(subpixel_bits) */
+    int32_t coord_int_bits;    /* 8..15 */
+    int32_t subpixel_bits;     /* 0..8 */
+    int32_t pos_round;         /* fx_round, host float -> position code */
+    int32_t prestep;           /* 1: start values stepped to the first pixel centre */
+    /* vertex and flat colours at the engine boundary: uQ(color_int_bits).(color_frac_bits) */
+    int32_t color_int_bits;    /* 0..2 */
+    int32_t color_frac_bits;   /* 4..16 */
+    int32_t color_round;       /* fx_round, host float -> boundary code */
+    /* reciprocal unit of setup: 1/area as uQ1.(recip_frac_bits) mantissa and a shift */
+    int32_t recip_method;      /* spanfx_recip_method */
+    int32_t recip_frac_bits;   /* 8..28 */
+    int32_t recip_seed_bits;   /* 2..10, table seed index bits (method nr) */
+    int32_t recip_iterations;  /* 0..4, Newton-Raphson steps (method nr) */
+    /* gradients and span DDA accumulators: sQ(dda_int_bits).(dda_frac_bits), wrap-around */
+    int32_t dda_int_bits;      /* 1..4 */
+    int32_t dda_frac_bits;     /* color_frac_bits..32 */
+    int32_t grad_round;        /* fx_round, gradient and prestep products */
+    /* output quantiser: uQ0.(out_bits) unorm codes 0..2^out_bits-1 */
+    int32_t out_bits;          /* 8, 10, 12 or 16 */
+    int32_t out_round;         /* fx_round */
+    /* cycle model (see cycles.h) */
+    double clock_mhz;          /* 1..10000 */
+    int32_t pixels_per_clock;  /* 1, 2, 4, 8 or 16 span DDA lanes */
+    int32_t setup_cycles;      /* 1..64, fixed setup latency: vertex sort, deltas, area */
+    int32_t scanline_cycles;   /* 1..16, edge walker cycles per scanline */
+    int32_t setup_overlap;     /* 1: setup of the next primitive overlaps the current raster */
+} spanfx_design;
+
+typedef enum spanfx_field_kind { SPANFX_FIELD_INT = 0, SPANFX_FIELD_BOOL = 1, SPANFX_FIELD_ENUM = 2, SPANFX_FIELD_REAL = 3 } spanfx_field_kind;
+
+typedef struct spanfx_field {
+    const char *name;
+    spanfx_field_kind kind;
+    size_t offset;
+    double min, max;           /* inclusive range of the value (enum: of the index) */
+    const char *choices;       /* enum: comma-separated names in index order; int: allowed values or NULL */
+    const char *doc;
+} spanfx_field;
+
+/* The field table; *count receives its length. Static, read-only. */
+const spanfx_field *spanfx_design_fields(int *count);
+
+void spanfx_design_set_default(spanfx_design *d);
+
+/* Checks every field's range and the combinations the datapath needs. Returns 0, or -1 with a
+ * message naming the field and its allowed range in err (caller-owned, errlen bytes). */
+int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen);
+
+#endif

@@ -1,0 +1,41 @@
+/* engine.h: the span engine: setup -> edge walk -> span DDA -> output quantiser -> framebuffer.
+ *
+ * Consumes the code side of the engine input stream (docs/stream.md) in stream order; a later
+ * primitive overwrites an earlier one where both cover a pixel (no depth unit in this design).
+ * Flat primitives load their colour into the accumulators with zero gradients and skip the
+ * reciprocal and gradient products. Reentrant: every register lives in this call's frame.
+ */
+#ifndef SPANFX_ENGINE_H
+#define SPANFX_ENGINE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "counters.h"
+#include "design.h"
+
+enum { SPANFX_SHADE_FLAT = 0, SPANFX_SHADE_GOURAUD = 1 };
+
+typedef struct spanfx_stream {
+    int64_t n_prims;
+    int64_t n_verts;
+    const int64_t *prim_offsets;  /* n_prims + 1, vertex range of each primitive */
+    const uint8_t *prim_shading;  /* n_prims, SPANFX_SHADE_* */
+    const int64_t *xq;            /* n_verts, sQ(coord_int_bits).(subpixel_bits) */
+    const int64_t *yq;            /* n_verts */
+    const int64_t *color_q;       /* n_verts x 3, uQ(color_int_bits).(color_frac_bits) */
+    const int64_t *flat_q;        /* n_prims x 3, same format */
+} spanfx_stream;
+
+/* Checks the stream against the design's formats. 0, or -1 with a message naming the
+ * primitive or vertex, the array and the allowed range. */
+int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen);
+
+/* Renders the stream. rgb: width x height x 3 codes, row-major from the top row; prim_id:
+ * width x height, the primitive that wrote each pixel or -1. Both caller-owned, overwritten.
+ * c is zeroed and filled. Returns 0, or -1 with a message in err for a bad design or stream
+ * (nothing is drawn then). */
+int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
+                      int32_t *prim_id, spanfx_counters *c, char *err, size_t errlen);
+
+#endif

@@ -1,0 +1,140 @@
+/* fixed.h: fixed-point primitives of the span engine model.
+ *
+ * Contract
+ *   Every stored value has a Q format: sQi.f (two's complement, 1 sign bit, i integer bits,
+ *   f fraction bits, width 1+i+f) or uQi.f (width i+f). Values are held as the integer code
+ *   v = real * 2^f in an int64_t container; the container is wider than any register of the
+ *   model (widths are at most 62 bits, checked when a design point is validated).
+ *
+ *   Arithmetic that may wrap is done on uint64_t and masked back to the register width, so
+ *   signed overflow never happens in C. Right shifts of negative values go through fx_shr,
+ *   never through >> on a signed operand. Every narrowing goes through fx_narrow, which takes
+ *   a rounding mode and an overflow mode and counts the event.
+ *
+ * Rounding modes (applied to the two's complement value, i.e. on the real number line):
+ *   FX_TRUNC      floor (drop bits), the cheapest: no adder.
+ *   FX_HALF_UP    floor(v + 1/2): add half an LSB, then drop bits; ties go toward +infinity.
+ *   FX_HALF_EVEN  nearest, ties to the even code: no bias on symmetric data.
+ *   The sign-magnitude variants used by the divider paths (fx_shr_mag) apply the same modes
+ *   to the magnitude, so there FX_TRUNC is toward zero and FX_HALF_UP is half away from zero.
+ *
+ * Overflow modes: FX_WRAP keeps the low bits (two's complement wrap), FX_SAT clamps to the
+ * format's range. Both count one event when the value did not fit.
+ *
+ * Tests: tests/c/test_fixed.c (every rounding mode on exact dyadic cases including negative
+ * ties, saturation and wrap counting, shifts of negative values, 128-bit products).
+ */
+#ifndef SPANFX_FIXED_H
+#define SPANFX_FIXED_H
+
+#include <stdint.h>
+
+typedef enum fx_round { FX_TRUNC = 0, FX_HALF_UP = 1, FX_HALF_EVEN = 2 } fx_round;
+typedef enum fx_ovf { FX_WRAP = 0, FX_SAT = 1 } fx_ovf;
+
+/* A Q format. width = is_signed + int_bits + frac_bits, at most 62. */
+typedef struct fx_fmt {
+    int is_signed;
+    int int_bits;
+    int frac_bits;
+} fx_fmt;
+
+static inline fx_fmt fx_sq(int int_bits, int frac_bits) { fx_fmt f = {1, int_bits, frac_bits}; return f; }
+static inline fx_fmt fx_uq(int int_bits, int frac_bits) { fx_fmt f = {0, int_bits, frac_bits}; return f; }
+static inline int fx_width(fx_fmt f) { return f.is_signed + f.int_bits + f.frac_bits; }
+
+static inline int64_t fx_max(fx_fmt f)
+{
+    return (int64_t)((UINT64_C(1) << (f.int_bits + f.frac_bits)) - 1u);
+}
+
+static inline int64_t fx_min(fx_fmt f)
+{
+    return f.is_signed ? -fx_max(f) - 1 : 0;
+}
+
+/* Reinterprets a uint64 as int64 without implementation-defined conversion. */
+static inline int64_t fx_u2s(uint64_t u)
+{
+    return u <= (uint64_t)INT64_MAX ? (int64_t)u : -(int64_t)(~u) - 1;
+}
+
+/* Two's complement wrap of v to a register of `width` bits (1..62), signed or not. */
+static inline int64_t fx_wrap_bits(uint64_t v, int width, int is_signed)
+{
+    uint64_t mask = (UINT64_C(1) << width) - 1u;
+    uint64_t u = v & mask;
+    if (is_signed && ((u >> (width - 1)) & 1u))
+        return -(int64_t)((~u & mask) + 1u);
+    return (int64_t)u;
+}
+
+static inline int64_t fx_wrap(int64_t v, fx_fmt f)
+{
+    return fx_wrap_bits((uint64_t)v, fx_width(f), f.is_signed);
+}
+
+/* Modular add and multiply in a register: the incremental DDA adder. Exact mod 2^width. */
+static inline int64_t fx_add_wrap(int64_t a, int64_t b, fx_fmt f)
+{
+    return fx_wrap_bits((uint64_t)a + (uint64_t)b, fx_width(f), f.is_signed);
+}
+
+static inline int64_t fx_mul_wrap(int64_t a, int64_t k, fx_fmt f)
+{
+    return fx_wrap_bits((uint64_t)a * (uint64_t)k, fx_width(f), f.is_signed);
+}
+
+/* floor(v / 2^n) for any v and 0 <= n <= 63: the arithmetic shift, defined for negatives. */
+static inline int64_t fx_floor_shr(int64_t v, int n)
+{
+    uint64_t u = (uint64_t)v;
+    if (n == 0) return v;
+    if (v >= 0) return (int64_t)(u >> n);
+    return fx_u2s(~((~u) >> n));
+}
+
+/* Right shift by n (0..62) with a rounding mode. Precondition |v| < 2^62, so the half-LSB
+ * addition cannot overflow. */
+int64_t fx_shr(int64_t v, int n, fx_round mode);
+
+/* floor(a / b) and ceil(a / b) for b > 0, on the real number line (C's / truncates). */
+static inline int64_t fx_div_floor(int64_t a, int64_t b)
+{
+    int64_t q = a / b;
+    if ((a % b) != 0 && a < 0) q -= 1;
+    return q;
+}
+
+static inline int64_t fx_div_ceil(int64_t a, int64_t b)
+{
+    int64_t q = a / b;
+    if ((a % b) != 0 && a > 0) q += 1;
+    return q;
+}
+
+/* The one narrowing helper: shifts v right by `shift` fraction bits (left when negative) with
+ * rounding `rnd`, then fits the result into `out` with overflow mode `ovf`. Increments *events
+ * (if non-null) when the value did not fit. Precondition |v| < 2^62. */
+int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, fx_ovf ovf, uint64_t *events);
+
+/* 64x64 -> 128-bit unsigned product, for the sign-magnitude divider paths of setup. */
+typedef struct fx_u128 {
+    uint64_t hi, lo;
+} fx_u128;
+
+fx_u128 fx_mul_u64(uint64_t a, uint64_t b);
+
+/* Rounds the magnitude m / 2^n (0 <= n <= 127) with mode `rnd` (on the magnitude) and returns
+ * it; sets *too_big when the result does not fit in 62 bits (the result is then 2^62 - 1). */
+uint64_t fx_shr_mag(fx_u128 m, int n, fx_round rnd, int *too_big);
+
+/* Number of significant bits of x (0 for 0). */
+static inline int fx_bitlen(uint64_t x)
+{
+    int n = 0;
+    while (x) { n++; x >>= 1; }
+    return n;
+}
+
+#endif

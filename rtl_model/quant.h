@@ -1,0 +1,39 @@
+/* quant.h: the output quantiser: accumulator value to an n-bit unorm code.
+ *
+ * Input: v in sQ(dda_int_bits).(dda_frac_bits) (real value v / 2^f). Output: uQ0.n code
+ * round(v (2^n - 1) / 2^f) clamped to [0, 2^n - 1], n = out_bits (8, 10, 12, 16), with the
+ * design's rounding mode; the multiply by 2^n - 1 is a shift and a subtract. Values outside
+ * [0, 1] saturate and count sat[output]. Error: at most 1/2 LSB (round to nearest) or below
+ * 1 LSB downward (trunc) relative to the exact value of the register, which is what makes a
+ * model with exact attributes bit-identical to the correctly rounded reference.
+ * Bound of the product: |v| < 2^(di+f) <= 2^36, times 2^16: < 2^52.
+ *
+ * Tests: tests/c/test_fixed.c (codes at dyadic values, ties, saturation counts).
+ */
+#ifndef SPANFX_QUANT_H
+#define SPANFX_QUANT_H
+
+#include <stdint.h>
+
+#include "fixed.h"
+
+typedef struct spanfx_quant_unit {
+    int frac_bits;     /* f of the input */
+    int out_bits;      /* n */
+    fx_round rnd;
+    int64_t max_code;  /* 2^n - 1 */
+} spanfx_quant_unit;
+
+static inline void spanfx_quant_init(spanfx_quant_unit *q, int frac_bits, int out_bits, fx_round rnd)
+{
+    q->frac_bits = frac_bits;
+    q->out_bits = out_bits;
+    q->rnd = rnd;
+    q->max_code = (INT64_C(1) << out_bits) - 1;
+}
+
+/* Quantises n register values into codes written with stride `stride` (interleaved RGB). */
+void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
+                      int stride, uint64_t *sat);
+
+#endif

@@ -1,0 +1,47 @@
+/* Span DDA: the sequential adder equals the closed form c0 + k dc (mod 2^w) at many widths and
+ * random operands; wrap events equal a brute-force count of out-of-range unwrapped values. */
+#include <stdint.h>
+
+#include "../../rtl_model/spandda.h"
+#include "check.h"
+
+static int64_t vals[5000];
+
+int main(void)
+{
+    for (int trial = 0; trial < 3000; trial++) {
+        int ib = 1 + (int)(check_rand() % 4), fb = 4 + (int)(check_rand() % 29);
+        fx_fmt r = fx_sq(ib, fb);
+        int w = fx_width(r);
+        int64_t c = fx_wrap((int64_t)(check_rand() >> 2), r);
+        /* Small steps most of the time (realistic gradients), full-range ones sometimes. */
+        int64_t g = trial % 3 ? fx_wrap((int64_t)(check_rand() >> 2), r) >> (w / 2)
+                              : fx_wrap((int64_t)(check_rand() >> 2), r);
+        int64_t n = 1 + (int64_t)(check_rand() % 5000);
+        spanfx_span_run(c, g, n, r, vals);
+        /* closed form at random k, and the sequential adder by hand at all k */
+        int64_t acc = c;
+        int bad_seq = 0, bad_closed = 0;
+        uint64_t wraps = 0;
+        for (int64_t k = 0; k < n; k++) {
+            if (vals[k] != acc) bad_seq++;
+            if (vals[k] != fx_add_wrap(c, fx_mul_wrap(g, k, r), r)) bad_closed++;
+            int64_t unwrapped = c + k * g;
+            if (unwrapped > fx_max(r) || unwrapped < fx_min(r)) wraps++;
+            acc = fx_add_wrap(acc, g, r);
+        }
+        CHECK(bad_seq == 0 && bad_closed == 0, "w=%d n=%lld: %d sequential, %d closed-form mismatches", w,
+              (long long)n, bad_seq, bad_closed);
+        CHECK(spanfx_span_wraps(c, g, n, r) == wraps, "w=%d c=%lld g=%lld n=%lld: wraps %llu vs %llu", w,
+              (long long)c, (long long)g, (long long)n, (unsigned long long)spanfx_span_wraps(c, g, n, r),
+              (unsigned long long)wraps);
+    }
+    /* A hand case: 8-bit register, 120 + 3k wraps at k = 3 (129 > 127). */
+    fx_fmt r8 = fx_sq(3, 4);
+    spanfx_span_run(120, 3, 5, r8, vals);
+    CHECK(vals[2] == 126 && vals[3] == -127 && vals[4] == -124, "hand wrap %lld %lld", (long long)vals[3],
+          (long long)vals[4]);
+    CHECK(spanfx_span_wraps(120, 3, 5, r8) == 2, "hand wrap count");
+    CHECK(spanfx_span_wraps(-120, -3, 5, r8) == 2, "hand wrap count negative");
+    return check_report("test_dda");
+}

@@ -1,0 +1,150 @@
+/* Fixed-point primitives: rounding modes on exact dyadic cases, narrowing with saturation and
+ * wrap counting, shifts of negative values, wide products, the output quantiser. */
+#include <stdint.h>
+
+#include "../../rtl_model/fixed.h"
+#include "../../rtl_model/quant.h"
+#include "check.h"
+
+static void test_shr_dyadic(void)
+{
+    /* v / 4 for v = -7..7 in each mode; ties at +-2 (0.5), +-6 (1.5). */
+    static const int64_t trunc[] = {-2, -2, -2, -1, -1, -1, -1, 0, 0, 0, 0, 1, 1, 1, 1};
+    static const int64_t half_up[] = {-2, -1, -1, -1, -1, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2};
+    static const int64_t half_even[] = {-2, -2, -1, -1, -1, 0, 0, 0, 0, 0, 1, 1, 1, 2, 2};
+    for (int64_t v = -7; v <= 7; v++) {
+        CHECK(fx_shr(v, 2, FX_TRUNC) == trunc[v + 7], "trunc %lld/4", (long long)v);
+        CHECK(fx_shr(v, 2, FX_HALF_UP) == half_up[v + 7], "half_up %lld/4 -> %lld", (long long)v,
+              (long long)fx_shr(v, 2, FX_HALF_UP));
+        CHECK(fx_shr(v, 2, FX_HALF_EVEN) == half_even[v + 7], "half_even %lld/4 -> %lld", (long long)v,
+              (long long)fx_shr(v, 2, FX_HALF_EVEN));
+    }
+    /* -2.5 -> half_even -2, half_up -2, trunc -3; 2.5 -> 2, 3, 2. */
+    CHECK(fx_shr(-5, 1, FX_HALF_EVEN) == -2, "-2.5 even");
+    CHECK(fx_shr(-5, 1, FX_HALF_UP) == -2, "-2.5 up");
+    CHECK(fx_shr(-5, 1, FX_TRUNC) == -3, "-2.5 trunc");
+    CHECK(fx_shr(5, 1, FX_HALF_EVEN) == 2, "2.5 even");
+    CHECK(fx_shr(5, 1, FX_HALF_UP) == 3, "2.5 up");
+    /* Against a brute-force rounding on a grid of values and shifts. */
+    for (int n = 1; n < 12; n++) {
+        for (int64_t v = -5000; v <= 5000; v += 7) {
+            int64_t den = INT64_C(1) << n;
+            int64_t fl = v >= 0 ? v / den : -((-v + den - 1) / den);
+            double fr = (double)(v - fl * den) / (double)den;
+            int64_t up = fr >= 0.5 ? fl + 1 : fl;
+            int64_t even = fr > 0.5 || (fr == 0.5 && (fl & 1)) ? fl + 1 : fl;
+            CHECK(fx_shr(v, n, FX_TRUNC) == fl, "floor %lld>>%d", (long long)v, n);
+            CHECK(fx_shr(v, n, FX_HALF_UP) == up, "up %lld>>%d", (long long)v, n);
+            CHECK(fx_shr(v, n, FX_HALF_EVEN) == even, "even %lld>>%d", (long long)v, n);
+        }
+    }
+}
+
+static void test_floor_shr_negative(void)
+{
+    CHECK(fx_floor_shr(-1, 1) == -1, "-1>>1");
+    CHECK(fx_floor_shr(-1, 63) == -1, "-1>>63");
+    CHECK(fx_floor_shr(INT64_MIN, 63) == -1, "min>>63");
+    CHECK(fx_floor_shr(INT64_MIN, 1) == INT64_MIN / 2, "min>>1");
+    CHECK(fx_floor_shr(-9, 2) == -3, "-9>>2");
+    CHECK(fx_floor_shr(9, 2) == 2, "9>>2");
+    CHECK(fx_div_floor(-7, 2) == -4 && fx_div_ceil(-7, 2) == -3, "div -7/2");
+    CHECK(fx_div_floor(7, 2) == 3 && fx_div_ceil(7, 2) == 4, "div 7/2");
+    CHECK(fx_div_floor(-8, 2) == -4 && fx_div_ceil(-8, 2) == -4, "div -8/2");
+}
+
+static void test_narrow(void)
+{
+    fx_fmt s4 = fx_sq(1, 2); /* sQ1.2: -8..7 codes, i.e. -2.0 .. 1.75 */
+    uint64_t ev = 0;
+    CHECK(fx_narrow(7, 0, s4, FX_TRUNC, FX_SAT, &ev) == 7 && ev == 0, "fits");
+    CHECK(fx_narrow(8, 0, s4, FX_TRUNC, FX_SAT, &ev) == 7 && ev == 1, "saturate high");
+    CHECK(fx_narrow(-9, 0, s4, FX_TRUNC, FX_SAT, &ev) == -8 && ev == 2, "saturate low");
+    CHECK(fx_narrow(8, 0, s4, FX_TRUNC, FX_WRAP, &ev) == -8 && ev == 3, "wrap high");
+    CHECK(fx_narrow(-9, 0, s4, FX_TRUNC, FX_WRAP, &ev) == 7 && ev == 4, "wrap low");
+    /* 29/4 = 7.25 -> rounded 7 fits; 30/4 = 7.5 half_up -> 8 saturates */
+    CHECK(fx_narrow(29, 2, s4, FX_HALF_UP, FX_SAT, &ev) == 7 && ev == 4, "round then fit");
+    CHECK(fx_narrow(30, 2, s4, FX_HALF_UP, FX_SAT, &ev) == 7 && ev == 5, "round then saturate");
+    CHECK(fx_narrow(30, 2, s4, FX_HALF_EVEN, FX_SAT, &ev) == 7 && ev == 6, "7.5 to even is 8, which saturates");
+    /* left shifts */
+    CHECK(fx_narrow(3, -1, s4, FX_TRUNC, FX_SAT, &ev) == 6 && ev == 6, "shl fits");
+    CHECK(fx_narrow(4, -1, s4, FX_TRUNC, FX_SAT, &ev) == 7 && ev == 7, "shl saturates");
+    CHECK(fx_narrow(-4, -1, s4, FX_TRUNC, FX_SAT, &ev) == -8 && ev == 7, "shl to min fits");
+    CHECK(fx_narrow(-5, -1, s4, FX_TRUNC, FX_SAT, &ev) == -8 && ev == 8, "shl below min saturates");
+    CHECK(fx_narrow(4, -1, s4, FX_TRUNC, FX_WRAP, &ev) == -8 && ev == 9, "shl wraps");
+    fx_fmt u8 = fx_uq(0, 8);
+    CHECK(fx_narrow(-1, 0, u8, FX_TRUNC, FX_SAT, &ev) == 0 && ev == 10, "unsigned low");
+    CHECK(fx_narrow(256, 0, u8, FX_TRUNC, FX_WRAP, &ev) == 0 && ev == 11, "unsigned wrap");
+    CHECK(fx_narrow(1, 0, u8, FX_TRUNC, FX_SAT, NULL) == 1, "null counter");
+}
+
+static void test_wrap_ops(void)
+{
+    fx_fmt r = fx_sq(3, 4); /* 8 bits */
+    CHECK(fx_add_wrap(127, 1, r) == -128, "add wraps");
+    CHECK(fx_add_wrap(-128, -1, r) == 127, "add wraps low");
+    CHECK(fx_mul_wrap(-3, 100, r) == fx_wrap(-300, r), "mul wraps");
+    CHECK(fx_wrap(-300, r) == -44, "-300 mod 256 -> -44");
+    CHECK(fx_u2s(UINT64_MAX) == -1, "u2s");
+}
+
+static void test_mul128(void)
+{
+    fx_u128 p = fx_mul_u64(UINT64_MAX, UINT64_MAX);
+    CHECK(p.hi == UINT64_MAX - 1 && p.lo == 1, "max*max");
+    p = fx_mul_u64(UINT64_C(1) << 40, UINT64_C(3) << 30);
+    CHECK(p.hi == 3 * 64 && p.lo == 0, "2^40 * 3*2^30");
+    int big;
+    /* 2^70 + 2^5 + 2^4 (0.75 below bit 6) shifted by 6 */
+    fx_u128 m = {64, 48};
+    CHECK(fx_shr_mag(m, 6, FX_TRUNC, &big) == (UINT64_C(1) << 62) - 1u && big == 1, "too big saturates to 2^62-1");
+    fx_u128 small = {0, 48 + 64};  /* 112 / 64 = 1.75 */
+    CHECK(fx_shr_mag(small, 6, FX_TRUNC, &big) == 1 && !big, "trunc 1.75");
+    CHECK(fx_shr_mag(small, 6, FX_HALF_UP, &big) == 2, "up 1.75");
+    fx_u128 tie = {0, 96};  /* 1.5 */
+    CHECK(fx_shr_mag(tie, 6, FX_HALF_EVEN, &big) == 2, "even 1.5");
+    fx_u128 tie2 = {0, 160}; /* 2.5 */
+    CHECK(fx_shr_mag(tie2, 6, FX_HALF_EVEN, &big) == 2, "even 2.5");
+    CHECK(fx_shr_mag(tie2, 6, FX_HALF_UP, &big) == 3, "up 2.5");
+    fx_u128 wide = {1, 0};  /* 2^64 >> 70 = 2^-6 -> 0; >> 64 = 1 */
+    CHECK(fx_shr_mag(wide, 64, FX_TRUNC, &big) == 1, "2^64>>64");
+    CHECK(fx_shr_mag(wide, 65, FX_HALF_EVEN, &big) == 0, "0.5 even -> 0");
+    CHECK(fx_shr_mag(wide, 65, FX_HALF_UP, &big) == 1, "0.5 up -> 1");
+    fx_u128 wide2 = {3, 1};  /* (3*2^64 + 1) >> 65 = 1.5 + tiny -> sticky rounds up */
+    CHECK(fx_shr_mag(wide2, 65, FX_HALF_EVEN, &big) == 2, "sticky");
+}
+
+static void test_quant(void)
+{
+    spanfx_quant_unit q;
+    spanfx_quant_init(&q, 8, 8, FX_HALF_UP); /* input sQx.8, output 8-bit unorm */
+    int64_t v[6] = {0, 256, 128, -5, 300, 1};
+    uint16_t out[6];
+    uint64_t sat = 0;
+    spanfx_quant_run(&q, v, 6, out, 1, &sat);
+    CHECK(out[0] == 0 && out[1] == 255, "ends");
+    CHECK(out[2] == 128, "0.5 * 255 = 127.5 -> half up 128 (got %u)", out[2]);
+    CHECK(out[3] == 0 && out[4] == 255 && sat == 2, "saturation counted (%llu)", (unsigned long long)sat);
+    CHECK(out[5] == 1, "1/256*255 = 0.996 -> 1");
+    spanfx_quant_init(&q, 8, 8, FX_HALF_EVEN);
+    spanfx_quant_run(&q, v, 3, out, 1, &sat);
+    CHECK(out[2] == 128, "127.5 -> even 128");
+    spanfx_quant_init(&q, 8, 8, FX_TRUNC);
+    spanfx_quant_run(&q, v, 3, out, 1, &sat);
+    CHECK(out[2] == 127 && out[1] == 255, "trunc");
+    spanfx_quant_init(&q, 20, 16, FX_HALF_EVEN);
+    int64_t w[1] = {1 << 20};
+    spanfx_quant_run(&q, w, 1, out, 1, &sat);
+    CHECK(out[0] == 65535, "16-bit one");
+}
+
+int main(void)
+{
+    test_shr_dyadic();
+    test_floor_shr_negative();
+    test_narrow();
+    test_wrap_ops();
+    test_mul128();
+    test_quant();
+    return check_report("test_fixed");
+}

@@ -23,7 +23,7 @@ static const spanfx_field fields[] = {
     F(recip_frac_bits, SPANFX_FIELD_INT, 8, 28, NULL, "fraction bits of the reciprocal mantissa uQ1.f"),
     F(recip_seed_bits, SPANFX_FIELD_INT, 2, 10, NULL, "index bits of the reciprocal seed table (nr)"),
     F(recip_iterations, SPANFX_FIELD_INT, 0, 4, NULL, "Newton-Raphson iterations after the seed (nr)"),
-    F(dda_int_bits, SPANFX_FIELD_INT, 1, 4, NULL, "integer bits of gradients and DDA accumulators sQi.f (wrap-around)"),
+    F(dda_int_bits, SPANFX_FIELD_INT, 1, 8, NULL, "integer bits of gradients and DDA accumulators sQi.f (wrap-around)"),
     F(dda_frac_bits, SPANFX_FIELD_INT, 4, 32, NULL, "fraction bits of gradients and DDA accumulators (>= color_frac_bits)"),
     F(grad_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of gradient and prestep products"),
     F(out_bits, SPANFX_FIELD_INT, 8, 16, "8,10,12,16", "output code bits (unorm)"),
@@ -57,7 +57,7 @@ void spanfx_design_set_default(spanfx_design *d)
     d->recip_frac_bits = 24;
     d->recip_seed_bits = 6;
     d->recip_iterations = 2;
-    d->dda_int_bits = 2;
+    d->dda_int_bits = 6;
     d->dda_frac_bits = 24;
     d->grad_round = FX_HALF_EVEN;
     d->out_bits = 8;

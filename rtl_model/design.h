@@ -42,7 +42,7 @@ typedef struct spanfx_design {
     int32_t recip_seed_bits;   /* 2..10, table seed index bits (method nr) */
     int32_t recip_iterations;  /* 0..4, Newton-Raphson steps (method nr) */
     /* gradients and span DDA accumulators: sQ(dda_int_bits).(dda_frac_bits), wrap-around */
-    int32_t dda_int_bits;      /* 1..4 */
+    int32_t dda_int_bits;      /* 1..8 */
     int32_t dda_frac_bits;     /* color_frac_bits..32 */
     int32_t grad_round;        /* fx_round, gradient and prestep products */
     /* output quantiser: uQ0.(out_bits) unorm codes 0..2^out_bits-1 */

@@ -6,7 +6,7 @@
  * [0, 1] saturate and count sat[output]. Error: at most 1/2 LSB (round to nearest) or below
  * 1 LSB downward (trunc) relative to the exact value of the register, which is what makes a
  * model with exact attributes bit-identical to the correctly rounded reference.
- * Bound of the product: |v| < 2^(di+f) <= 2^36, times 2^16: < 2^52.
+ * Bound of the product: |v| < 2^(di+f) <= 2^40, times 2^16: < 2^56.
  *
  * Tests: tests/c/test_fixed.c (codes at dyadic values, ties, saturation counts).
  */

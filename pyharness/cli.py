@@ -1,0 +1,121 @@
+"""spanfx command line.
+
+Examples:
+  spanfx render teapot --out out/teapot
+  spanfx render my_scene.toml --design narrow.toml --width 640 --height 360
+  spanfx scenes
+  spanfx design > my_design.toml
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import design as design_mod
+from .mesh import MeshError
+from .native import SpanfxError
+from .scene import SceneError, builtin_scenes, load_scene
+
+
+def _progress(msg: str) -> None:
+    print(f"  .. {msg}", file=sys.stderr, flush=True)
+
+
+def _table(rows: list[tuple[str, str]]) -> str:
+    w = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
+
+
+def summary_rows(m: dict) -> list[tuple[str, str]]:
+    psnr = "inf (bit-exact)" if m["psnr_db"] is None else f"{m['psnr_db']:.2f} dB"
+    sat = sum(m["saturation_events"].values())
+    wrap = sum(m["wrap_events"].values())
+    return [
+        ("scene", f"{m['scene']['name']} ({m['scene']['width']}x{m['scene']['height']}, {m['scene']['primitives']} primitives)"),
+        ("pixels shaded", f"{m['pixels_shaded']:,}"),
+        ("max |error|", f"{m['max_abs_lsb']} LSB"),
+        ("mean / rms |error|", f"{m['mean_abs_lsb']:.4f} / {m['rms_lsb']:.4f} LSB"),
+        ("exact / within 1 LSB", f"{100 * m['exact_fraction']:.3f} % / {100 * m['within_1lsb_fraction']:.3f} %"),
+        ("PSNR vs exact", psnr),
+        ("coverage mismatch", f"{m['coverage_mismatch_pixels']} pixels"),
+        ("saturation / wrap events", f"{sat} / {wrap}"),
+        ("cycles", f"{m['cycles_total']:,}"),
+        ("frame time", f"{m['frame_time_ms']:.3f} ms at {m['clock_mhz']:g} MHz"),
+        ("model / reference time", f"{m['sim_seconds']['model']:.3f} s / {m['sim_seconds']['reference']:.3f} s"),
+    ]
+
+
+def cmd_render(args) -> int:
+    from .render import render, write_outputs
+
+    overrides = design_mod.load_file(args.design) if args.design else {}
+    scene = load_scene(args.scene)
+    out = Path(args.out or f"out/{scene.name}")
+    t0 = time.perf_counter()
+    frame = render(scene, overrides, args.width, args.height, progress=_progress)
+    _progress(f"writing {out}/")
+    m = write_outputs(frame, out)
+    print(f"spanfx render: wrote fixed.png, reference.exr, error.png, metrics.json, stream.npz to {out}/ "
+          f"in {time.perf_counter() - t0:.2f} s")
+    print(_table(summary_rows(m)))
+    return 0
+
+
+def cmd_scenes(args) -> int:
+    rows = builtin_scenes()
+    w = max(len(n) for n, _ in rows)
+    for name, desc in rows:
+        print(f"{name:<{w}}  {desc}")
+    return 0
+
+
+def cmd_design(args) -> int:
+    """Prints the default design point as a design file, every field with its range."""
+    d = design_mod.default()
+    print("# spanfx design point: every field with its default; a design file may set any subset.")
+    for name, f in design_mod.fields().items():
+        rng = f"one of {', '.join(f.choices)}" if f.choices else f"{f.min:g}..{f.max:g}"
+        if f.kind == "bool":
+            rng = "true or false"
+        print(f"\n# {f.doc} ({rng})")
+        v = d[name]
+        val = f'"{v}"' if isinstance(v, str) else ("true" if v is True else "false" if v is False else v)
+        print(f"{name} = {val}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="spanfx", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("render", help="render a scene through the model and the reference",
+                       description="Render SCENE (a built-in name or a scene file) through the bit-accurate model "
+                                   "and the double reference; write images, metrics and the engine input stream.",
+                       epilog="example: spanfx render teapot --design narrow.toml --out out/narrow")
+    r.add_argument("scene", help="built-in scene name (see `spanfx scenes`) or a scene .toml file")
+    r.add_argument("--design", help="design file (TOML) overriding fields of the default design point")
+    r.add_argument("--out", help="output directory (default out/SCENE)")
+    r.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
+    r.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
+    r.set_defaults(func=cmd_render)
+    s = sub.add_parser("scenes", help="list the built-in scenes", epilog="example: spanfx scenes")
+    s.set_defaults(func=cmd_scenes)
+    d = sub.add_parser("design", help="print the default design point as a design file",
+                       epilog="example: spanfx design > my_design.toml")
+    d.set_defaults(func=cmd_design)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (design_mod.DesignError, SceneError, MeshError, SpanfxError, OSError, ValueError) as e:
+        print(f"spanfx: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

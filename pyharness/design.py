@@ -1,0 +1,145 @@
+"""Design points: every width, method and rounding choice of the modelled chip.
+
+The fields, their ranges and meanings come from the C library's field table (rtl_model/
+design.c), so there is one description of the design point. In Python a design point is a
+plain dict {field: value}: ints, bools, floats, and enum fields as their names (for example
+out_round = "half_even"). Plain dicts travel to sweep workers as they are.
+
+A design file is TOML with any subset of the fields at top level; unknown fields, wrong types
+and out-of-range values are errors naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from . import native
+
+KINDS = {0: "int", 1: "bool", 2: "enum", 3: "real"}
+
+
+class DesignError(ValueError):
+    """A bad design point or design file; the message names the file and field."""
+
+
+@dataclass(frozen=True)
+class Field:
+    name: str
+    kind: str
+    min: float
+    max: float
+    choices: tuple[str, ...] | None  # enum names, or allowed ints
+    doc: str
+
+
+@lru_cache(maxsize=1)
+def fields() -> dict[str, Field]:
+    L = native.lib()
+    out = {}
+    for i in range(L.spanfx_design_field_count()):
+        name, choices, doc = ctypes.c_char_p(), ctypes.c_char_p(), ctypes.c_char_p()
+        kind, lo, hi = ctypes.c_int(), ctypes.c_double(), ctypes.c_double()
+        L.spanfx_design_field_info(i, ctypes.byref(name), ctypes.byref(kind), ctypes.byref(lo), ctypes.byref(hi),
+                                   ctypes.byref(choices), ctypes.byref(doc))
+        ch = tuple(choices.value.decode().split(",")) if choices.value else None
+        f = Field(name.value.decode(), KINDS[kind.value], lo.value, hi.value, ch, doc.value.decode())
+        out[f.name] = f
+    return out
+
+
+def _from_c(f: Field, v: float):
+    if f.kind == "real":
+        return float(v)
+    if f.kind == "bool":
+        return bool(v)
+    if f.kind == "enum":
+        return f.choices[int(v)]
+    return int(v)
+
+
+def _to_c(f: Field, v, where: str) -> float:
+    if f.kind == "enum":
+        if not isinstance(v, str) or v not in f.choices:
+            raise DesignError(f"{where}: {f.name} = {v!r}; expected one of {', '.join(f.choices)}")
+        return float(f.choices.index(v))
+    if f.kind == "bool":
+        if not isinstance(v, bool):
+            raise DesignError(f"{where}: {f.name} = {v!r}; expected true or false")
+        return float(v)
+    if f.kind == "int":
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise DesignError(f"{where}: {f.name} = {v!r}; expected an integer in [{f.min:g}, {f.max:g}]")
+        if f.choices and str(v) not in f.choices:
+            raise DesignError(f"{where}: {f.name} = {v}; expected one of {', '.join(f.choices)}")
+    if f.kind == "real":
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise DesignError(f"{where}: {f.name} = {v!r}; expected a finite number in [{f.min:g}, {f.max:g}]")
+    if not (f.min <= v <= f.max):
+        raise DesignError(f"{where}: {f.name} = {v}; out of range [{f.min:g}, {f.max:g}] ({f.doc})")
+    return float(v)
+
+
+def default() -> dict:
+    L = native.lib()
+    buf = ctypes.create_string_buffer(L.spanfx_design_size())
+    L.spanfx_design_default(buf)
+    return from_struct(buf)
+
+
+def from_struct(buf) -> dict:
+    L = native.lib()
+    out = {}
+    val = ctypes.c_double()
+    err = native.errbuf()
+    for name, f in fields().items():
+        native.check(L.spanfx_design_get(buf, name.encode(), ctypes.byref(val), err, len(err)), err, "design")
+        out[name] = _from_c(f, val.value)
+    return out
+
+
+def to_struct(design: dict, where: str = "design"):
+    """Packs a full or partial design dict (missing fields take defaults) into the C struct and
+    validates the whole point. Returns the ctypes buffer."""
+    L = native.lib()
+    table = fields()
+    buf = ctypes.create_string_buffer(L.spanfx_design_size())
+    L.spanfx_design_default(buf)
+    err = native.errbuf()
+    for name, v in design.items():
+        if name not in table:
+            raise DesignError(f"{where}: unknown design field '{name}'; known fields: {', '.join(table)}")
+        native.check(L.spanfx_design_set(buf, name.encode(), _to_c(table[name], v, where), err, len(err)), err, where)
+    if L.spanfx_design_validate(buf, err, len(err)) != 0:
+        raise DesignError(f"{where}: {err.value.decode()}")
+    return buf
+
+
+def resolve(*overrides: dict, where: str = "design") -> dict:
+    """Default design point updated by each override in turn, validated."""
+    d = default()
+    for o in overrides:
+        d.update(o)
+    return from_struct(to_struct(d, where))
+
+
+def load_file(path: str | Path) -> dict:
+    """Reads a design file (TOML, fields at top level) into an override dict, checked."""
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise DesignError(f"{path}: design file not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise DesignError(f"{path}: TOML syntax error: {e}") from None
+    table = fields()
+    for k, v in doc.items():
+        if k not in table:
+            raise DesignError(f"{path}: unknown design field '{k}'; known fields: {', '.join(table)}")
+        _to_c(table[k], v, str(path))
+    to_struct(doc, str(path))
+    return doc

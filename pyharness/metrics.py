@@ -1,0 +1,87 @@
+"""Error and cost figures of a rendered frame (the keys of metrics.json, docs/metrics.md).
+
+Shading error is measured in output LSB on pixel channels covered by both the model and the
+reference; pixels covered by only one of them are counted apart (coverage_mismatch_pixels).
+The LSB figures compare the model's code with the correctly rounded reference code
+round_half_even(clamp(ref, 0, 1) * (2^n - 1)); PSNR and the *_vs_exact figures compare with the
+unrounded value clamp(ref, 0, 1) * (2^n - 1).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "output")
+
+
+def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """(exact value in code units, correctly rounded code) of a reference image."""
+    scale = float((1 << out_bits) - 1)
+    exact = np.clip(ref_rgb, 0.0, 1.0) * scale
+    return exact, np.rint(exact)  # rint rounds half to even
+
+
+def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> dict:
+    covered_m, covered_r = model_id >= 0, ref_id >= 0
+    both = covered_m & covered_r
+    exact, code = reference_codes(ref_rgb, out_bits)
+    m = model_rgb[both].astype(np.float64)
+    err = m - code[both]
+    err_exact = m - exact[both]
+    a = np.abs(err).astype(np.int64).ravel()
+    n = a.size
+    scale = float((1 << out_bits) - 1)
+    out = {
+        "pixels_covered": int(both.sum()),
+        "coverage_mismatch_pixels": int((covered_m ^ covered_r).sum()),
+        "primitive_mismatch_pixels": int((both & (model_id != ref_id)).sum()),
+        "channels_measured": int(n),
+    }
+    if n == 0:
+        out.update(max_abs_lsb=0, mean_abs_lsb=0.0, rms_lsb=0.0, psnr_db=None, exact_fraction=1.0,
+                   within_1lsb_fraction=1.0, error_histogram=[], max_abs_lsb_vs_exact=0.0, rms_lsb_vs_exact=0.0,
+                   mean_signed_lsb=0.0)
+        return out
+    mse_exact = float(np.mean(err_exact ** 2))
+    out.update(
+        max_abs_lsb=int(a.max()),
+        mean_abs_lsb=float(a.mean()),
+        rms_lsb=float(math.sqrt(np.mean(err ** 2))),
+        mean_signed_lsb=float(err.mean()),
+        exact_fraction=float(np.mean(a == 0)),
+        within_1lsb_fraction=float(np.mean(a <= 1)),
+        error_histogram=[int(c) for c in np.bincount(a)],
+        max_abs_lsb_vs_exact=float(np.abs(err_exact).max()),
+        rms_lsb_vs_exact=float(math.sqrt(mse_exact)),
+        psnr_db=None if mse_exact == 0 else float(10.0 * math.log10(scale * scale / mse_exact)),
+    )
+    return out
+
+
+def error_lsb_map(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> np.ndarray:
+    """Per pixel max |error| over channels in LSB; -1 where only one side covers the pixel,
+    -2 where neither does."""
+    _, code = reference_codes(ref_rgb, out_bits)
+    e = np.abs(model_rgb.astype(np.float64) - code).max(axis=2).astype(np.int64)
+    covered_m, covered_r = model_id >= 0, ref_id >= 0
+    e[covered_m ^ covered_r] = -1
+    e[~covered_m & ~covered_r] = -2
+    return e
+
+
+def cost_figures(counters: dict, design: dict) -> dict:
+    cycles = counters["cycles_total"]
+    return {
+        "pixels_shaded": counters["pixels_shaded"],
+        "cycles_total": cycles,
+        "cycles_by_unit": {u: counters["busy"][u] for u in CHIP_UNITS},
+        "clock_mhz": design["clock_mhz"],
+        "frame_time_ms": cycles / (design["clock_mhz"] * 1e3),
+        "saturation_events": {u: counters["sat"][u] for u in ("input",) + CHIP_UNITS},
+        "wrap_events": {u: counters["wrap"][u] for u in CHIP_UNITS},
+        "primitives": {k: counters[k] for k in ("prims_in", "prims_drawn", "prims_degenerate")},
+        "scanlines": counters["scanlines"],
+        "spans": counters["spans"],
+    }

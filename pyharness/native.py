@@ -1,0 +1,127 @@
+"""ctypes binding of the C library (csrc/spanfx.h).
+
+The library is found, in this order, at $SPANFX_LIB, at build/libspanfx.so of the checkout this
+package lives in (what `make` builds), or inside the installed package (what `pip install .`
+builds). Handles are per process and never pickled: a worker process simply imports this module.
+Every C error becomes a SpanfxError carrying the C message.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+_ERRLEN = 1024
+_PKG = Path(__file__).resolve().parent
+
+
+class SpanfxError(RuntimeError):
+    """An error reported by the native library (bad design point, bad stream, ...)."""
+
+
+def library_path() -> Path:
+    env = os.environ.get("SPANFX_LIB")
+    if env:
+        return Path(env)
+    for cand in (_PKG.parent / "build" / "libspanfx.so", _PKG / "libspanfx.so"):
+        if cand.is_file():
+            return cand
+    raise SpanfxError(
+        "native library not found: run `make lib` in the checkout (build/libspanfx.so), "
+        "install the package with `pip install .`, or set SPANFX_LIB"
+    )
+
+
+class Stream(ctypes.Structure):
+    """Mirror of spanfx_stream (rtl_model/engine.h)."""
+
+    _fields_ = [
+        ("n_prims", ctypes.c_int64),
+        ("n_verts", ctypes.c_int64),
+        ("prim_offsets", ctypes.c_void_p),
+        ("prim_shading", ctypes.c_void_p),
+        ("xq", ctypes.c_void_p),
+        ("yq", ctypes.c_void_p),
+        ("color_q", ctypes.c_void_p),
+        ("flat_q", ctypes.c_void_p),
+    ]
+
+
+@lru_cache(maxsize=1)
+def lib() -> ctypes.CDLL:
+    L = ctypes.CDLL(str(library_path()))
+    p, i, i64, d, sz = ctypes.c_void_p, ctypes.c_int, ctypes.c_int64, ctypes.c_double, ctypes.c_size_t
+    cp = ctypes.c_char_p
+    sigs = {
+        "spanfx_version": (cp, []),
+        "spanfx_design_size": (sz, []),
+        "spanfx_design_default": (None, [p]),
+        "spanfx_design_field_count": (i, []),
+        "spanfx_design_field_info": (
+            i,
+            [i, ctypes.POINTER(cp), ctypes.POINTER(i), ctypes.POINTER(d), ctypes.POINTER(d),
+             ctypes.POINTER(cp), ctypes.POINTER(cp)],
+        ),
+        "spanfx_design_set": (i, [p, cp, d, p, sz]),
+        "spanfx_design_get": (i, [p, cp, ctypes.POINTER(d), p, sz]),
+        "spanfx_design_validate": (i, [p, p, sz]),
+        "spanfx_counters_size": (sz, []),
+        "spanfx_unit_count": (i, []),
+        "spanfx_unit_name": (cp, [i]),
+        "spanfx_quantize_stream": (i, [p, i64, i64, p, p, p, p, p, p, p, p, p, p, sz]),
+        "spanfx_render": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
+        "spanfx_reference": (i, [p, ctypes.POINTER(Stream), p, p, p, p, p, sz]),
+    }
+    for name, (res, args) in sigs.items():
+        f = getattr(L, name)
+        f.restype = res
+        f.argtypes = args
+    n_units = L.spanfx_unit_count()
+    expect = 8 * (3 * n_units + 7)
+    if L.spanfx_counters_size() != expect:
+        raise SpanfxError(f"native library ABI mismatch: counters are {L.spanfx_counters_size()} bytes, expected {expect}")
+    return L
+
+
+def errbuf() -> ctypes.Array:
+    return ctypes.create_string_buffer(_ERRLEN)
+
+
+def check(status: int, err: ctypes.Array, what: str) -> None:
+    if status != 0:
+        raise SpanfxError(f"{what}: {err.value.decode(errors='replace')}")
+
+
+def ptr(a: np.ndarray) -> int:
+    """Address of a C-contiguous array (the caller keeps the array alive)."""
+    if not a.flags.c_contiguous:
+        raise ValueError("array must be C-contiguous")
+    return a.ctypes.data
+
+
+def unit_names() -> list[str]:
+    L = lib()
+    return [L.spanfx_unit_name(k).decode() for k in range(L.spanfx_unit_count())]
+
+
+def counters_to_dict(raw: np.ndarray) -> dict:
+    """Decodes a spanfx_counters buffer (uint64 array) into named figures."""
+    names = unit_names()
+    n = len(names)
+    busy, sat, wrap = raw[:n], raw[n : 2 * n], raw[2 * n : 3 * n]
+    rest = raw[3 * n :]
+    keys = ["cycles_total", "prims_in", "prims_drawn", "prims_degenerate", "scanlines", "spans", "pixels_shaded"]
+    out = {k: int(v) for k, v in zip(keys, rest)}
+    out["busy"] = {u: int(v) for u, v in zip(names, busy)}
+    out["sat"] = {u: int(v) for u, v in zip(names, sat)}
+    out["wrap"] = {u: int(v) for u, v in zip(names, wrap)}
+    return out
+
+
+def new_counters() -> np.ndarray:
+    L = lib()
+    return np.zeros(L.spanfx_counters_size() // 8, dtype=np.uint64)

@@ -1,0 +1,109 @@
+"""One frame through the model and the reference, and the files that describe it."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import design as design_mod
+from . import images, metrics, native
+from .geometry import screen_primitives
+from .scene import Scene, load_scene
+from .stream import EngineStream, atomic_write, quantise
+
+
+@dataclass
+class Frame:
+    scene: Scene
+    design: dict
+    stream: EngineStream
+    model_rgb: np.ndarray   # (H, W, 3) uint16 codes
+    model_id: np.ndarray    # (H, W) int32
+    ref_rgb: np.ndarray     # (H, W, 3) float64
+    ref_id: np.ndarray      # (H, W) int32
+    counters: dict
+    seconds: dict
+    geometry_stats: dict
+
+
+def resolve_design(scene: Scene, overrides: dict | None = None, width: int | None = None,
+                   height: int | None = None, where: str = "design") -> dict:
+    """Frame size from the scene, then the design overrides, then explicit width/height."""
+    frame = {"width": scene.width, "height": scene.height}
+    explicit = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
+    return design_mod.resolve(frame, overrides or {}, explicit, where=where)
+
+
+def render(scene: Scene | str, overrides: dict | None = None, width: int | None = None,
+           height: int | None = None, progress=None) -> Frame:
+    say = progress or (lambda msg: None)
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    d = resolve_design(scene, overrides, width, height)
+    ds = design_mod.to_struct(d)
+    W, H = d["width"], d["height"]
+    L = native.lib()
+    t0 = time.perf_counter()
+    say(f"geometry: {scene.name} at {W}x{H}")
+    prims = screen_primitives(scene, W, H)
+    stream = quantise(d, prims, ds)
+    t1 = time.perf_counter()
+    view = stream.c_view()
+    say(f"model: {stream.n_prims} primitives")
+    rgb = np.empty((H, W, 3), np.uint16)
+    ids = np.empty((H, W), np.int32)
+    raw = native.new_counters()
+    err = native.errbuf()
+    native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)), err,
+                 "model")
+    t2 = time.perf_counter()
+    say("reference")
+    ref = np.empty((H, W, 3), np.float64)
+    ref_ids = np.empty((H, W), np.int32)
+    native.check(L.spanfx_reference(ds, view, native.ptr(stream.color), native.ptr(stream.flat_color),
+                                    native.ptr(ref), native.ptr(ref_ids), err, len(err)), err, "reference")
+    t3 = time.perf_counter()
+    counters = native.counters_to_dict(raw)
+    counters["sat"]["input"] += stream.input_saturations
+    return Frame(scene, d, stream, rgb, ids, ref, ref_ids, counters,
+                 {"geometry": t1 - t0, "model": t2 - t1, "reference": t3 - t2}, dict(prims.stats))
+
+
+def frame_metrics(f: Frame) -> dict:
+    m = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"])
+    m.update(metrics.cost_figures(f.counters, f.design))
+    m["sim_seconds"] = {k: round(v, 6) for k, v in f.seconds.items()}
+    m["design"] = f.design
+    m["scene"] = {
+        "name": f.scene.name,
+        "path": str(f.scene.path) if f.scene.path else None,
+        "description": f.scene.description,
+        "width": f.design["width"],
+        "height": f.design["height"],
+        "primitives": f.stream.n_prims,
+        "geometry": f.geometry_stats,
+    }
+    m["error_map_legend"] = images.legend()
+    return m
+
+
+def write_outputs(f: Frame, out: str | Path) -> dict:
+    """Writes fixed.png (and fixed.tif at 10/12 bits), reference.exr, error.png, metrics.json
+    and stream.npz into out; each file atomically. Returns the metrics."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    bits = f.design["out_bits"]
+    m = frame_metrics(f)
+    images.write_codes(out / "fixed.png", f.model_rgb, bits)
+    if bits in (10, 12):
+        images.write_codes_tiff(out / "fixed.tif", f.model_rgb, bits)
+    images.write_exr(out / "reference.exr", f.ref_rgb)
+    images.write_error_map(out / "error.png", metrics.error_lsb_map(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
+    f.stream.save_npz(out / "stream.npz")
+    text = json.dumps(m, indent=2) + "\n"
+    atomic_write(out / "metrics.json", lambda fh: fh.write(text.encode()))
+    return m

@@ -38,7 +38,7 @@ $(VENV)/.stamp: requirements.txt pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --upgrade pip
 	$(VPY) -m pip install --quiet -r requirements.txt
-	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps -e .
+	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $@
 
 demo: venv lib

@@ -53,18 +53,27 @@ def _write(path: Path, pixels: np.ndarray, fmt, attrs: dict | None = None) -> No
         raise
 
 
+def widen16(codes: np.ndarray, out_bits: int) -> np.ndarray:
+    """n-bit unorm codes (8 < n <= 16) as 16-bit unorm by bit replication: exact inverse of
+    rounding back to n bits."""
+    c = codes.astype(np.uint32)
+    if out_bits == 16:
+        return c.astype(np.uint16)
+    return ((c << (16 - out_bits)) | (c >> (2 * out_bits - 16))).astype(np.uint16)
+
+
 def write_codes(path: Path, codes: np.ndarray, out_bits: int) -> None:
     """Writes output codes (H, W, 3 uint16) to a PNG at 8 or 16 bits."""
     if out_bits == 8:
         _write(path, codes.astype(np.uint8), oiio.UINT8)
     else:
-        c = codes.astype(np.uint32)
-        wide = (c << (16 - out_bits)) | (c >> (2 * out_bits - 16)) if out_bits < 16 else c
-        _write(path, wide.astype(np.uint16), oiio.UINT16)
+        _write(path, widen16(codes, out_bits), oiio.UINT16)
 
 
 def write_codes_tiff(path: Path, codes: np.ndarray, out_bits: int) -> None:
-    _write(path, codes.astype(np.uint16), oiio.UINT16, {"oiio:BitsPerSample": out_bits})
+    """A TIFF with out_bits per sample holding the codes unchanged (OpenImageIO rounds the
+    16-bit buffer back to out_bits, which undoes widen16 exactly)."""
+    _write(path, widen16(codes, out_bits), oiio.UINT16, {"oiio:BitsPerSample": out_bits})
 
 
 def write_exr(path: Path, rgb: np.ndarray) -> None:

@@ -189,7 +189,9 @@ static void test_gouraud_accuracy(void)
     }
     CHECK(worst <= 1, "Gouraud max error %lld LSB", (long long)worst);
     CHECK(saturated < 40, "%lld of 2000 random triangles saturated a gradient", (long long)saturated);
-    /* A sliver: colour 0 to 1 across a sixteenth of a pixel must saturate and be counted. */
+    /* A sliver: colour 0 to 1 across a sixteenth of a pixel needs a gradient of 16 per pixel,
+     * beyond sQ2.f: it must saturate and be counted. */
+    d.dda_int_bits = 2;
     ts_clear(&ts);
     int64_t sx[3] = {10 << 4, (10 << 4) + 1, 10 << 4}, sy[3] = {0, 20 << 4, 40 << 4};
     double scol[9] = {0, 0, 0, 1, 1, 1, 0, 0, 0};

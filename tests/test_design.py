@@ -1,0 +1,51 @@
+"""Design points: the field table from C, design files and their errors."""
+
+import pytest
+
+from pyharness import design
+
+
+def test_default_has_every_field_and_validates():
+    d = design.default()
+    assert set(d) == set(design.fields())
+    assert d["out_bits"] == 8 and d["out_round"] in ("trunc", "half_up", "half_even")
+    assert design.resolve() == d
+
+
+def test_override_round_trips():
+    d = design.resolve({"subpixel_bits": 2, "out_round": "trunc", "prestep": False, "clock_mhz": 333.5})
+    assert d["subpixel_bits"] == 2 and d["out_round"] == "trunc" and d["prestep"] is False
+    assert d["clock_mhz"] == 333.5
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("subpixel_bit = 3\n", ["unknown design field 'subpixel_bit'"]),
+        ("subpixel_bits = 9\n", ["subpixel_bits", "out of range", "[0, 8]"]),
+        ("subpixel_bits = 2.5\n", ["subpixel_bits", "integer"]),
+        ("subpixel_bits = \"4\"\n", ["subpixel_bits", "integer"]),
+        ("out_bits = 9\n", ["out_bits", "8, 10, 12, 16"]),
+        ("out_round = \"nearest\"\n", ["out_round", "trunc, half_up, half_even"]),
+        ("prestep = 1\n", ["prestep", "true or false"]),
+        ("clock_mhz = nan\n", ["clock_mhz", "finite"]),
+        ("width = -5\n", ["width", "out of range"]),
+        ("dda_frac_bits = 8\ncolor_frac_bits = 12\n", ["dda_frac_bits", "color_frac_bits"]),
+        ("coord_int_bits = 9\nwidth = 1280\n", ["exceed 2^coord_int_bits"]),
+        ("subpixel_bits = [\n", ["TOML syntax error"]),
+    ],
+)
+def test_bad_design_file(tmp_path, text, words):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(design.DesignError) as e:
+        design.resolve(design.load_file(p), where=str(p))
+    msg = str(e.value)
+    assert str(p) in msg
+    for w in words:
+        assert w in msg, msg
+
+
+def test_missing_design_file(tmp_path):
+    with pytest.raises(design.DesignError, match="not found"):
+        design.load_file(tmp_path / "nope.toml")

@@ -49,3 +49,11 @@ def test_bad_design_file(tmp_path, text, words):
 def test_missing_design_file(tmp_path):
     with pytest.raises(design.DesignError, match="not found"):
         design.load_file(tmp_path / "nope.toml")
+
+
+def test_every_field_is_documented():
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "design.md").read_text()
+    for name in design.fields():
+        assert f"`{name}`" in doc, f"docs/design.md does not describe design field {name}"

@@ -105,62 +105,44 @@ static int64_t round_scaled(double v, int frac, fx_round mode)
     return q;
 }
 
-static int quant_positions(const spanfx_design *d, int64_t n, const double *v, int64_t *out,
-                           const char *what, char *err, size_t errlen)
-{
-    fx_fmt f = fx_sq(d->coord_int_bits, d->subpixel_bits);
-    double lim = ldexp(1.0, d->coord_int_bits);
-    for (int64_t i = 0; i < n; i++) {
-        if (!isfinite(v[i]) || fabs(v[i]) >= lim) {
-            snprintf(err, errlen, "stream: %s[%lld] = %g is %s sQ%d.%d (|%s| < %g pixels)", what, (long long)i,
-                     v[i], isfinite(v[i]) ? "outside" : "not a number in", d->coord_int_bits,
-                     d->subpixel_bits, what, lim);
-            return -1;
-        }
-        int64_t q = round_scaled(v[i], d->subpixel_bits, (fx_round)d->pos_round);
-        if (q > fx_max(f) || q < fx_min(f)) {
-            snprintf(err, errlen, "stream: %s[%lld] = %g rounds outside sQ%d.%d", what, (long long)i, v[i],
-                     d->coord_int_bits, d->subpixel_bits);
-            return -1;
-        }
-        out[i] = q;
-    }
-    return 0;
-}
-
-static int quant_colors(const spanfx_design *d, int64_t n, const double *v, int64_t *out,
-                        const char *what, uint64_t *sat, char *err, size_t errlen)
-{
-    fx_fmt f = fx_uq(d->color_int_bits, d->color_frac_bits);
-    double top = ldexp((double)fx_max(f), -d->color_frac_bits);
-    for (int64_t i = 0; i < n; i++) {
-        if (!isfinite(v[i])) {
-            snprintf(err, errlen, "stream: %s[%lld][%lld] is %g; colours must be finite", what,
-                     (long long)(i / 3), (long long)(i % 3), v[i]);
-            return -1;
-        }
-        if (v[i] < 0.0 || v[i] > top) {
-            /* Clamp first so that the scaled value stays exact; the rounding may still saturate. */
-            (*sat)++;
-            out[i] = v[i] < 0.0 ? 0 : fx_max(f);
-            continue;
-        }
-        int64_t q = round_scaled(v[i], d->color_frac_bits, (fx_round)d->color_round);
-        out[i] = fx_narrow(q, 0, f, FX_TRUNC, FX_SAT, sat);
-    }
-    return 0;
-}
-
-int spanfx_quantize_stream(const spanfx_design *d, int64_t n_prims, int64_t n_verts, const double *x,
-                           const double *y, const double *color, const double *flat, int64_t *xq,
-                           int64_t *yq, int64_t *color_q, int64_t *flat_q, uint64_t *sat, char *err,
-                           size_t errlen)
+int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
+                    uint64_t *sat, const char *what, char *err, size_t errlen)
 {
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
-    if (quant_positions(d, n_verts, x, xq, "x", err, errlen) != 0) return -1;
-    if (quant_positions(d, n_verts, y, yq, "y", err, errlen) != 0) return -1;
-    if (quant_colors(d, n_verts * 3, color, color_q, "color", sat, err, errlen) != 0) return -1;
-    if (quant_colors(d, n_prims * 3, flat, flat_q, "flat_color", sat, err, errlen) != 0) return -1;
+    fx_fmt f;
+    fx_round rnd = (fx_round)d->color_round;
+    switch (format) {
+    case SPANFX_FMT_POSITION: f = fx_sq(d->coord_int_bits, d->subpixel_bits); rnd = (fx_round)d->pos_round; break;
+    case SPANFX_FMT_COLOR: f = fx_uq(d->color_int_bits, d->color_frac_bits); break;
+    case SPANFX_FMT_NORMAL: f = fx_sq(1, d->normal_frac_bits); break;
+    case SPANFX_FMT_UNIT: f = fx_sq(1, d->unit_frac_bits); break;
+    default: snprintf(err, errlen, "quantize: unknown format %d", format); return -1;
+    }
+    if (cols < 1) cols = 1;
+    const double hi = ldexp((double)fx_max(f), -f.frac_bits), lo = ldexp((double)fx_min(f), -f.frac_bits);
+    for (int64_t i = 0; i < n; i++) {
+        const double v = in[i];
+        char where[64];
+        if (cols > 1) snprintf(where, sizeof where, "%s[%lld][%lld]", what, (long long)(i / cols), (long long)(i % cols));
+        else snprintf(where, sizeof where, "%s[%lld]", what, (long long)i);
+        if (!isfinite(v)) {
+            snprintf(err, errlen, "stream: %s is %g, not a number in %cQ%d.%d; values must be finite", where, v,
+                     f.is_signed ? 's' : 'u', f.int_bits, f.frac_bits);
+            return -1;
+        }
+        if (v < lo || v > hi) {
+            if (format == SPANFX_FMT_POSITION) {
+                snprintf(err, errlen, "stream: %s = %g is outside sQ%d.%d (|%s| < %g pixels)", where, v, f.int_bits,
+                         f.frac_bits, what, ldexp(1.0, f.int_bits));
+                return -1;
+            }
+            /* Clamp before scaling so that the scaled value stays exact. */
+            (*sat)++;
+            out[i] = v < lo ? fx_min(f) : fx_max(f);
+            continue;
+        }
+        out[i] = fx_narrow(round_scaled(v, f.frac_bits, rnd), 0, f, FX_TRUNC, FX_SAT, sat);
+    }
     return 0;
 }
 

@@ -8,7 +8,28 @@
  */
 #include "spanfx.h"
 
+#include <math.h>
 #include <string.h>
+
+#include "../rtl_model/shader.h"
+
+/* Phong shading of a unit normal n (shader.h, in double, exact power). */
+static void phong_shade(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, int64_t m,
+                        const double n[3], double out[3])
+{
+    const int64_t nl = s->n_lights;
+    const double shin = (double)s->mat_shininess[m];
+    for (int ch = 0; ch < 3; ch++) out[ch] = f->mat_ambient[m * 3 + ch];
+    for (int64_t k = 0; k < nl; k++) {
+        const double *L = f->light + k * 3, *H = f->half + k * 3;
+        double ndl = n[0] * L[0] + n[1] * L[1] + n[2] * L[2];
+        if (ndl <= 0.0) continue;
+        double x = d->shade_model == 1 ? 2.0 * ndl * n[2] - L[2] : n[0] * H[0] + n[1] * H[1] + n[2] * H[2];
+        double spec = x > 0.0 ? pow(x, shin) : 0.0;
+        for (int ch = 0; ch < 3; ch++)
+            out[ch] += f->mat_diffuse[(m * nl + k) * 3 + ch] * ndl + f->mat_specular[(m * nl + k) * 3 + ch] * spec;
+    }
+}
 
 /* E_ab(p) = (b.x - a.x)(p.y - a.y) - (b.y - a.y)(p.x - a.x); positive inside a triangle
  * whose doubled area is positive. A centre on the edge counts iff the interior lies toward +x
@@ -33,8 +54,8 @@ static int64_t edge_eval(const ref_edge *e, int64_t px, int64_t py)
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
-int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const double *color,
-                     const double *flat, double *rgb, int32_t *prim_id, char *err, size_t errlen)
+int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
+                     int32_t *prim_id, char *err, size_t errlen)
 {
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
     if (spanfx_stream_check(d, s, err, errlen) != 0) return -1;
@@ -63,7 +84,7 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const doubl
         ref_edge e[3] = {make_edge(x[1], y[1], x[2], y[2]), make_edge(x[2], y[2], x[0], y[0]),
                          make_edge(x[0], y[0], x[1], y[1])};
         const double inv_area = 1.0 / (double)area;
-        const int gouraud = s->prim_shading[p] == SPANFX_SHADE_GOURAUD;
+        const int mode = s->prim_shading[p];
         /* Pixel columns and rows whose centres (2i+1)h can fall inside the bounding box. */
         int64_t i0 = fx_div_floor(min3(x[0], x[1], x[2]) - h, 2 * h);
         int64_t i1 = fx_div_ceil(max3(x[0], x[1], x[2]) - h, 2 * h);
@@ -85,14 +106,25 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const doubl
                 }
                 if (!inside) continue;
                 double *out = rgb + (j * W + i) * 3;
+                const double *attr = mode == SPANFX_SHADE_GOURAUD ? f->color : f->normal;
+                double val[3];
                 for (int ch = 0; ch < 3; ch++) {
-                    if (gouraud) {
-                        double acc = 0.0;
-                        for (int k = 0; k < 3; k++) acc += (double)ev[k] * inv_area * color[v[k] * 3 + ch];
-                        out[ch] = acc;
-                    } else {
-                        out[ch] = flat[p * 3 + ch];
+                    if (mode == SPANFX_SHADE_FLAT) {
+                        val[ch] = f->flat[p * 3 + ch];
+                        continue;
                     }
+                    double acc = 0.0;
+                    for (int k = 0; k < 3; k++) acc += (double)ev[k] * inv_area * attr[v[k] * 3 + ch];
+                    val[ch] = acc;
+                }
+                if (mode == SPANFX_SHADE_PHONG) {
+                    double len = sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
+                    double un[3] = {0.0, 0.0, 0.0};
+                    if (len > 0.0)
+                        for (int ch = 0; ch < 3; ch++) un[ch] = val[ch] / len;
+                    phong_shade(d, s, f, s->prim_material[p], un, out);
+                } else {
+                    for (int ch = 0; ch < 3; ch++) out[ch] = val[ch];
                 }
                 prim_id[j * W + i] = (int32_t)p;
             }

@@ -35,24 +35,40 @@ size_t spanfx_counters_size(void);
 int spanfx_unit_count(void);
 /* spanfx_unit_name(int) is declared in counters.h. */
 
-/* Host side of the engine boundary: float stream to codes, with the design's rounding.
- * x, y: n_verts positions in pixels; color: n_verts x 3; flat: n_prims x 3. Positions outside
- * sQ(coord_int_bits).(subpixel_bits) and NaN anywhere are errors naming the array and index;
- * colours saturate to uQ(color_int_bits).(color_frac_bits), each saturation counted in *sat. */
-int spanfx_quantize_stream(const spanfx_design *d, int64_t n_prims, int64_t n_verts, const double *x,
-                           const double *y, const double *color, const double *flat, int64_t *xq,
-                           int64_t *yq, int64_t *color_q, int64_t *flat_q, uint64_t *sat, char *err,
-                           size_t errlen);
+/* Host side of the engine boundary: float values to codes of one boundary format, with the
+ * design's rounding. format: SPANFX_FMT_POSITION (sQ(coord_int_bits).(subpixel_bits), pos_round;
+ * a value outside the format is an error), SPANFX_FMT_COLOR (uQ(color_int_bits).(color_frac_bits),
+ * color_round, saturating), SPANFX_FMT_NORMAL (sQ1.(normal_frac_bits), color_round, saturating),
+ * SPANFX_FMT_UNIT (sQ1.(unit_frac_bits), color_round, saturating). NaN or infinity is an error
+ * naming `what` and the index (row and column for `cols` > 1). Saturations are added to *sat. */
+enum { SPANFX_FMT_POSITION = 0, SPANFX_FMT_COLOR = 1, SPANFX_FMT_NORMAL = 2, SPANFX_FMT_UNIT = 3 };
+int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
+                    uint64_t *sat, const char *what, char *err, size_t errlen);
+
+/* The float side of the stream, for the reference: the values the host computed, before the
+ * boundary quantisation. Shapes as the code arrays of spanfx_stream. */
+typedef struct spanfx_stream_float {
+    const double *color;        /* n_verts x 3 */
+    const double *flat;         /* n_prims x 3 */
+    const double *normal;       /* n_verts x 3 */
+    const double *mat_ambient;  /* n_materials x 3 */
+    const double *mat_diffuse;  /* n_materials x n_lights x 3 */
+    const double *mat_specular; /* n_materials x n_lights x 3 */
+    const double *light;        /* n_lights x 3 */
+    const double *half;         /* n_lights x 3 */
+} spanfx_stream_float;
 
 /* The bit-accurate model (rtl_model/engine.h). */
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen);
 
 /* The double-precision reference: the same quantised positions (coverage by exact edge
- * functions at pixel centres, top-left rule), the float colours color (n_verts x 3) and flat
- * (n_prims x 3) evaluated exactly by barycentric interpolation. rgb: width x height x 3 doubles,
- * unclamped, 0 where nothing is drawn; prim_id as in spanfx_render. */
-int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const double *color,
-                     const double *flat, double *rgb, int32_t *prim_id, char *err, size_t errlen);
+ * functions at pixel centres, top-left rule) and the float values of f, evaluated exactly at
+ * each pixel centre: flat colour; Gouraud colour by barycentric interpolation; Phong by
+ * barycentric interpolation of the normal, exact normalisation (a zero normal gets the ambient
+ * term only) and the shading model of shader.h with the exact power. rgb: width x height x 3
+ * doubles, unclamped, 0 where nothing is drawn; prim_id as in spanfx_render. */
+int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
+                     int32_t *prim_id, char *err, size_t errlen);
 
 #endif

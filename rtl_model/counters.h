@@ -15,6 +15,9 @@ typedef enum spanfx_unit {
     SPANFX_UNIT_RECIP,       /* reciprocal unit used by setup */
     SPANFX_UNIT_EDGE_WALK,   /* scanline DDA along the left and right edges */
     SPANFX_UNIT_SPAN_DDA,    /* incremental attribute adders across each span */
+    SPANFX_UNIT_NORMALISE,   /* approximate 1/sqrt(N.N) and scaling of the normal (Phong) */
+    SPANFX_UNIT_SHADER,      /* ambient + diffuse + specular per pixel (Phong) */
+    SPANFX_UNIT_POWER,       /* specular power x^n (Phong) */
     SPANFX_UNIT_OUTPUT,      /* output quantiser */
     SPANFX_UNIT_COUNT
 } spanfx_unit;
@@ -30,6 +33,7 @@ typedef struct spanfx_counters {
     uint64_t scanlines;         /* scanlines walked (inside the screen) */
     uint64_t spans;             /* non-empty spans */
     uint64_t pixels_shaded;     /* pixel writes, overdraw included */
+    uint64_t norm_degenerate;   /* Phong pixels whose N.N was below one LSB: ambient only */
 } spanfx_counters;
 
 const char *spanfx_unit_name(int unit);

@@ -28,6 +28,24 @@ static const spanfx_field fields[] = {
     F(grad_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of gradient and prestep products"),
     F(out_bits, SPANFX_FIELD_INT, 8, 16, "8,10,12,16", "output code bits (unorm)"),
     F(out_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of the output quantiser"),
+    F(normal_frac_bits, SPANFX_FIELD_INT, 4, 16, NULL, "fraction bits of boundary vertex normals sQ1.f"),
+    F(normal_dda_int_bits, SPANFX_FIELD_INT, 1, 8, NULL, "integer bits of normal gradients and accumulators"),
+    F(normal_dda_frac_bits, SPANFX_FIELD_INT, 8, 28, NULL, "fraction bits of normal gradients and accumulators (>= normal_frac_bits)"),
+    F(norm_method, SPANFX_FIELD_ENUM, 0, 6, "exact,none,taylor1,taylor2,lut,lut_lerp,lut_nr", "normaliser method for 1/sqrt(N.N)"),
+    F(norm_sq_frac_bits, SPANFX_FIELD_INT, 8, 24, "8,10,12,14,16,18,20,22,24", "fraction bits of N.N (uQ2.f, even)"),
+    F(norm_frac_bits, SPANFX_FIELD_INT, 8, 24, NULL, "fraction bits of the 1/sqrt mantissa uQ1.f"),
+    F(norm_lut_bits, SPANFX_FIELD_INT, 2, 12, NULL, "index bits of the normaliser table (3 2^(k-2) entries)"),
+    F(norm_nr_iterations, SPANFX_FIELD_INT, 0, 3, NULL, "Newton-Raphson steps after the table seed (lut_nr)"),
+    F(norm_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of the normalised components"),
+    F(norm_pipelined, SPANFX_FIELD_BOOL, 0, 1, NULL, "normaliser accepts a pixel per clock (else one shared multiplier)"),
+    F(unit_frac_bits, SPANFX_FIELD_INT, 6, 16, NULL, "fraction bits of unit vectors N', L, H (sQ1.f)"),
+    F(shade_model, SPANFX_FIELD_ENUM, 0, 1, "blinn,phong", "specular model: Blinn (N.H)^n or Phong (R.V)^n"),
+    F(power_method, SPANFX_FIELD_ENUM, 0, 4, "exact,lut,lut_lerp,squaring,schlick", "specular power unit method"),
+    F(power_frac_bits, SPANFX_FIELD_INT, 8, 16, NULL, "fraction bits of x and x^n (uQ1.f)"),
+    F(power_lut_bits, SPANFX_FIELD_INT, 2, 12, NULL, "log2 of the power table intervals (2^k + 1 entries, < power_frac_bits)"),
+    F(power_pipelined, SPANFX_FIELD_BOOL, 0, 1, NULL, "power unit accepts a pixel per clock (else one shared multiplier)"),
+    F(shade_frac_bits, SPANFX_FIELD_INT, 8, 20, NULL, "fraction bits of the shader's colour sum sQ2.f"),
+    F(shade_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of the shader's narrowings"),
     F(clock_mhz, SPANFX_FIELD_REAL, 1, 10000, NULL, "design clock in MHz"),
     F(pixels_per_clock, SPANFX_FIELD_INT, 1, 16, "1,2,4,8,16", "span DDA lanes: pixels produced per clock"),
     F(setup_cycles, SPANFX_FIELD_INT, 1, 64, NULL, "fixed setup latency per primitive (sort, deltas, area)"),
@@ -62,6 +80,24 @@ void spanfx_design_set_default(spanfx_design *d)
     d->grad_round = FX_HALF_EVEN;
     d->out_bits = 8;
     d->out_round = FX_HALF_UP;
+    d->normal_frac_bits = 12;
+    d->normal_dda_int_bits = 6;
+    d->normal_dda_frac_bits = 20;
+    d->norm_method = 6; /* lut_nr */
+    d->norm_sq_frac_bits = 16;
+    d->norm_frac_bits = 16;
+    d->norm_lut_bits = 6;
+    d->norm_nr_iterations = 1;
+    d->norm_round = FX_HALF_EVEN;
+    d->norm_pipelined = 1;
+    d->unit_frac_bits = 12;
+    d->shade_model = 0;
+    d->power_method = 1; /* lut */
+    d->power_frac_bits = 12;
+    d->power_lut_bits = 8;
+    d->power_pipelined = 1;
+    d->shade_frac_bits = 16;
+    d->shade_round = FX_HALF_EVEN;
     d->clock_mhz = 500.0;
     d->pixels_per_clock = 1;
     d->setup_cycles = 4;
@@ -126,6 +162,28 @@ int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
     if (d->recip_seed_bits > d->recip_frac_bits) {
         snprintf(err, errlen, "design field recip_seed_bits = %d must be <= recip_frac_bits = %d",
                  (int)d->recip_seed_bits, (int)d->recip_frac_bits);
+        return -1;
+    }
+    if (d->normal_dda_frac_bits < d->normal_frac_bits) {
+        snprintf(err, errlen, "design field normal_dda_frac_bits = %d must be >= normal_frac_bits = %d",
+                 (int)d->normal_dda_frac_bits, (int)d->normal_frac_bits);
+        return -1;
+    }
+    if (d->norm_sq_frac_bits > 2 * d->normal_dda_frac_bits) {
+        snprintf(err, errlen, "design field norm_sq_frac_bits = %d must be <= 2 normal_dda_frac_bits = %d",
+                 (int)d->norm_sq_frac_bits, 2 * (int)d->normal_dda_frac_bits);
+        return -1;
+    }
+    if (d->power_lut_bits >= d->power_frac_bits) {
+        snprintf(err, errlen, "design field power_lut_bits = %d must be < power_frac_bits = %d",
+                 (int)d->power_lut_bits, (int)d->power_frac_bits);
+        return -1;
+    }
+    if (d->normal_dda_int_bits + d->normal_dda_frac_bits + d->coord_int_bits + d->subpixel_bits + 4 > 62) {
+        snprintf(err, errlen,
+                 "design fields normal_dda_int_bits + normal_dda_frac_bits + coord_int_bits + subpixel_bits = %d "
+                 "exceed 58: the prestep product would not fit the 62-bit datapath",
+                 (int)(d->normal_dda_int_bits + d->normal_dda_frac_bits + d->coord_int_bits + d->subpixel_bits));
         return -1;
     }
     /* The prestep product (gradient x offset in half-subpixel units, two terms summed) must

@@ -48,6 +48,28 @@ typedef struct spanfx_design {
     /* output quantiser: uQ0.(out_bits) unorm codes 0..2^out_bits-1 */
     int32_t out_bits;          /* 8, 10, 12 or 16 */
     int32_t out_round;         /* fx_round */
+    /* Phong path: vertex normals at the boundary sQ1.(normal_frac_bits), interpolated in
+     * sQ(normal_dda_int_bits).(normal_dda_frac_bits) */
+    int32_t normal_frac_bits;      /* 4..16 */
+    int32_t normal_dda_int_bits;   /* 1..8 */
+    int32_t normal_dda_frac_bits;  /* 8..28, >= normal_frac_bits */
+    /* normaliser (normalise.h) */
+    int32_t norm_method;           /* spanfx_norm_method */
+    int32_t norm_sq_frac_bits;     /* 8..24, even: N.N as uQ2.f */
+    int32_t norm_frac_bits;        /* 8..24: 1/sqrt mantissa uQ1.f */
+    int32_t norm_lut_bits;         /* 2..12 */
+    int32_t norm_nr_iterations;    /* 0..3 */
+    int32_t norm_round;            /* fx_round of the scaled normal */
+    int32_t norm_pipelined;        /* 1: a pixel per clock; 0: one shared multiplier */
+    int32_t unit_frac_bits;        /* 6..16: normalised normal, light and half vectors sQ1.f */
+    /* shader (shader.h) and specular power unit (power.h) */
+    int32_t shade_model;           /* 0 Blinn (N.H)^n, 1 Phong (R.V)^n */
+    int32_t power_method;          /* spanfx_power_method */
+    int32_t power_frac_bits;       /* 8..16: x and x^n as uQ1.f */
+    int32_t power_lut_bits;        /* 2..12, < power_frac_bits */
+    int32_t power_pipelined;
+    int32_t shade_frac_bits;       /* 8..20: shader colour sum sQ2.f */
+    int32_t shade_round;           /* fx_round of the shader's narrowings */
     /* cycle model (see cycles.h) */
     double clock_mhz;          /* 1..10000 */
     int32_t pixels_per_clock;  /* 1, 2, 4, 8 or 16 span DDA lanes */

@@ -2,12 +2,16 @@
 #include "engine.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cycles.h"
 #include "edgewalk.h"
+#include "normalise.h"
+#include "power.h"
 #include "quant.h"
 #include "setup.h"
+#include "shader.h"
 #include "spandda.h"
 
 /* Pixels the span DDA hands to the quantiser at a time. */
@@ -15,10 +19,12 @@
 
 const char *spanfx_unit_name(int unit)
 {
-    static const char *const names[SPANFX_UNIT_COUNT] = {"input", "setup", "recip", "edge_walk",
-                                                         "span_dda", "output"};
+    static const char *const names[SPANFX_UNIT_COUNT] = {"input",     "setup",  "recip", "edge_walk", "span_dda",
+                                                         "normalise", "shader", "power", "output"};
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
 }
+
+static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen);
 
 int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen)
 {
@@ -33,6 +39,7 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
     }
     fx_fmt pos = fx_sq(d->coord_int_bits, d->subpixel_bits);
     fx_fmt col = fx_uq(d->color_int_bits, d->color_frac_bits);
+    int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) {
         int64_t n = s->prim_offsets[p + 1] - s->prim_offsets[p];
         if (n != 3) {
@@ -40,10 +47,18 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
                      (long long)p, (long long)n);
             return -1;
         }
-        if (s->prim_shading[p] > SPANFX_SHADE_GOURAUD) {
-            snprintf(err, errlen, "stream: primitive %lld has shading mode %d; allowed 0 (flat), 1 (gouraud)",
+        if (s->prim_shading[p] > SPANFX_SHADE_PHONG) {
+            snprintf(err, errlen, "stream: primitive %lld has shading mode %d; allowed 0 (flat), 1 (gouraud), 2 (phong)",
                      (long long)p, (int)s->prim_shading[p]);
             return -1;
+        }
+        if (s->prim_shading[p] == SPANFX_SHADE_PHONG) {
+            any_phong = 1;
+            if (s->prim_material[p] < 0 || s->prim_material[p] >= s->n_materials) {
+                snprintf(err, errlen, "stream: primitive %lld has material %d; the table has %lld materials",
+                         (long long)p, (int)s->prim_material[p], (long long)s->n_materials);
+                return -1;
+            }
         }
         for (int k = 0; k < 3; k++) {
             int64_t v = s->flat_q[p * 3 + k];
@@ -73,21 +88,87 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
             }
         }
     }
+    if (any_phong && check_phong(d, s, err, errlen) != 0) return -1;
     return 0;
 }
 
+static int check_range(const int64_t *v, int64_t n, fx_fmt f, const char *what, char *err, size_t errlen)
+{
+    for (int64_t k = 0; k < n; k++) {
+        if (v[k] < fx_min(f) || v[k] > fx_max(f)) {
+            snprintf(err, errlen, "stream: %s[%lld] = %lld outside %cQ%d.%d [%lld, %lld]", what, (long long)k,
+                     (long long)v[k], f.is_signed ? 's' : 'u', f.int_bits, f.frac_bits, (long long)fx_min(f),
+                     (long long)fx_max(f));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen)
+{
+    if (s->n_lights < 0 || s->n_lights > SPANFX_MAX_LIGHTS) {
+        snprintf(err, errlen, "stream: %lld lights; the shader takes 0 to %d", (long long)s->n_lights,
+                 SPANFX_MAX_LIGHTS);
+        return -1;
+    }
+    for (int64_t m = 0; m < s->n_materials; m++) {
+        if (s->mat_shininess[m] < 1 || s->mat_shininess[m] > 2048) {
+            snprintf(err, errlen, "stream: material %lld has shininess %d; allowed 1 to 2048", (long long)m,
+                     (int)s->mat_shininess[m]);
+            return -1;
+        }
+    }
+    fx_fmt col = fx_uq(d->color_int_bits, d->color_frac_bits);
+    fx_fmt unit = fx_sq(1, d->unit_frac_bits);
+    const int64_t nm = s->n_materials, nl = s->n_lights;
+    if (check_range(s->normal_q, s->n_verts * 3, fx_sq(1, d->normal_frac_bits), "normal_q", err, errlen) ||
+        check_range(s->mat_ambient_q, nm * 3, col, "mat_ambient_q", err, errlen) ||
+        check_range(s->mat_diffuse_q, nm * nl * 3, col, "mat_diffuse_q", err, errlen) ||
+        check_range(s->mat_specular_q, nm * nl * 3, col, "mat_specular_q", err, errlen) ||
+        check_range(s->light_q, nl * 3, unit, "light_q", err, errlen) ||
+        check_range(s->half_q, nl * 3, unit, "half_q", err, errlen))
+        return -1;
+    return 0;
+}
+
+/* The per-pixel units of the Phong path, and the material registers of the current primitive. */
+typedef struct phong_ctx {
+    spanfx_norm_unit norm;
+    spanfx_shader_unit shader;
+    spanfx_quant_unit q;
+    spanfx_power_unit *power;          /* one per material, loaded with its shininess */
+    const spanfx_material_regs *mat;   /* current primitive's material */
+    const spanfx_power_unit *pw;       /* its power unit */
+    int ii;                            /* cycles per pixel of the slowest per-pixel unit */
+    int ii_norm, ii_power;
+} phong_ctx;
+
 typedef struct raster_ctx {
     const spanfx_design *d;
-    const spanfx_setup_unit *su;
+    const spanfx_setup_unit *su;       /* the setup of the current primitive's attribute set */
     spanfx_quant_unit q;
     fx_fmt reg;
     uint16_t *rgb;
     int32_t *prim_id;
     spanfx_counters *c;
+    phong_ctx *ph;                     /* non-null while a Phong primitive is drawn */
 } raster_ctx;
 
-/* One span [il, ir) on row j with left start values cl: clip, run the DDA and quantiser.
- * Returns the span's cycles. */
+/* Phong pixels of a chunk: normals -> normaliser -> shader -> quantiser. */
+static void phong_chunk(raster_ctx *x, int64_t *const nrm[3], int64_t m, uint16_t *row)
+{
+    phong_ctx *ph = x->ph;
+    int64_t unit[3][SPAN_CHUNK], col[3][SPAN_CHUNK];
+    int64_t *const u3[3] = {unit[0], unit[1], unit[2]};
+    int64_t *const c3[3] = {col[0], col[1], col[2]};
+    spanfx_norm_run(&ph->norm, (const int64_t *const *)nrm, m, u3, x->c);
+    spanfx_shader_run(&ph->shader, ph->pw, ph->mat, (const int64_t *const *)u3, m, c3, x->c);
+    for (int ch = 0; ch < 3; ch++) spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);
+}
+
+/* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
+ * (Gouraud, flat) or the Phong units. Returns the span's cycles. */
 static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_t il, int64_t ir,
                      const int64_t cl[SPANFX_MAX_CHANNELS], int32_t prim)
 {
@@ -97,23 +178,39 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     int64_t n = b - a;
     spanfx_counters *c = x->c;
     uint16_t *row = x->rgb + (j * W + a) * 3;
-    int64_t vals[SPAN_CHUNK];
+    int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
+    int64_t start[SPANFX_MAX_CHANNELS];
     for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++) {
-        int64_t g = o->gx[ch];
-        int64_t start = fx_add_wrap(cl[ch], fx_mul_wrap(g, a - il, x->reg), x->reg);
-        c->wrap[SPANFX_UNIT_SPAN_DDA] += spanfx_span_wraps(start, g, n, x->reg);
-        for (int64_t k0 = 0; k0 < n; k0 += SPAN_CHUNK) {
-            int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
-            int64_t s0 = fx_add_wrap(start, fx_mul_wrap(g, k0, x->reg), x->reg);
-            spanfx_span_run(s0, g, m, x->reg, vals);
-            spanfx_quant_run(&x->q, vals, m, row + k0 * 3 + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+        start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
+        c->wrap[SPANFX_UNIT_SPAN_DDA] += spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg);
+    }
+    for (int64_t k0 = 0; k0 < n; k0 += SPAN_CHUNK) {
+        int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
+        for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++) {
+            int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
+            spanfx_span_run(s0, o->gx[ch], m, x->reg, vals[ch]);
+        }
+        if (x->ph) {
+            int64_t *const nrm[3] = {vals[0], vals[1], vals[2]};
+            phong_chunk(x, nrm, m, row + k0 * 3);
+        } else {
+            for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++)
+                spanfx_quant_run(&x->q, vals[ch], m, row + k0 * 3 + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         }
     }
     int32_t *ids = x->prim_id + j * W + a;
     for (int64_t k = 0; k < n; k++) ids[k] = prim;
-    uint64_t cyc = spanfx_cycles_span(n, x->d->pixels_per_clock);
-    c->busy[SPANFX_UNIT_SPAN_DDA] += cyc;
-    c->busy[SPANFX_UNIT_OUTPUT] += cyc;
+    uint64_t lanes = spanfx_cycles_span(n, x->d->pixels_per_clock);
+    uint64_t cyc = lanes;
+    if (x->ph) {
+        phong_ctx *ph = x->ph;
+        cyc = lanes * (uint64_t)ph->ii;
+        c->busy[SPANFX_UNIT_NORMALISE] += lanes * (uint64_t)ph->ii_norm;
+        c->busy[SPANFX_UNIT_SHADER] += lanes;
+        if (ph->mat->has_specular) c->busy[SPANFX_UNIT_POWER] += lanes * (uint64_t)ph->ii_power;
+    }
+    c->busy[SPANFX_UNIT_SPAN_DDA] += lanes;
+    c->busy[SPANFX_UNIT_OUTPUT] += lanes;
     c->spans++;
     c->pixels_shaded += (uint64_t)n;
     return cyc;
@@ -162,6 +259,34 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     return cyc;
 }
 
+/* Loads the material table into registers and one power unit per material. Returns 0, or -1
+ * when memory for the power units cannot be had. */
+static int phong_begin(phong_ctx *ph, const spanfx_design *d, const spanfx_stream *s, spanfx_material_regs **mats)
+{
+    spanfx_norm_init(&ph->norm, d);
+    spanfx_shader_init(&ph->shader, d, (int)s->n_lights, s->light_q, s->half_q);
+    spanfx_quant_init(&ph->q, d->shade_frac_bits, d->out_bits, (fx_round)d->out_round);
+    const int64_t nm = s->n_materials, nl = s->n_lights;
+    ph->power = malloc((size_t)nm * sizeof *ph->power);
+    *mats = malloc((size_t)nm * sizeof **mats);
+    if (!ph->power || !*mats) return -1;
+    for (int64_t m = 0; m < nm; m++) {
+        spanfx_material_regs *r = &(*mats)[m];
+        memset(r, 0, sizeof *r);
+        for (int ch = 0; ch < 3; ch++) r->ambient[ch] = s->mat_ambient_q[m * 3 + ch];
+        for (int64_t k = 0; k < nl; k++)
+            for (int ch = 0; ch < 3; ch++) {
+                r->diffuse[k][ch] = s->mat_diffuse_q[(m * nl + k) * 3 + ch];
+                r->specular[k][ch] = s->mat_specular_q[(m * nl + k) * 3 + ch];
+                r->has_specular |= r->specular[k][ch] != 0;
+            }
+        spanfx_power_init(&ph->power[m], d);
+        spanfx_power_load(&ph->power[m], s->mat_shininess[m]);
+    }
+    ph->ii_norm = spanfx_norm_cycles(&ph->norm, d->norm_pipelined);
+    return 0;
+}
+
 int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
                       int32_t *prim_id, spanfx_counters *c, char *err, size_t errlen)
 {
@@ -172,28 +297,55 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     memset(rgb, 0, (size_t)npix * 3 * sizeof *rgb);
     for (int64_t k = 0; k < npix; k++) prim_id[k] = -1;
 
-    spanfx_setup_unit su;
-    spanfx_setup_init(&su, d);
+    spanfx_setup_unit su_color, su_normal;
+    spanfx_setup_init(&su_color, d, fx_sq(d->dda_int_bits, d->dda_frac_bits), d->color_frac_bits);
+    spanfx_setup_init(&su_normal, d, fx_sq(d->normal_dda_int_bits, d->normal_dda_frac_bits), d->normal_frac_bits);
     raster_ctx x;
     x.d = d;
-    x.su = &su;
-    x.reg = su.reg;
     x.rgb = rgb;
     x.prim_id = prim_id;
     x.c = c;
+    x.ph = NULL;
     spanfx_quant_init(&x.q, d->dda_frac_bits, d->out_bits, (fx_round)d->out_round);
+
+    int any_phong = 0;
+    for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
+    phong_ctx ph;
+    spanfx_material_regs *mats = NULL;
+    ph.power = NULL;
+    if (any_phong && phong_begin(&ph, d, s, &mats) != 0) {
+        free(ph.power);
+        free(mats);
+        snprintf(err, errlen, "engine: out of memory for %lld materials", (long long)s->n_materials);
+        return -1;
+    }
+
     spanfx_cycle_acc acc;
     spanfx_cycles_begin(&acc, d);
     c->prims_in = (uint64_t)s->n_prims;
 
     for (int64_t p = 0; p < s->n_prims; p++) {
         const int64_t v = s->prim_offsets[p];
-        const int gouraud = s->prim_shading[p] == SPANFX_SHADE_GOURAUD;
+        const int mode = s->prim_shading[p];
+        const int64_t *attr = mode == SPANFX_SHADE_GOURAUD ? s->color_q + v * 3
+                            : mode == SPANFX_SHADE_PHONG   ? s->normal_q + v * 3
+                                                           : NULL;
+        x.su = mode == SPANFX_SHADE_PHONG ? &su_normal : &su_color;
+        x.reg = x.su->reg;
+        x.ph = NULL;
+        if (mode == SPANFX_SHADE_PHONG) {
+            const int32_t m = s->prim_material[p];
+            ph.mat = &mats[m];
+            ph.pw = &ph.power[m];
+            ph.ii_power = ph.mat->has_specular ? spanfx_power_cycles(ph.pw, d->power_pipelined) : 0;
+            ph.ii = ph.ii_norm > ph.ii_power ? ph.ii_norm : ph.ii_power;
+            if (ph.ii < 1) ph.ii = 1;
+            x.ph = &ph;
+        }
         spanfx_setup_out o;
-        int ok = spanfx_setup_triangle(&su, s->xq + v, s->yq + v, gouraud ? s->color_q + v * 3 : NULL,
-                                       s->flat_q + p * 3, &o, c);
-        /* The reciprocal and gradient products run only for Gouraud triangles with an area. */
-        uint64_t setup = spanfx_cycles_setup(d, &su.recip, gouraud && ok ? SPANFX_MAX_CHANNELS : 0);
+        int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, s->flat_q + p * 3, &o, c);
+        /* The reciprocal and gradient products run only for interpolated triangles with an area. */
+        uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? SPANFX_MAX_CHANNELS : 0);
         c->busy[SPANFX_UNIT_SETUP] += setup;
         if (!ok) {
             c->prims_degenerate++;
@@ -219,5 +371,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         spanfx_cycles_add(&acc, setup, raster);
     }
     c->cycles_total = spanfx_cycles_end(&acc);
+    free(ph.power);
+    free(mats);
     return 0;
 }

@@ -3,7 +3,9 @@
  * Consumes the code side of the engine input stream (docs/stream.md) in stream order; a later
  * primitive overwrites an earlier one where both cover a pixel (no depth unit in this design).
  * Flat primitives load their colour into the accumulators with zero gradients and skip the
- * reciprocal and gradient products. Reentrant: every register lives in this call's frame.
+ * reciprocal and gradient products. Phong primitives interpolate the vertex normal, then
+ * normalise (normalise.h) and shade (shader.h, power.h) every pixel; the per-pixel units work
+ * in a pipeline whose slowest unit sets the pixel rate (cycles.h). Reentrant: every register lives in this call's frame.
  */
 #ifndef SPANFX_ENGINE_H
 #define SPANFX_ENGINE_H
@@ -14,7 +16,7 @@
 #include "counters.h"
 #include "design.h"
 
-enum { SPANFX_SHADE_FLAT = 0, SPANFX_SHADE_GOURAUD = 1 };
+enum { SPANFX_SHADE_FLAT = 0, SPANFX_SHADE_GOURAUD = 1, SPANFX_SHADE_PHONG = 2 };
 
 typedef struct spanfx_stream {
     int64_t n_prims;
@@ -25,6 +27,17 @@ typedef struct spanfx_stream {
     const int64_t *yq;            /* n_verts */
     const int64_t *color_q;       /* n_verts x 3, uQ(color_int_bits).(color_frac_bits) */
     const int64_t *flat_q;        /* n_prims x 3, same format */
+    /* Phong: per-vertex normals, per-primitive materials, per-frame lights */
+    const int64_t *normal_q;      /* n_verts x 3, sQ1.(normal_frac_bits) */
+    const int32_t *prim_material; /* n_prims, index into the material table */
+    int64_t n_materials;
+    int64_t n_lights;             /* 0..SPANFX_MAX_LIGHTS (shader.h) */
+    const int64_t *mat_ambient_q; /* n_materials x 3, colour format: ka x ambient light */
+    const int64_t *mat_diffuse_q; /* n_materials x n_lights x 3: kd x light colour x intensity */
+    const int64_t *mat_specular_q;/* n_materials x n_lights x 3: ks x light colour x intensity */
+    const int32_t *mat_shininess; /* n_materials, 1..2048 */
+    const int64_t *light_q;       /* n_lights x 3, unit vector toward the light, eye space, sQ1.(unit_frac_bits) */
+    const int64_t *half_q;        /* n_lights x 3, unit half vector normalize(L + (0, 0, 1)) */
 } spanfx_stream;
 
 /* Checks the stream against the design's formats. 0, or -1 with a message naming the

@@ -1,11 +1,11 @@
 /* setup.c: triangle setup (contract, formats and bounds in setup.h). */
 #include "setup.h"
 
-void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d)
+void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg, int in_frac)
 {
-    u->reg = fx_sq(d->dda_int_bits, d->dda_frac_bits);
+    u->reg = reg;
     u->sp = d->subpixel_bits;
-    u->cf = d->color_frac_bits;
+    u->cf = in_frac;
     u->prestep = d->prestep;
     u->grad_round = (fx_round)d->grad_round;
     spanfx_recip_init(&u->recip, d);

@@ -64,7 +64,7 @@ typedef struct spanfx_edge {
 typedef struct spanfx_setup_unit {
     fx_fmt reg;           /* gradient and accumulator format sQ(dda_int_bits).(dda_frac_bits) */
     int sp;               /* subpixel bits */
-    int cf;               /* boundary colour fraction bits */
+    int cf;               /* fraction bits of the boundary codes of the attributes */
     int prestep;
     fx_round grad_round;
     spanfx_recip_unit recip;
@@ -81,10 +81,12 @@ typedef struct spanfx_setup_out {
     int64_t gy[SPANFX_MAX_CHANNELS];  /* per pixel in y, register format */
 } spanfx_setup_out;
 
-void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d);
+/* Setup for one attribute set: accumulators in `reg`, boundary codes with `in_frac` fraction
+ * bits (colours: color_frac_bits; normals: normal_frac_bits). */
+void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg, int in_frac);
 
-/* Sets up one triangle. x, y: vertex codes sQ(ci).(sp); col: 3x3 vertex colour codes (row per
- * vertex) for Gouraud, or NULL with flat = the 3 flat colour codes. Returns 0 for a degenerate
+/* Sets up one triangle. x, y: vertex codes sQ(ci).(sp); col: 3x3 vertex attribute codes (row
+ * per vertex: Gouraud colours or Phong normals), or NULL with flat = the 3 flat colour codes. Returns 0 for a degenerate
  * triangle (nothing to draw), 1 otherwise. Counts saturation of gradients in c. */
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
                           const int64_t *col, const int64_t *flat, spanfx_setup_out *o,

@@ -55,7 +55,23 @@ static inline spanfx_stream ts_view(const test_stream *t)
     s.yq = t->yq;
     s.color_q = t->color_q;
     s.flat_q = t->flat_q;
+    s.normal_q = NULL;
+    s.prim_material = NULL;
+    s.n_materials = 0;
+    s.n_lights = 0;
+    s.mat_ambient_q = s.mat_diffuse_q = s.mat_specular_q = NULL;
+    s.mat_shininess = NULL;
+    s.light_q = s.half_q = NULL;
     return s;
+}
+
+static inline spanfx_stream_float ts_float(const test_stream *t)
+{
+    spanfx_stream_float f;
+    memset(&f, 0, sizeof f);
+    f.color = t->color;
+    f.flat = t->flat;
+    return f;
 }
 
 #endif

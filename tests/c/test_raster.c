@@ -30,11 +30,12 @@ static int run_both(const spanfx_design *d, spanfx_counters *c)
 {
     char err[256];
     spanfx_stream s = ts_view(&ts);
+    spanfx_stream_float fl = ts_float(&ts);
     if (spanfx_render(d, &s, rgb, id_model, c, err, sizeof err) != 0) {
         printf("render: %s\n", err);
         return -1;
     }
-    if (spanfx_reference(d, &s, ts.color, ts.flat, ref_rgb, id_ref, err, sizeof err) != 0) {
+    if (spanfx_reference(d, &s, &fl, ref_rgb, id_ref, err, sizeof err) != 0) {
         printf("reference: %s\n", err);
         return -1;
     }

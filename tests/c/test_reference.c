@@ -36,7 +36,8 @@ int main(void)
             ts_clear(&ts);
             ts_add(&ts, &d, x, y, col, !flat);
             spanfx_stream s = ts_view(&ts);
-            if (spanfx_reference(&d, &s, ts.color, ts.flat, rgb, ids, err, sizeof err) != 0) {
+            spanfx_stream_float fl = ts_float(&ts);
+            if (spanfx_reference(&d, &s, &fl, rgb, ids, err, sizeof err) != 0) {
                 CHECK(0, "%s", err);
                 return check_report("test_reference");
             }

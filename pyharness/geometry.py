@@ -222,6 +222,35 @@ class ScreenPrims:
     flat_color: np.ndarray  # (P, 3) float64 colour at the centroid with the face normal
     normal: np.ndarray  # (V, 3) float64 unit eye-space vertex normal
     stats: dict = field(default_factory=dict)
+    # Phong: per-primitive material, per-frame lights (directional, infinite viewer)
+    prim_material: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))  # (P,) index
+    mat_ambient: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # (M, 3) ka * ambient light
+    mat_diffuse: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))  # (M, K, 3) kd * light
+    mat_specular: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))  # (M, K, 3) ks * light
+    mat_shininess: np.ndarray = field(default_factory=lambda: np.zeros(0))     # (M,) exponent
+    light_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))    # (K, 3) unit, toward the light, eye
+    light_half: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # (K, 3) unit normalize(L + V)
+
+
+def frame_lights(scene, view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eye-space unit vectors toward each light, the half vectors with the infinite viewer,
+    and each light's colour times intensity: (K, 3) each. Lights of zero direction are dropped,
+    as shade_vertices drops them."""
+    rot = np.asarray(view, dtype=np.float64)[:3, :3]
+    Ls, Hs, Cs = [], [], []
+    for light in scene.lights:
+        d = rot @ -np.asarray(light.direction, dtype=np.float64)
+        dn = np.linalg.norm(d)
+        if dn == 0:
+            continue
+        L = d / dn
+        h = L + _VIEWER
+        hn = np.linalg.norm(h)
+        Ls.append(L)
+        Hs.append(h / hn if hn > 1e-12 else np.zeros(3))
+        Cs.append(float(light.intensity) * np.asarray(light.color, dtype=np.float64))
+    k = len(Ls)
+    return (np.array(Ls).reshape(k, 3), np.array(Hs).reshape(k, 3), np.array(Cs).reshape(k, 3))
 
 
 def _next_in_prim(offsets: np.ndarray) -> np.ndarray:
@@ -412,6 +441,18 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
     ]
     if not parts:
         raise ValueError("screen_primitives: the scene has no objects")
+    # material table: one entry per distinct material object, in object order
+    materials, mat_of_obj = [], []
+    for obj in scene.objects:
+        idx = next((i for i, m in enumerate(materials) if m is obj.material), None)
+        if idx is None:
+            materials.append(obj.material)
+            idx = len(materials) - 1
+        mat_of_obj.append(idx)
+    for part, m in zip(parts, mat_of_obj):
+        part["material"] = np.full(part["sizes"].size, m, dtype=np.int32)
+    L, H, C = frame_lights(scene, view)
+    amb_light = np.asarray(scene.ambient_light, dtype=np.float64)
     cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     sizes = cat["sizes"].astype(np.int64)
     offs = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
@@ -431,4 +472,13 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
         flat_color=cat["flat_color"][order].astype(np.float64).reshape(-1, 3),
         normal=cat["corner_normal"][sel].astype(np.float64).reshape(-1, 3),
         stats=stats,
+        prim_material=cat["material"][order].astype(np.int32),
+        mat_ambient=np.array([np.asarray(m.ambient, float) * amb_light for m in materials]).reshape(-1, 3),
+        mat_diffuse=np.array([[np.asarray(m.diffuse, float) * c for c in C] for m in materials]).reshape(
+            len(materials), len(C), 3),
+        mat_specular=np.array([[np.asarray(m.specular, float) * c for c in C] for m in materials]).reshape(
+            len(materials), len(C), 3),
+        mat_shininess=np.array([float(m.shininess) for m in materials]),
+        light_dir=L,
+        light_half=H,
     )

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "output")
+CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "output")
 
 
 def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.ndarray]:
@@ -82,6 +82,7 @@ def cost_figures(counters: dict, design: dict) -> dict:
         "saturation_events": {u: counters["sat"][u] for u in ("input",) + CHIP_UNITS},
         "wrap_events": {u: counters["wrap"][u] for u in CHIP_UNITS},
         "primitives": {k: counters[k] for k in ("prims_in", "prims_drawn", "prims_degenerate")},
+        "norm_degenerate_pixels": counters["norm_degenerate"],
         "scanlines": counters["scanlines"],
         "spans": counters["spans"],
     }

@@ -16,6 +16,10 @@ from pathlib import Path
 import numpy as np
 
 _ERRLEN = 1024
+
+# the scalar counters of spanfx_counters (rtl_model/counters.h), in order, after the per-unit arrays
+COUNTER_FIELDS = ("cycles_total", "prims_in", "prims_drawn", "prims_degenerate", "scanlines", "spans",
+                  "pixels_shaded", "norm_degenerate")
 _PKG = Path(__file__).resolve().parent
 
 
@@ -48,7 +52,28 @@ class Stream(ctypes.Structure):
         ("yq", ctypes.c_void_p),
         ("color_q", ctypes.c_void_p),
         ("flat_q", ctypes.c_void_p),
+        ("normal_q", ctypes.c_void_p),
+        ("prim_material", ctypes.c_void_p),
+        ("n_materials", ctypes.c_int64),
+        ("n_lights", ctypes.c_int64),
+        ("mat_ambient_q", ctypes.c_void_p),
+        ("mat_diffuse_q", ctypes.c_void_p),
+        ("mat_specular_q", ctypes.c_void_p),
+        ("mat_shininess", ctypes.c_void_p),
+        ("light_q", ctypes.c_void_p),
+        ("half_q", ctypes.c_void_p),
     ]
+
+
+class StreamFloat(ctypes.Structure):
+    """Mirror of spanfx_stream_float (csrc/spanfx.h)."""
+
+    _fields_ = [(name, ctypes.c_void_p) for name in
+                ("color", "flat", "normal", "mat_ambient", "mat_diffuse", "mat_specular", "light", "half")]
+
+
+# boundary formats of spanfx_quantize
+FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT = 0, 1, 2, 3
 
 
 @lru_cache(maxsize=1)
@@ -72,16 +97,16 @@ def lib() -> ctypes.CDLL:
         "spanfx_counters_size": (sz, []),
         "spanfx_unit_count": (i, []),
         "spanfx_unit_name": (cp, [i]),
-        "spanfx_quantize_stream": (i, [p, i64, i64, p, p, p, p, p, p, p, p, p, p, sz]),
+        "spanfx_quantize": (i, [p, i, i64, i, p, p, p, cp, p, sz]),
         "spanfx_render": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
-        "spanfx_reference": (i, [p, ctypes.POINTER(Stream), p, p, p, p, p, sz]),
+        "spanfx_reference": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p, p, sz]),
     }
     for name, (res, args) in sigs.items():
         f = getattr(L, name)
         f.restype = res
         f.argtypes = args
     n_units = L.spanfx_unit_count()
-    expect = 8 * (3 * n_units + 7)
+    expect = 8 * (3 * n_units + len(COUNTER_FIELDS))
     if L.spanfx_counters_size() != expect:
         raise SpanfxError(f"native library ABI mismatch: counters are {L.spanfx_counters_size()} bytes, expected {expect}")
     return L
@@ -114,8 +139,7 @@ def counters_to_dict(raw: np.ndarray) -> dict:
     n = len(names)
     busy, sat, wrap = raw[:n], raw[n : 2 * n], raw[2 * n : 3 * n]
     rest = raw[3 * n :]
-    keys = ["cycles_total", "prims_in", "prims_drawn", "prims_degenerate", "scanlines", "spans", "pixels_shaded"]
-    out = {k: int(v) for k, v in zip(keys, rest)}
+    out = {k: int(v) for k, v in zip(COUNTER_FIELDS, rest)}
     out["busy"] = {u: int(v) for u, v in zip(names, busy)}
     out["sat"] = {u: int(v) for u, v in zip(names, sat)}
     out["wrap"] = {u: int(v) for u, v in zip(names, wrap)}

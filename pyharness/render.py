@@ -64,8 +64,9 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     say("reference")
     ref = np.empty((H, W, 3), np.float64)
     ref_ids = np.empty((H, W), np.int32)
-    native.check(L.spanfx_reference(ds, view, native.ptr(stream.color), native.ptr(stream.flat_color),
-                                    native.ptr(ref), native.ptr(ref_ids), err, len(err)), err, "reference")
+    fview = stream.c_float_view()
+    native.check(L.spanfx_reference(ds, view, fview, native.ptr(ref), native.ptr(ref_ids), err, len(err)), err,
+                 "reference")
     t3 = time.perf_counter()
     counters = native.counters_to_dict(raw)
     counters["sat"]["input"] += stream.input_saturations

@@ -17,45 +17,64 @@ import numpy as np
 from . import native
 from .geometry import ScreenPrims
 
-STREAM_FORMAT_VERSION = 1
+STREAM_FORMAT_VERSION = 2
+MAX_SHININESS = 2048
+
+# float arrays, their code arrays and boundary formats
+_QUANTISED = (
+    ("x", "xq", native.FMT_POSITION),
+    ("y", "yq", native.FMT_POSITION),
+    ("color", "color_q", native.FMT_COLOR),
+    ("flat_color", "flat_q", native.FMT_COLOR),
+    ("normal", "normal_q", native.FMT_NORMAL),
+    ("mat_ambient", "mat_ambient_q", native.FMT_COLOR),
+    ("mat_diffuse", "mat_diffuse_q", native.FMT_COLOR),
+    ("mat_specular", "mat_specular_q", native.FMT_COLOR),
+    ("light_dir", "light_q", native.FMT_UNIT),
+    ("light_half", "half_q", native.FMT_UNIT),
+)
+ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "z", "mat_shininess") + tuple(
+    a for pair in _QUANTISED for a in pair[:2])
 
 
 @dataclass
 class EngineStream:
     width: int
     height: int
-    prim_offsets: np.ndarray   # (P+1,) int64
-    prim_shading: np.ndarray   # (P,) uint8
-    x: np.ndarray              # (V,) float64 pixels
-    y: np.ndarray              # (V,) float64 pixels
-    z: np.ndarray              # (V,) float64 window depth
-    color: np.ndarray          # (V,3) float64
-    flat_color: np.ndarray     # (P,3) float64
-    normal: np.ndarray         # (V,3) float64
-    xq: np.ndarray             # (V,) int64 sQ(coord_int_bits).(subpixel_bits)
-    yq: np.ndarray             # (V,) int64
-    color_q: np.ndarray        # (V,3) int64 uQ(color_int_bits).(color_frac_bits)
-    flat_q: np.ndarray         # (P,3) int64
+    arrays: dict                       # every array of docs/stream.md, C-contiguous
     formats: dict = field(default_factory=dict)
     input_saturations: int = 0
 
+    def __getattr__(self, name):
+        try:
+            return self.__dict__["arrays"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
     @property
     def n_prims(self) -> int:
-        return int(self.prim_offsets.size - 1)
+        return int(self.arrays["prim_offsets"].size - 1)
 
     @property
     def n_verts(self) -> int:
-        return int(self.x.size)
+        return int(self.arrays["x"].size)
 
     def c_view(self) -> native.Stream:
         """The ctypes view of the code side; valid while this object lives."""
-        return native.Stream(self.n_prims, self.n_verts, native.ptr(self.prim_offsets), native.ptr(self.prim_shading),
-                             native.ptr(self.xq), native.ptr(self.yq), native.ptr(self.color_q),
-                             native.ptr(self.flat_q))
+        a, P = self.arrays, native.ptr
+        return native.Stream(self.n_prims, self.n_verts, P(a["prim_offsets"]), P(a["prim_shading"]), P(a["xq"]),
+                             P(a["yq"]), P(a["color_q"]), P(a["flat_q"]), P(a["normal_q"]), P(a["prim_material"]),
+                             a["mat_ambient"].shape[0], a["light_dir"].shape[0], P(a["mat_ambient_q"]),
+                             P(a["mat_diffuse_q"]), P(a["mat_specular_q"]), P(a["mat_shininess"]), P(a["light_q"]),
+                             P(a["half_q"]))
+
+    def c_float_view(self) -> native.StreamFloat:
+        a, P = self.arrays, native.ptr
+        return native.StreamFloat(P(a["color"]), P(a["flat_color"]), P(a["normal"]), P(a["mat_ambient"]),
+                                  P(a["mat_diffuse"]), P(a["mat_specular"]), P(a["light_dir"]), P(a["light_half"]))
 
     def save_npz(self, path: str | Path) -> None:
-        arrays = {k: getattr(self, k) for k in ("prim_offsets", "prim_shading", "x", "y", "z", "color", "flat_color",
-                                                  "normal", "xq", "yq", "color_q", "flat_q")}
+        arrays = dict(self.arrays)
         meta = {"format_version": STREAM_FORMAT_VERSION, "width": self.width, "height": self.height, **self.formats}
         for k, v in meta.items():
             arrays[f"meta_{k}"] = np.asarray(v)
@@ -67,26 +86,45 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
     L = native.lib()
     P = int(prims.prim_offsets.size - 1)
     V = int(prims.x.size)
-    c64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
-    x, y, color, flat = c64(prims.x), c64(prims.y), c64(prims.color.reshape(V, 3)), c64(prims.flat_color.reshape(P, 3))
-    xq, yq = np.empty(V, np.int64), np.empty(V, np.int64)
-    color_q, flat_q = np.empty((V, 3), np.int64), np.empty((P, 3), np.int64)
+    M = int(np.asarray(prims.mat_ambient).reshape(-1, 3).shape[0])
+    K = int(np.asarray(prims.light_dir).reshape(-1, 3).shape[0])
+    f64 = lambda a, shape: np.ascontiguousarray(np.asarray(a, dtype=np.float64).reshape(shape))
+    a = {
+        "prim_offsets": np.ascontiguousarray(prims.prim_offsets, np.int64),
+        "prim_shading": np.ascontiguousarray(prims.prim_shading, np.uint8),
+        "prim_material": np.ascontiguousarray(prims.prim_material if prims.prim_material.size == P
+                                              else np.zeros(P), np.int32),
+        "x": f64(prims.x, V), "y": f64(prims.y, V), "z": f64(prims.z, V),
+        "color": f64(prims.color, (V, 3)), "flat_color": f64(prims.flat_color, (P, 3)),
+        "normal": f64(prims.normal, (V, 3)),
+        "mat_ambient": f64(prims.mat_ambient, (M, 3)), "mat_diffuse": f64(prims.mat_diffuse, (M, K, 3)),
+        "mat_specular": f64(prims.mat_specular, (M, K, 3)),
+        "light_dir": f64(prims.light_dir, (K, 3)), "light_half": f64(prims.light_half, (K, 3)),
+    }
+    shin = np.asarray(prims.mat_shininess, dtype=np.float64).reshape(M)
+    bad = np.nonzero(~np.isfinite(shin) | (np.rint(shin) < 1) | (np.rint(shin) > MAX_SHININESS))[0]
+    if bad.size:
+        raise native.SpanfxError(f"engine boundary: material {bad[0]} has shininess {shin[bad[0]]}; "
+                                 f"the power unit takes 1 to {MAX_SHININESS}")
+    a["mat_shininess"] = np.ascontiguousarray(np.rint(shin), np.int32)
     sat = np.zeros(1, np.uint64)
     err = native.errbuf()
-    native.check(
-        L.spanfx_quantize_stream(design_struct, P, V, native.ptr(x), native.ptr(y), native.ptr(color), native.ptr(flat),
-                                 native.ptr(xq), native.ptr(yq), native.ptr(color_q), native.ptr(flat_q),
-                                 native.ptr(sat), err, len(err)),
-        err, "engine boundary")
+    for src, dst, fmt in _QUANTISED:
+        v = a[src]
+        out = np.empty(v.shape, np.int64)
+        cols = v.shape[-1] if v.ndim > 1 else 1
+        native.check(L.spanfx_quantize(design_struct, fmt, v.size, cols, native.ptr(v), native.ptr(out),
+                                       native.ptr(sat), src.encode(), err, len(err)), err, "engine boundary")
+        a[dst] = out
     formats = {
         "position_format": f"sQ{design['coord_int_bits']}.{design['subpixel_bits']}",
         "color_format": f"uQ{design['color_int_bits']}.{design['color_frac_bits']}",
+        "normal_format": f"sQ1.{design['normal_frac_bits']}",
+        "unit_format": f"sQ1.{design['unit_frac_bits']}",
         "position_round": design["pos_round"],
         "color_round": design["color_round"],
     }
-    return EngineStream(prims.width, prims.height, np.ascontiguousarray(prims.prim_offsets, np.int64),
-                        np.ascontiguousarray(prims.prim_shading, np.uint8), x, y, c64(prims.z), color, flat,
-                        c64(prims.normal.reshape(V, 3)), xq, yq, color_q, flat_q, formats, int(sat[0]))
+    return EngineStream(prims.width, prims.height, a, formats, int(sat[0]))
 
 
 def atomic_write(path: str | Path, write) -> None:

@@ -92,7 +92,7 @@ void spanfx_design_set_default(spanfx_design *d)
     d->norm_pipelined = 1;
     d->unit_frac_bits = 12;
     d->shade_model = 0;
-    d->power_method = 1; /* lut */
+    d->power_method = 2; /* lut_lerp */
     d->power_frac_bits = 12;
     d->power_lut_bits = 8;
     d->power_pipelined = 1;

@@ -93,8 +93,8 @@ def test_dyadic_flat_and_gouraud_are_bit_exact():
     L = nat.lib()
     v = s.c_view()
     nat.check(L.spanfx_render(ds, v, nat.ptr(rgb), nat.ptr(ids), nat.ptr(raw), err, len(err)), err, "model")
-    nat.check(L.spanfx_reference(ds, v, nat.ptr(s.color), nat.ptr(s.flat_color), nat.ptr(ref), nat.ptr(rids), err,
-                                 len(err)), err, "reference")
+    fv = s.c_float_view()
+    nat.check(L.spanfx_reference(ds, v, fv, nat.ptr(ref), nat.ptr(rids), err, len(err)), err, "reference")
     m = metrics.shading_error(rgb, ids, ref, rids, 8)
     assert m["pixels_covered"] > 1000 and m["coverage_mismatch_pixels"] == 0
     assert m["max_abs_lsb"] == 0 and m["exact_fraction"] == 1.0

@@ -1,9 +1,14 @@
-/* api.c: design-point access and the boundary quantiser of the public API (spanfx.h). */
+/* api.c: design-point access, the boundary quantiser and the unit-level entry points of the
+ * public API (spanfx.h). */
 #include "spanfx.h"
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+#include "../rtl_model/normalise.h"
+#include "../rtl_model/power.h"
 
 const char *spanfx_version(void) { return SPANFX_VERSION; }
 
@@ -150,4 +155,70 @@ int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
                   spanfx_counters *c, char *err, size_t errlen)
 {
     return spanfx_engine_run(d, s, rgb, prim_id, c, err, errlen);
+}
+
+int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64_t *out, uint64_t *degenerate,
+                     char *err, size_t errlen)
+{
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    spanfx_norm_unit u;
+    spanfx_norm_init(&u, d);
+    spanfx_counters c;
+    memset(&c, 0, sizeof c);
+    /* The unit works on channel arrays; the API takes rows, so transpose in chunks. */
+    enum { CHUNK = 256 };
+    int64_t a[3][CHUNK], b[3][CHUNK];
+    const int64_t *const ap[3] = {a[0], a[1], a[2]};
+    int64_t *const bp[3] = {b[0], b[1], b[2]};
+    for (int64_t k0 = 0; k0 < n; k0 += CHUNK) {
+        int64_t m = n - k0 < CHUNK ? n - k0 : CHUNK;
+        for (int64_t k = 0; k < m; k++)
+            for (int i = 0; i < 3; i++) a[i][k] = in[(k0 + k) * 3 + i];
+        spanfx_norm_run(&u, ap, m, bp, &c);
+        for (int64_t k = 0; k < m; k++)
+            for (int i = 0; i < 3; i++) out[(k0 + k) * 3 + i] = b[i][k];
+    }
+    *degenerate = c.norm_degenerate;
+    return 0;
+}
+
+int spanfx_normaliser_cost(const spanfx_design *d, int *cycles_pipelined, int *cycles_iterative, int64_t *rom_bits,
+                           char *err, size_t errlen)
+{
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    spanfx_norm_unit u;
+    spanfx_norm_init(&u, d);
+    *cycles_pipelined = spanfx_norm_cycles(&u, 1);
+    *cycles_iterative = spanfx_norm_cycles(&u, 0);
+    *rom_bits = spanfx_norm_rom_bits(&u);
+    return 0;
+}
+
+int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t *x, int64_t *y, char *err,
+                 size_t errlen)
+{
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    if (shininess < 1 || shininess > 2048) {
+        snprintf(err, errlen, "power: shininess %d outside 1..2048", shininess);
+        return -1;
+    }
+    spanfx_power_unit *u = malloc(sizeof *u);
+    if (!u) {
+        snprintf(err, errlen, "power: out of memory");
+        return -1;
+    }
+    spanfx_power_init(u, d);
+    spanfx_power_load(u, shininess);
+    const int64_t one = INT64_C(1) << d->power_frac_bits;
+    for (int64_t k = 0; k < n; k++) {
+        if (x[k] < 0 || x[k] > one) {
+            snprintf(err, errlen, "power: x[%lld] = %lld outside [0, %lld]", (long long)k, (long long)x[k],
+                     (long long)one);
+            free(u);
+            return -1;
+        }
+        y[k] = spanfx_power_eval(u, x[k]);
+    }
+    free(u);
+    return 0;
 }

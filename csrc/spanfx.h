@@ -62,6 +62,19 @@ typedef struct spanfx_stream_float {
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen);
 
+/* The normaliser unit alone (rtl_model/normalise.h) on n normals given as n x 3 register codes
+ * sQ1.(normal_dda_frac_bits); out: n x 3 codes sQ1.(unit_frac_bits). *degenerate receives the
+ * number of zero outputs for N.N below one LSB. */
+int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64_t *out, uint64_t *degenerate,
+                     char *err, size_t errlen);
+/* Its cost: cycles per pixel pipelined and iterative (one shared multiplier), and ROM bits. */
+int spanfx_normaliser_cost(const spanfx_design *d, int *cycles_pipelined, int *cycles_iterative, int64_t *rom_bits,
+                           char *err, size_t errlen);
+
+/* The specular power unit alone (rtl_model/power.h): y = x^n for n codes x in uQ1.(power_frac_bits). */
+int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t *x, int64_t *y, char *err,
+                 size_t errlen);
+
 /* The double-precision reference: the same quantised positions (coverage by exact edge
  * functions at pixel centres, top-left rule) and the float values of f, evaluated exactly at
  * each pixel centre: flat colour; Gouraud colour by barycentric interpolation; Phong by

@@ -4,6 +4,7 @@ Examples:
   spanfx render teapot --out out/teapot
   spanfx render my_scene.toml --design narrow.toml --width 640 --height 360
   spanfx scenes
+  spanfx normtable --out out/normtable
   spanfx design > my_design.toml
 """
 
@@ -41,6 +42,9 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
         ("exact / within 1 LSB", f"{100 * m['exact_fraction']:.3f} % / {100 * m['within_1lsb_fraction']:.3f} %"),
         ("PSNR vs exact", psnr),
         ("coverage mismatch", f"{m['coverage_mismatch_pixels']} pixels"),
+        *([("Gouraud vs Phong reference", f"max {m['gouraud_vs_phong_reference']['max_abs_lsb']} LSB, "
+                                          f"rms {m['gouraud_vs_phong_reference']['rms_lsb']:.3f} LSB")]
+          if "gouraud_vs_phong_reference" in m else []),
         ("saturation / wrap events", f"{sat} / {wrap}"),
         ("cycles", f"{m['cycles_total']:,}"),
         ("frame time", f"{m['frame_time_ms']:.3f} ms at {m['clock_mhz']:g} MHz"),
@@ -69,6 +73,17 @@ def cmd_scenes(args) -> int:
     w = max(len(n) for n, _ in rows)
     for name, desc in rows:
         print(f"{name:<{w}}  {desc}")
+    return 0
+
+
+def cmd_normtable(args) -> int:
+    from . import normtable
+
+    out = Path(args.out)
+    _progress(f"{len(normtable.configurations())} normaliser variants x {len(normtable.ANGLES)} angles")
+    rows = normtable.write(out)
+    print(f"spanfx normtable: wrote normtable.csv ({len(rows)} rows), normtable.md, normtable.png to {out}/")
+    print(normtable.summary_markdown(rows))
     return 0
 
 
@@ -102,6 +117,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_render)
     s = sub.add_parser("scenes", help="list the built-in scenes", epilog="example: spanfx scenes")
     s.set_defaults(func=cmd_scenes)
+    n = sub.add_parser("normtable", help="error and cost of each normaliser against the angle between normals",
+                       description="Tabulate, for two unit vertex normals 0 to 180 degrees apart, the error each "
+                                   "normaliser method leaves in the normal's length and in 8-bit diffuse and "
+                                   "specular output, with its cycles and ROM bits.",
+                       epilog="example: spanfx normtable --out out/normtable")
+    n.add_argument("--out", default="out/normtable", help="output directory (default out/normtable)")
+    n.set_defaults(func=cmd_normtable)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

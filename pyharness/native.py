@@ -100,6 +100,9 @@ def lib() -> ctypes.CDLL:
         "spanfx_quantize": (i, [p, i, i64, i, p, p, p, cp, p, sz]),
         "spanfx_render": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
         "spanfx_reference": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p, p, sz]),
+        "spanfx_normalise": (i, [p, i64, p, p, p, p, sz]),
+        "spanfx_normaliser_cost": (i, [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i64), p, sz]),
+        "spanfx_power": (i, [p, i, i64, p, p, p, sz]),
     }
     for name, (res, args) in sigs.items():
         f = getattr(L, name)

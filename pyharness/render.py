@@ -28,6 +28,7 @@ class Frame:
     counters: dict
     seconds: dict
     geometry_stats: dict
+    gouraud_rgb: np.ndarray | None = None  # Phong scenes: the same primitives Gouraud-shaded by the model
 
 
 def resolve_design(scene: Scene, overrides: dict | None = None, width: int | None = None,
@@ -70,8 +71,28 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     t3 = time.perf_counter()
     counters = native.counters_to_dict(raw)
     counters["sat"]["input"] += stream.input_saturations
+    gouraud = None
+    if np.any(stream.prim_shading == 2):
+        say("model, Gouraud-shaded for comparison")
+        gouraud = gouraud_instead(ds, stream, W, H)
     return Frame(scene, d, stream, rgb, ids, ref, ref_ids, counters,
-                 {"geometry": t1 - t0, "model": t2 - t1, "reference": t3 - t2}, dict(prims.stats))
+                 {"geometry": t1 - t0, "model": t2 - t1, "reference": t3 - t2}, dict(prims.stats), gouraud)
+
+
+def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:
+    """The model's image of the same stream with every Phong primitive Gouraud-shaded (vertex
+    colours lit by the host): what a Gouraud engine would show of a Phong scene."""
+    L = native.lib()
+    alt = EngineStream(stream.width, stream.height, dict(stream.arrays), stream.formats)
+    alt.arrays["prim_shading"] = np.where(stream.prim_shading == 2, 1, stream.prim_shading).astype(np.uint8)
+    rgb = np.empty((H, W, 3), np.uint16)
+    ids = np.empty((H, W), np.int32)
+    raw = native.new_counters()
+    err = native.errbuf()
+    view = alt.c_view()
+    native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)), err,
+                 "model (Gouraud comparison)")
+    return rgb
 
 
 def frame_metrics(f: Frame) -> dict:
@@ -88,6 +109,10 @@ def frame_metrics(f: Frame) -> dict:
         "primitives": f.stream.n_prims,
         "geometry": f.geometry_stats,
     }
+    if f.gouraud_rgb is not None:
+        g = metrics.shading_error(f.gouraud_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"])
+        m["gouraud_vs_phong_reference"] = {k: g[k] for k in ("max_abs_lsb", "mean_abs_lsb", "rms_lsb", "psnr_db",
+                                                             "exact_fraction", "within_1lsb_fraction")}
     m["error_map_legend"] = images.legend()
     return m
 
@@ -104,6 +129,10 @@ def write_outputs(f: Frame, out: str | Path) -> dict:
         images.write_codes_tiff(out / "fixed.tif", f.model_rgb, bits)
     images.write_exr(out / "reference.exr", f.ref_rgb)
     images.write_error_map(out / "error.png", metrics.error_lsb_map(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
+    if f.gouraud_rgb is not None:
+        images.write_codes(out / "gouraud.png", f.gouraud_rgb, bits)
+        images.write_error_map(out / "gouraud_error.png",
+                               metrics.error_lsb_map(f.gouraud_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
     f.stream.save_npz(out / "stream.npz")
     text = json.dumps(m, indent=2) + "\n"
     atomic_write(out / "metrics.json", lambda fh: fh.write(text.encode()))

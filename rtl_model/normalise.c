@@ -54,6 +54,11 @@ int spanfx_norm_cycles(const spanfx_norm_unit *u, int pipelined)
     }
 }
 
+int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u)
+{
+    return (int64_t)u->lut_entries * (u->fr + 1);
+}
+
 /* S scaled from fs to fr fraction bits (truncating). */
 static int64_t s_at(const spanfx_norm_unit *u, uint64_t S)
 {

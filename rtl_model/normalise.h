@@ -96,4 +96,7 @@ void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int6
 /* Cycles per pixel (initiation interval); 0 for `none`. */
 int spanfx_norm_cycles(const spanfx_norm_unit *u, int pipelined);
 
+/* ROM bits of the method's table (0 without one). */
+int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u);
+
 #endif

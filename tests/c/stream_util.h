@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "../../csrc/spanfx.h"
+#include "../../rtl_model/normalise.h"
 
 #define TS_MAX 4096
 

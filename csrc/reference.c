@@ -13,15 +13,23 @@
 
 #include "../rtl_model/shader.h"
 
-/* Phong shading of a unit normal n (shader.h, in double, exact power). */
+/* v scaled to unit length, or the zero vector for a zero v. */
+static void unit3(const double v[3], double out[3])
+{
+    double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; i++) out[i] = len > 0.0 ? v[i] / len : 0.0;
+}
+
+/* Phong shading of a unit normal n (shader.h, in double, exact power); pl, ph: per-pixel unit
+ * L and H of each light (n_lights x 3). */
 static void phong_shade(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, int64_t m,
-                        const double n[3], double out[3])
+                        const double n[3], const double *pl, const double *ph, double out[3])
 {
     const int64_t nl = s->n_lights;
     const double shin = (double)s->mat_shininess[m];
     for (int ch = 0; ch < 3; ch++) out[ch] = f->mat_ambient[m * 3 + ch];
     for (int64_t k = 0; k < nl; k++) {
-        const double *L = f->light + k * 3, *H = f->half + k * 3;
+        const double *L = pl + k * 3, *H = ph + k * 3;
         double ndl = n[0] * L[0] + n[1] * L[1] + n[2] * L[2];
         if (ndl <= 0.0) continue;
         double x = d->shade_model == 1 ? 2.0 * ndl * n[2] - L[2] : n[0] * H[0] + n[1] * H[1] + n[2] * H[2];
@@ -118,11 +126,28 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
                     val[ch] = acc;
                 }
                 if (mode == SPANFX_SHADE_PHONG) {
-                    double len = sqrt(val[0] * val[0] + val[1] * val[1] + val[2] * val[2]);
-                    double un[3] = {0.0, 0.0, 0.0};
-                    if (len > 0.0)
-                        for (int ch = 0; ch < 3; ch++) un[ch] = val[ch] / len;
-                    phong_shade(d, s, f, s->prim_material[p], un, out);
+                    double un[3], pl[SPANFX_MAX_LIGHTS * 3], ph[SPANFX_MAX_LIGHTS * 3];
+                    unit3(val, un);
+                    const int64_t nl = s->n_lights;
+                    for (int64_t l = 0; l < nl; l++) {
+                        if (!s->light_interp[l]) {
+                            for (int q = 0; q < 3; q++) {
+                                pl[l * 3 + q] = f->light[l * 3 + q];
+                                ph[l * 3 + q] = f->half[l * 3 + q];
+                            }
+                            continue;
+                        }
+                        double a[3] = {0, 0, 0}, b[3] = {0, 0, 0};
+                        for (int k = 0; k < 3; k++)
+                            for (int q = 0; q < 3; q++) {
+                                double w = (double)ev[k] * inv_area;
+                                a[q] += w * f->vlight[(v[k] * nl + l) * 3 + q];
+                                b[q] += w * f->vhalf[(v[k] * nl + l) * 3 + q];
+                            }
+                        unit3(a, pl + l * 3);
+                        unit3(b, ph + l * 3);
+                    }
+                    phong_shade(d, s, f, s->prim_material[p], un, pl, ph, out);
                 } else {
                     for (int ch = 0; ch < 3; ch++) out[ch] = val[ch];
                 }

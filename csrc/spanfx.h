@@ -56,6 +56,8 @@ typedef struct spanfx_stream_float {
     const double *mat_specular; /* n_materials x n_lights x 3 */
     const double *light;        /* n_lights x 3 */
     const double *half;         /* n_lights x 3 */
+    const double *vlight;       /* n_verts x n_lights x 3: per-vertex L of interpolated lights */
+    const double *vhalf;        /* n_verts x n_lights x 3: per-vertex H */
 } spanfx_stream_float;
 
 /* The bit-accurate model (rtl_model/engine.h). */
@@ -78,8 +80,9 @@ int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t
 /* The double-precision reference: the same quantised positions (coverage by exact edge
  * functions at pixel centres, top-left rule) and the float values of f, evaluated exactly at
  * each pixel centre: flat colour; Gouraud colour by barycentric interpolation; Phong by
- * barycentric interpolation of the normal, exact normalisation (a zero normal gets the ambient
- * term only) and the shading model of shader.h with the exact power. rgb: width x height x 3
+ * barycentric interpolation of the normal (and of L and H for interpolated lights), exact
+ * normalisation (a zero normal gets the ambient term only) and the shading model of shader.h
+ * with the exact power. rgb: width x height x 3
  * doubles, unclamped, 0 where nothing is drawn; prim_id as in spanfx_render. */
 int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
                      int32_t *prim_id, char *err, size_t errlen);

@@ -151,6 +151,43 @@ def _unit_rows(v: np.ndarray, fallback=(0.0, 0.0, 1.0)) -> np.ndarray:
     return out
 
 
+def light_vectors(lights: Sequence, pos_eye: np.ndarray, view: np.ndarray | None,
+                  viewer: str = "infinite") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per point and light: the unit vector toward the light L, the unit half vector
+    H = normalize(L + V) and the light's colour times intensity.
+
+    Shapes (N, K, 3), (N, K, 3), (K, 3). Directional lights: L = normalize(-direction); point
+    lights: L = normalize(position - p). V = (0, 0, 1) for an infinite viewer, normalize(-p)
+    (toward the eye at the origin) for a local one. Light directions and positions are world
+    space when ``view`` (the 4x4 view matrix) is given, else already eye space. A zero vector
+    stays zero (no light from it).
+    """
+    P = np.asarray(pos_eye, dtype=np.float64).reshape(-1, 3)
+    n = P.shape[0]
+    M = None if view is None else np.asarray(view, dtype=np.float64)
+    V = _unit_rows(-P, fallback=(0.0, 0.0, 1.0)) if viewer == "local" else np.broadcast_to(_VIEWER, (n, 3))
+    Ls, Hs, Cs = [], [], []
+    for light in lights:
+        if getattr(light, "type", "directional") == "point":
+            q = np.asarray(light.position, dtype=np.float64)
+            if M is not None:
+                q = M[:3, :3] @ q + M[:3, 3]
+            L = _unit_rows(q[None, :] - P, fallback=(0.0, 0.0, 0.0))
+        else:
+            d = -np.asarray(light.direction, dtype=np.float64)
+            if M is not None:
+                d = M[:3, :3] @ d
+            dn = np.linalg.norm(d)
+            L = np.broadcast_to(d / dn if dn > 0 else np.zeros(3), (n, 3))
+        Ls.append(L)
+        Hs.append(_unit_rows(L + V, fallback=(0.0, 0.0, 0.0)))
+        Cs.append(float(light.intensity) * np.asarray(light.color, dtype=np.float64))
+    k = len(Ls)
+    if k == 0:
+        return np.zeros((n, 0, 3)), np.zeros((n, 0, 3)), np.zeros((0, 3))
+    return np.stack(Ls, axis=1), np.stack(Hs, axis=1), np.array(Cs).reshape(k, 3)
+
+
 def shade_vertices(
     normal_eye: np.ndarray,
     pos_eye: np.ndarray,
@@ -158,44 +195,29 @@ def shade_vertices(
     lights: Iterable,
     ambient_light: Sequence[float] = (0.0, 0.0, 0.0),
     view: np.ndarray | None = None,
+    viewer: str = "infinite",
 ) -> np.ndarray:
-    """(N, 3) float64 colours (not clamped), the model shared by Gouraud and flat shading.
+    """(N, 3) float64 colours (not clamped), the model shared by Gouraud and flat shading and
+    evaluated per pixel by the Phong path (rtl_model/shader.h):
 
     colour = ambient * ambient_light + sum_l intensity * colour_l *
              (diffuse * max(0, N.L) + specular * max(0, N.H)^shininess * [N.L > 0])
 
-    with L = normalize(-direction) the direction toward a directional light, in
-    eye space, V = (0, 0, 1) (infinite viewer) and H = normalize(L + V).  If
-    ``view`` (the 4x4 view matrix) is given, light directions are taken as
-    world space and rotated into eye space; otherwise they are already eye
-    space.  ``pos_eye`` is unused by directional lights with an infinite
-    viewer; it is accepted for later point lights.
+    with L, H from :func:`light_vectors` (directional or point lights, infinite or local viewer).
     """
     N = _unit_rows(np.asarray(normal_eye, dtype=np.float64).reshape(-1, 3))
-    del pos_eye
     amb = np.asarray(material.ambient, dtype=np.float64)
     dif = np.asarray(material.diffuse, dtype=np.float64)
     spe = np.asarray(material.specular, dtype=np.float64)
     shin = float(material.shininess)
     out = np.broadcast_to(amb * np.asarray(ambient_light, dtype=np.float64), N.shape).copy()
-    rot = None if view is None else np.asarray(view, dtype=np.float64)[:3, :3]
-    for light in lights:
-        d = -np.asarray(light.direction, dtype=np.float64)
-        if rot is not None:
-            d = rot @ d
-        dn = np.linalg.norm(d)
-        if dn == 0:
-            continue
-        L = d / dn
-        h = L + _VIEWER
-        hn = np.linalg.norm(h)
-        H = h / hn if hn > 1e-12 else np.zeros(3)
-        ndl = N @ L
-        ndh = np.maximum(N @ H, 0.0)
+    L, H, C = light_vectors(list(lights), np.asarray(pos_eye, dtype=np.float64).reshape(-1, 3), view, viewer)
+    for k in range(C.shape[0]):
+        ndl = np.einsum("ij,ij->i", N, L[:, k])
+        ndh = np.maximum(np.einsum("ij,ij->i", N, H[:, k]), 0.0)
         diff = np.maximum(ndl, 0.0)
         spec = np.where(ndl > 0, ndh**shin, 0.0)
-        lc = float(light.intensity) * np.asarray(light.color, dtype=np.float64)
-        out += lc * (dif * diff[:, None] + spe * spec[:, None])
+        out += C[k] * (dif * diff[:, None] + spe * spec[:, None])
     return out
 
 
@@ -230,27 +252,20 @@ class ScreenPrims:
     mat_shininess: np.ndarray = field(default_factory=lambda: np.zeros(0))     # (M,) exponent
     light_dir: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))    # (K, 3) unit, toward the light, eye
     light_half: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # (K, 3) unit normalize(L + V)
+    light_interp: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (K,) L, H vary per vertex
+    vlight: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))    # (V, K, 3) per-vertex unit L
+    vhalf: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))     # (V, K, 3) per-vertex unit H
 
 
-def frame_lights(scene, view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eye-space unit vectors toward each light, the half vectors with the infinite viewer,
-    and each light's colour times intensity: (K, 3) each. Lights of zero direction are dropped,
-    as shade_vertices drops them."""
-    rot = np.asarray(view, dtype=np.float64)[:3, :3]
-    Ls, Hs, Cs = [], [], []
-    for light in scene.lights:
-        d = rot @ -np.asarray(light.direction, dtype=np.float64)
-        dn = np.linalg.norm(d)
-        if dn == 0:
-            continue
-        L = d / dn
-        h = L + _VIEWER
-        hn = np.linalg.norm(h)
-        Ls.append(L)
-        Hs.append(h / hn if hn > 1e-12 else np.zeros(3))
-        Cs.append(float(light.intensity) * np.asarray(light.color, dtype=np.float64))
-    k = len(Ls)
-    return (np.array(Ls).reshape(k, 3), np.array(Hs).reshape(k, 3), np.array(Cs).reshape(k, 3))
+def frame_lights(scene, view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per light: the frame-constant L and H (eye space, as for a point at the eye-space origin
+    seen along -z), its colour times intensity, and whether its L and H vary over the frame and
+    must be interpolated (a point light, or any light with a local viewer): (K, 3) x 3, (K,)."""
+    origin = np.array([[0.0, 0.0, -1.0]])
+    L, H, C = light_vectors(scene.lights, origin, view, "infinite")
+    varies = np.array([getattr(l, "type", "directional") == "point" or scene.camera.viewer == "local"
+                       for l in scene.lights], dtype=bool)
+    return L[0], H[0], C, varies
 
 
 def _next_in_prim(offsets: np.ndarray) -> np.ndarray:
@@ -375,7 +390,9 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     k_sizes = np.diff(k_offs)
 
     mat = obj.material
-    vcol = shade_vertices(n_eye, eye3, mat, scene.lights, scene.ambient_light, view=view)
+    viewer = scene.camera.viewer
+    vcol = shade_vertices(n_eye, eye3, mat, scene.lights, scene.ambient_light, view=view, viewer=viewer)
+    vL, vH, _ = light_vectors(scene.lights, eye3, view, viewer)
     # flat: face normal (Newell, eye space) at the centroid
     knxt = _next_in_prim(k_offs)
     pe = eye3[kv]
@@ -385,7 +402,8 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         if np.linalg.det(M[:3, :3]) < 0:
             fnorm = -fnorm
         centroid = _prim_sum(pe, k_offs) / k_sizes[:, None]
-        fcol = shade_vertices(_unit_rows(fnorm), centroid, mat, scene.lights, scene.ambient_light, view=view)
+        fcol = shade_vertices(_unit_rows(fnorm), centroid, mat, scene.lights, scene.ambient_light, view=view,
+                              viewer=viewer)
         depth = _prim_sum(sz[kv], k_offs) / k_sizes
     else:
         fcol = np.zeros((0, 3))
@@ -397,6 +415,8 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         "corner_z": sz[kv],
         "corner_color": vcol[kv],
         "corner_normal": n_eye[kv],
+        "corner_vlight": vL[kv],
+        "corner_vhalf": vH[kv],
         "flat_color": fcol,
         "depth": depth,
         "shading": np.full(keep.size, SHADING_CODES[obj.shading], dtype=np.uint8),
@@ -451,7 +471,7 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
         mat_of_obj.append(idx)
     for part, m in zip(parts, mat_of_obj):
         part["material"] = np.full(part["sizes"].size, m, dtype=np.int32)
-    L, H, C = frame_lights(scene, view)
+    L, H, C, varies = frame_lights(scene, view)
     amb_light = np.asarray(scene.ambient_light, dtype=np.float64)
     cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     sizes = cat["sizes"].astype(np.int64)
@@ -481,4 +501,7 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
         mat_shininess=np.array([float(m.shininess) for m in materials]),
         light_dir=L,
         light_half=H,
+        light_interp=varies,
+        vlight=cat["corner_vlight"][sel].astype(np.float64).reshape(-1, len(C), 3),
+        vhalf=cat["corner_vhalf"][sel].astype(np.float64).reshape(-1, len(C), 3),
     )

@@ -62,6 +62,9 @@ class Stream(ctypes.Structure):
         ("mat_shininess", ctypes.c_void_p),
         ("light_q", ctypes.c_void_p),
         ("half_q", ctypes.c_void_p),
+        ("light_interp", ctypes.c_void_p),
+        ("vlight_q", ctypes.c_void_p),
+        ("vhalf_q", ctypes.c_void_p),
     ]
 
 
@@ -69,7 +72,8 @@ class StreamFloat(ctypes.Structure):
     """Mirror of spanfx_stream_float (csrc/spanfx.h)."""
 
     _fields_ = [(name, ctypes.c_void_p) for name in
-                ("color", "flat", "normal", "mat_ambient", "mat_diffuse", "mat_specular", "light", "half")]
+                ("color", "flat", "normal", "mat_ambient", "mat_diffuse", "mat_specular", "light", "half",
+                 "vlight", "vhalf")]
 
 
 # boundary formats of spanfx_quantize

@@ -14,10 +14,13 @@ errors)::
     fov_deg = 40                       # vertical field of view, default 45, 0 < fov < 180
     near = 0.1                         # default 0.1, > 0
     far = 100                          # default 100, > near
+    viewer = "infinite"                # infinite (V = +z in eye space) | local (V toward the eye per point)
     [ambient]                          # optional
     color = [0.1, 0.1, 0.1]            # ambient light, default [0, 0, 0]
-    [[lights]]                         # at least one; directional lights
-    direction = [-0.5, -1, -0.6]       # direction the light travels, world space; default [0, 0, -1]
+    [[lights]]                         # at least one, at most 4
+    type = "directional"               # directional (default) | point
+    direction = [-0.5, -1, -0.6]       # directional: the way the light travels, world space; default [0, 0, -1]
+    position = [2, 4, 3]               # point: position, world space (required for point, forbidden otherwise)
     color = [1, 1, 1]                  # default [1, 1, 1]
     intensity = 1.0                    # default 1.0, >= 0
     [[materials]]                      # optional, any number
@@ -85,6 +88,9 @@ SCENES_DIR = Path(__file__).parent / "scenes"
 MESHES_DIR = Path(__file__).parent / "data" / "meshes"
 
 SHADINGS = ("flat", "gouraud", "phong")
+LIGHT_TYPES = ("directional", "point")
+MAX_LIGHTS = 4
+VIEWERS = ("infinite", "local")
 NORMAL_SOURCES = ("area", "angle", "average", "file")
 SHAPES: dict[str, dict[str, tuple[type, Any]]] = {
     # arg name -> (type, default)
@@ -108,15 +114,19 @@ class Camera:
     fov_deg: float = 45.0
     near: float = 0.1
     far: float = 100.0
+    viewer: str = "infinite"  # "infinite": V = (0, 0, 1) everywhere; "local": V toward the eye per point
 
 
 @dataclass(frozen=True)
 class Light:
-    """A directional light; ``direction`` is the way the light travels (world space)."""
+    """A directional light (``direction``: the way the light travels, world space) or a point
+    light (``position``, world space; no attenuation)."""
 
     direction: Vec3 = (0.0, 0.0, -1.0)
     color: Vec3 = (1.0, 1.0, 1.0)
     intensity: float = 1.0
+    type: str = "directional"
+    position: Vec3 | None = None
 
 
 @dataclass(frozen=True)
@@ -266,9 +276,9 @@ def _norm(v: Vec3) -> float:
 
 _TOP_KEYS = ("description", "image", "camera", "ambient", "lights", "materials", "objects")
 _IMAGE_KEYS = ("width", "height")
-_CAMERA_KEYS = ("position", "target", "up", "fov_deg", "near", "far")
+_CAMERA_KEYS = ("position", "target", "up", "fov_deg", "near", "far", "viewer")
 _AMBIENT_KEYS = ("color",)
-_LIGHT_KEYS = ("direction", "color", "intensity")
+_LIGHT_KEYS = ("direction", "color", "intensity", "type", "position")
 _MATERIAL_KEYS = ("name", "ambient", "diffuse", "specular", "shininess")
 _OBJECT_KEYS = (
     "mesh",
@@ -342,6 +352,8 @@ def _build_scene(doc: dict, ctx: _Ctx, name: str, path: Path) -> Scene:
     lights_raw = ctx.array_of_tables(doc["lights"], "lights")
     if not lights_raw:
         raise ctx.err("lights", "expected at least one [[lights]] entry")
+    if len(lights_raw) > MAX_LIGHTS:
+        raise ctx.err("lights", f"expected at most {MAX_LIGHTS} lights (the shader's limit), got {len(lights_raw)}")
     lights = [_build_light(t, ctx, f"lights[{i}]") for i, t in enumerate(lights_raw)]
 
     materials: dict[str, Material] = {"default": DEFAULT_MATERIAL}
@@ -399,11 +411,22 @@ def _build_camera(value: Any, ctx: _Ctx) -> Camera:
     )
     if _norm(cross) <= 1e-9 * _norm(view) * _norm(up):
         raise ctx.err("camera.up", "expected a vector not parallel to the viewing direction")
-    return Camera(position=position, target=target, up=up, fov_deg=fov, near=near, far=far)
+    viewer = ctx.enum(cam["viewer"], "camera.viewer", VIEWERS) if "viewer" in cam else "infinite"
+    return Camera(position=position, target=target, up=up, fov_deg=fov, near=near, far=far, viewer=viewer)
 
 
 def _build_light(t: dict, ctx: _Ctx, key: str) -> Light:
     ctx.keys(t, key, _LIGHT_KEYS)
+    kind = ctx.enum(t["type"], f"{key}.type", LIGHT_TYPES) if "type" in t else "directional"
+    position = None
+    if kind == "point":
+        if "position" not in t:
+            raise ctx.err(f"{key}.position", "a point light needs a position (3 numbers, world space)")
+        if "direction" in t:
+            raise ctx.err(f"{key}.direction", "a point light has a position, not a direction")
+        position = ctx.vec3(t["position"], f"{key}.position")
+    elif "position" in t:
+        raise ctx.err(f"{key}.position", "a directional light has a direction, not a position (set type = \"point\")")
     direction = ctx.vec3(t["direction"], f"{key}.direction") if "direction" in t else (0.0, 0.0, -1.0)
     if _norm(direction) == 0.0:
         raise ctx.err(f"{key}.direction", "expected a non-zero vector")
@@ -413,7 +436,7 @@ def _build_light(t: dict, ctx: _Ctx, key: str) -> Light:
         intensity = ctx.number(t["intensity"], f"{key}.intensity")
         if intensity < 0:
             raise ctx.err(f"{key}.intensity", f"expected a number >= 0, got {t['intensity']}")
-    return Light(direction=direction, color=color, intensity=intensity)
+    return Light(direction=direction, color=color, intensity=intensity, type=kind, position=position)
 
 
 def _build_material(t: dict, ctx: _Ctx, key: str) -> tuple[str, Material]:

@@ -32,8 +32,10 @@ _QUANTISED = (
     ("mat_specular", "mat_specular_q", native.FMT_COLOR),
     ("light_dir", "light_q", native.FMT_UNIT),
     ("light_half", "half_q", native.FMT_UNIT),
+    ("vlight", "vlight_q", native.FMT_NORMAL),
+    ("vhalf", "vhalf_q", native.FMT_NORMAL),
 )
-ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "z", "mat_shininess") + tuple(
+ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "z", "mat_shininess", "light_interp") + tuple(
     a for pair in _QUANTISED for a in pair[:2])
 
 
@@ -66,12 +68,13 @@ class EngineStream:
                              P(a["yq"]), P(a["color_q"]), P(a["flat_q"]), P(a["normal_q"]), P(a["prim_material"]),
                              a["mat_ambient"].shape[0], a["light_dir"].shape[0], P(a["mat_ambient_q"]),
                              P(a["mat_diffuse_q"]), P(a["mat_specular_q"]), P(a["mat_shininess"]), P(a["light_q"]),
-                             P(a["half_q"]))
+                             P(a["half_q"]), P(a["light_interp"]), P(a["vlight_q"]), P(a["vhalf_q"]))
 
     def c_float_view(self) -> native.StreamFloat:
         a, P = self.arrays, native.ptr
         return native.StreamFloat(P(a["color"]), P(a["flat_color"]), P(a["normal"]), P(a["mat_ambient"]),
-                                  P(a["mat_diffuse"]), P(a["mat_specular"]), P(a["light_dir"]), P(a["light_half"]))
+                                  P(a["mat_diffuse"]), P(a["mat_specular"]), P(a["light_dir"]), P(a["light_half"]),
+                                  P(a["vlight"]), P(a["vhalf"]))
 
     def save_npz(self, path: str | Path) -> None:
         arrays = dict(self.arrays)
@@ -100,6 +103,10 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
         "mat_ambient": f64(prims.mat_ambient, (M, 3)), "mat_diffuse": f64(prims.mat_diffuse, (M, K, 3)),
         "mat_specular": f64(prims.mat_specular, (M, K, 3)),
         "light_dir": f64(prims.light_dir, (K, 3)), "light_half": f64(prims.light_half, (K, 3)),
+        "light_interp": np.ascontiguousarray(np.asarray(prims.light_interp, bool).reshape(-1)[:K] if
+                                             np.asarray(prims.light_interp).size == K else np.zeros(K), np.uint8),
+        "vlight": f64(prims.vlight if np.asarray(prims.vlight).size == V * K * 3 else np.zeros((V, K, 3)), (V, K, 3)),
+        "vhalf": f64(prims.vhalf if np.asarray(prims.vhalf).size == V * K * 3 else np.zeros((V, K, 3)), (V, K, 3)),
     }
     shin = np.asarray(prims.mat_shininess, dtype=np.float64).reshape(M)
     bad = np.nonzero(~np.isfinite(shin) | (np.rint(shin) < 1) | (np.rint(shin) > MAX_SHININESS))[0]

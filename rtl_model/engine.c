@@ -129,6 +129,13 @@ static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err
         check_range(s->light_q, nl * 3, unit, "light_q", err, errlen) ||
         check_range(s->half_q, nl * 3, unit, "half_q", err, errlen))
         return -1;
+    int any_interp = 0;
+    for (int64_t k = 0; k < nl; k++) any_interp |= s->light_interp[k] != 0;
+    if (any_interp && (check_range(s->vlight_q, s->n_verts * nl * 3, fx_sq(1, d->normal_frac_bits), "vlight_q", err,
+                                   errlen) ||
+                       check_range(s->vhalf_q, s->n_verts * nl * 3, fx_sq(1, d->normal_frac_bits), "vhalf_q", err,
+                                   errlen)))
+        return -1;
     return 0;
 }
 
@@ -142,6 +149,10 @@ typedef struct phong_ctx {
     const spanfx_power_unit *pw;       /* its power unit */
     int ii;                            /* cycles per pixel of the slowest per-pixel unit */
     int ii_norm, ii_power;
+    int ii_vectors;                    /* normaliser cycles per pixel for all its vectors */
+    int n_interp;                      /* lights whose L and H are interpolated */
+    int interp[SPANFX_MAX_LIGHTS];     /* per light: 1 if interpolated */
+    int nch;                           /* interpolated channels: 3 + 6 n_interp */
 } phong_ctx;
 
 typedef struct raster_ctx {
@@ -155,15 +166,36 @@ typedef struct raster_ctx {
     phong_ctx *ph;                     /* non-null while a Phong primitive is drawn */
 } raster_ctx;
 
-/* Phong pixels of a chunk: normals -> normaliser -> shader -> quantiser. */
-static void phong_chunk(raster_ctx *x, int64_t *const nrm[3], int64_t m, uint16_t *row)
+/* Channels used by the span: the interpolated ones, or the 3 constant colours of a flat
+ * primitive. */
+static int span_channels(const spanfx_setup_out *o)
+{
+    return o->nch > 3 ? o->nch : 3;
+}
+
+/* Phong pixels of a chunk: normal (channels 0-2) and interpolated light vectors (3 + 6 i ..)
+ * -> normaliser -> shader -> quantiser. */
+static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, uint16_t *row)
 {
     phong_ctx *ph = x->ph;
-    int64_t unit[3][SPAN_CHUNK], col[3][SPAN_CHUNK];
-    int64_t *const u3[3] = {unit[0], unit[1], unit[2]};
+    int64_t unit[SPANFX_MAX_CHANNELS][SPAN_CHUNK], col[3][SPAN_CHUNK];
     int64_t *const c3[3] = {col[0], col[1], col[2]};
-    spanfx_norm_run(&ph->norm, (const int64_t *const *)nrm, m, u3, x->c);
-    spanfx_shader_run(&ph->shader, ph->pw, ph->mat, (const int64_t *const *)u3, m, c3, x->c);
+    for (int v = 0; v < ph->nch; v += 3) {
+        const int64_t *const in3[3] = {vals[v], vals[v + 1], vals[v + 2]};
+        int64_t *const out3[3] = {unit[v], unit[v + 1], unit[v + 2]};
+        spanfx_norm_run(&ph->norm, in3, m, out3, x->c);
+    }
+    spanfx_light_vectors lv;
+    int base = 3;
+    for (int k = 0; k < SPANFX_MAX_LIGHTS; k++) {
+        for (int i = 0; i < 3; i++) {
+            lv.lv[k][i] = ph->interp[k] ? unit[base + i] : NULL;
+            lv.hv[k][i] = ph->interp[k] ? unit[base + 3 + i] : NULL;
+        }
+        if (ph->interp[k]) base += 6;
+    }
+    const int64_t *const n3[3] = {unit[0], unit[1], unit[2]};
+    spanfx_shader_run(&ph->shader, ph->pw, ph->mat, n3, ph->n_interp ? &lv : NULL, m, c3, x->c);
     for (int ch = 0; ch < 3; ch++) spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);
 }
 
@@ -180,21 +212,21 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     uint16_t *row = x->rgb + (j * W + a) * 3;
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
     int64_t start[SPANFX_MAX_CHANNELS];
-    for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++) {
+    const int nv = span_channels(o);
+    for (int ch = 0; ch < nv; ch++) {
         start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
         c->wrap[SPANFX_UNIT_SPAN_DDA] += spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg);
     }
     for (int64_t k0 = 0; k0 < n; k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
-        for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++) {
+        for (int ch = 0; ch < nv; ch++) {
             int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
             spanfx_span_run(s0, o->gx[ch], m, x->reg, vals[ch]);
         }
         if (x->ph) {
-            int64_t *const nrm[3] = {vals[0], vals[1], vals[2]};
-            phong_chunk(x, nrm, m, row + k0 * 3);
+            phong_chunk(x, vals, m, row + k0 * 3);
         } else {
-            for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++)
+            for (int ch = 0; ch < 3; ch++)
                 spanfx_quant_run(&x->q, vals[ch], m, row + k0 * 3 + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         }
     }
@@ -205,7 +237,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     if (x->ph) {
         phong_ctx *ph = x->ph;
         cyc = lanes * (uint64_t)ph->ii;
-        c->busy[SPANFX_UNIT_NORMALISE] += lanes * (uint64_t)ph->ii_norm;
+        c->busy[SPANFX_UNIT_NORMALISE] += lanes * (uint64_t)ph->ii_vectors;
         c->busy[SPANFX_UNIT_SHADER] += lanes;
         if (ph->mat->has_specular) c->busy[SPANFX_UNIT_POWER] += lanes * (uint64_t)ph->ii_power;
     }
@@ -240,7 +272,7 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     }
     if (rw->e != re) spanfx_walk_init(rw, re, r0, d->subpixel_bits);
     int64_t step_a[SPANFX_MAX_CHANNELS], step_b[SPANFX_MAX_CHANNELS];
-    for (int ch = 0; ch < SPANFX_MAX_CHANNELS; ch++) {
+    for (int ch = 0; ch < o->nch; ch++) {
         step_a[ch] = fx_add_wrap(o->gy[ch], fx_mul_wrap(o->gx[ch], le->qs, x->reg), x->reg);
         step_b[ch] = fx_add_wrap(step_a[ch], o->gx[ch], x->reg);
     }
@@ -283,8 +315,37 @@ static int phong_begin(phong_ctx *ph, const spanfx_design *d, const spanfx_strea
         spanfx_power_init(&ph->power[m], d);
         spanfx_power_load(&ph->power[m], s->mat_shininess[m]);
     }
+    ph->n_interp = 0;
+    for (int k = 0; k < SPANFX_MAX_LIGHTS; k++) {
+        ph->interp[k] = k < nl && s->light_interp[k];
+        ph->n_interp += ph->interp[k];
+    }
+    ph->nch = 3 + 6 * ph->n_interp;
+    /* Pipelined: one normaliser per vector. Iterative: one normaliser takes the vectors in turn. */
     ph->ii_norm = spanfx_norm_cycles(&ph->norm, d->norm_pipelined);
+    ph->ii_vectors = d->norm_pipelined ? ph->ii_norm : ph->ii_norm * (1 + 2 * ph->n_interp);
     return 0;
+}
+
+/* Gathers the Phong attribute rows of a triangle's vertices: normal, then L and H of each
+ * interpolated light. */
+static void phong_attr(const phong_ctx *ph, const spanfx_stream *s, int64_t v, int64_t *attr)
+{
+    const int64_t nl = s->n_lights;
+    for (int k = 0; k < 3; k++) {
+        int64_t *row = attr + k * ph->nch;
+        const int64_t vk = v + k;
+        for (int i = 0; i < 3; i++) row[i] = s->normal_q[vk * 3 + i];
+        int base = 3;
+        for (int64_t l = 0; l < nl; l++) {
+            if (!ph->interp[l]) continue;
+            for (int i = 0; i < 3; i++) {
+                row[base + i] = s->vlight_q[(vk * nl + l) * 3 + i];
+                row[base + 3 + i] = s->vhalf_q[(vk * nl + l) * 3 + i];
+            }
+            base += 6;
+        }
+    }
 }
 
 int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
@@ -311,6 +372,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
     phong_ctx ph;
+    int64_t phong_rows[3 * SPANFX_MAX_CHANNELS];
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     if (any_phong && phong_begin(&ph, d, s, &mats) != 0) {
@@ -327,9 +389,16 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     for (int64_t p = 0; p < s->n_prims; p++) {
         const int64_t v = s->prim_offsets[p];
         const int mode = s->prim_shading[p];
-        const int64_t *attr = mode == SPANFX_SHADE_GOURAUD ? s->color_q + v * 3
-                            : mode == SPANFX_SHADE_PHONG   ? s->normal_q + v * 3
-                                                           : NULL;
+        const int64_t *attr = NULL;
+        int nch = 0;
+        if (mode == SPANFX_SHADE_GOURAUD) {
+            attr = s->color_q + v * 3;
+            nch = 3;
+        } else if (mode == SPANFX_SHADE_PHONG) {
+            phong_attr(&ph, s, v, phong_rows);
+            attr = phong_rows;
+            nch = ph.nch;
+        }
         x.su = mode == SPANFX_SHADE_PHONG ? &su_normal : &su_color;
         x.reg = x.su->reg;
         x.ph = NULL;
@@ -338,14 +407,14 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             ph.mat = &mats[m];
             ph.pw = &ph.power[m];
             ph.ii_power = ph.mat->has_specular ? spanfx_power_cycles(ph.pw, d->power_pipelined) : 0;
-            ph.ii = ph.ii_norm > ph.ii_power ? ph.ii_norm : ph.ii_power;
+            ph.ii = ph.ii_vectors > ph.ii_power ? ph.ii_vectors : ph.ii_power;
             if (ph.ii < 1) ph.ii = 1;
             x.ph = &ph;
         }
         spanfx_setup_out o;
-        int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, s->flat_q + p * 3, &o, c);
+        int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, s->flat_q + p * 3, &o, c);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
-        uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? SPANFX_MAX_CHANNELS : 0);
+        uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
         c->busy[SPANFX_UNIT_SETUP] += setup;
         if (!ok) {
             c->prims_degenerate++;
@@ -363,7 +432,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             L1 = &o.edge[2];
         }
         spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
-        int64_t cl[SPANFX_MAX_CHANNELS] = {0, 0, 0};
+        int64_t cl[SPANFX_MAX_CHANNELS] = {0};
         uint64_t spans_before = c->spans;
         uint64_t raster = segment(&x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
         raster += segment(&x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);

@@ -38,6 +38,9 @@ typedef struct spanfx_stream {
     const int32_t *mat_shininess; /* n_materials, 1..2048 */
     const int64_t *light_q;       /* n_lights x 3, unit vector toward the light, eye space, sQ1.(unit_frac_bits) */
     const int64_t *half_q;        /* n_lights x 3, unit half vector normalize(L + (0, 0, 1)) */
+    const uint8_t *light_interp;  /* n_lights: 1 when L and H vary (point light or local viewer) */
+    const int64_t *vlight_q;      /* n_verts x n_lights x 3, per-vertex unit L, sQ1.(normal_frac_bits) */
+    const int64_t *vhalf_q;       /* n_verts x n_lights x 3, per-vertex unit H, same format */
 } spanfx_stream;
 
 /* Checks the stream against the design's formats. 0, or -1 with a message naming the

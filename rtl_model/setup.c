@@ -61,7 +61,7 @@ static int64_t gradient(const spanfx_setup_unit *u, int64_t num, spanfx_recip r,
 }
 
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
-                          const int64_t *col, const int64_t *flat, spanfx_setup_out *o,
+                          const int64_t *attr, int nch, const int64_t *flat, spanfx_setup_out *o,
                           spanfx_counters *c)
 {
     const int64_t h = INT64_C(1) << u->sp, U = 2 * h;
@@ -88,19 +88,19 @@ int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const 
     o->y0 = 2 * y[0];
 
     int shift_in = u->reg.frac_bits - u->cf;
-    if (!col) {
+    if (!attr) {
         o->nch = 0;
-        for (int k = 0; k < SPANFX_MAX_CHANNELS; k++) {
+        for (int k = 0; k < 3; k++) {
             o->c0[k] = fx_narrow(flat[k], -shift_in, u->reg, FX_TRUNC, FX_SAT, &c->sat[SPANFX_UNIT_SETUP]);
             o->gx[k] = o->gy[k] = 0;
         }
         return 1;
     }
-    o->nch = SPANFX_MAX_CHANNELS;
+    o->nch = nch;
     uint64_t amag = area < 0 ? (uint64_t)0 - (uint64_t)area : (uint64_t)area;
     spanfx_recip r = spanfx_recip_eval(&u->recip, amag, c);
-    for (int k = 0; k < SPANFX_MAX_CHANNELS; k++) {
-        int64_t c0 = col[0 * 3 + k], dc1 = col[1 * 3 + k] - c0, dc2 = col[2 * 3 + k] - c0;
+    for (int k = 0; k < nch; k++) {
+        int64_t c0 = attr[0 * nch + k], dc1 = attr[1 * nch + k] - c0, dc2 = attr[2 * nch + k] - c0;
         o->c0[k] = fx_narrow(c0, -shift_in, u->reg, FX_TRUNC, FX_SAT, &c->sat[SPANFX_UNIT_SETUP]);
         o->gx[k] = gradient(u, dc1 * dy2 - dc2 * dy1, r, area < 0, c);
         o->gy[k] = gradient(u, dc2 * dx1 - dc1 * dx2, r, area < 0, c);
@@ -113,7 +113,7 @@ void spanfx_setup_start(const spanfx_setup_unit *u, const spanfx_setup_out *o, i
 {
     const int64_t h = INT64_C(1) << u->sp;
     if (o->nch == 0) {
-        for (int k = 0; k < SPANFX_MAX_CHANNELS; k++) out[k] = o->c0[k];
+        for (int k = 0; k < 3; k++) out[k] = o->c0[k];
         return;
     }
     if (u->prestep) {

@@ -52,7 +52,9 @@
 #include "design.h"
 #include "recip.h"
 
-#define SPANFX_MAX_CHANNELS 3
+/* Attribute channels: 3 colours, or a normal and, per light whose vectors are interpolated
+ * (point light or local viewer), its L and H: 3 + 6 x 4. */
+#define SPANFX_MAX_CHANNELS 27
 
 typedef struct spanfx_edge {
     int64_t xa, ya, yb;   /* top and bottom, doubled units */
@@ -71,7 +73,7 @@ typedef struct spanfx_setup_unit {
 } spanfx_setup_unit;
 
 typedef struct spanfx_setup_out {
-    int nch;                          /* attribute channels (0 flat: constant colour) */
+    int nch;                          /* interpolated channels (0 flat: c0 holds the constant colour) */
     spanfx_edge edge[3];              /* 0: top to bottom (long), 1: top to middle, 2: middle to bottom */
     int long_is_left;
     int64_t row_top, row_mid, row_end;/* scanline rows [row_top, row_mid) use edge 1, [row_mid, row_end) edge 2 */
@@ -85,11 +87,12 @@ typedef struct spanfx_setup_out {
  * bits (colours: color_frac_bits; normals: normal_frac_bits). */
 void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg, int in_frac);
 
-/* Sets up one triangle. x, y: vertex codes sQ(ci).(sp); col: 3x3 vertex attribute codes (row
- * per vertex: Gouraud colours or Phong normals), or NULL with flat = the 3 flat colour codes. Returns 0 for a degenerate
- * triangle (nothing to draw), 1 otherwise. Counts saturation of gradients in c. */
+/* Sets up one triangle. x, y: vertex codes sQ(ci).(sp); attr: 3 rows (one per vertex) of nch
+ * attribute codes (Gouraud colours, or Phong normal and light vectors), or NULL with flat = the
+ * 3 flat colour codes. Returns 0 for a degenerate triangle (nothing to draw), 1 otherwise.
+ * Counts saturation of gradients in c. */
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
-                          const int64_t *col, const int64_t *flat, spanfx_setup_out *o,
+                          const int64_t *attr, int nch, const int64_t *flat, spanfx_setup_out *o,
                           spanfx_counters *c);
 
 /* Value of the plane at the first pixel of a left edge's first visible scanline: pixel (i, j). */

@@ -32,7 +32,8 @@ static int64_t clamp01(const spanfx_shader_unit *u, int64_t v, int frac, uint64_
 }
 
 void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
-                       const int64_t *const nrm[3], int64_t n, int64_t *const out[3], spanfx_counters *c)
+                       const int64_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
+                       int64_t *const out[3], spanfx_counters *c)
 {
     const fx_fmt ofmt = fx_sq(2, u->fo);
     const int sum_frac = u->cf + u->pf;
@@ -42,7 +43,16 @@ void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
         int64_t acc[3];
         for (int ch = 0; ch < 3; ch++) acc[ch] = m->ambient[ch] << u->pf;
         for (int k = 0; k < u->n_lights; k++) {
-            const int64_t *L = u->L[k];
+            int64_t Lp[3], Hp[3];
+            const int64_t *L = u->L[k], *H = u->H[k];
+            if (lights && lights->lv[k][0]) {
+                for (int i = 0; i < 3; i++) {
+                    Lp[i] = lights->lv[k][i][p];
+                    Hp[i] = lights->hv[k][i][p];
+                }
+                L = Lp;
+                H = Hp;
+            }
             int64_t nl = nx * L[0] + ny * L[1] + nz * L[2];
             if (nl <= 0) continue;
             int64_t d = clamp01(u, nl, 2 * u->fu, sat);
@@ -53,7 +63,6 @@ void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
                     int64_t rv = 2 * nl * nz - (L[2] << (2 * u->fu));
                     x = clamp01(u, rv, 3 * u->fu, sat);
                 } else {
-                    const int64_t *H = u->H[k];
                     x = clamp01(u, nx * H[0] + ny * H[1] + nz * H[2], 2 * u->fu, sat);
                 }
                 y = spanfx_power_eval(pw, x);

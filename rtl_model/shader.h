@@ -1,9 +1,10 @@
 /* shader.h: the per-pixel shader of the Phong path: ambient + diffuse + specular, summed over
  * the lights.
  *
- * Inputs: the normalised normal N' (sQ1.fu, fu = unit_frac_bits); per frame, each light's unit
- * vector L toward it and half vector H = normalize(L + V) with V = (0, 0, 1) (directional lights
- * and an infinite viewer, so both are constants of the frame), sQ1.fu; per material, the premultiplied
+ * Inputs: the normalised normal N' (sQ1.fu, fu = unit_frac_bits); per light its unit vector L
+ * toward it and the half vector H = normalize(L + V), sQ1.fu: constants of the frame for a
+ * directional light and an infinite viewer (V = (0, 0, 1)), or per pixel, interpolated and
+ * normalised like the normal, for a point light or a local viewer; per material, the premultiplied
  * colours A = ka * ambient light, D_k = kd * light_k, S_k = ks * light_k in the boundary colour
  * format uQ(color_int_bits).(cf), and the shininess n.
  *
@@ -53,8 +54,17 @@ typedef struct spanfx_material_regs {
 void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lights, const int64_t *light,
                         const int64_t *half);
 
-/* Shades n pixels: N' in three channel arrays, out colour in three channel arrays (sQ2.fo). */
+/* Per-pixel light vectors of a span: for light k, lv[k][i] and hv[k][i] are the channel arrays
+ * of L and H (sQ1.fu), or lv[k][0] is NULL when light k uses the frame constants. */
+typedef struct spanfx_light_vectors {
+    const int64_t *lv[SPANFX_MAX_LIGHTS][3];
+    const int64_t *hv[SPANFX_MAX_LIGHTS][3];
+} spanfx_light_vectors;
+
+/* Shades n pixels: N' in three channel arrays, out colour in three channel arrays (sQ2.fo).
+ * lights may be NULL when every light is a frame constant. */
 void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
-                       const int64_t *const nrm[3], int64_t n, int64_t *const out[3], spanfx_counters *c);
+                       const int64_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
+                       int64_t *const out[3], spanfx_counters *c);
 
 #endif

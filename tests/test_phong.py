@@ -154,3 +154,51 @@ def test_normtable_degenerate_and_costs(table):
     assert row(rows, "none", 0)["cycles_iterative"] == 0
     assert (out / "normtable.png").stat().st_size > 10_000
     assert "| lut_nr f12 k6 it2 |" in (out / "normtable.md").read_text()
+
+
+def test_point_light_interpolates_light_vectors():
+    f = render("point_light", WIDE_EXACT)
+    assert f.stream.light_interp.tolist() == [1]
+    e = err(f)
+    assert e["max_abs_lsb"] <= 1 and e["exact_fraction"] > 0.99
+    g = frame_metrics(render("point_light"))["gouraud_vs_phong_reference"]
+    assert g["max_abs_lsb"] > 100
+    # one interpolated light: the normaliser takes three vectors per pixel (N, L, H)
+    it = render("point_light", {"norm_pipelined": False})
+    pipe = render("point_light")
+    ii = units.normaliser_cost(it.design)["cycles_iterative"]
+    assert it.counters["busy"]["normalise"] == 3 * ii * pipe.counters["busy"]["span_dda"]
+    assert pipe.counters["busy"]["normalise"] == pipe.counters["busy"]["span_dda"]
+
+
+def test_directional_lights_are_not_interpolated():
+    f = render("highlight")
+    assert f.stream.light_interp.tolist() == [0]
+
+
+@pytest.mark.parametrize("light, words", [
+    ('type = "point"\n', ["lights[0].position", "needs a position"]),
+    ('type = "point"\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\n', ["lights[0].direction"]),
+    ('position = [0, 1, 0]\n', ["lights[0].position", "directional"]),
+    ('type = "spot"\n', ["lights[0].type", "'directional', 'point'"]),
+])
+def test_light_errors(tmp_path, light, words):
+    from pyharness.scene import SceneError, load_scene
+
+    p = tmp_path / "s.toml"
+    p.write_text('[image]\nwidth = 8\nheight = 8\n[camera]\nposition = [0, 0, 3]\ntarget = [0, 0, 0]\n'
+                 f'[[lights]]\n{light}[[objects]]\nshape = "quad"\n')
+    with pytest.raises(SceneError) as e:
+        load_scene(p)
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_too_many_lights(tmp_path):
+    from pyharness.scene import SceneError, load_scene
+
+    p = tmp_path / "s.toml"
+    p.write_text('[image]\nwidth = 8\nheight = 8\n[camera]\nposition = [0, 0, 3]\ntarget = [0, 0, 0]\n'
+                 + "[[lights]]\n" * 5 + '[[objects]]\nshape = "quad"\n')
+    with pytest.raises(SceneError, match="at most 4"):
+        load_scene(p)

@@ -63,6 +63,8 @@ static inline spanfx_stream ts_view(const test_stream *t)
     s.mat_ambient_q = s.mat_diffuse_q = s.mat_specular_q = NULL;
     s.mat_shininess = NULL;
     s.light_q = s.half_q = NULL;
+    s.light_interp = NULL;
+    s.vlight_q = s.vhalf_q = NULL;
     return s;
 }
 

@@ -47,6 +47,8 @@ int main(void)
     s.mat_shininess = &shin;
     s.light_q = l_q;
     s.half_q = l_q;
+    uint8_t constant = 0;
+    s.light_interp = &constant;
     spanfx_stream_float f = ts_float(&ts);
     f.normal = normal;
     f.mat_ambient = amb;

@@ -24,7 +24,52 @@ const char *spanfx_unit_name(int unit)
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
 }
 
-static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen);
+/* Every code of an array (n rows of `cols` values) within format f; the message names the array,
+ * row and column. */
+static int check_range(const int64_t *v, int64_t n, int cols, fx_fmt f, const char *what, char *err, size_t errlen)
+{
+    for (int64_t k = 0; k < n * cols; k++) {
+        if (v[k] < fx_min(f) || v[k] > fx_max(f)) {
+            snprintf(err, errlen, "stream: %s[%lld][%d] = %lld outside %cQ%d.%d [%lld, %lld]", what,
+                     (long long)(k / cols), (int)(k % cols), (long long)v[k], f.is_signed ? 's' : 'u', f.int_bits,
+                     f.frac_bits, (long long)fx_min(f), (long long)fx_max(f));
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen)
+{
+    if (s->n_lights < 0 || s->n_lights > SPANFX_MAX_LIGHTS) {
+        snprintf(err, errlen, "stream: %lld lights; the shader takes 0 to %d", (long long)s->n_lights,
+                 SPANFX_MAX_LIGHTS);
+        return -1;
+    }
+    for (int64_t m = 0; m < s->n_materials; m++) {
+        if (s->mat_shininess[m] < 1 || s->mat_shininess[m] > 2048) {
+            snprintf(err, errlen, "stream: material %lld has shininess %d; allowed 1 to 2048", (long long)m,
+                     (int)s->mat_shininess[m]);
+            return -1;
+        }
+    }
+    const fx_fmt col = fx_uq(d->color_int_bits, d->color_frac_bits), unit = fx_sq(1, d->unit_frac_bits);
+    const fx_fmt nrm = fx_sq(1, d->normal_frac_bits);
+    const int64_t nm = s->n_materials, nl = s->n_lights;
+    if (check_range(s->normal_q, s->n_verts, 3, nrm, "normal_q", err, errlen) ||
+        check_range(s->mat_ambient_q, nm, 3, col, "mat_ambient_q", err, errlen) ||
+        check_range(s->mat_diffuse_q, nm * nl, 3, col, "mat_diffuse_q", err, errlen) ||
+        check_range(s->mat_specular_q, nm * nl, 3, col, "mat_specular_q", err, errlen) ||
+        check_range(s->light_q, nl, 3, unit, "light_q", err, errlen) ||
+        check_range(s->half_q, nl, 3, unit, "half_q", err, errlen))
+        return -1;
+    int any_interp = 0;
+    for (int64_t k = 0; k < nl; k++) any_interp |= s->light_interp[k] != 0;
+    if (any_interp && (check_range(s->vlight_q, s->n_verts * nl, 3, nrm, "vlight_q", err, errlen) ||
+                       check_range(s->vhalf_q, s->n_verts * nl, 3, nrm, "vhalf_q", err, errlen)))
+        return -1;
+    return 0;
+}
 
 int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen)
 {
@@ -37,8 +82,6 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
                  (long long)s->n_verts);
         return -1;
     }
-    fx_fmt pos = fx_sq(d->coord_int_bits, d->subpixel_bits);
-    fx_fmt col = fx_uq(d->color_int_bits, d->color_frac_bits);
     int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) {
         int64_t n = s->prim_offsets[p + 1] - s->prim_offsets[p];
@@ -60,86 +103,17 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
                 return -1;
             }
         }
-        for (int k = 0; k < 3; k++) {
-            int64_t v = s->flat_q[p * 3 + k];
-            if (v < fx_min(col) || v > fx_max(col)) {
-                snprintf(err, errlen, "stream: flat_q[%lld][%d] = %lld outside uQ%d.%d [0, %lld]",
-                         (long long)p, k, (long long)v, d->color_int_bits, d->color_frac_bits,
-                         (long long)fx_max(col));
-                return -1;
-            }
-        }
     }
-    for (int64_t v = 0; v < s->n_verts; v++) {
-        if (s->xq[v] < fx_min(pos) || s->xq[v] > fx_max(pos) || s->yq[v] < fx_min(pos) ||
-            s->yq[v] > fx_max(pos)) {
-            snprintf(err, errlen, "stream: vertex %lld position (%lld, %lld) outside sQ%d.%d [%lld, %lld]",
-                     (long long)v, (long long)s->xq[v], (long long)s->yq[v], d->coord_int_bits,
-                     d->subpixel_bits, (long long)fx_min(pos), (long long)fx_max(pos));
-            return -1;
-        }
-        for (int k = 0; k < 3; k++) {
-            int64_t c = s->color_q[v * 3 + k];
-            if (c < fx_min(col) || c > fx_max(col)) {
-                snprintf(err, errlen, "stream: color_q[%lld][%d] = %lld outside uQ%d.%d [0, %lld]",
-                         (long long)v, k, (long long)c, d->color_int_bits, d->color_frac_bits,
-                         (long long)fx_max(col));
-                return -1;
-            }
-        }
-    }
+    const fx_fmt pos = fx_sq(d->coord_int_bits, d->subpixel_bits), col = fx_uq(d->color_int_bits, d->color_frac_bits);
+    if (check_range(s->xq, s->n_verts, 1, pos, "xq", err, errlen) ||
+        check_range(s->yq, s->n_verts, 1, pos, "yq", err, errlen) ||
+        check_range(s->color_q, s->n_verts, 3, col, "color_q", err, errlen) ||
+        check_range(s->flat_q, s->n_prims, 3, col, "flat_q", err, errlen))
+        return -1;
     if (any_phong && check_phong(d, s, err, errlen) != 0) return -1;
     return 0;
 }
 
-static int check_range(const int64_t *v, int64_t n, fx_fmt f, const char *what, char *err, size_t errlen)
-{
-    for (int64_t k = 0; k < n; k++) {
-        if (v[k] < fx_min(f) || v[k] > fx_max(f)) {
-            snprintf(err, errlen, "stream: %s[%lld] = %lld outside %cQ%d.%d [%lld, %lld]", what, (long long)k,
-                     (long long)v[k], f.is_signed ? 's' : 'u', f.int_bits, f.frac_bits, (long long)fx_min(f),
-                     (long long)fx_max(f));
-            return -1;
-        }
-    }
-    return 0;
-}
-
-static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen)
-{
-    if (s->n_lights < 0 || s->n_lights > SPANFX_MAX_LIGHTS) {
-        snprintf(err, errlen, "stream: %lld lights; the shader takes 0 to %d", (long long)s->n_lights,
-                 SPANFX_MAX_LIGHTS);
-        return -1;
-    }
-    for (int64_t m = 0; m < s->n_materials; m++) {
-        if (s->mat_shininess[m] < 1 || s->mat_shininess[m] > 2048) {
-            snprintf(err, errlen, "stream: material %lld has shininess %d; allowed 1 to 2048", (long long)m,
-                     (int)s->mat_shininess[m]);
-            return -1;
-        }
-    }
-    fx_fmt col = fx_uq(d->color_int_bits, d->color_frac_bits);
-    fx_fmt unit = fx_sq(1, d->unit_frac_bits);
-    const int64_t nm = s->n_materials, nl = s->n_lights;
-    if (check_range(s->normal_q, s->n_verts * 3, fx_sq(1, d->normal_frac_bits), "normal_q", err, errlen) ||
-        check_range(s->mat_ambient_q, nm * 3, col, "mat_ambient_q", err, errlen) ||
-        check_range(s->mat_diffuse_q, nm * nl * 3, col, "mat_diffuse_q", err, errlen) ||
-        check_range(s->mat_specular_q, nm * nl * 3, col, "mat_specular_q", err, errlen) ||
-        check_range(s->light_q, nl * 3, unit, "light_q", err, errlen) ||
-        check_range(s->half_q, nl * 3, unit, "half_q", err, errlen))
-        return -1;
-    int any_interp = 0;
-    for (int64_t k = 0; k < nl; k++) any_interp |= s->light_interp[k] != 0;
-    if (any_interp && (check_range(s->vlight_q, s->n_verts * nl * 3, fx_sq(1, d->normal_frac_bits), "vlight_q", err,
-                                   errlen) ||
-                       check_range(s->vhalf_q, s->n_verts * nl * 3, fx_sq(1, d->normal_frac_bits), "vhalf_q", err,
-                                   errlen)))
-        return -1;
-    return 0;
-}
-
-/* The per-pixel units of the Phong path, and the material registers of the current primitive. */
 typedef struct phong_ctx {
     spanfx_norm_unit norm;
     spanfx_shader_unit shader;

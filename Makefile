@@ -9,19 +9,24 @@ VENV     = .venv
 VPY      = $(VENV)/bin/python
 
 MODEL_SRC = $(wildcard rtl_model/*.c)
-LIB_SRC   = $(MODEL_SRC) csrc/api.c csrc/reference.c
-HEADERS   = $(wildcard rtl_model/*.h csrc/*.h)
+LIB_SRC   = $(MODEL_SRC) $(wildcard csrc/*.c)
+SIM_SRC   = $(wildcard csrc/sim/*.c)
+HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
 .PHONY: all lib ctest test demo venv clean bench
 
 all: lib
 
-lib: build/libspanfx.so
+lib: build/libspanfx.so build/spanfx-sim
 
 build/libspanfx.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_SRC) -lm
+
+build/spanfx-sim: $(SIM_SRC) $(LIB_SRC) $(HEADERS)
+	@mkdir -p build
+	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_SRC) -lm
 
 build/test_%: tests/c/test_%.c $(LIB_SRC) $(HEADERS) $(wildcard tests/c/*.h)
 	@mkdir -p build

@@ -26,7 +26,7 @@ if not os.environ.get("SPANFX_SKIP_NATIVE"):
     ext_modules.append(
         Extension(
             "pyharness.libspanfx",
-            sources=sorted(glob("rtl_model/*.c")) + ["csrc/api.c", "csrc/reference.c"],
+            sources=sorted(glob("rtl_model/*.c")) + sorted(glob("csrc/*.c")),
             extra_compile_args=["-std=c11", "-O2"],
             libraries=["m"],
         )

@@ -87,6 +87,24 @@ def cmd_normtable(args) -> int:
     return 0
 
 
+def cmd_vectors(args) -> int:
+    from . import vectors
+
+    if args.golden:
+        _progress(f"golden set from {vectors.GOLDEN_LIST}")
+        names = vectors.write_golden(Path(args.out) if args.out else vectors.GOLDEN_DIR)
+        print(f"spanfx vectors: wrote {len(names)} golden sets: {', '.join(names)}")
+        return 0
+    if not args.scene or not args.out:
+        raise ValueError("vectors: give SCENE and --out DIR (or --golden)")
+    overrides = design_mod.load_file(args.design) if args.design else {}
+    m = vectors.write(args.scene, overrides, args.out, args.width, args.height, args.seed, args.level)
+    rows = [(name, f"{f['records']:,} records x {f['record_bits']} bits") for name, f in m["files"].items()]
+    print(f"spanfx vectors: wrote {len(rows)} files and manifest.json to {args.out}/")
+    print(_table(rows))
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -124,6 +142,21 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog="example: spanfx normtable --out out/normtable")
     n.add_argument("--out", default="out/normtable", help="output directory (default out/normtable)")
     n.set_defaults(func=cmd_normtable)
+    v = sub.add_parser("vectors", help="write golden test vectors at every unit boundary",
+                       description="Run SCENE through the model and write, per unit boundary and per unit-level "
+                                   "test, a $readmemh hex file and manifest.json (docs/vectors.md); replay with "
+                                   "build/spanfx-sim DIR.",
+                       epilog="example: spanfx vectors quad --design narrow.toml --out out/vec_quad")
+    v.add_argument("scene", nargs="?", help="built-in scene name or scene file")
+    v.add_argument("--design", help="design file (TOML)")
+    v.add_argument("--out", help="output directory (replaced atomically)")
+    v.add_argument("--width", type=int)
+    v.add_argument("--height", type=int)
+    v.add_argument("--seed", type=int, default=1, help="seed of the unit-level random stimulus (default 1)")
+    v.add_argument("--level", type=int, choices=(1, 2), default=1,
+                   help="unit-level stimulus: 1 small (golden sets), 2 thorough")
+    v.add_argument("--golden", action="store_true", help="regenerate the committed golden set (vectors/golden.toml)")
+    v.set_defaults(func=cmd_vectors)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

@@ -107,6 +107,11 @@ def lib() -> ctypes.CDLL:
         "spanfx_normalise": (i, [p, i64, p, p, p, p, sz]),
         "spanfx_normaliser_cost": (i, [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i64), p, sz]),
         "spanfx_power": (i, [p, i, i64, p, p, p, sz]),
+        "spanfx_vectors_write": (i, [p, ctypes.POINTER(Stream), cp, ctypes.c_uint64, i, p, i, p, sz]),
+        "spanfx_vector_file_count": (i, []),
+        "spanfx_vector_file_info": (i, [p, i, ctypes.POINTER(cp), ctypes.POINTER(cp), ctypes.POINTER(cp),
+                                        ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i)]),
+        "spanfx_vector_field_info": (i, [p, i, i, ctypes.POINTER(cp), ctypes.POINTER(i), ctypes.POINTER(i), p, sz]),
     }
     for name, (res, args) in sigs.items():
         f = getattr(L, name)

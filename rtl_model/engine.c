@@ -13,6 +13,7 @@
 #include "setup.h"
 #include "shader.h"
 #include "spandda.h"
+#include "trace.h"
 
 /* Pixels the span DDA hands to the quantiser at a time. */
 #define SPAN_CHUNK 256
@@ -127,6 +128,7 @@ typedef struct phong_ctx {
     int n_interp;                      /* lights whose L and H are interpolated */
     int interp[SPANFX_MAX_LIGHTS];     /* per light: 1 if interpolated */
     int nch;                           /* interpolated channels: 3 + 6 n_interp */
+    int64_t material;                  /* current primitive's material index */
 } phong_ctx;
 
 typedef struct raster_ctx {
@@ -138,6 +140,11 @@ typedef struct raster_ctx {
     int32_t *prim_id;
     spanfx_counters *c;
     phong_ctx *ph;                     /* non-null while a Phong primitive is drawn */
+    spanfx_trace *tr;                  /* non-null when unit-boundary records are wanted */
+    int64_t prim;                      /* primitive being drawn, for the records */
+    int64_t row;                       /* scanline being drawn */
+    int64_t x0;                        /* first pixel of the current chunk */
+    int64_t *norm_in, *norm_out;       /* reserved normaliser records of the current chunk */
 } raster_ctx;
 
 /* Channels used by the span: the interpolated ones, or the 3 constant colours of a flat
@@ -154,10 +161,35 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     phong_ctx *ph = x->ph;
     int64_t unit[SPANFX_MAX_CHANNELS][SPAN_CHUNK], col[3][SPAN_CHUNK];
     int64_t *const c3[3] = {col[0], col[1], col[2]};
+    const int nvec = ph->nch / 3;
     for (int v = 0; v < ph->nch; v += 3) {
         const int64_t *const in3[3] = {vals[v], vals[v + 1], vals[v + 2]};
         int64_t *const out3[3] = {unit[v], unit[v + 1], unit[v + 2]};
         spanfx_norm_run(&ph->norm, in3, m, out3, x->c);
+        if (x->tr) {
+            /* pixel-major, vectors in order within a pixel */
+            int64_t *ri = spanfx_trace_reserve(x->tr, SPANFX_TR_NORM_IN, v == 0 ? (size_t)(m * nvec) : 0);
+            int64_t *ro = spanfx_trace_reserve(x->tr, SPANFX_TR_NORM_OUT, v == 0 ? (size_t)(m * nvec) : 0);
+            if (v == 0) {
+                x->norm_in = ri;
+                x->norm_out = ro;
+            }
+            if (x->norm_in && x->norm_out)
+                for (int64_t p = 0; p < m; p++) {
+                    int64_t *a = x->norm_in + (p * nvec + v / 3) * 7, *b = x->norm_out + (p * nvec + v / 3) * 8;
+                    a[0] = b[0] = x->prim;
+                    a[1] = b[1] = x->row;
+                    a[2] = b[2] = x->x0 + p;
+                    a[3] = b[3] = v / 3;
+                    int zero = 1;
+                    for (int i = 0; i < 3; i++) {
+                        a[4 + i] = in3[i][p];
+                        b[4 + i] = out3[i][p];
+                        zero &= out3[i][p] == 0;
+                    }
+                    b[7] = zero;
+                }
+        }
     }
     spanfx_light_vectors lv;
     int base = 3;
@@ -171,6 +203,14 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     const int64_t *const n3[3] = {unit[0], unit[1], unit[2]};
     spanfx_shader_run(&ph->shader, ph->pw, ph->mat, n3, ph->n_interp ? &lv : NULL, m, c3, x->c);
     for (int ch = 0; ch < 3; ch++) spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);
+    if (x->tr) {
+        for (int64_t p = 0; p < m; p++) {
+            int64_t a[7] = {x->prim, x->row, x->x0 + p, ph->material, unit[0][p], unit[1][p], unit[2][p]};
+            int64_t b[6] = {x->prim, x->row, x->x0 + p, col[0][p], col[1][p], col[2][p]};
+            spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_IN, a);
+            spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_OUT, b);
+        }
+    }
 }
 
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
@@ -187,15 +227,33 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
     int64_t start[SPANFX_MAX_CHANNELS];
     const int nv = span_channels(o);
+    int64_t *tspan = NULL;
     for (int ch = 0; ch < nv; ch++) {
         start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
         c->wrap[SPANFX_UNIT_SPAN_DDA] += spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg);
+        if (x->tr) {
+            int64_t r[8] = {x->prim, j, a, n, ch, fx_width(x->reg), start[ch], o->gx[ch]};
+            spanfx_trace_emit(x->tr, SPANFX_TR_SPAN_IN, r);
+        }
     }
+    /* span DDA records: channel-major over the whole span, as its input records */
+    if (x->tr) tspan = spanfx_trace_reserve(x->tr, SPANFX_TR_SPAN, (size_t)(n * nv));
+    x->row = j;
     for (int64_t k0 = 0; k0 < n; k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
+        x->x0 = a + k0;
         for (int ch = 0; ch < nv; ch++) {
             int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
             spanfx_span_run(s0, o->gx[ch], m, x->reg, vals[ch]);
+            if (tspan)
+                for (int64_t k = 0; k < m; k++) {
+                    int64_t *r = tspan + (ch * n + k0 + k) * 5;
+                    r[0] = x->prim;
+                    r[1] = j;
+                    r[2] = a + k0 + k;
+                    r[3] = ch;
+                    r[4] = vals[ch][k];
+                }
         }
         if (x->ph) {
             phong_chunk(x, vals, m, row + k0 * 3);
@@ -206,6 +264,11 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     }
     int32_t *ids = x->prim_id + j * W + a;
     for (int64_t k = 0; k < n; k++) ids[k] = prim;
+    if (x->tr)
+        for (int64_t k = 0; k < n; k++) {
+            int64_t r[6] = {x->prim, j, a + k, row[k * 3], row[k * 3 + 1], row[k * 3 + 2]};
+            spanfx_trace_emit(x->tr, SPANFX_TR_PIXEL, r);
+        }
     uint64_t lanes = spanfx_cycles_span(n, x->d->pixels_per_clock);
     uint64_t cyc = lanes;
     if (x->ph) {
@@ -252,6 +315,14 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     }
     const uint64_t walk = (uint64_t)d->scanline_cycles;
     for (int64_t j = r0; j < r1; j++) {
+        if (x->tr) {
+            int64_t r[4] = {x->prim, j, lw->i, rw->i};
+            spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
+            for (int ch = 0; ch < span_channels(o); ch++) {
+                int64_t e[4] = {x->prim, j, ch, cl[ch]};
+                spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
+            }
+        }
         uint64_t sc = span(x, o, j, lw->i, rw->i, cl, prim);
         cyc += sc > walk ? sc : walk;
         c->busy[SPANFX_UNIT_EDGE_WALK] += walk;
@@ -322,8 +393,59 @@ static void phong_attr(const phong_ctx *ph, const spanfx_stream *s, int64_t v, i
     }
 }
 
+/* Frame-constant records: lights, then each material with each light. */
+static void trace_frame(spanfx_trace *tr, const spanfx_stream *s)
+{
+    const int64_t nl = s->n_lights;
+    for (int64_t k = 0; k < nl; k++) {
+        int64_t r[8] = {k, s->light_interp[k], 0, 0, 0, 0, 0, 0};
+        for (int i = 0; i < 3; i++) {
+            r[2 + i] = s->light_q[k * 3 + i];
+            r[5 + i] = s->half_q[k * 3 + i];
+        }
+        spanfx_trace_emit(tr, SPANFX_TR_LIGHT, r);
+    }
+    for (int64_t m = 0; m < s->n_materials; m++)
+        for (int64_t k = 0; k < (nl > 0 ? nl : 1); k++) {
+            int64_t r[12] = {m, k, s->mat_shininess[m], 0, 0, 0, 0, 0, 0, 0, 0, 0};
+            for (int i = 0; i < 3; i++) {
+                r[3 + i] = s->mat_ambient_q[m * 3 + i];
+                r[6 + i] = nl > 0 ? s->mat_diffuse_q[(m * nl + k) * 3 + i] : 0;
+                r[9 + i] = nl > 0 ? s->mat_specular_q[(m * nl + k) * 3 + i] : 0;
+            }
+            spanfx_trace_emit(tr, SPANFX_TR_MATERIAL, r);
+        }
+}
+
+/* Setup's input and output records of primitive p. */
+static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
+                        int ok, const spanfx_setup_out *o)
+{
+    const int64_t v = s->prim_offsets[p];
+    const int mode = s->prim_shading[p];
+    int64_t in[9] = {p, mode, mode == SPANFX_SHADE_PHONG ? s->prim_material[p] : 0, 0, 0, 0, 0, 0, 0};
+    for (int k = 0; k < 3; k++) {
+        in[3 + 2 * k] = s->xq[v + k];
+        in[4 + 2 * k] = s->yq[v + k];
+    }
+    spanfx_trace_emit(tr, SPANFX_TR_SETUP_IN, in);
+    const int n = attr ? nch : 3;
+    for (int ch = 0; ch < n; ch++) {
+        int64_t a[5] = {p, ch, 0, 0, 0};
+        for (int k = 0; k < 3; k++) a[2 + k] = attr ? attr[k * nch + ch] : s->flat_q[p * 3 + ch];
+        spanfx_trace_emit(tr, SPANFX_TR_SETUP_ATTR_IN, a);
+    }
+    int64_t out[6] = {p, ok, ok ? o->long_is_left : 0, ok ? o->row_top : 0, ok ? o->row_mid : 0, ok ? o->row_end : 0};
+    spanfx_trace_emit(tr, SPANFX_TR_SETUP_OUT, out);
+    if (!ok) return;
+    for (int ch = 0; ch < n; ch++) {
+        int64_t g[5] = {p, ch, o->c0[ch], o->gx[ch], o->gy[ch]};
+        spanfx_trace_emit(tr, SPANFX_TR_SETUP_ATTR_OUT, g);
+    }
+}
+
 int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
-                      int32_t *prim_id, spanfx_counters *c, char *err, size_t errlen)
+                      int32_t *prim_id, spanfx_counters *c, spanfx_trace *tr, char *err, size_t errlen)
 {
     memset(c, 0, sizeof *c);
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
@@ -341,7 +463,10 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     x.prim_id = prim_id;
     x.c = c;
     x.ph = NULL;
+    x.tr = tr;
+    x.norm_in = x.norm_out = NULL;
     spanfx_quant_init(&x.q, d->dda_frac_bits, d->out_bits, (fx_round)d->out_round);
+    if (tr) trace_frame(tr, s);
 
     int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
@@ -363,6 +488,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     for (int64_t p = 0; p < s->n_prims; p++) {
         const int64_t v = s->prim_offsets[p];
         const int mode = s->prim_shading[p];
+        x.prim = p;
         const int64_t *attr = NULL;
         int nch = 0;
         if (mode == SPANFX_SHADE_GOURAUD) {
@@ -380,6 +506,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             const int32_t m = s->prim_material[p];
             ph.mat = &mats[m];
             ph.pw = &ph.power[m];
+            ph.material = m;
             ph.ii_power = ph.mat->has_specular ? spanfx_power_cycles(ph.pw, d->power_pipelined) : 0;
             ph.ii = ph.ii_vectors > ph.ii_power ? ph.ii_vectors : ph.ii_power;
             if (ph.ii < 1) ph.ii = 1;
@@ -387,6 +514,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         }
         spanfx_setup_out o;
         int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, s->flat_q + p * 3, &o, c);
+        if (tr) trace_setup(tr, s, p, attr, nch, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
         uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
         c->busy[SPANFX_UNIT_SETUP] += setup;

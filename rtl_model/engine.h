@@ -15,6 +15,7 @@
 
 #include "counters.h"
 #include "design.h"
+#include "trace.h"
 
 enum { SPANFX_SHADE_FLAT = 0, SPANFX_SHADE_GOURAUD = 1, SPANFX_SHADE_PHONG = 2 };
 
@@ -49,9 +50,10 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
 
 /* Renders the stream. rgb: width x height x 3 codes, row-major from the top row; prim_id:
  * width x height, the primitive that wrote each pixel or -1. Both caller-owned, overwritten.
- * c is zeroed and filled. Returns 0, or -1 with a message in err for a bad design or stream
- * (nothing is drawn then). */
+ * c is zeroed and filled. tr: NULL, or a trace (caller-owned, initialised) that receives every
+ * unit-boundary record (trace.h). Returns 0, or -1 with a message in err for a bad design or
+ * stream (nothing is drawn then). */
 int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
-                      int32_t *prim_id, spanfx_counters *c, char *err, size_t errlen);
+                      int32_t *prim_id, spanfx_counters *c, spanfx_trace *tr, char *err, size_t errlen);
 
 #endif

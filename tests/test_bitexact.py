@@ -22,8 +22,7 @@ PROBE = (
 def build(tmp: Path, flags: list[str]) -> Path:
     cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
     out = tmp / ("lib" + "_".join(f.strip("-=") for f in flags) + ".so")
-    src = sorted(str(p) for p in (ROOT / "rtl_model").glob("*.c")) + [str(ROOT / "csrc/api.c"),
-                                                                      str(ROOT / "csrc/reference.c")]
+    src = sorted(str(p) for p in (ROOT / "rtl_model").glob("*.c")) + sorted(str(p) for p in (ROOT / "csrc").glob("*.c"))
     subprocess.run([cc, "-std=c11", *flags, "-fPIC", "-shared", "-o", str(out), *src, "-lm"], check=True)
     return out
 

@@ -1,0 +1,465 @@
+/* spanfx-sim: replays a golden vector directory through the C model, without Python.
+ *
+ * Reads DIR/manifest.json (design point, file layouts, record counts, sha256), checks every file
+ * against it, rebuilds the engine input stream from the stimulus files (lights, materials,
+ * setup_in, setup_attr_in), runs the model with a trace, and compares every unit boundary and
+ * every unit-level file record by record, bit for bit.
+ * Exit status: 0 all match; 1 a mismatch (the first one is printed: file, unit, record, its
+ * primitive, scanline, pixel, channel, the field, expected and actual values); 2 bad usage or a
+ * missing, malformed, truncated or altered file, or a manifest that does not fit this model.
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../../rtl_model/trace.h"
+#include "../spanfx.h"
+#include "../vectors.h"
+#include "../vectors_units.h"
+#include "json.h"
+#include "sha256.h"
+
+#define FORMAT_VERSION 1
+
+static const char *const USAGE =
+    "usage: spanfx-sim [--quiet] DIR\n"
+    "\n"
+    "Replays the golden vectors in DIR (written by `spanfx vectors`) through the C model and\n"
+    "compares every unit boundary bit for bit.\n"
+    "Exit status: 0 all records match, 1 a mismatch (the first is printed), 2 a missing,\n"
+    "malformed, truncated or altered file, or a manifest this model cannot replay.\n"
+    "\n"
+    "example: build/spanfx-sim vectors/teapot_gouraud\n";
+
+typedef struct vfile {
+    spanfx_vlayout l;
+    char *data;   /* whole file */
+    size_t n;     /* records */
+} vfile;
+
+static int fail2(const char *msg)
+{
+    fprintf(stderr, "spanfx-sim: %s\n", msg);
+    return 2;
+}
+
+static char *read_all(const char *path, size_t *len, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        snprintf(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        return NULL;
+    }
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap + 1);
+    while (buf) {
+        size_t got = fread(buf + n, 1, cap - n, f);
+        n += got;
+        if (n < cap) break;
+        char *nb = realloc(buf, 2 * cap + 1);
+        if (!nb) { free(buf); buf = NULL; break; }
+        buf = nb;
+        cap *= 2;
+    }
+    int bad = ferror(f);
+    fclose(f);
+    if (!buf || bad) {
+        free(buf);
+        snprintf(err, errlen, "cannot read %s", path);
+        return NULL;
+    }
+    buf[n] = '\0';
+    *len = n;
+    return buf;
+}
+
+static int design_from_json(const json *jd, spanfx_design *d, char *err, size_t errlen)
+{
+    spanfx_design_default(d);
+    if (!jd || jd->type != JSON_OBJECT) {
+        snprintf(err, errlen, "manifest.json: \"design\" must be an object");
+        return -1;
+    }
+    for (size_t k = 0; k < jd->n; k++) {
+        const char *key = jd->keys[k];
+        const json *v = &jd->items[k];
+        int nf = spanfx_design_field_count(), found = -1, kind = 0;
+        const char *name = NULL, *choices = NULL, *doc = NULL;
+        double lo, hi;
+        for (int i = 0; i < nf; i++) {
+            spanfx_design_field_info(i, &name, &kind, &lo, &hi, &choices, &doc);
+            if (strcmp(name, key) == 0) { found = i; break; }
+        }
+        if (found < 0) {
+            snprintf(err, errlen, "manifest.json: design field '%s' is unknown to this model", key);
+            return -1;
+        }
+        double value;
+        if (kind == SPANFX_FIELD_ENUM) {
+            if (v->type != JSON_STRING) {
+                snprintf(err, errlen, "manifest.json: design.%s must be a string (one of %s)", key, choices);
+                return -1;
+            }
+            int idx = 0, hit = -1;
+            const char *p = choices;
+            size_t len = strlen(v->string);
+            while (*p) {
+                const char *comma = strchr(p, ',');
+                size_t n = comma ? (size_t)(comma - p) : strlen(p);
+                if (n == len && strncmp(p, v->string, n) == 0) hit = idx;
+                idx++;
+                if (!comma) break;
+                p = comma + 1;
+            }
+            if (hit < 0) {
+                snprintf(err, errlen, "manifest.json: design.%s = \"%s\" is not one of %s", key, v->string, choices);
+                return -1;
+            }
+            value = hit;
+        } else if (v->type == JSON_BOOL || v->type == JSON_NUMBER) {
+            value = v->number;
+        } else {
+            snprintf(err, errlen, "manifest.json: design.%s must be a number or a boolean", key);
+            return -1;
+        }
+        if (spanfx_design_set(d, key, value, err, errlen) != 0) return -1;
+    }
+    return spanfx_design_validate(d, err, errlen);
+}
+
+/* Loads and checks one vector file against the manifest and this model's layout. */
+static int load_vfile(const char *dir, const json *files, vfile *vf, char *err, size_t errlen)
+{
+    const json *m = json_get(files, vf->l.file);
+    if (!m) {
+        snprintf(err, errlen, "manifest.json lists no entry for %s", vf->l.file);
+        return -1;
+    }
+    const json *jr = json_get(m, "records"), *jd = json_get(m, "hex_digits"), *js = json_get(m, "sha256");
+    const json *jf = json_get(m, "fields");
+    if (!jr || jr->type != JSON_NUMBER || !jd || jd->type != JSON_NUMBER || !js || js->type != JSON_STRING || !jf ||
+        jf->type != JSON_ARRAY) {
+        snprintf(err, errlen, "manifest.json: entry %s needs records, hex_digits, sha256 and fields", vf->l.file);
+        return -1;
+    }
+    if ((int)jd->number != vf->l.hex_digits || (int)jf->n != vf->l.nfields) {
+        snprintf(err, errlen, "%s: the manifest's layout (%d digits, %zu fields) is not this model's (%d digits, %d fields)",
+                 vf->l.file, (int)jd->number, jf->n, vf->l.hex_digits, vf->l.nfields);
+        return -1;
+    }
+    for (int i = 0; i < vf->l.nfields; i++) {
+        const json *fn = json_get(&jf->items[i], "name"), *fb = json_get(&jf->items[i], "bits");
+        if (!fn || fn->type != JSON_STRING || !fb || strcmp(fn->string, vf->l.f[i].name) != 0 ||
+            (int)fb->number != vf->l.f[i].bits) {
+            snprintf(err, errlen, "%s: field %d of the manifest is not this model's %s (%d bits)", vf->l.file, i,
+                     vf->l.f[i].name, vf->l.f[i].bits);
+            return -1;
+        }
+    }
+    char path[4096];
+    size_t len;
+    snprintf(path, sizeof path, "%s/%s", dir, vf->l.file);
+    vf->data = read_all(path, &len, err, errlen);
+    if (!vf->data) return -1;
+    sha256_ctx h;
+    char hex[65];
+    sha256_init(&h);
+    sha256_update(&h, vf->data, len);
+    sha256_hex(&h, hex);
+    if (strcmp(hex, js->string) != 0) {
+        snprintf(err, errlen, "%s: sha256 %s does not match the manifest's %s (altered or truncated file)", vf->l.file,
+                 hex, js->string);
+        return -1;
+    }
+    const size_t line = (size_t)vf->l.hex_digits + 1;
+    vf->n = (size_t)jr->number;
+    if (len != vf->n * line) {
+        snprintf(err, errlen, "%s: %zu bytes, expected %zu records of %zu bytes", vf->l.file, len, vf->n, line);
+        return -1;
+    }
+    for (size_t r = 0; r < vf->n; r++) {
+        if (vf->data[r * line + line - 1] != '\n') {
+            snprintf(err, errlen, "%s: line %zu is not %d hex digits", vf->l.file, r + 1, vf->l.hex_digits);
+            return -1;
+        }
+        vf->data[r * line + line - 1] = '\0';
+        int64_t tmp[SPANFX_VF_MAX_FIELDS];
+        if (spanfx_vector_unpack(&vf->l, vf->data + r * line, tmp) != 0) {
+            snprintf(err, errlen, "%s: line %zu is malformed", vf->l.file, r + 1);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static const char *rec(const vfile *vf, size_t r)
+{
+    return vf->data + r * ((size_t)vf->l.hex_digits + 1);
+}
+
+static void unpack(const vfile *vf, size_t r, int64_t *f)
+{
+    spanfx_vector_unpack(&vf->l, rec(vf, r), f);
+}
+
+/* The stream rebuilt from the stimulus files; arrays owned here. */
+typedef struct sim_stream {
+    spanfx_stream s;
+    int64_t *offsets, *xq, *yq, *color_q, *flat_q, *normal_q, *amb, *dif, *spe, *light_q, *half_q, *vlight, *vhalf;
+    uint8_t *shading, *interp;
+    int32_t *material, *shin;
+} sim_stream;
+
+static void sim_stream_free(sim_stream *t)
+{
+    void *p[] = {t->offsets, t->xq, t->yq, t->color_q, t->flat_q, t->normal_q, t->amb, t->dif, t->spe, t->light_q,
+                 t->half_q, t->vlight, t->vhalf, t->shading, t->interp, t->material, t->shin};
+    for (size_t k = 0; k < sizeof p / sizeof p[0]; k++) free(p[k]);
+}
+
+static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
+{
+    const vfile *lights = &files[SPANFX_TR_LIGHT], *mats = &files[SPANFX_TR_MATERIAL];
+    const vfile *sin = &files[SPANFX_TR_SETUP_IN], *sattr = &files[SPANFX_TR_SETUP_ATTR_IN];
+    const int64_t P = (int64_t)sin->n, V = 3 * P, K = (int64_t)lights->n;
+    const int64_t M = (int64_t)mats->n / (K > 0 ? K : 1);
+    int64_t f[SPANFX_VF_MAX_FIELDS];
+    memset(t, 0, sizeof *t);
+    t->offsets = calloc((size_t)P + 1, sizeof(int64_t));
+    t->xq = calloc((size_t)V + 1, sizeof(int64_t));
+    t->yq = calloc((size_t)V + 1, sizeof(int64_t));
+    t->color_q = calloc((size_t)V * 3 + 1, sizeof(int64_t));
+    t->normal_q = calloc((size_t)V * 3 + 1, sizeof(int64_t));
+    t->flat_q = calloc((size_t)P * 3 + 1, sizeof(int64_t));
+    t->vlight = calloc((size_t)(V * K * 3) + 1, sizeof(int64_t));
+    t->vhalf = calloc((size_t)(V * K * 3) + 1, sizeof(int64_t));
+    t->amb = calloc((size_t)M * 3 + 1, sizeof(int64_t));
+    t->dif = calloc((size_t)(M * K * 3) + 1, sizeof(int64_t));
+    t->spe = calloc((size_t)(M * K * 3) + 1, sizeof(int64_t));
+    t->light_q = calloc((size_t)K * 3 + 1, sizeof(int64_t));
+    t->half_q = calloc((size_t)K * 3 + 1, sizeof(int64_t));
+    t->shading = calloc((size_t)P + 1, 1);
+    t->interp = calloc((size_t)K + 1, 1);
+    t->material = calloc((size_t)P + 1, sizeof(int32_t));
+    t->shin = calloc((size_t)M + 1, sizeof(int32_t));
+    if (!t->offsets || !t->xq || !t->yq || !t->color_q || !t->normal_q || !t->flat_q || !t->vlight || !t->vhalf ||
+        !t->amb || !t->dif || !t->spe || !t->light_q || !t->half_q || !t->shading || !t->interp || !t->material ||
+        !t->shin) {
+        snprintf(err, errlen, "out of memory for %lld primitives", (long long)P);
+        return -1;
+    }
+    for (int64_t k = 0; k < K; k++) {
+        unpack(lights, (size_t)k, f);
+        if (f[0] != k) { snprintf(err, errlen, "lights.hex: record %lld is light %lld", (long long)k, (long long)f[0]); return -1; }
+        t->interp[k] = (uint8_t)f[1];
+        for (int i = 0; i < 3; i++) { t->light_q[k * 3 + i] = f[2 + i]; t->half_q[k * 3 + i] = f[5 + i]; }
+    }
+    if ((int64_t)mats->n != M * (K > 0 ? K : 1)) {
+        snprintf(err, errlen, "materials.hex: %zu records is not a multiple of %lld lights", mats->n, (long long)K);
+        return -1;
+    }
+    for (size_t r = 0; r < mats->n; r++) {
+        unpack(mats, r, f);
+        const int64_t m = f[0], k = f[1];
+        if (m >= M || (K > 0 && k >= K)) { snprintf(err, errlen, "materials.hex: record %zu out of range", r); return -1; }
+        t->shin[m] = (int32_t)f[2];
+        for (int i = 0; i < 3; i++) {
+            t->amb[m * 3 + i] = f[3 + i];
+            if (K > 0) {
+                t->dif[(m * K + k) * 3 + i] = f[6 + i];
+                t->spe[(m * K + k) * 3 + i] = f[9 + i];
+            }
+        }
+    }
+    for (int64_t p = 0; p < P; p++) {
+        unpack(sin, (size_t)p, f);
+        if (f[0] != p) { snprintf(err, errlen, "setup_in.hex: record %lld is primitive %lld", (long long)p, (long long)f[0]); return -1; }
+        t->offsets[p + 1] = 3 * (p + 1);
+        t->shading[p] = (uint8_t)f[1];
+        t->material[p] = (int32_t)f[2];
+        for (int k = 0; k < 3; k++) { t->xq[3 * p + k] = f[3 + 2 * k]; t->yq[3 * p + k] = f[4 + 2 * k]; }
+    }
+    for (size_t r = 0; r < sattr->n; r++) {
+        unpack(sattr, r, f);
+        const int64_t p = f[0], ch = f[1];
+        if (p < 0 || p >= P) { snprintf(err, errlen, "setup_attr_in.hex: record %zu names primitive %lld", r, (long long)p); return -1; }
+        for (int k = 0; k < 3; k++) {
+            const int64_t v = 3 * p + k, a = f[2 + k];
+            if (t->shading[p] == SPANFX_SHADE_FLAT) {
+                if (ch < 3) t->flat_q[p * 3 + ch] = a;
+            } else if (t->shading[p] == SPANFX_SHADE_GOURAUD) {
+                if (ch < 3) t->color_q[v * 3 + ch] = a;
+            } else if (ch < 3) {
+                t->normal_q[v * 3 + ch] = a;
+            } else {
+                /* channels 3 + 6 i ..: L then H of the i-th interpolated light */
+                int64_t i = (ch - 3) / 6, c = (ch - 3) % 6, light = -1;
+                for (int64_t l = 0, seen = 0; l < K; l++)
+                    if (t->interp[l] && seen++ == i) light = l;
+                if (light < 0) { snprintf(err, errlen, "setup_attr_in.hex: record %zu: channel %lld has no interpolated light", r, (long long)ch); return -1; }
+                int64_t *dst = c < 3 ? t->vlight : t->vhalf;
+                dst[(v * K + light) * 3 + c % 3] = a;
+            }
+        }
+    }
+    spanfx_stream *s = &t->s;
+    s->n_prims = P;
+    s->n_verts = V;
+    s->prim_offsets = t->offsets;
+    s->prim_shading = t->shading;
+    s->xq = t->xq;
+    s->yq = t->yq;
+    s->color_q = t->color_q;
+    s->flat_q = t->flat_q;
+    s->normal_q = t->normal_q;
+    s->prim_material = t->material;
+    s->n_materials = M;
+    s->n_lights = K;
+    s->mat_ambient_q = t->amb;
+    s->mat_diffuse_q = t->dif;
+    s->mat_specular_q = t->spe;
+    s->mat_shininess = t->shin;
+    s->light_q = t->light_q;
+    s->half_q = t->half_q;
+    s->light_interp = t->interp;
+    s->vlight_q = t->vlight;
+    s->vhalf_q = t->vhalf;
+    return 0;
+}
+
+static void context(const spanfx_vlayout *l, const int64_t *f, char *buf, size_t n)
+{
+    static const char *const keys[] = {"prim", "row", "x", "ch", "vec", "light", "material", "n", "a", "s"};
+    size_t used = 0;
+    buf[0] = '\0';
+    for (int i = 0; i < l->nfields; i++)
+        for (size_t k = 0; k < sizeof keys / sizeof keys[0]; k++)
+            if (strcmp(l->f[i].name, keys[k]) == 0 && used < n)
+                used += (size_t)snprintf(buf + used, n - used, "%s %lld ", keys[k], (long long)f[i]);
+}
+
+static uint64_t field_bits(int64_t v, int bits)
+{
+    return bits >= 64 ? (uint64_t)v : (uint64_t)v & ((UINT64_C(1) << bits) - 1u);
+}
+
+/* Reports the first differing field of record r. */
+static int mismatch(const vfile *vf, size_t r, const int64_t *want, const int64_t *got)
+{
+    char ctx[256];
+    context(&vf->l, want, ctx, sizeof ctx);
+    for (int i = 0; i < vf->l.nfields; i++) {
+        if (want[i] == got[i]) continue;
+        const int b = vf->l.f[i].bits;
+        printf("spanfx-sim: MISMATCH %s (unit %s) record %zu (line %zu): %sfield %s expected 0x%llx (%lld) actual 0x%llx (%lld)\n",
+               vf->l.file, vf->l.unit, r, r + 1, ctx, vf->l.f[i].name, (unsigned long long)field_bits(want[i], b),
+               (long long)want[i], (unsigned long long)field_bits(got[i], b), (long long)got[i]);
+        return 1;
+    }
+    return 0;
+}
+
+static int compare_trace(const vfile *vf, const spanfx_trace_list *list, int nf)
+{
+    int64_t want[SPANFX_VF_MAX_FIELDS];
+    size_t n = vf->n < list->n ? vf->n : list->n;
+    for (size_t r = 0; r < n; r++) {
+        const int64_t *got = list->v + r * (size_t)nf;
+        unpack(vf, r, want);
+        if (mismatch(vf, r, want, got)) return 1;
+    }
+    if (vf->n != list->n) {
+        printf("spanfx-sim: MISMATCH %s (unit %s): %zu records expected, the model produced %zu\n", vf->l.file,
+               vf->l.unit, vf->n, list->n);
+        return 1;
+    }
+    return 0;
+}
+
+static int compare_unit(spanfx_unit_ctx *u, int which, const vfile *vf)
+{
+    int64_t want[SPANFX_VF_MAX_FIELDS], got[SPANFX_VF_MAX_FIELDS];
+    for (size_t r = 0; r < vf->n; r++) {
+        unpack(vf, r, want);
+        memcpy(got, want, sizeof want);
+        spanfx_unit_eval(u, which, got);
+        if (mismatch(vf, r, want, got)) return 1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    const char *dir = NULL;
+    int quiet = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
+            fputs(USAGE, stdout);
+            return 0;
+        }
+        if (strcmp(argv[i], "--quiet") == 0) quiet = 1;
+        else if (!dir) dir = argv[i];
+        else return fail2("one directory at a time (see --help)");
+    }
+    if (!dir) {
+        fputs(USAGE, stderr);
+        return 2;
+    }
+    char err[1024], path[4096];
+    size_t len;
+    snprintf(path, sizeof path, "%s/manifest.json", dir);
+    char *text = read_all(path, &len, err, sizeof err);
+    if (!text) return fail2(err);
+    json *man = json_parse(text, err, sizeof err);
+    free(text);
+    if (!man) return fail2(err);
+    const json *ver = json_get(man, "format_version"), *files = json_get(man, "files");
+    if (!ver || ver->type != JSON_NUMBER || (int)ver->number != FORMAT_VERSION || !files || files->type != JSON_OBJECT) {
+        json_free(man);
+        return fail2("manifest.json: needs format_version 1 and a files object");
+    }
+    spanfx_design d;
+    if (design_from_json(json_get(man, "design"), &d, err, sizeof err) != 0) {
+        json_free(man);
+        return fail2(err);
+    }
+    vfile vf[SPANFX_VF_COUNT];
+    memset(vf, 0, sizeof vf);
+    int rc = 0;
+    size_t total = 0;
+    for (int k = 0; k < SPANFX_VF_COUNT && rc == 0; k++) {
+        spanfx_vector_layout(&d, k, &vf[k].l);
+        if (load_vfile(dir, files, &vf[k], err, sizeof err) != 0) rc = fail2(err);
+        total += vf[k].n;
+    }
+    json_free(man);
+    sim_stream st;
+    memset(&st, 0, sizeof st);
+    if (rc == 0 && rebuild(vf, &st, err, sizeof err) != 0) rc = fail2(err);
+    if (rc == 0) {
+        const int64_t npix = (int64_t)d.width * d.height;
+        uint16_t *rgb = malloc((size_t)npix * 3 * sizeof *rgb);
+        int32_t *ids = malloc((size_t)npix * sizeof *ids);
+        spanfx_trace tr;
+        spanfx_trace_init(&tr);
+        spanfx_counters c;
+        if (!rgb || !ids) rc = fail2("out of memory for the frame");
+        else if (spanfx_engine_run(&d, &st.s, rgb, ids, &c, &tr, err, sizeof err) != 0) rc = fail2(err);
+        else if (tr.failed) rc = fail2("out of memory for the trace");
+        for (int k = 0; k < SPANFX_TR_KINDS && rc == 0; k++)
+            rc = compare_trace(&vf[k], &tr.list[k], spanfx_trace_fields(k));
+        spanfx_unit_ctx *u = malloc(sizeof *u);
+        if (rc == 0 && !u) rc = fail2("out of memory");
+        if (rc == 0) spanfx_unit_ctx_init(u, &d);
+        for (int k = SPANFX_VF_RECIP; k < SPANFX_VF_COUNT && rc == 0; k++) rc = compare_unit(u, k, &vf[k]);
+        free(u);
+        spanfx_trace_free(&tr);
+        free(rgb);
+        free(ids);
+    }
+    sim_stream_free(&st);
+    for (int k = 0; k < SPANFX_VF_COUNT; k++) free(vf[k].data);
+    if (rc == 0 && !quiet) printf("spanfx-sim: %s: %d files, %zu records, all match\n", dir, SPANFX_VF_COUNT, total);
+    return rc;
+}

@@ -14,7 +14,7 @@ SIM_SRC   = $(wildcard csrc/sim/*.c)
 HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all lib ctest test demo venv clean bench
+.PHONY: all lib ctest test demo venv tools vectors clean bench
 
 all: lib
 
@@ -46,10 +46,21 @@ $(VENV)/.stamp: requirements.txt pyproject.toml setup.py
 	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $@
 
+# Tools the tests run: Icarus Verilog for the RTL testbench of the golden span vectors.
+tools:
+	@command -v iverilog >/dev/null 2>&1 || { \
+	  echo "installing iverilog (Debian package)"; \
+	  (apt-get update -qq && apt-get install -y -qq iverilog >/dev/null) || \
+	  { echo "error: iverilog is needed by the tests; install the Debian package iverilog" >&2; exit 1; }; }
+
+# Rewrite the committed golden vectors (vectors/golden.toml) after an intended model change.
+vectors: venv lib
+	$(VENV)/bin/spanfx vectors --golden
+
 demo: venv lib
 	$(VENV)/bin/spanfx render teapot --out out/demo
 
-test: venv lib ctest
+test: venv lib tools ctest
 	$(VPY) -m pytest -q tests
 
 clean:

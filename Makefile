@@ -14,7 +14,7 @@ SIM_SRC   = $(wildcard csrc/sim/*.c)
 HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all lib ctest test demo venv tools vectors clean bench
+.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench
 
 all: lib
 
@@ -46,12 +46,37 @@ $(VENV)/.stamp: requirements.txt pyproject.toml setup.py
 	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $@
 
-# Tools the tests run: Icarus Verilog for the RTL testbench of the golden span vectors.
+# Tools the tests run: Icarus Verilog for the RTL testbench of the golden span vectors, clang for
+# the cross-compiler bit-exactness test and the fuzzer.
 tools:
-	@command -v iverilog >/dev/null 2>&1 || { \
-	  echo "installing iverilog (Debian package)"; \
-	  (apt-get update -qq && apt-get install -y -qq iverilog >/dev/null) || \
-	  { echo "error: iverilog is needed by the tests; install the Debian package iverilog" >&2; exit 1; }; }
+	@missing=""; command -v iverilog >/dev/null 2>&1 || missing="iverilog"; \
+	command -v clang >/dev/null 2>&1 || missing="$$missing clang"; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing$$missing (Debian packages)"; \
+	  (apt-get update -qq && apt-get install -y -qq $$missing >/dev/null) || \
+	  { echo "error: the tests need the Debian packages:$$missing" >&2; exit 1; }; fi
+
+# The C tests, every golden vector set and the stability catalogue under AddressSanitizer and
+# UndefinedBehaviorSanitizer; any report stops the run.
+SAN_FLAGS = -std=c11 -Wall -Wextra -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+sanitize: venv
+	@mkdir -p build/san
+	@for t in tests/c/test_*.c; do \
+	  n=$$(basename $$t .c); $(CC) $(SAN_FLAGS) -o build/san/$$n $$t $(LIB_SRC) -lm && ./build/san/$$n || exit 1; done
+	$(CC) $(SAN_FLAGS) -o build/san/spanfx-sim $(SIM_SRC) $(LIB_SRC) -lm
+	@for d in vectors/*/; do ./build/san/spanfx-sim $$d || exit 1; done
+	$(CC) $(SAN_FLAGS) -fPIC -shared -o build/san/libspanfx.so $(LIB_SRC) -lm
+	SPANFX_LIB=build/san/libspanfx.so LD_PRELOAD=$$($(CC) -print-file-name=libasan.so) \
+	  ASAN_OPTIONS=detect_leaks=0 $(VPY) -m pyharness stability --out build/san/stability
+
+# libFuzzer over the readers of vector input (manifest JSON, hex records), from the committed
+# seed corpus, for FUZZ_SECONDS.
+FUZZ_SECONDS ?= 60
+fuzz: tools
+	@mkdir -p build/fuzz-corpus
+	clang -std=c11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	  -o build/fuzz_vectors tests/fuzz/fuzz_vectors.c csrc/sim/json.c $(LIB_SRC) -lm
+	./build/fuzz_vectors -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 build/fuzz-corpus tests/fuzz/corpus
 
 # Rewrite the committed golden vectors (vectors/golden.toml) after an intended model change.
 vectors: venv lib

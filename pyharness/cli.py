@@ -105,6 +105,25 @@ def cmd_vectors(args) -> int:
     return 0
 
 
+def cmd_stability(args) -> int:
+    import tempfile
+
+    from . import stability
+
+    designs = [("default", {})] + [(Path(f).stem, design_mod.load_file(f)) for f in args.design or []]
+    out = Path(args.out)
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = stability.run(designs, Path(tmp), progress=_progress)
+    stability.write(rows, out)
+    counts = {v: sum(r["verdict"] == v for r in rows) for v in ("within bound", "flagged", "fails")}
+    print(f"spanfx stability: {len(rows)} runs ({len(stability.CASES)} cases x {len(designs)} designs) -> "
+          f"{out}/stability.md, stability.json")
+    print(_table([(f"{r['case']} [{r['design']}]", f"{r['verdict']}: max {r.get('max_abs_lsb', '-')} LSB, "
+                   f"bound {r.get('bound_lsb', '-')}") for r in rows]))
+    print(_table([(k, str(v)) for k, v in counts.items()]))
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -157,6 +176,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="unit-level stimulus: 1 small (golden sets), 2 thorough")
     v.add_argument("--golden", action="store_true", help="regenerate the committed golden set (vectors/golden.toml)")
     v.set_defaults(func=cmd_vectors)
+    st = sub.add_parser("stability", help="run the catalogue of stiff and extreme cases",
+                        description="Run every stability case (opposite normals, slivers, zero-area and sub-pixel "
+                                    "triangles, the widest screen, coordinate limits, exponents 1 to 2048, grazing "
+                                    "light, saturation, bad mesh normals, closed tiling) against the default design "
+                                    "and each --design; write stability.md and stability.json with verdicts.",
+                        epilog="example: spanfx stability --design narrow.toml --out out/stability")
+    st.add_argument("--design", action="append", help="a design file to run as well (repeatable)")
+    st.add_argument("--out", default="out/stability", help="output directory (default out/stability)")
+    st.set_defaults(func=cmd_stability)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

@@ -53,30 +53,38 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     prims = screen_primitives(scene, W, H)
     stream = quantise(d, prims, ds)
     t1 = time.perf_counter()
-    view = stream.c_view()
     say(f"model: {stream.n_prims} primitives")
-    rgb = np.empty((H, W, 3), np.uint16)
-    ids = np.empty((H, W), np.int32)
-    raw = native.new_counters()
-    err = native.errbuf()
-    native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)), err,
-                 "model")
-    t2 = time.perf_counter()
-    say("reference")
-    ref = np.empty((H, W, 3), np.float64)
-    ref_ids = np.empty((H, W), np.int32)
-    fview = stream.c_float_view()
-    native.check(L.spanfx_reference(ds, view, fview, native.ptr(ref), native.ptr(ref_ids), err, len(err)), err,
-                 "reference")
-    t3 = time.perf_counter()
-    counters = native.counters_to_dict(raw)
-    counters["sat"]["input"] += stream.input_saturations
+    rgb, ids, ref, ref_ids, counters, t_model, t_ref = model_and_reference(ds, stream, W, H)
     gouraud = None
     if np.any(stream.prim_shading == 2):
         say("model, Gouraud-shaded for comparison")
         gouraud = gouraud_instead(ds, stream, W, H)
     return Frame(scene, d, stream, rgb, ids, ref, ref_ids, counters,
-                 {"geometry": t1 - t0, "model": t2 - t1, "reference": t3 - t2}, dict(prims.stats), gouraud)
+                 {"geometry": t1 - t0, "model": t_model, "reference": t_ref}, dict(prims.stats), gouraud)
+
+
+def model_and_reference(ds, stream: EngineStream, W: int, H: int):
+    """Runs the model and the reference on a stream: (model codes, model ids, reference,
+    reference ids, counters, model seconds, reference seconds)."""
+    L = native.lib()
+    view = stream.c_view()
+    rgb = np.empty((H, W, 3), np.uint16)
+    ids = np.empty((H, W), np.int32)
+    raw = native.new_counters()
+    err = native.errbuf()
+    t0 = time.perf_counter()
+    native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)), err,
+                 "model")
+    t1 = time.perf_counter()
+    ref = np.empty((H, W, 3), np.float64)
+    ref_ids = np.empty((H, W), np.int32)
+    fview = stream.c_float_view()
+    native.check(L.spanfx_reference(ds, view, fview, native.ptr(ref), native.ptr(ref_ids), err, len(err)), err,
+                 "reference")
+    t2 = time.perf_counter()
+    counters = native.counters_to_dict(raw)
+    counters["sat"]["input"] += stream.input_saturations
+    return rgb, ids, ref, ref_ids, counters, t1 - t0, t2 - t1
 
 
 def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:

@@ -10,8 +10,8 @@
     { #name, kind, offsetof(spanfx_design, name), lo, hi, choices, doc }
 
 static const spanfx_field fields[] = {
-    F(width, SPANFX_FIELD_INT, 1, 8192, NULL, "frame width in pixels (at most 2^coord_int_bits)"),
-    F(height, SPANFX_FIELD_INT, 1, 8192, NULL, "frame height in pixels (at most 2^coord_int_bits)"),
+    F(width, SPANFX_FIELD_INT, 1, 8192, NULL, "frame width in pixels (at most 2^(coord_int_bits-1): a guard band of one screen)"),
+    F(height, SPANFX_FIELD_INT, 1, 8192, NULL, "frame height in pixels (at most 2^(coord_int_bits-1))"),
     F(coord_int_bits, SPANFX_FIELD_INT, 8, 15, NULL, "integer bits of screen positions sQi.f (range +-2^i pixels)"),
     F(subpixel_bits, SPANFX_FIELD_INT, 0, 8, NULL, "fraction bits of screen positions"),
     F(pos_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of host positions to subpixel codes"),
@@ -64,7 +64,7 @@ void spanfx_design_set_default(spanfx_design *d)
     memset(d, 0, sizeof *d);
     d->width = 1280;
     d->height = 720;
-    d->coord_int_bits = 13;
+    d->coord_int_bits = 14;
     d->subpixel_bits = 4;
     d->pos_round = FX_HALF_EVEN;
     d->prestep = 1;
@@ -142,10 +142,13 @@ int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
             return -1;
         }
     }
-    long lim = 1L << d->coord_int_bits;
+    /* Positions span +-2^coord_int_bits: the screen plus a guard band as wide again, so a
+     * vertex on the far screen edge (x = width) and primitives reaching past it stay exact. */
+    long lim = 1L << (d->coord_int_bits - 1);
     if (d->width > lim || d->height > lim) {
         snprintf(err, errlen,
-                 "design fields width = %d, height = %d exceed 2^coord_int_bits = %ld: positions would not fit sQ%d.%d",
+                 "design fields width = %d, height = %d exceed 2^(coord_int_bits-1) = %ld: the screen and its guard "
+                 "band would not fit sQ%d.%d",
                  (int)d->width, (int)d->height, lim, (int)d->coord_int_bits, (int)d->subpixel_bits);
         return -1;
     }

@@ -9,8 +9,8 @@
  *   A span of L pixels accumulates at most L * e_step of drift, where e_step = 2^-(f+1) is the
  *   rounding error of the gradient register with f = dda_frac_bits (round to nearest). To keep
  *   drift under a quarter of an output LSB of an n-bit output across the longest span the
- *   screen allows (2^coord_int_bits pixels), f >= coord_int_bits + n + 1. The default
- *   (coord 13 bits, 8-bit output) needs 22 and gets 24. Below that, long spans on wide screens
+ *   screen allows (2^(coord_int_bits-1) pixels), f >= coord_int_bits + n. The default
+ *   (coord 14 bits, 8-bit output) needs 22 and gets 24. Below that, long spans on wide screens
  *   show drift first at their right end; the prestep keeps the start exact to half an LSB.
  */
 #ifndef SPANFX_DESIGN_H
@@ -25,8 +25,8 @@ typedef enum spanfx_recip_method { SPANFX_RECIP_EXACT = 0, SPANFX_RECIP_NR = 1 }
 
 typedef struct spanfx_design {
     /* frame */
-    int32_t width;             /* pixels, 1..8192 and at most 2^coord_int_bits */
-    int32_t height;            /* pixels, 1..8192 and at most 2^coord_int_bits */
+    int32_t width;             /* pixels, 1..8192 and at most 2^(coord_int_bits-1) */
+    int32_t height;            /* pixels, 1..8192 and at most 2^(coord_int_bits-1) */
     /* screen positions: sQ(coord_int_bits).(subpixel_bits) */
     int32_t coord_int_bits;    /* 8..15 */
     int32_t subpixel_bits;     /* 0..8 */

@@ -31,7 +31,7 @@ def test_override_round_trips():
         ("clock_mhz = nan\n", ["clock_mhz", "finite"]),
         ("width = -5\n", ["width", "out of range"]),
         ("dda_frac_bits = 8\ncolor_frac_bits = 12\n", ["dda_frac_bits", "color_frac_bits"]),
-        ("coord_int_bits = 9\nwidth = 1280\n", ["exceed 2^coord_int_bits"]),
+        ("coord_int_bits = 9\nwidth = 1280\n", ["exceed 2^(coord_int_bits-1)"]),
         ("subpixel_bits = [\n", ["TOML syntax error"]),
     ],
 )

@@ -134,7 +134,7 @@ def test_write_outputs(tmp_path, quad_frame):
     for k in ("prim_offsets", "prim_shading", "x", "y", "color", "flat_color", "xq", "yq", "color_q", "flat_q"):
         assert k in z.files, k
     assert np.array_equal(z["xq"], quad_frame.stream.xq)
-    assert str(z["meta_position_format"]) == "sQ13.4"
+    assert str(z["meta_position_format"]) == "sQ14.4"
 
 
 def test_ten_bit_output_tiff(tmp_path):

@@ -39,7 +39,9 @@ static char *string(parser *p)
         p->pos++;
         if (c == '"') break;
         if (c == '\\') {
-            char e = p->s[p->pos++];
+            char e = p->s[p->pos];
+            if (e == '\0') { fail(p, "unterminated string"); free(buf); return NULL; }
+            p->pos++;
             switch (e) {
             case '"': case '\\': case '/': c = e; break;
             case 'n': c = '\n'; break;
@@ -50,7 +52,9 @@ static char *string(parser *p)
             case 'u': {
                 unsigned v = 0;
                 for (int k = 0; k < 4; k++) {
-                    char h = p->s[p->pos++];
+                    char h = p->s[p->pos];
+                    if (h == '\0') { fail(p, "unterminated \\u escape"); free(buf); return NULL; }
+                    p->pos++;
                     v = v * 16u + (unsigned)(h >= '0' && h <= '9' ? h - '0' : h >= 'a' && h <= 'f' ? h - 'a' + 10
                                             : h >= 'A' && h <= 'F' ? h - 'A' + 10 : 255);
                 }

@@ -1,0 +1,383 @@
+"""The stability catalogue: stiff and extreme cases, each with its expected behaviour written
+down, run against one or more design points (`spanfx stability`).
+
+Every case states a bound in output LSB on the pixels it measures and the events it expects.
+Verdicts:
+  within bound  error within the bound on the measured pixels, no saturation, wrap or
+                degenerate event (clamping at the output is the image's definition, not an event);
+  flagged       the model counted events (saturation, wrap, degenerate normals, rejected
+                primitives) that mark where it departs from the reference: within the bound,
+                or beyond it but never silently;
+  fails         the bound is broken with no event counted (a silent error), coverage has holes
+                or double hits or differs from the reference, an expected event or error did not
+                come, or the case raised something else. The row says why.
+The bounds are those the default design meets; run a design with --design to see which stiff
+cases it breaks.
+A case never stops the catalogue: a failing case records its message and the next one runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import design as design_mod
+from . import metrics, native
+from .geometry import ScreenPrims
+from .mesh import MeshError, load_obj
+from .render import model_and_reference
+from .stream import atomic_write, quantise
+
+AMBIENT = np.array([[0.1, 0.1, 0.12]])
+
+
+def prims(W: int, H: int, xy: np.ndarray, shading: int, color=None, normal=None, flat=None, lights=None,
+          shininess: float = 32.0, specular: float = 0.5) -> ScreenPrims:
+    """Screen primitives from triangle corners xy (P, 3, 2) in pixels, with per-vertex colours
+    (P, 3, 3) or normals (P, 3, 3), one material and directional lights [(L, intensity)]."""
+    xy = np.asarray(xy, float).reshape(-1, 3, 2)
+    P = xy.shape[0]
+    V = 3 * P
+    color = np.full((V, 3), 0.5) if color is None else np.asarray(color, float).reshape(V, 3)
+    normal = np.tile([0.0, 0.0, 1.0], (V, 1)) if normal is None else np.asarray(normal, float).reshape(V, 3)
+    flat = np.full((P, 3), 0.5) if flat is None else np.asarray(flat, float).reshape(P, 3)
+    lights = lights or [((0.0, 0.0, 1.0), 1.0)]
+    L = np.array([np.asarray(l, float) / np.linalg.norm(l) for l, _ in lights])
+    Hv = L + np.array([0.0, 0.0, 1.0])
+    Hv /= np.linalg.norm(Hv, axis=1)[:, None]
+    inten = np.array([i for _, i in lights])
+    return ScreenPrims(W, H, np.arange(0, V + 1, 3, dtype=np.int64), np.full(P, shading, np.uint8),
+                       xy[:, :, 0].ravel(), xy[:, :, 1].ravel(), np.zeros(V), color, flat, normal,
+                       prim_material=np.zeros(P, np.int32), mat_ambient=AMBIENT,
+                       mat_diffuse=(0.7 * inten)[None, :, None] * np.ones((1, len(lights), 3)),
+                       mat_specular=(specular * inten)[None, :, None] * np.ones((1, len(lights), 3)),
+                       mat_shininess=np.array([shininess]), light_dir=L, light_half=Hv)
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+@dataclass
+class Case:
+    name: str
+    expected: str                   # the behaviour the case demands, written down
+    bound_lsb: float                # on the measured pixels
+    build: Callable[[dict], ScreenPrims]
+    size: tuple[int, int] = (64, 64)
+    expect_events: tuple[str, ...] = ()   # counters that may (and, if listed as required, must) fire
+    require_events: bool = False
+    exclude: Callable[[np.ndarray], np.ndarray] | None = None  # mask of pixels left out of the error
+    tiling: bool = False            # every pixel centre inside `tiling_region` drawn exactly once
+    tiling_region: Callable[[int, int], np.ndarray] | None = None
+    expect_error: str | None = None  # the case must be refused with this in the message
+
+
+# ---------------------------------------------------------------------------------------------
+# the cases
+
+def _opposite(d):
+    # the normal's z goes +1 -> -1 -> +1 across the triangle, zero on the centres of column 31
+    n = [[0, 0, 1], [0, 0, -1], [0, 0, 1]]
+    return prims(64, 64, [[[3.5, 4], [59.5, 32], [3.5, 60]]], 2, normal=n)
+
+
+def _near_opposite(d):
+    h = math.radians(179.0) / 2
+    n = [[-math.sin(h), 0, math.cos(h)], [math.sin(h), 0, math.cos(h)], [-math.sin(h), 0, math.cos(h)]]
+    return prims(64, 64, [[[2, 2], [62, 32], [2, 62]]], 2, normal=n)
+
+
+def _sliver(d):
+    # 4000 pixels long, 0.4 pixel wide: aspect 1:10^4
+    xy = [[[20, 10.0], [4020, 10.2], [20, 10.4]], [[20, 30.0], [4020, 30.4], [4020, 30.0]]]
+    col = [[0.1, 0.2, 0.3], [0.9, 0.8, 0.7], [0.5, 0.1, 0.9]] * 2
+    return prims(4096, 40, xy, 1, color=col)
+
+
+def _zero_area(d):
+    xy = [[[10, 10], [10, 10], [10, 10]], [[5, 5], [20, 20], [35, 35]], [[5, 40], [30, 40], [60, 40]]]
+    return prims(64, 64, xy, 1)
+
+
+def _subpixel(d):
+    rng = np.random.default_rng(3)
+    c = rng.uniform(2, 62, (600, 1, 2))
+    xy = c + rng.uniform(-0.6, 0.6, (600, 3, 2))
+    col = rng.uniform(0, 1, (600, 3, 3))
+    return prims(64, 64, xy, 1, color=col)
+
+
+def _full_screen(d):
+    W, H = 8192, 64
+    xy = [[[0, 0], [W, 0], [0, H]], [[W, 0], [W, H], [0, H]]]
+    col = [[0.02, 0.5, 0.98], [0.98, 0.3, 0.02], [0.3, 0.98, 0.5], [0.98, 0.3, 0.02], [0.5, 0.5, 0.5],
+           [0.3, 0.98, 0.5]]
+    return prims(W, H, xy, 1, color=col)
+
+
+def _at_limits(d):
+    lim = 2.0 ** d["coord_int_bits"] - 2.0 ** -d["subpixel_bits"]
+    xy = [[[-lim, -lim], [lim, -lim], [-lim, lim]]]
+    return prims(64, 64, xy, 1, color=[[0.2, 0.4, 0.6], [0.6, 0.4, 0.2], [0.4, 0.6, 0.2]])
+
+
+def _beyond_limits(d):
+    lim = 2.0 ** d["coord_int_bits"]
+    return prims(64, 64, [[[-lim - 3, 0], [30, 0], [0, 30]]], 1)
+
+
+def _exponents(d):
+    xy, n = [], []
+    for k in range(4):
+        x0 = 16 * k
+        xy += [[[x0 + 1, 2], [x0 + 15, 2], [x0 + 1, 62]], [[x0 + 15, 2], [x0 + 15, 62], [x0 + 1, 62]]]
+        n += [[-0.3, -0.3, 1], [0.3, -0.3, 1], [-0.3, 0.3, 1], [0.3, -0.3, 1], [0.3, 0.3, 1], [-0.3, 0.3, 1]]
+    return prims(64, 64, xy, 2, normal=_unit(n))
+
+
+def _exponents_case(n):
+    def build(d):
+        p = _exponents(d)
+        p.mat_shininess = np.array([float(n)])
+        return p
+    return build
+
+
+def _grazing(d):
+    L = (math.sin(math.radians(89.9)), 0.0, math.cos(math.radians(89.9)))
+    n = _unit([[0, 0, 1], [0.02, 0, 1], [0, 0.02, 1]])
+    return prims(64, 64, [[[2, 2], [62, 2], [2, 62]]], 2, normal=n, lights=[(L, 1.0)])
+
+
+def _light_sum(d):
+    lights = [((0, 0, 1), 1.0), ((0.3, 0, 1), 1.0), ((0, 0.3, 1), 1.0)]
+    col = [[1.4, 1.2, 0.9], [1.8, 1.5, 1.2], [0.6, 1.1, 1.9]]
+    p = prims(64, 64, [[[2, 2], [62, 2], [2, 62]], [[62, 2], [62, 62], [2, 62]]], 2,
+              normal=_unit([[0, 0, 1], [0.1, 0, 1], [0, 0.1, 1]] * 2), lights=lights)
+    p.prim_shading[1] = 1
+    p.color[3:6] = col
+    return p
+
+
+def _tiling(d):
+    # a 12 x 9 grid of quads with jittered inner vertices, split along alternating diagonals:
+    # every pixel centre inside the outer rectangle must be drawn exactly once
+    rng = np.random.default_rng(5)
+    nx, ny, W, H = 12, 9, 96, 72
+    gx, gy = np.meshgrid(np.linspace(4, W - 4, nx + 1), np.linspace(4, H - 4, ny + 1))
+    inner = (slice(1, -1), slice(1, -1))
+    gx[inner] += rng.uniform(-2.5, 2.5, gx[inner].shape)
+    gy[inner] += rng.uniform(-2.5, 2.5, gy[inner].shape)
+    # snap some vertices onto pixel centres and corners, where ties are decided
+    gx[::3, ::2] = np.round(gx[::3, ::2]) + 0.5
+    gy[::2, ::3] = np.round(gy[::2, ::3])
+    xy = []
+    for j in range(ny):
+        for i in range(nx):
+            a, b = (gx[j, i], gy[j, i]), (gx[j, i + 1], gy[j, i + 1])
+            c, e = (gx[j + 1, i + 1], gy[j + 1, i + 1]), (gx[j + 1, i], gy[j + 1, i])
+            xy += [[a, b, c], [a, c, e]] if (i + j) % 2 else [[a, b, e], [b, c, e]]
+    col = rng.uniform(0, 1, (len(xy), 3, 3))
+    return prims(W, H, xy, 1, color=col)
+
+
+def _tiling_region(W, H):
+    ys, xs = np.mgrid[0:H, 0:W] + 0.5
+    return (xs > 4) & (xs < W - 4) & (ys > 4) & (ys < H - 4)
+
+
+def _mesh_normals(d, tmp: Path):
+    """A mesh file whose normals include a zero-length one (replaced by a face normal) and a
+    NaN one (refused with the file and line)."""
+    obj = tmp / "bad_normals.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nvn nan 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n")
+    load_obj(obj)
+
+
+CASES: list[Case] = [
+    Case("opposite_normals", "vertex normals +z and -z: the interpolated normal crosses zero on column 31; "
+         "there the normaliser outputs the zero vector (ambient only) and counts it; elsewhere within the "
+         "normaliser's bound", 4.0, _opposite, expect_events=("norm_degenerate", "sat.shader"), require_events=True,
+         exclude=lambda shape: np.broadcast_to((np.arange(shape[1]) >= 29) & (np.arange(shape[1]) <= 33), shape)),
+    Case("near_opposite_179", "normals 179 degrees apart: |N| drops to 0.0087 mid-span; N.N keeps few bits "
+         "there, so table normalisers overshoot (normtable: up to 15 LSB of diffuse)", 16.0, _near_opposite),
+    Case("sliver_1e4", "a 4000 x 0.4 pixel sliver (aspect 1:10^4): exact coverage; its steep cross-gradient "
+         "saturates narrow registers (counted); within 1 LSB with the default 6 integer bits", 1.0, _sliver,
+         size=(4096, 40), expect_events=("sat.setup",)),
+    Case("zero_area_collinear", "a point and two collinear triangles: rejected by setup (counted), nothing drawn, "
+         "as in the reference", 0.0, _zero_area, expect_events=("prims_degenerate",), require_events=True),
+    Case("subpixel", "600 triangles smaller than a pixel: coverage identical to the reference's edge tests, "
+         "colours within 1 LSB; those that snap to zero area are rejected and those with steep gradients "
+         "saturate them (both counted)", 1.0, _subpixel, expect_events=("prims_degenerate", "sat.setup")),
+    Case("full_screen_8192", "two triangles filling an 8192 x 64 screen (the widest supported: width <= 8192 and "
+         "<= 2^(coord_int_bits-1)): 8192-pixel spans, the longest DDA runs; drift within 1 LSB when "
+         "dda_frac_bits >= coord_int_bits + out_bits", 1.0, _full_screen, size=(8192, 64)),
+    Case("at_coordinate_limits", "vertices one subpixel inside the coordinate format (+-2^coord_int_bits: the "
+         "screen and a guard band as wide again on each side): accepted, the on-screen part drawn within 1 LSB", 1.0, _at_limits),
+    Case("beyond_coordinate_limits", "a vertex outside sQ(coord_int_bits).(subpixel_bits): refused at the engine "
+         "boundary with the vertex named (the geometry stage culls such primitives before: culled_outside)",
+         0.0, _beyond_limits, expect_error="is outside sQ"),
+    *[Case(f"exponent_{n}", f"Phong specular exponent {n}: within the power unit's stated bound for the "
+           "design's method", 0.0, _exponents_case(n), expect_events=("sat.output", "sat.shader"))
+      for n in (1, 32, 1024, 2048)],
+    Case("grazing_light", "light 89.9 degrees from the normal (N.L ~ 0.0017): diffuse nearly zero, no spurious "
+         "specular (the specular term needs N.L > 0)", 2.0, _grazing),
+    Case("light_sum_above_1", "three lights summing above 1: the shader and the output quantiser saturate "
+         "(counted); the clamped colours within 2 LSB", 2.0, _light_sum,
+         expect_events=("sat.output", "sat.shader", "sat.input"), require_events=True),
+    Case("bad_normals_in_mesh", "a mesh file with a zero-length and a NaN vertex normal: the NaN is refused "
+         "naming the file and line", 0.0, None, expect_error="bad_normals.obj:5"),
+    Case("closed_tiling", "a jittered grid of 216 triangles with shared edges and vertices, some on pixel centres "
+         "and corners: every pixel centre inside drawn exactly once (no hole, no double hit)", 1.0, _tiling,
+         size=(96, 72), tiling=True, tiling_region=_tiling_region),
+]
+
+
+def power_bound_lsb(d: dict, n: int) -> float:
+    """Output-LSB bound of the specular power unit (power.h) at exponent n, for the specular
+    weight 0.5 of the exponent cases, plus 2 LSB for the rest of the path."""
+    f, k = d["power_frac_bits"], d["power_lut_bits"]
+    scale = (2 ** d["out_bits"] - 1) * 0.5
+    m = d["power_method"]
+    if m == "exact":
+        v = 2.0 ** -(f + 1)
+    elif m == "lut":
+        v = min(1.0, n * 2.0 ** -(k + 1)) + 2.0 ** -(f + 1)
+    elif m == "lut_lerp":
+        v = min(1.0, n * (n - 1) / 8 * 2.0 ** (-2 * k)) + 1.5 * 2.0 ** -f
+    elif m == "squaring":
+        v = min(n, 2 ** (f // 2)) * 2.0 ** -f
+    else:
+        v = 0.21
+    # x itself is rounded to f bits before the power: up to n x^(n-1) 2^-(f+1), at most 1
+    v += min(1.0, n * 2.0 ** -(f + 1))
+    return min(scale * v + 2.0, 2 ** d["out_bits"] - 1)
+
+
+# Clamping to [0, 1] at the output is the definition of the image (the reference is clamped the
+# same way): reported, but not a reason to flag.
+BENIGN = {"sat.output"}
+
+
+def _events(counters: dict) -> dict:
+    ev = {f"sat.{u}": v for u, v in counters["sat"].items() if v}
+    ev.update({f"wrap.{u}": v for u, v in counters["wrap"].items() if v})
+    for k in ("norm_degenerate", "prims_degenerate"):
+        if counters.get(k):
+            ev[k] = counters[k]
+    return ev
+
+
+def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
+    row = {"case": case.name, "expected": case.expected}
+    try:
+        if case.build is None:
+            try:
+                _mesh_normals(None, tmp)
+            except MeshError as e:
+                row.update(verdict="within bound" if case.expect_error in str(e) else "fails",
+                           bound_lsb=case.bound_lsb, max_abs_lsb=0, rms_lsb=0.0, events={}, note=str(e))
+                return row
+            row.update(verdict="fails", note="the bad normal was accepted", bound_lsb=case.bound_lsb)
+            return row
+        W, H = case.size
+        d = design_mod.resolve(overrides, {"width": W, "height": H})
+        ds = design_mod.to_struct(d)
+        bound = case.bound_lsb
+        if case.name.startswith("exponent_"):
+            bound = round(power_bound_lsb(d, int(case.name.split("_")[1])), 2)
+        row["bound_lsb"] = bound
+        try:
+            stream = quantise(d, case.build(d), ds)
+            rgb, ids, ref, rids, counters, _, _ = model_and_reference(ds, stream, W, H)
+        except native.SpanfxError as e:
+            if case.expect_error and case.expect_error in str(e):
+                row.update(verdict="within bound", max_abs_lsb=0, rms_lsb=0.0, events={}, note=f"refused: {e}")
+            else:
+                row.update(verdict="fails", note=f"error: {e}")
+            return row
+        if case.expect_error:
+            row.update(verdict="fails", note=f"expected an error containing {case.expect_error!r}; none came")
+            return row
+        measured_ids = ids.copy()
+        if case.exclude is not None:
+            measured_ids[case.exclude(ids.shape)] = -1
+        ref_ids = np.where(measured_ids >= 0, rids, -1) if case.exclude is not None else rids
+        e = metrics.shading_error(rgb, measured_ids, ref, ref_ids, d["out_bits"])
+        events = _events(counters)
+        row.update(max_abs_lsb=e["max_abs_lsb"], rms_lsb=round(e["rms_lsb"], 4),
+                   coverage_mismatch_pixels=e["coverage_mismatch_pixels"], events=events,
+                   pixels=int((ids >= 0).sum()))
+        holes = double = 0
+        if case.tiling:
+            region = case.tiling_region(W, H)
+            holes = int((region & (ids < 0)).sum())
+            double = int(counters["pixels_shaded"] - (ids >= 0).sum())
+        row.update(holes=holes, double_hits=double)
+        unexpected = [k for k in events if k not in case.expect_events and k not in BENIGN]
+        flags = {k: v for k, v in events.items() if k not in BENIGN}
+        if e["coverage_mismatch_pixels"] or holes or double:
+            row.update(verdict="fails", note="coverage differs from the reference, or holes / double hits")
+        elif case.require_events and not any(k in events for k in case.expect_events):
+            row.update(verdict="fails", note=f"expected events {case.expect_events} were not counted")
+        elif e["max_abs_lsb"] > bound and not flags:
+            row.update(verdict="fails", note=f"max error {e['max_abs_lsb']} LSB above the bound {bound:g}, and no "
+                                             "event counted: a silent error")
+        elif flags:
+            over = f"max error {e['max_abs_lsb']} LSB above the bound {bound:g}; " if e["max_abs_lsb"] > bound else ""
+            row.update(verdict="flagged", note=over + "events counted: " + ", ".join(f"{k} {v}" for k, v in flags.items())
+                       + (f" (not foreseen: {', '.join(unexpected)})" if unexpected else ""))
+        else:
+            row.update(verdict="within bound", note="")
+    except Exception as exc:  # a case must never stop the catalogue
+        row.update(verdict="fails", note=f"{type(exc).__name__}: {exc}",
+                   trace=traceback.format_exc(limit=3))
+    return row
+
+
+def run(designs: list[tuple[str, dict]], tmp: Path, progress=None) -> list[dict]:
+    rows = []
+    for dname, overrides in designs:
+        for case in CASES:
+            if progress:
+                progress(f"{dname}: {case.name}")
+            r = run_case(case, overrides, tmp)
+            r["design"] = dname
+            rows.append(r)
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    out = ["# Stability catalogue", "",
+           "| case | design | verdict | max / rms error (LSB) | bound | events | holes / double hits | note |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ev = ", ".join(f"{k} {v}" for k, v in r.get("events", {}).items()) or "-"
+        err = f"{r.get('max_abs_lsb', '-')} / {r.get('rms_lsb', '-')}"
+        hd = f"{r.get('holes', 0)} / {r.get('double_hits', 0)}"
+        out.append(f"| {r['case']} | {r['design']} | {r['verdict']} | {err} | {r.get('bound_lsb', '-'):g} | {ev} | "
+                   f"{hd} | {r.get('note', '').replace('|', '/')} |" if isinstance(r.get('bound_lsb'), (int, float))
+                   else f"| {r['case']} | {r['design']} | {r['verdict']} | {err} | - | {ev} | {hd} | "
+                        f"{r.get('note', '').replace('|', '/')} |")
+    out += ["", "## Expected behaviour", ""]
+    seen = set()
+    for r in rows:
+        if r["case"] not in seen:
+            seen.add(r["case"])
+            out.append(f"- **{r['case']}**: {r['expected']}")
+    return "\n".join(out) + "\n"
+
+
+def write(rows: list[dict], out: Path) -> None:
+    text = json.dumps(rows, indent=1) + "\n"
+    atomic_write(out / "stability.json", lambda f: f.write(text.encode()))
+    md = markdown(rows)
+    atomic_write(out / "stability.md", lambda f: f.write(md.encode()))

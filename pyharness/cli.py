@@ -11,6 +11,7 @@ Examples:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -19,6 +20,26 @@ from . import design as design_mod
 from .mesh import MeshError
 from .native import SpanfxError
 from .scene import SceneError, builtin_scenes, load_scene
+
+
+class UsageError(ValueError):
+    """A command-line value out of range; the message names the option."""
+
+
+def check_options(args, out: str | Path | None = None) -> None:
+    """Checks --width, --height, --seed and the output directory before any work is done."""
+    f = design_mod.fields()
+    for opt in ("width", "height"):
+        v = getattr(args, opt, None)
+        if v is not None and not (f[opt].min <= v <= f[opt].max):
+            raise UsageError(f"--{opt} {v}: expected an integer from {f[opt].min:g} to {f[opt].max:g} "
+                             f"(frame {opt} in pixels)")
+    seed = getattr(args, "seed", None)
+    if seed is not None and not (0 <= seed < 2**64):
+        raise UsageError(f"--seed {seed}: expected an integer from 0 to {2**64 - 1}")
+    out = out if out is not None else getattr(args, "out", None)
+    if out and Path(out).exists() and not Path(out).is_dir():
+        raise UsageError(f"--out {out}: exists and is not a directory (nothing was written)")
 
 
 def _progress(msg: str) -> None:
@@ -55,9 +76,11 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
 def cmd_render(args) -> int:
     from .render import render, write_outputs
 
+    check_options(args)
     overrides = design_mod.load_file(args.design) if args.design else {}
     scene = load_scene(args.scene)
     out = Path(args.out or f"out/{scene.name}")
+    check_options(args, out)
     t0 = time.perf_counter()
     frame = render(scene, overrides, args.width, args.height, progress=_progress)
     _progress(f"writing {out}/")
@@ -97,6 +120,7 @@ def cmd_vectors(args) -> int:
         return 0
     if not args.scene or not args.out:
         raise ValueError("vectors: give SCENE and --out DIR (or --golden)")
+    check_options(args)
     overrides = design_mod.load_file(args.design) if args.design else {}
     m = vectors.write(args.scene, overrides, args.out, args.width, args.height, args.seed, args.level)
     rows = [(name, f"{f['records']:,} records x {f['record_bits']} bits") for name, f in m["files"].items()]
@@ -121,6 +145,31 @@ def cmd_stability(args) -> int:
     print(_table([(f"{r['case']} [{r['design']}]", f"{r['verdict']}: max {r.get('max_abs_lsb', '-')} LSB, "
                    f"bound {r.get('bound_lsb', '-')}") for r in rows]))
     print(_table([(k, str(v)) for k, v in counts.items()]))
+    return 0
+
+
+def cmd_budget(args) -> int:
+    from . import budget
+
+    overrides = design_mod.load_file(args.design) if args.design else {}
+    if args.budget:
+        budget.parse_budget(args.budget)  # refuse a bad budget before any work
+    report, pics = budget.build(args.scene, overrides, args.budget, args.width, args.height, progress=_progress)
+    out = Path(args.out)
+    budget.write(report, pics, out)
+    rows = [(f"{a['rank']}. {a['stage']}", f"alone: max {a['only_this_stage_approximate']['max_abs_lsb']} LSB, "
+             f"rms {a['only_this_stage_approximate']['rms_lsb']:.4f}; bound {a['bound_lsb']:g}"
+             + ("  ABOVE BOUND" if a["above_bound"] else "")) for a in report["attribution"]]
+    print(f"spanfx budget: wrote report.html, report.md, report.json to {out}/")
+    print(_table(rows))
+    if "budget" in report:
+        b = report["budget"]
+        print(f"  budget {b['budget']}: design " + ("meets it" if not b["design_breaks"] else
+                                                    "breaks " + "; ".join(b["design_breaks"])))
+        for st in b["stages"]:
+            if st["breaks"]:
+                fix = st["fix"]["change"] if st["fix"] else "no candidate meets it"
+                print(f"    {st['stage']}: breaks; cheapest fix: {fix}")
     return 0
 
 
@@ -185,6 +234,20 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--design", action="append", help="a design file to run as well (repeatable)")
     st.add_argument("--out", default="out/stability", help="output directory (default out/stability)")
     st.set_defaults(func=cmd_stability)
+    b = sub.add_parser("budget", help="error-budget report: attribution by stage, bounds, cheapest fixes",
+                       description="Attribute the error of SCENE under a design to its stages (each made exact, each "
+                                   "left approximate alone), show analytic bounds beside the measurements, check a "
+                                   "budget and find the cheapest measured fix; write report.html (self-contained), "
+                                   "report.md and report.json (docs/reports.md).",
+                       epilog='example: spanfx budget teapot_phong --budget "max_abs_lsb<=1, exact_fraction>=0.99" '
+                              "--out out/budget")
+    b.add_argument("scene")
+    b.add_argument("--design", help="design file (TOML)")
+    b.add_argument("--budget", help='conditions on metrics figures, e.g. "max_abs_lsb<=1, exact_fraction>=0.99"')
+    b.add_argument("--out", default="out/budget", help="output directory (default out/budget)")
+    b.add_argument("--width", type=int)
+    b.add_argument("--height", type=int)
+    b.set_defaults(func=cmd_budget)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)
@@ -197,6 +260,18 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (design_mod.DesignError, SceneError, MeshError, SpanfxError, OSError, ValueError) as e:
         print(f"spanfx: error: {e}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("spanfx: error: out of memory (the scene, its meshes or the frame are too large)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("spanfx: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # a bug, not bad input: still one line and status 2, the traceback on request
+        if os.environ.get("SPANFX_TRACEBACK"):
+            raise
+        print(f"spanfx: error: internal error: {type(e).__name__}: {e} (SPANFX_TRACEBACK=1 shows where)",
+              file=sys.stderr)
         return 2
 
 

@@ -1,0 +1,93 @@
+"""Error-budget reports: attribution, bounds, budget check, self-contained HTML, documented keys."""
+
+import html.parser
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pyharness import budget
+from pyharness import design as design_mod
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_one_approximate_stage_carries_all_the_error():
+    base = design_mod.default()
+    stages = ("input", "interp", "output")
+    coarse = budget.variant(base, stages)  # every stage exact ...
+    coarse.update(recip_method="nr", recip_iterations=0, recip_seed_bits=3)  # ... but the reciprocal
+    report, _ = budget.build("sphere", coarse, width=160, height=120)
+    rows = {r["stage"]: r for r in report["attribution"]}
+    design_rms = report["runs"]["design"]["rms_lsb"]
+    assert design_rms > 0.5
+    assert report["attribution"][0]["stage"] == "interp"
+    assert rows["interp"]["only_this_stage_approximate"]["rms_lsb"] == pytest.approx(design_rms, rel=0.05)
+    assert rows["interp"]["this_stage_exact"]["max_abs_lsb"] <= 1
+    for s in ("input", "output"):
+        assert rows[s]["only_this_stage_approximate"]["max_abs_lsb"] <= 1
+        assert rows[s]["contribution_rms_lsb"] < 0.05 * design_rms
+
+
+@pytest.mark.parametrize("scene", ["teapot", "sphere", "sphere_flat", "quad", "highlight", "point_light",
+                                   "teapot_phong"])
+def test_no_measurement_exceeds_its_bound(scene):
+    report, _ = budget.build(scene, {}, width=160, height=120)
+    assert report["bound_errors"] == [], [(r["stage"], r["only_this_stage_approximate"]["max_abs_lsb"],
+                                           r["bound_lsb"]) for r in report["attribution"]]
+    assert all(r["bound_applies"] or r["only_this_stage_approximate"]["saturation_events"]
+               or r["only_this_stage_approximate"]["norm_degenerate_pixels"] for r in report["attribution"])
+
+
+def test_budget_check_finds_measured_fixes():
+    report, _ = budget.build("highlight", {"power_method": "lut", "power_lut_bits": 5}, "max_abs_lsb<=3",
+                             width=96, height=96)
+    b = report["budget"]
+    assert b["design_breaks"]
+    power = next(s for s in b["stages"] if s["stage"] == "power")
+    assert power["breaks"] and power["fix"] is not None
+    assert power["fix"]["measured"]["max_abs_lsb"] <= 3
+    assert all("max_abs_lsb" in t for t in power["tried"])
+
+
+def test_bad_budget_is_refused():
+    with pytest.raises(ValueError, match="unknown figure 'max_err'"):
+        budget.parse_budget("max_err<=1")
+    with pytest.raises(ValueError, match="cannot read"):
+        budget.parse_budget("max_abs_lsb=1")
+
+
+class _Imgs(html.parser.HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.srcs, self.links = [], []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "img":
+            self.srcs.append(a.get("src", ""))
+        if tag in ("link", "script") or (tag == "a" and "href" in a):
+            self.links.append(tag)
+
+
+def test_cli_report_is_self_contained_and_documented(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "pyharness", "budget", "highlight", "--budget", "max_abs_lsb<=4",
+                        "--out", str(tmp_path), "--width", "96", "--height", "96"], capture_output=True, text=True,
+                       cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    page = (tmp_path / "report.html").read_text()
+    p = _Imgs()
+    p.feed(page)
+    assert len(p.srcs) >= 6 and all(s.startswith("data:image/png;base64,") for s in p.srcs)
+    assert not p.links
+    rep = json.loads((tmp_path / "report.json").read_text())
+    doc = (ROOT / "docs" / "reports.md").read_text()
+    keys = set(rep) | set(rep["attribution"][0]) | set(rep["budget"]) | set(rep["runs"]["design"])
+    for k in keys:
+        assert f"`{k}`" in doc, f"docs/reports.md does not describe {k}"
+    md = (tmp_path / "report.md").read_text()
+    for img in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md):
+        assert (tmp_path / img).is_file()

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../rtl_model/area.h"
 #include "../rtl_model/normalise.h"
 #include "../rtl_model/power.h"
 
@@ -221,4 +222,12 @@ int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t
     }
     free(u);
     return 0;
+}
+
+double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, double *by_unit, const char **omitted)
+{
+    spanfx_presence p;
+    spanfx_stream_presence(s, &p);
+    for (int u = 0; u < SPANFX_UNIT_COUNT; u++) omitted[u] = spanfx_unit_omitted(u, &p);
+    return spanfx_area(d, &p, by_unit);
 }

@@ -64,6 +64,11 @@ typedef struct spanfx_stream_float {
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen);
 
+/* Area estimate (rtl_model/area.h) of the chip this stream needs under design d: total GE, and
+ * GE per unit into by_unit (SPANFX_UNIT_COUNT entries). omitted (SPANFX_UNIT_COUNT entries)
+ * receives, per unit, why it is left out, or NULL when present (static strings). */
+double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, double *by_unit, const char **omitted);
+
 /* The normaliser unit alone (rtl_model/normalise.h) on n normals given as n x 3 register codes
  * sQ1.(normal_dda_frac_bits); out: n x 3 codes sQ1.(unit_frac_bits). *degenerate receives the
  * number of zero outputs for N.N below one LSB. */

@@ -225,6 +225,19 @@ def bounds(f: Frame) -> dict:
 _COND = re.compile(r"^\s*([a-z0-9_]+)\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*$")
 
 
+def area_ge(d: dict, f: Frame) -> float:
+    return metrics.area_figures(design_mod.to_struct(d), f.stream)["area_ge"]
+
+
+def area_cost(d: dict, change: dict, f: Frame) -> float:
+    """Gate equivalents a change adds to the chip this scene needs (area.h); a change that saves
+    area costs nothing. Cycles are reported beside it when measured."""
+    try:
+        return round(max(0.0, area_ge(design_mod.resolve(d, change), f) - area_ge(d, f)), 1)
+    except design_mod.DesignError:
+        return math.inf
+
+
 def parse_budget(text: str) -> list[tuple[str, str, float]]:
     """'max_abs_lsb<=1, exact_fraction>=0.99' -> [(key, op, value)]; keys are metrics figures."""
     out = []
@@ -256,9 +269,8 @@ def meets(e: dict, budget) -> list[str]:
 
 
 def candidates(stage: str, d: dict) -> list[tuple[str, dict, float]]:
-    """Changes that make a stage more accurate, each with a cost: register bits added to the
-    datapath (weighted by the registers they widen), ROM bits / 64, and cycles per pixel x 8.
-    The area model of the scenes issue will replace this proxy."""
+    """Changes that make a stage more accurate, with a rough weight used only to break ties of the
+    area model (area.h), which ranks them (see area_cost)."""
     c = []
     if stage == "input":
         for b in (2, 4):
@@ -486,7 +498,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
         "bound_errors": [r["stage"] for r in attribution if r["above_bound"]],
         "cost": {"cycles_total": f.counters["cycles_total"], "cycles_by_unit": metrics.cost_figures(f.counters, d)[
             "cycles_by_unit"], "frame_time_ms": f.counters["cycles_total"] / (d["clock_mhz"] * 1e3),
-                 "clock_mhz": d["clock_mhz"]},
+                 "clock_mhz": d["clock_mhz"], **metrics.area_figures(design_mod.to_struct(d), f.stream)},
     }
     if budget_text:
         budget = parse_budget(budget_text)
@@ -497,39 +509,34 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
             broken = meets(r["only_this_stage_approximate"], budget)
             entry = {"stage": s, "breaks": broken, "fix": None, "tried": []}
             others = tuple(x for x in stages if x != s)
-            # a stage's fix is judged with every other stage exact: does this stage then fit? Single
-            # changes first, cheapest first; when none fits, changes that helped accumulate.
-            kept, kept_cost, best_rms = {}, 0.0, r["only_this_stage_approximate"]["rms_lsb"]
-            for label, change, cost in candidates(s, d) if broken else []:
-                for trial_change, trial_cost, trial_label in ((change, cost, label),
-                                                              ({**kept, **change}, kept_cost + cost,
-                                                               " + ".join([*(l for l, _ in entry.get("kept", [])
-                                                                           if not set(_) <= set(change)), label]))):
-                    if trial_change is not change and not kept:
-                        continue
-                    say(f"try {trial_label}")
-                    try:
-                        trial = variant(design_mod.resolve(d, trial_change), others)
-                    except design_mod.DesignError:
-                        continue
-                    e = errors(render(scene, trial, W, H))
-                    ok = not meets(e, budget)
-                    entry["tried"].append({"change": trial_label, "cost": trial_cost, "meets_budget": ok,
-                                           **{k: e[k] for k in ("max_abs_lsb", "rms_lsb", "exact_fraction")}})
-                    if ok:
-                        entry["fix"] = {"change": trial_label, "fields": trial_change, "cost": trial_cost,
-                                        "measured": summary(e)}
-                        break
-                    if trial_change is change and e["rms_lsb"] < best_rms:
-                        best_rms = e["rms_lsb"]
-                        kept.update(change)
-                        kept_cost += cost
-                        entry["kept"] = [(l, f) for l, f in entry.get("kept", []) if not set(f) <= set(change)]
-                        entry["kept"].append((label, change))
-                if entry["fix"]:
-                    fixes.update(entry["fix"]["fields"])
+            # a stage's fix is judged with every other stage exact: does this stage then fit? The
+            # changes are tried cheapest first, each on top of those that helped so far (greedy).
+            kept, kept_labels, kept_cost = {}, [], 0.0
+            best_rms = r["only_this_stage_approximate"]["rms_lsb"]
+            ranked = sorted(((label, change, area_cost(d, change, f)) for label, change, _ in candidates(s, d)),
+                            key=lambda t: t[2])
+            for label, change, cost in ranked if broken else []:
+                trial_change = {**kept, **change}
+                labels = [l for l, fields in kept_labels if not set(fields) <= set(change)] + [label]
+                say(f"try {' + '.join(labels)}")
+                try:
+                    trial = variant(design_mod.resolve(d, trial_change), others)
+                except design_mod.DesignError:
+                    continue
+                e = errors(render(scene, trial, W, H))
+                ok = not meets(e, budget)
+                trial_cost = area_cost(d, trial_change, f)
+                entry["tried"].append({"change": " + ".join(labels), "cost": trial_cost, "meets_budget": ok,
+                                       **{k: e[k] for k in ("max_abs_lsb", "rms_lsb", "exact_fraction")}})
+                if ok:
+                    entry["fix"] = {"change": " + ".join(labels), "fields": trial_change, "cost": trial_cost,
+                                    "measured": summary(e)}
+                    fixes.update(trial_change)
                     break
-            entry.pop("kept", None)
+                if e["rms_lsb"] < best_rms:
+                    best_rms = e["rms_lsb"]
+                    kept = trial_change
+                    kept_labels = [(l, fld) for l, fld in kept_labels if not set(fld) <= set(change)] + [(label, change)]
             check["stages"].append(entry)
         if fixes:
             say("design with every fix")
@@ -547,7 +554,9 @@ def markdown(report: dict, pics: dict) -> str:
     dz = r["runs"]["design"]
     out += [f"Design: max {dz['max_abs_lsb']} LSB, RMS {dz['rms_lsb']:.4f}, p99.9 {dz['p999_abs_lsb']:.2f}, "
             f"exact {100 * dz['exact_fraction']:.3f} %. All stages exact: max {r['runs']['all_exact']['max_abs_lsb']} LSB. "
-            f"Cost: {r['cost']['cycles_total']:,} cycles, {r['cost']['frame_time_ms']:.3f} ms at {r['cost']['clock_mhz']:g} MHz.",
+            f"Cost: {r['cost']['cycles_total']:,} cycles, {r['cost']['frame_time_ms']:.3f} ms at {r['cost']['clock_mhz']:g} MHz, "
+            f"{r['cost']['area_ge']:,.0f} GE (" + ", ".join(f"{k} {v:,.0f}" for k, v in r['cost']['area_by_unit'].items() if v)
+            + "); left out: " + (", ".join(f"{k} ({v})" for k, v in r['cost']['units_omitted'].items()) or "nothing") + ".",
             "", "## Attribution by stage", "",
             "| rank | stage | only this stage approximate: max / RMS / p99.9 | this stage exact: max / RMS | bound | |",
             "|---|---|---|---|---|---|"]
@@ -564,7 +573,7 @@ def markdown(report: dict, pics: dict) -> str:
                 "", "| stage | breaks | cheapest fix (measured) |", "|---|---|---|"]
         for s in b["stages"]:
             fix = s["fix"]
-            fx = (f"{fix['change']} (cost {fix['cost']:g}): max {fix['measured']['max_abs_lsb']} LSB, "
+            fx = (f"{fix['change']} (+{fix['cost']:g} GE): max {fix['measured']['max_abs_lsb']} LSB, "
                   f"exact {100 * fix['measured']['exact_fraction']:.2f} %") if fix else ("-" if not s["breaks"] else
                                                                                         "none of the candidates meets it")
             out.append(f"| {s['stage']} | {'; '.join(s['breaks']) or '-'} | {fx} |")

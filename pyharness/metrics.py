@@ -86,3 +86,23 @@ def cost_figures(counters: dict, design: dict) -> dict:
         "scanlines": counters["scanlines"],
         "spans": counters["spans"],
     }
+
+
+def area_figures(design_struct, stream) -> dict:
+    """Area estimate (rtl_model/area.h) of the chip the stream needs, and which units it leaves out."""
+    import ctypes
+
+    from . import native
+
+    L = native.lib()
+    names = native.unit_names()
+    by = np.zeros(len(names))
+    omitted = (ctypes.c_char_p * len(names))()
+    total = L.spanfx_area_estimate(design_struct, stream.c_view(), native.ptr(by), omitted)
+    chip = [u for u in names if u != "input"]
+    return {
+        "area_ge": round(float(total), 1),
+        "area_by_unit": {u: round(float(by[names.index(u)]), 1) for u in chip},
+        "units_present": [u for u in chip if omitted[names.index(u)] is None],
+        "units_omitted": {u: omitted[names.index(u)].decode() for u in chip if omitted[names.index(u)] is not None},
+    }

@@ -108,6 +108,7 @@ def lib() -> ctypes.CDLL:
         "spanfx_normaliser_cost": (i, [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i64), p, sz]),
         "spanfx_power": (i, [p, i, i64, p, p, p, sz]),
         "spanfx_vectors_write": (i, [p, ctypes.POINTER(Stream), cp, ctypes.c_uint64, i, p, i, p, sz]),
+        "spanfx_area_estimate": (d, [p, ctypes.POINTER(Stream), p, p]),
         "spanfx_vector_file_count": (i, []),
         "spanfx_vector_file_info": (i, [p, i, ctypes.POINTER(cp), ctypes.POINTER(cp), ctypes.POINTER(cp),
                                         ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i)]),

@@ -106,6 +106,7 @@ def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:
 def frame_metrics(f: Frame) -> dict:
     m = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"])
     m.update(metrics.cost_figures(f.counters, f.design))
+    m.update(metrics.area_figures(design_mod.to_struct(f.design), f.stream))
     m["sim_seconds"] = {k: round(v, 6) for k, v in f.seconds.items()}
     m["design"] = f.design
     m["scene"] = {

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "area.h"
 #include "cycles.h"
 #include "edgewalk.h"
 #include "normalise.h"
@@ -23,6 +24,27 @@ const char *spanfx_unit_name(int unit)
     static const char *const names[SPANFX_UNIT_COUNT] = {"input",     "setup",  "recip", "edge_walk", "span_dda",
                                                          "normalise", "shader", "power", "output"};
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
+}
+
+void spanfx_stream_presence(const spanfx_stream *s, spanfx_presence *p)
+{
+    p->interpolated = p->phong = p->specular = p->interp_lights = 0;
+    p->n_lights = (int)s->n_lights;
+    p->max_shininess = 1;
+    for (int64_t k = 0; k < s->n_prims; k++) {
+        p->interpolated |= s->prim_shading[k] != SPANFX_SHADE_FLAT;
+        if (s->prim_shading[k] != SPANFX_SHADE_PHONG) continue;
+        p->phong = 1;
+        const int64_t m = s->prim_material[k];
+        if (m < 0 || m >= s->n_materials) continue;
+        for (int64_t i = 0; i < s->n_lights * 3; i++)
+            if (s->mat_specular_q[m * s->n_lights * 3 + i] != 0) {
+                p->specular = 1;
+                if (s->mat_shininess[m] > p->max_shininess) p->max_shininess = s->mat_shininess[m];
+            }
+    }
+    if (p->phong)
+        for (int64_t k = 0; k < s->n_lights; k++) p->interp_lights += s->light_interp[k] != 0;
 }
 
 /* Every code of an array (n rows of `cols` values) within format f; the message names the array,

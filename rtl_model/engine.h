@@ -44,6 +44,10 @@ typedef struct spanfx_stream {
     const int64_t *vhalf_q;       /* n_verts x n_lights x 3, per-vertex unit H, same format */
 } spanfx_stream;
 
+/* What the stream needs of the chip (area.h): which datapaths its primitives use. */
+struct spanfx_presence;
+void spanfx_stream_presence(const spanfx_stream *s, struct spanfx_presence *p);
+
 /* Checks the stream against the design's formats. 0, or -1 with a message naming the
  * primitive or vertex, the array and the allowed range. */
 int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen);

@@ -1,0 +1,58 @@
+"""Area estimate and the units a scene leaves out (rtl_model/area.h)."""
+
+import numpy as np
+
+from pyharness import design as design_mod
+from pyharness import metrics, stability
+from pyharness.render import frame_metrics, render
+from pyharness.stream import quantise
+
+
+def figures(scene, overrides=None):
+    return frame_metrics(render(scene, overrides or {}, 96, 96))
+
+
+def test_gouraud_scene_leaves_out_the_phong_units():
+    m = figures("sphere")
+    assert set(m["units_omitted"]) == {"normalise", "shader", "power"}
+    assert m["units_omitted"]["normalise"] == "no Phong primitives"
+    assert all(m["area_by_unit"][u] == 0 for u in m["units_omitted"])
+    assert all(m["cycles_by_unit"][u] == 0 for u in m["units_omitted"])
+    assert m["area_ge"] == sum(m["area_by_unit"].values())
+    phong = figures("highlight")
+    assert phong["units_omitted"] == {} and phong["area_ge"] > 1.5 * m["area_ge"]
+
+
+def test_flat_scene_needs_no_reciprocal():
+    m = figures("sphere_flat")
+    assert "recip" in m["units_omitted"] and m["area_by_unit"]["recip"] == 0
+
+
+def test_no_specular_material_leaves_out_the_power_unit():
+    d = design_mod.resolve({"width": 32, "height": 32})
+    p = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 2, specular=0.0)
+    s = quantise(d, p, design_mod.to_struct(d))
+    a = metrics.area_figures(design_mod.to_struct(d), s)
+    assert a["units_omitted"] == {"power": "no material with a specular colour"}
+    p2 = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 2, specular=0.5)
+    a2 = metrics.area_figures(design_mod.to_struct(d), quantise(d, p2, design_mod.to_struct(d)))
+    assert a2["area_ge"] > a["area_ge"] and a2["area_by_unit"]["power"] > 0
+
+
+def test_area_follows_the_design():
+    base = figures("highlight")["area_by_unit"]
+    lanes = figures("highlight", {"pixels_per_clock": 4})["area_by_unit"]
+    assert lanes["span_dda"] > 3 * base["span_dda"] and lanes["output"] == 4 * base["output"]
+    it = figures("highlight", {"norm_pipelined": False})["area_by_unit"]
+    assert it["normalise"] < base["normalise"]
+    big = figures("highlight", {"norm_lut_bits": 8})["area_by_unit"]
+    assert big["normalise"] > base["normalise"]
+    wide = figures("sphere", {"dda_frac_bits": 30})["area_by_unit"]
+    assert wide["span_dda"] > figures("sphere")["area_by_unit"]["span_dda"]
+
+
+def test_interpolated_lights_add_channels():
+    pl = figures("point_light")["area_by_unit"]
+    hl = figures("highlight")["area_by_unit"]
+    # L and H: six more normal-format channels and two more normalisers per pixel
+    assert pl["span_dda"] > 1.5 * hl["span_dda"] and pl["normalise"] > 2.5 * hl["normalise"]

@@ -102,6 +102,7 @@ def cmd_scenes(args) -> int:
 def cmd_normtable(args) -> int:
     from . import normtable
 
+    check_options(args)
     out = Path(args.out)
     _progress(f"{len(normtable.configurations())} normaliser variants x {len(normtable.ANGLES)} angles")
     rows = normtable.write(out)
@@ -134,6 +135,7 @@ def cmd_stability(args) -> int:
 
     from . import stability
 
+    check_options(args)
     designs = [("default", {})] + [(Path(f).stem, design_mod.load_file(f)) for f in args.design or []]
     out = Path(args.out)
     with tempfile.TemporaryDirectory() as tmp:
@@ -151,6 +153,7 @@ def cmd_stability(args) -> int:
 def cmd_budget(args) -> int:
     from . import budget
 
+    check_options(args)
     overrides = design_mod.load_file(args.design) if args.design else {}
     if args.budget:
         budget.parse_budget(args.budget)  # refuse a bad budget before any work

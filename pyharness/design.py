@@ -62,23 +62,34 @@ def _from_c(f: Field, v: float):
     return int(v)
 
 
+def _show(v) -> str:
+    """A value as a design file spells it: true/false, "text", numbers as they are."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, dict):
+        return "a table"
+    return repr(v)
+
+
 def _to_c(f: Field, v, where: str) -> float:
     if f.kind == "enum":
         if not isinstance(v, str) or v not in f.choices:
-            raise DesignError(f"{where}: {f.name} = {v!r}; expected one of {', '.join(f.choices)}")
+            raise DesignError(f"{where}: {f.name} = {_show(v)}; expected one of {', '.join(f.choices)}")
         return float(f.choices.index(v))
     if f.kind == "bool":
         if not isinstance(v, bool):
-            raise DesignError(f"{where}: {f.name} = {v!r}; expected true or false")
+            raise DesignError(f"{where}: {f.name} = {_show(v)}; expected true or false")
         return float(v)
     if f.kind == "int":
         if isinstance(v, bool) or not isinstance(v, int):
-            raise DesignError(f"{where}: {f.name} = {v!r}; expected an integer in [{f.min:g}, {f.max:g}]")
+            raise DesignError(f"{where}: {f.name} = {_show(v)}; expected an integer in [{f.min:g}, {f.max:g}]")
         if f.choices and str(v) not in f.choices:
             raise DesignError(f"{where}: {f.name} = {v}; expected one of {', '.join(f.choices)}")
     if f.kind == "real":
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise DesignError(f"{where}: {f.name} = {v!r}; expected a finite number in [{f.min:g}, {f.max:g}]")
+            raise DesignError(f"{where}: {f.name} = {_show(v)}; expected a finite number in [{f.min:g}, {f.max:g}]")
     if not (f.min <= v <= f.max):
         raise DesignError(f"{where}: {f.name} = {v}; out of range [{f.min:g}, {f.max:g}] ({f.doc})")
     return float(v)
@@ -131,9 +142,16 @@ def load_file(path: str | Path) -> dict:
     """Reads a design file (TOML, fields at top level) into an override dict, checked."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text())
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise DesignError(f"{path}: design file not found") from None
+    except OSError as e:
+        raise DesignError(f"{path}: cannot read design file: {e.strerror or e}") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        raise DesignError(f"{path}: line {line}: not UTF-8 text (byte {raw[e.start]:#04x})") from None
     except tomllib.TOMLDecodeError as e:
         raise DesignError(f"{path}: TOML syntax error: {e}") from None
     table = fields()

@@ -28,11 +28,12 @@ errors)::
     ambient = [0.2, 0.25, 0.8]         # default [0.2, 0.2, 0.2]
     diffuse = [0.2, 0.3, 0.85]         # default [0.8, 0.8, 0.8]
     specular = [0.5, 0.5, 0.5]         # default [0, 0, 0]
-    shininess = 32                     # default 32, >= 1
+    shininess = 32                     # default 32, 1 .. 2048 (the specular power unit's exponents)
     [[objects]]                        # at least one
     mesh = "../data/meshes/teapot.obj" # exactly one of mesh / shape
     shape = "sphere"                   # "sphere" (segments, rings, radius) or "quad" (size, tilt_deg)
-    shape_args = { segments = 12 }     # only with shape; defaults as in pyharness.mesh
+    shape_args = { segments = 12 }     # only with shape; defaults as in pyharness.mesh; sphere:
+                                       # segments 3 .. 1024, rings 2 .. 512
     material = "porcelain"             # name of a [[materials]] entry, default: "default"
     translate = [0, 0, 0]              # default [0, 0, 0]
     rotate_deg = [0, 30, 0]            # Euler degrees, applied X then Y then Z; default 0
@@ -41,7 +42,9 @@ errors)::
     normals = "area"                   # area | angle | average | file, default area
     keep_polygons = false              # default false (polygons are fan-triangulated)
 
-Colours are non-negative; every number must be finite.
+Colours are non-negative; every number must be finite and at most 1e12 in magnitude (scale
+factors at least 1e-12).  Mesh files are read and checked when the scene is loaded, so a bad
+mesh is reported with the object's key and the mesh's own ``FILE:LINE``.
 
 Mesh references: ``mesh = "some/path.obj"`` is relative to the directory of the
 scene file (absolute paths are allowed); ``mesh = "builtin:NAME"`` names the
@@ -90,6 +93,17 @@ MESHES_DIR = Path(__file__).parent / "data" / "meshes"
 SHADINGS = ("flat", "gouraud", "phong")
 LIGHT_TYPES = ("directional", "point")
 MAX_LIGHTS = 4
+MAX_SHININESS = 2048  # the specular power unit's exponent range (pyharness.stream.MAX_SHININESS)
+MAX_SPHERE = {"segments": 1024, "rings": 512}
+MAX_MAGNITUDE = 1e12  # any number of a scene; beyond it products overflow or lose all precision
+MIN_SCALE = 1e-12
+# what a missing required key should have been
+_REQUIRED_HINTS = {
+    "image": "expected an [image] table with width and height",
+    "camera": "expected a [camera] table with position and target",
+    "lights": "expected at least one [[lights]] entry",
+    "objects": "expected at least one [[objects]] entry",
+}
 VIEWERS = ("infinite", "local")
 NORMAL_SOURCES = ("area", "angle", "average", "file")
 SHAPES: dict[str, dict[str, tuple[type, Any]]] = {
@@ -193,7 +207,8 @@ class _Ctx:
         for k in required:
             if k not in tbl:
                 where = f"{key}.{k}" if key else k
-                raise self.err(where, "missing required key")
+                hint = _REQUIRED_HINTS.get(where)
+                raise self.err(where, "missing required key" + (f" ({hint})" if hint else ""))
 
     def array_of_tables(self, value: Any, key: str) -> list[dict]:
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
@@ -207,6 +222,8 @@ class _Ctx:
         v = float(value)
         if not math.isfinite(v):
             raise self.err(key, f"expected a finite number, got {value}")
+        if abs(v) > MAX_MAGNITUDE:
+            raise self.err(key, f"expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {value}")
         return v
 
     def integer(self, value: Any, key: str) -> int:
@@ -270,6 +287,13 @@ def _norm(v: Vec3) -> float:
     return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
 
+def _unit3(v: Vec3) -> Vec3:
+    m = max(abs(c) for c in v)
+    w = tuple(c / m for c in v)
+    n = _norm(w)
+    return (w[0] / n, w[1] / n, w[2] / n)
+
+
 # ----------------------------------------------------------------------------
 # loading
 # ----------------------------------------------------------------------------
@@ -306,7 +330,8 @@ def _resolve(name_or_path: str | PathLike) -> tuple[Path, str, str]:
     p = SCENES_DIR / f"{s}.toml"
     if not p.is_file():
         names = ", ".join(n for n, _ in builtin_scenes())
-        raise SceneError(f"{s}.toml: no built-in scene named {s!r} (built-in scenes: {names})")
+        raise SceneError(f"{s}: no built-in scene named {s!r} (built-in scenes: {names}; "
+                         f"a scene file is a path ending in .toml)")
     return p, s, p.name
 
 
@@ -321,7 +346,8 @@ def load_scene(name_or_path: str | PathLike) -> Scene:
     try:
         doc = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise SceneError(f"{fname}: not UTF-8 text: {exc}") from None
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise SceneError(f"{fname}: line {line}: not UTF-8 text (byte {raw[exc.start]:#04x})") from None
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{fname}: TOML syntax error: {exc}") from None
     return _build_scene(doc, ctx, name, path)
@@ -404,12 +430,13 @@ def _build_camera(value: Any, ctx: _Ctx) -> Camera:
         raise ctx.err("camera.target", "expected a point different from camera.position")
     if _norm(up) == 0.0:
         raise ctx.err("camera.up", "expected a non-zero vector")
+    view, up_u = _unit3(view), _unit3(up)  # the parallel test below on unit vectors: no overflow
     cross = (
-        view[1] * up[2] - view[2] * up[1],
-        view[2] * up[0] - view[0] * up[2],
-        view[0] * up[1] - view[1] * up[0],
+        view[1] * up_u[2] - view[2] * up_u[1],
+        view[2] * up_u[0] - view[0] * up_u[2],
+        view[0] * up_u[1] - view[1] * up_u[0],
     )
-    if _norm(cross) <= 1e-9 * _norm(view) * _norm(up):
+    if _norm(cross) <= 1e-9:
         raise ctx.err("camera.up", "expected a vector not parallel to the viewing direction")
     viewer = ctx.enum(cam["viewer"], "camera.viewer", VIEWERS) if "viewer" in cam else "infinite"
     return Camera(position=position, target=target, up=up, fov_deg=fov, near=near, far=far, viewer=viewer)
@@ -451,6 +478,9 @@ def _build_material(t: dict, ctx: _Ctx, key: str) -> tuple[str, Material]:
         shininess = ctx.number(t["shininess"], f"{key}.shininess")
         if shininess < 1:
             raise ctx.err(f"{key}.shininess", f"expected a number >= 1, got {t['shininess']}")
+        if shininess > MAX_SHININESS:
+            raise ctx.err(f"{key}.shininess", f"expected a number from 1 to {MAX_SHININESS} (the specular power "
+                                              f"unit's exponents), got {t['shininess']}")
     return mname, Material(ambient=ambient, diffuse=diffuse, specular=specular, shininess=shininess)
 
 
@@ -478,6 +508,13 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
             if not p.is_file():
                 raise ctx.err(f"{key}.mesh", f"mesh file not found: {ref!r} (looked for {p})")
         mesh_path = str(p.resolve())
+        try:  # read and check the mesh now (cached for object_mesh), so errors name the object
+            st = Path(mesh_path).stat()
+            _cached_obj(mesh_path, st.st_mtime_ns, st.st_size)
+        except ValueError as exc:  # MeshError: FILE:LINE: what
+            raise ctx.err(f"{key}.mesh", str(exc)) from None
+        except OSError as exc:
+            raise ctx.err(f"{key}.mesh", f"cannot read mesh file {p}: {exc.strerror or exc}") from None
     else:
         shape = ctx.enum(t["shape"], f"{key}.shape", tuple(SHAPES))
         spec = SHAPES[shape]
@@ -500,6 +537,10 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
                 raise ctx.err(f"{key}.shape_args.segments", f"expected an integer >= 3, got {shape_args['segments']}")
             if shape_args["rings"] < 2:
                 raise ctx.err(f"{key}.shape_args.rings", f"expected an integer >= 2, got {shape_args['rings']}")
+            for arg, lo in (("segments", 3), ("rings", 2)):
+                if shape_args[arg] > MAX_SPHERE[arg]:
+                    raise ctx.err(f"{key}.shape_args.{arg}",
+                                  f"expected an integer from {lo} to {MAX_SPHERE[arg]}, got {shape_args[arg]}")
 
     material = DEFAULT_MATERIAL
     if "material" in t:
@@ -525,6 +566,9 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
             raise ctx.err(f"{key}.scale", f"expected a number or 3 numbers, got {_tname(s)}")
         if 0.0 in scale:
             raise ctx.err(f"{key}.scale", f"expected non-zero scale factors, got {list(scale)}")
+        if min(abs(c) for c in scale) < MIN_SCALE:
+            raise ctx.err(f"{key}.scale", f"expected non-zero scale factors of magnitude at least {MIN_SCALE:g}, "
+                                          f"got {list(scale)}")
     shading = ctx.enum(t["shading"], f"{key}.shading", SHADINGS) if "shading" in t else "gouraud"
     normals = ctx.enum(t["normals"], f"{key}.normals", NORMAL_SOURCES) if "normals" in t else "area"
     keep = ctx.boolean(t["keep_polygons"], f"{key}.keep_polygons") if "keep_polygons" in t else False

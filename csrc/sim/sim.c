@@ -9,6 +9,7 @@
  * missing, malformed, truncated or altered file, or a manifest that does not fit this model.
  */
 #include <errno.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,6 +39,18 @@ typedef struct vfile {
     size_t n;     /* records */
 } vfile;
 
+/* snprintf for messages: a message cut at the buffer's end is still a message. */
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static void msgf(char *buf, size_t n, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, n, fmt, ap);
+    va_end(ap);
+}
+
 static int fail2(const char *msg)
 {
     fprintf(stderr, "spanfx-sim: %s\n", msg);
@@ -48,7 +61,7 @@ static char *read_all(const char *path, size_t *len, char *err, size_t errlen)
 {
     FILE *f = fopen(path, "rb");
     if (!f) {
-        snprintf(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        msgf(err, errlen, "cannot read %s: %s", path, strerror(errno));
         return NULL;
     }
     size_t cap = 1 << 16, n = 0;
@@ -66,7 +79,7 @@ static char *read_all(const char *path, size_t *len, char *err, size_t errlen)
     fclose(f);
     if (!buf || bad) {
         free(buf);
-        snprintf(err, errlen, "cannot read %s", path);
+        msgf(err, errlen, "cannot read %s", path);
         return NULL;
     }
     buf[n] = '\0';
@@ -74,11 +87,21 @@ static char *read_all(const char *path, size_t *len, char *err, size_t errlen)
     return buf;
 }
 
-static int design_from_json(const json *jd, spanfx_design *d, char *err, size_t errlen)
+/* Prefixes err (a message of the C library, "design field ...") with the manifest's path. */
+static int design_fail(const char *mpath, char *err, size_t errlen)
+{
+    char inner[1024];
+    snprintf(inner, sizeof inner, "%s", err);
+    msgf(err, errlen, "%s: %s", mpath, inner);
+    return -1;
+}
+
+static int design_from_json(const json *jd, const char *mpath, spanfx_design *d, char *err, size_t errlen)
 {
     spanfx_design_default(d);
     if (!jd || jd->type != JSON_OBJECT) {
-        snprintf(err, errlen, "manifest.json: \"design\" must be an object");
+        msgf(err, errlen, "%s: \"design\" is %s; expected an object with the design point's fields", mpath,
+             jd ? "not an object" : "missing");
         return -1;
     }
     for (size_t k = 0; k < jd->n; k++) {
@@ -92,13 +115,13 @@ static int design_from_json(const json *jd, spanfx_design *d, char *err, size_t 
             if (strcmp(name, key) == 0) { found = i; break; }
         }
         if (found < 0) {
-            snprintf(err, errlen, "manifest.json: design field '%s' is unknown to this model", key);
+            msgf(err, errlen, "%s: design field '%s' is unknown to this model", mpath, key);
             return -1;
         }
         double value;
         if (kind == SPANFX_FIELD_ENUM) {
             if (v->type != JSON_STRING) {
-                snprintf(err, errlen, "manifest.json: design.%s must be a string (one of %s)", key, choices);
+                msgf(err, errlen, "%s: design.%s: expected a string, one of %s", mpath, key, choices);
                 return -1;
             }
             int idx = 0, hit = -1;
@@ -113,47 +136,79 @@ static int design_from_json(const json *jd, spanfx_design *d, char *err, size_t 
                 p = comma + 1;
             }
             if (hit < 0) {
-                snprintf(err, errlen, "manifest.json: design.%s = \"%s\" is not one of %s", key, v->string, choices);
+                msgf(err, errlen, "%s: design.%s = \"%s\": expected one of %s", mpath, key, v->string, choices);
                 return -1;
             }
             value = hit;
         } else if (v->type == JSON_BOOL || v->type == JSON_NUMBER) {
             value = v->number;
         } else {
-            snprintf(err, errlen, "manifest.json: design.%s must be a number or a boolean", key);
+            msgf(err, errlen, "%s: design.%s: expected a number or a boolean", mpath, key);
             return -1;
         }
-        if (spanfx_design_set(d, key, value, err, errlen) != 0) return -1;
+        if (spanfx_design_set(d, key, value, err, errlen) != 0) return design_fail(mpath, err, errlen);
     }
-    return spanfx_design_validate(d, err, errlen);
+    if (spanfx_design_validate(d, err, errlen) != 0) return design_fail(mpath, err, errlen);
+    return 0;
+}
+
+/* Checks one record line (without its newline): hex digits, then the zero padding. */
+static int check_line(const char *path, const spanfx_vlayout *l, size_t lineno, const char *line, char *err,
+                      size_t errlen)
+{
+    for (int k = 0; k < l->hex_digits; k++) {
+        const unsigned char ch = (unsigned char)line[k];
+        if ((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'f') || (ch >= 'A' && ch <= 'F')) continue;
+        char shown[8];
+        if (ch >= 0x20 && ch < 0x7f) snprintf(shown, sizeof shown, "'%c'", ch);
+        else snprintf(shown, sizeof shown, "\\x%02x", ch);
+        msgf(err, errlen, "%s: line %zu column %d: %s is not a hex digit (expected %d hex digits per line)", path,
+             lineno, k + 1, shown, l->hex_digits);
+        return -1;
+    }
+    int64_t tmp[SPANFX_VF_MAX_FIELDS];
+    if (spanfx_vector_unpack(l, line, tmp) != 0) {
+        msgf(err, errlen, "%s: line %zu: the %d padding bits above the %d-bit record must be zero", path, lineno,
+             4 * l->hex_digits - l->record_bits, l->record_bits);
+        return -1;
+    }
+    return 0;
 }
 
 /* Loads and checks one vector file against the manifest and this model's layout. */
-static int load_vfile(const char *dir, const json *files, vfile *vf, char *err, size_t errlen)
+static int load_vfile(const char *dir, const char *mpath, const json *files, vfile *vf, char *err, size_t errlen)
 {
     const json *m = json_get(files, vf->l.file);
     if (!m) {
-        snprintf(err, errlen, "manifest.json lists no entry for %s", vf->l.file);
+        msgf(err, errlen, "%s: \"files\" has no entry for %s (expected one for every vector file of this model)",
+             mpath, vf->l.file);
         return -1;
     }
     const json *jr = json_get(m, "records"), *jd = json_get(m, "hex_digits"), *js = json_get(m, "sha256");
     const json *jf = json_get(m, "fields");
     if (!jr || jr->type != JSON_NUMBER || !jd || jd->type != JSON_NUMBER || !js || js->type != JSON_STRING || !jf ||
         jf->type != JSON_ARRAY) {
-        snprintf(err, errlen, "manifest.json: entry %s needs records, hex_digits, sha256 and fields", vf->l.file);
+        msgf(err, errlen, "%s: files.%s: expected records and hex_digits (numbers), sha256 (a string) and fields "
+             "(an array)", mpath, vf->l.file);
         return -1;
     }
-    if ((int)jd->number != vf->l.hex_digits || (int)jf->n != vf->l.nfields) {
-        snprintf(err, errlen, "%s: the manifest's layout (%d digits, %zu fields) is not this model's (%d digits, %d fields)",
-                 vf->l.file, (int)jd->number, jf->n, vf->l.hex_digits, vf->l.nfields);
+    if (!(jr->number >= 0 && jr->number <= 9007199254740992.0 && jr->number == (double)(int64_t)jr->number)) {
+        msgf(err, errlen, "%s: files.%s: records = %g; expected a non-negative integer", mpath, vf->l.file,
+             jr->number);
+        return -1;
+    }
+    if (!(jd->number == (double)vf->l.hex_digits) || (int)jf->n != vf->l.nfields) {
+        msgf(err, errlen, "%s: files.%s: the manifest's layout (%g digits, %zu fields) is not this model's (%d digits, "
+             "%d fields)", mpath, vf->l.file, jd->number, jf->n, vf->l.hex_digits, vf->l.nfields);
         return -1;
     }
     for (int i = 0; i < vf->l.nfields; i++) {
         const json *fn = json_get(&jf->items[i], "name"), *fb = json_get(&jf->items[i], "bits");
         if (!fn || fn->type != JSON_STRING || !fb || strcmp(fn->string, vf->l.f[i].name) != 0 ||
             (int)fb->number != vf->l.f[i].bits) {
-            snprintf(err, errlen, "%s: field %d of the manifest is not this model's %s (%d bits)", vf->l.file, i,
-                     vf->l.f[i].name, vf->l.f[i].bits);
+            msgf(err, errlen, "%s: files.%s: field %d of the manifest (%s, %g bits) is not this model's %s (%d bits)",
+                 mpath, vf->l.file, i, fn && fn->type == JSON_STRING ? fn->string : "?",
+                 fb && fb->type == JSON_NUMBER ? fb->number : -1.0, vf->l.f[i].name, vf->l.f[i].bits);
             return -1;
         }
     }
@@ -168,27 +223,28 @@ static int load_vfile(const char *dir, const json *files, vfile *vf, char *err, 
     sha256_update(&h, vf->data, len);
     sha256_hex(&h, hex);
     if (strcmp(hex, js->string) != 0) {
-        snprintf(err, errlen, "%s: sha256 %s does not match the manifest's %s (altered or truncated file)", vf->l.file,
-                 hex, js->string);
+        msgf(err, errlen, "%s: sha256 %s does not match the manifest's %s (altered or truncated file)", path, hex,
+             js->string);
         return -1;
     }
     const size_t line = (size_t)vf->l.hex_digits + 1;
     vf->n = (size_t)jr->number;
-    if (len != vf->n * line) {
-        snprintf(err, errlen, "%s: %zu bytes, expected %zu records of %zu bytes", vf->l.file, len, vf->n, line);
-        return -1;
+    for (size_t r = 0; r < vf->n && (r + 1) * line <= len; r++) {
+        char *rec = vf->data + r * line;
+        const char *nl = memchr(rec, '\n', line);
+        if (nl != rec + line - 1) {
+            size_t got = nl ? (size_t)(nl - rec) : line;
+            msgf(err, errlen, "%s: line %zu: expected %d hex digits and a newline, got %s%zu characters", path, r + 1,
+                 vf->l.hex_digits, nl ? "" : "more than ", got - (nl ? 0 : 1));
+            return -1;
+        }
+        rec[line - 1] = '\0';
+        if (check_line(path, &vf->l, r + 1, rec, err, errlen) != 0) return -1;
     }
-    for (size_t r = 0; r < vf->n; r++) {
-        if (vf->data[r * line + line - 1] != '\n') {
-            snprintf(err, errlen, "%s: line %zu is not %d hex digits", vf->l.file, r + 1, vf->l.hex_digits);
-            return -1;
-        }
-        vf->data[r * line + line - 1] = '\0';
-        int64_t tmp[SPANFX_VF_MAX_FIELDS];
-        if (spanfx_vector_unpack(&vf->l, vf->data + r * line, tmp) != 0) {
-            snprintf(err, errlen, "%s: line %zu is malformed", vf->l.file, r + 1);
-            return -1;
-        }
+    if (len != vf->n * line) {
+        msgf(err, errlen, "%s: %zu bytes, expected %zu records of %zu bytes (%d hex digits and a newline each): %s file",
+             path, len, vf->n, line, vf->l.hex_digits, len < vf->n * line ? "truncated" : "extended");
+        return -1;
     }
     return 0;
 }
@@ -246,23 +302,23 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
     if (!t->offsets || !t->xq || !t->yq || !t->color_q || !t->normal_q || !t->flat_q || !t->vlight || !t->vhalf ||
         !t->amb || !t->dif || !t->spe || !t->light_q || !t->half_q || !t->shading || !t->interp || !t->material ||
         !t->shin) {
-        snprintf(err, errlen, "out of memory for %lld primitives", (long long)P);
+        msgf(err, errlen, "out of memory for %lld primitives", (long long)P);
         return -1;
     }
     for (int64_t k = 0; k < K; k++) {
         unpack(lights, (size_t)k, f);
-        if (f[0] != k) { snprintf(err, errlen, "lights.hex: record %lld is light %lld", (long long)k, (long long)f[0]); return -1; }
+        if (f[0] != k) { msgf(err, errlen, "lights.hex: line %lld: light %lld; expected light %lld (one record per light, in order)", (long long)k + 1, (long long)f[0], (long long)k); return -1; }
         t->interp[k] = (uint8_t)f[1];
         for (int i = 0; i < 3; i++) { t->light_q[k * 3 + i] = f[2 + i]; t->half_q[k * 3 + i] = f[5 + i]; }
     }
     if ((int64_t)mats->n != M * (K > 0 ? K : 1)) {
-        snprintf(err, errlen, "materials.hex: %zu records is not a multiple of %lld lights", mats->n, (long long)K);
+        msgf(err, errlen, "materials.hex: %zu records; expected a multiple of the %lld lights of lights.hex (one record per material and light)", mats->n, (long long)K);
         return -1;
     }
     for (size_t r = 0; r < mats->n; r++) {
         unpack(mats, r, f);
         const int64_t m = f[0], k = f[1];
-        if (m >= M || (K > 0 && k >= K)) { snprintf(err, errlen, "materials.hex: record %zu out of range", r); return -1; }
+        if (m >= M || (K > 0 && k >= K)) { msgf(err, errlen, "materials.hex: line %zu: material %lld light %lld; expected a material below %lld and a light below %lld", r + 1, (long long)m, (long long)k, (long long)M, (long long)K); return -1; }
         t->shin[m] = (int32_t)f[2];
         for (int i = 0; i < 3; i++) {
             t->amb[m * 3 + i] = f[3 + i];
@@ -274,7 +330,7 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
     }
     for (int64_t p = 0; p < P; p++) {
         unpack(sin, (size_t)p, f);
-        if (f[0] != p) { snprintf(err, errlen, "setup_in.hex: record %lld is primitive %lld", (long long)p, (long long)f[0]); return -1; }
+        if (f[0] != p) { msgf(err, errlen, "setup_in.hex: line %lld: primitive %lld; expected primitive %lld (one record per primitive, in order)", (long long)p + 1, (long long)f[0], (long long)p); return -1; }
         t->offsets[p + 1] = 3 * (p + 1);
         t->shading[p] = (uint8_t)f[1];
         t->material[p] = (int32_t)f[2];
@@ -283,7 +339,7 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
     for (size_t r = 0; r < sattr->n; r++) {
         unpack(sattr, r, f);
         const int64_t p = f[0], ch = f[1];
-        if (p < 0 || p >= P) { snprintf(err, errlen, "setup_attr_in.hex: record %zu names primitive %lld", r, (long long)p); return -1; }
+        if (p < 0 || p >= P) { msgf(err, errlen, "setup_attr_in.hex: line %zu: primitive %lld; expected a primitive below %lld (the records of setup_in.hex)", r + 1, (long long)p, (long long)P); return -1; }
         for (int k = 0; k < 3; k++) {
             const int64_t v = 3 * p + k, a = f[2 + k];
             if (t->shading[p] == SPANFX_SHADE_FLAT) {
@@ -297,7 +353,7 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
                 int64_t i = (ch - 3) / 6, c = (ch - 3) % 6, light = -1;
                 for (int64_t l = 0, seen = 0; l < K; l++)
                     if (t->interp[l] && seen++ == i) light = l;
-                if (light < 0) { snprintf(err, errlen, "setup_attr_in.hex: record %zu: channel %lld has no interpolated light", r, (long long)ch); return -1; }
+                if (light < 0) { msgf(err, errlen, "setup_attr_in.hex: line %zu: channel %lld; expected a channel of an interpolated light of lights.hex", r + 1, (long long)ch); return -1; }
                 int64_t *dst = c < 3 ? t->vlight : t->vhalf;
                 dst[(v * K + light) * 3 + c % 3] = a;
             }
@@ -399,7 +455,10 @@ int main(int argc, char **argv)
             return 0;
         }
         if (strcmp(argv[i], "--quiet") == 0) quiet = 1;
-        else if (!dir) dir = argv[i];
+        else if (argv[i][0] == '-' && argv[i][1] != '\0') {
+            fprintf(stderr, "spanfx-sim: unknown option '%s' (see --help)\n", argv[i]);
+            return 2;
+        } else if (!dir) dir = argv[i];
         else return fail2("one directory at a time (see --help)");
     }
     if (!dir) {
@@ -411,16 +470,52 @@ int main(int argc, char **argv)
     snprintf(path, sizeof path, "%s/manifest.json", dir);
     char *text = read_all(path, &len, err, sizeof err);
     if (!text) return fail2(err);
+    if (strlen(text) != len) {
+        msgf(err, sizeof err, "%s: byte %zu is a NUL character: not valid JSON", path, strlen(text));
+        free(text);
+        return fail2(err);
+    }
     json *man = json_parse(text, err, sizeof err);
+    if (!man) {
+        /* json.c reports "manifest.json: byte N: what"; give the path, the line and the column */
+        size_t at = 0, line = 1, col = 1;
+        int used = 0;
+        const char *what = err;
+        if (sscanf(err, "manifest.json: byte %zu: %n", &at, &used) == 1 && used > 0) {
+            what = err + used;
+            for (size_t k = 0; k < at && k < len; k++) {
+                if (text[k] == '\n') { line++; col = 1; }
+                else col++;
+            }
+        }
+        char msg[2048];
+        if (used > 0) msgf(msg, sizeof msg, "%s: not valid JSON: line %zu column %zu: %s", path, line, col, what);
+        else msgf(msg, sizeof msg, "%s: not valid JSON: %s", path, what);
+        free(text);
+        return fail2(msg);
+    }
     free(text);
-    if (!man) return fail2(err);
     const json *ver = json_get(man, "format_version"), *files = json_get(man, "files");
-    if (!ver || ver->type != JSON_NUMBER || (int)ver->number != FORMAT_VERSION || !files || files->type != JSON_OBJECT) {
+    const char *bad = NULL;
+    char vbuf[64];
+    if (man->type != JSON_OBJECT) bad = "the manifest is not a JSON object; expected an object with format_version, design and files";
+    else if (!ver) bad = "\"format_version\" is missing; expected 1";
+    else if (ver->type != JSON_NUMBER || ver->number != FORMAT_VERSION) {
+        if (ver->type == JSON_NUMBER) snprintf(vbuf, sizeof vbuf, "%g", ver->number);
+        else snprintf(vbuf, sizeof vbuf, "not a number");
+        msgf(err, sizeof err, "\"format_version\" is %s; expected 1 (this model reads format 1)", vbuf);
+        bad = err;
+    } else if (!files || files->type != JSON_OBJECT)
+        bad = files ? "\"files\" is not an object; expected an object with an entry per vector file"
+                    : "\"files\" is missing; expected an object with an entry per vector file";
+    if (bad) {
+        char msg[2048];
+        msgf(msg, sizeof msg, "%s: %s", path, bad);
         json_free(man);
-        return fail2("manifest.json: needs format_version 1 and a files object");
+        return fail2(msg);
     }
     spanfx_design d;
-    if (design_from_json(json_get(man, "design"), &d, err, sizeof err) != 0) {
+    if (design_from_json(json_get(man, "design"), path, &d, err, sizeof err) != 0) {
         json_free(man);
         return fail2(err);
     }
@@ -430,13 +525,17 @@ int main(int argc, char **argv)
     size_t total = 0;
     for (int k = 0; k < SPANFX_VF_COUNT && rc == 0; k++) {
         spanfx_vector_layout(&d, k, &vf[k].l);
-        if (load_vfile(dir, files, &vf[k], err, sizeof err) != 0) rc = fail2(err);
+        if (load_vfile(dir, path, files, &vf[k], err, sizeof err) != 0) rc = fail2(err);
         total += vf[k].n;
     }
     json_free(man);
     sim_stream st;
     memset(&st, 0, sizeof st);
-    if (rc == 0 && rebuild(vf, &st, err, sizeof err) != 0) rc = fail2(err);
+    if (rc == 0 && rebuild(vf, &st, err, sizeof err) != 0) {
+        char msg[2048];
+        msgf(msg, sizeof msg, "%s/%s", dir, err);
+        rc = fail2(msg);
+    }
     if (rc == 0) {
         const int64_t npix = (int64_t)d.width * d.height;
         uint16_t *rgb = malloc((size_t)npix * 3 * sizeof *rgb);

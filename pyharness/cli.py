@@ -176,6 +176,47 @@ def cmd_budget(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    import os
+
+    from . import sweep
+
+    check_options(args)
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: expected a positive integer")
+    space = sweep.load_space(args.space)
+    out = Path(args.out)
+    scheduler = args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    counts = sweep.run(space, out, scheduler=scheduler, workers=args.workers)
+    sweep.summarise(space, out, args.error)
+    print(f"spanfx sweep: {counts['points']} design points x {len(space.scenes)} scenes "
+          f"({counts['dropped_by_constraints']} dropped by constraints) -> {out}/results.csv, results.parquet, "
+          f"pareto.csv, pareto_error_vs_cycles.png, pareto_error_vs_area.png, summary.md")
+    print(_table([("rows run now", str(counts["rows_run"])), ("rows already done", str(counts["rows_skipped"])),
+                  ("rows failed now", str(counts["rows_failed_now"])),
+                  ("where", scheduler or f"{args.workers or os.cpu_count()} local worker processes")]))
+    return 0
+
+
+def cmd_fit(args) -> int:
+    from . import budget as budget_mod
+    from . import sweep
+
+    check_options(args, out="")
+    budget_mod.parse_budget(args.budget)
+    space = sweep.load_space(args.space) if args.space else None
+    r = sweep.fit(args.scene, args.budget, args.minimise, space, args.width, args.height, progress=_progress)
+    out = Path(args.out or f"out/fit/{Path(args.scene).stem}.toml")
+    sweep.write_design_file(r["design"], out)
+    m = r["metrics"]
+    print(f"spanfx fit: cheapest design for {args.budget!r} on {args.scene} (minimising {args.minimise}), "
+          f"{r['evaluations']} renders -> {out}")
+    print(_table([(k, str(v)) for k, v in r["design"].items()]
+                 + [("max |error|", f"{m['max_abs_lsb']} LSB"), ("exact", f"{100 * m['exact_fraction']:.3f} %"),
+                    ("area", f"{m['area_ge']:,.0f} GE"), ("cycles", f"{m['cycles_total']:,}")]))
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -251,6 +292,33 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--width", type=int)
     b.add_argument("--height", type=int)
     b.set_defaults(func=cmd_budget)
+    sw = sub.add_parser("sweep", help="run a design space over scenes: results, Pareto fronts, summary",
+                        description="Run every design point of SPACE (a TOML design space, docs/sweeps.md) over its "
+                                    "scenes, appending one row per (point, scene) to DIR/results.csv as it completes; "
+                                    "an interrupted sweep resumes where it stopped. Writes results.parquet, "
+                                    "pareto.csv, pareto_error_vs_cycles.png, pareto_error_vs_area.png, summary.md.",
+                        epilog="example: spanfx sweep spaces/normalisers.toml --out out/sweep --workers 2")
+    sw.add_argument("space")
+    sw.add_argument("--out", required=True)
+    sw.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT (default: $DASK_SCHEDULER_ADDRESS, "
+                                        "else local worker processes)")
+    sw.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    sw.add_argument("--error", choices=("max_abs_lsb", "rms_lsb", "psnr_db"), default="max_abs_lsb",
+                    help="error figure of the Pareto fronts")
+    sw.set_defaults(func=cmd_sweep)
+    ft = sub.add_parser("fit", help="the cheapest design that meets an error budget on a scene",
+                        description="Start from a generous design, shrink each width and table while the budget "
+                                    "holds, repeat until nothing can shrink; print the design and write it as a "
+                                    "design file for spanfx render.",
+                        epilog='example: spanfx fit highlight --budget "max_abs_lsb<=2" --minimise area')
+    ft.add_argument("scene")
+    ft.add_argument("--budget", required=True)
+    ft.add_argument("--minimise", choices=("area", "cycles"), default="area")
+    ft.add_argument("--space", help="design space file whose axes (and base) bound the search")
+    ft.add_argument("--out", help="design file to write (default out/fit/SCENE.toml)")
+    ft.add_argument("--width", type=int)
+    ft.add_argument("--height", type=int)
+    ft.set_defaults(func=cmd_fit)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

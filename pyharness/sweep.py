@@ -1,0 +1,579 @@
+"""Design-space exploration: `spanfx sweep` and `spanfx fit` (docs/sweeps.md).
+
+A design space file names axes over design fields, a sampling (grid, random, Latin hypercube),
+constraints between fields and the scenes to run. Every (design point, scene) becomes one row
+of DIR/results.csv, appended as soon as it is measured; DIR/results.parquet is written from it
+at the end. Running the same command again skips the rows already there. Points are sent to
+worker processes (this machine) or to a Dask cluster in batches; workers load the native
+library themselves and receive plain dicts. A failing point is a row with its error message.
+"""
+
+from __future__ import annotations
+
+import ast
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+import random
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import design as design_mod
+
+SAMPLINGS = ("grid", "random", "lhs")
+SPACE_KEYS = {"sampling", "samples", "seed", "scenes", "width", "height", "batch"}
+
+
+class SpaceError(ValueError):
+    """A bad design space file; the message names the file and the key."""
+
+
+@dataclass
+class Space:
+    path: Path | None
+    sampling: str
+    samples: int
+    seed: int
+    scenes: list[str]
+    width: int | None
+    height: int | None
+    batch: int
+    base: dict
+    axes: dict[str, list]
+    constraints: list[str] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------------------------
+# space files
+
+_ALLOWED_NODES = (ast.Expression, ast.BoolOp, ast.And, ast.Or, ast.UnaryOp, ast.Not, ast.USub, ast.Compare,
+                  ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE, ast.In, ast.NotIn, ast.BinOp, ast.Add,
+                  ast.Sub, ast.Mult, ast.Div, ast.Mod, ast.Name, ast.Load, ast.Constant, ast.Tuple, ast.List)
+
+
+def check_constraint(expr: str, where: str) -> ast.Expression:
+    try:
+        tree = ast.parse(expr, mode="eval")
+    except SyntaxError as e:
+        raise SpaceError(f"{where}: cannot read constraint {expr!r}: {e.msg}") from None
+    fields = design_mod.fields()
+    for node in ast.walk(tree):
+        if not isinstance(node, _ALLOWED_NODES):
+            raise SpaceError(f"{where}: constraint {expr!r} uses {type(node).__name__}; allowed: comparisons, "
+                             "and/or/not, + - * / %, design field names, numbers and strings")
+        if isinstance(node, ast.Name) and node.id not in fields:
+            raise SpaceError(f"{where}: constraint {expr!r} names unknown design field {node.id!r}")
+    return tree
+
+
+def holds(tree: ast.Expression, design: dict) -> bool:
+    return bool(eval(compile(tree, "<constraint>", "eval"), {"__builtins__": {}}, dict(design)))
+
+
+def _axis_values(name: str, spec, where: str) -> list:
+    fields = design_mod.fields()
+    if name not in fields:
+        raise SpaceError(f"{where}: axes.{name}: unknown design field; known: {', '.join(fields)}")
+    f = fields[name]
+    if isinstance(spec, list):
+        if not spec:
+            raise SpaceError(f"{where}: axes.{name}: expected at least one value")
+        values = spec
+    elif isinstance(spec, dict):
+        unknown = set(spec) - {"min", "max", "step"}
+        if unknown or not {"min", "max"} <= set(spec):
+            raise SpaceError(f"{where}: axes.{name}: a range needs min and max (and optional step), got {sorted(spec)}")
+        lo, hi, step = spec["min"], spec["max"], spec.get("step", 1)
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi, step)) or step <= 0 \
+                or hi < lo:
+            raise SpaceError(f"{where}: axes.{name}: expected numbers with min <= max and step > 0")
+        n = int(math.floor((hi - lo) / step + 1e-9)) + 1
+        values = [lo + k * step for k in range(n)]
+        if f.kind == "int":
+            values = [int(round(v)) for v in values]
+    else:
+        raise SpaceError(f"{where}: axes.{name}: expected a list of values or a table {{min, max, step}}")
+    for v in values:
+        try:
+            design_mod._to_c(f, v, f"{where}: axes.{name}")
+        except design_mod.DesignError as e:
+            raise SpaceError(str(e)) from None
+    return values
+
+
+def load_space(path: str | Path) -> Space:
+    path = Path(path)
+    where = str(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise SpaceError(f"{where}: design space file not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise SpaceError(f"{where}: TOML syntax error: {e}") from None
+    unknown = set(doc) - {"space", "base", "axes", "constraints"}
+    if unknown:
+        raise SpaceError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; allowed: space, base, axes, constraints")
+    sp = doc.get("space", {})
+    unknown = set(sp) - SPACE_KEYS
+    if unknown:
+        raise SpaceError(f"{where}: space: unknown key(s) {', '.join(sorted(unknown))}; allowed: "
+                         f"{', '.join(sorted(SPACE_KEYS))}")
+    sampling = sp.get("sampling", "grid")
+    if sampling not in SAMPLINGS:
+        raise SpaceError(f"{where}: space.sampling = {sampling!r}; expected one of {', '.join(SAMPLINGS)}")
+    samples = sp.get("samples", 100)
+    if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
+        raise SpaceError(f"{where}: space.samples = {samples!r}; expected a positive integer")
+    seed = sp.get("seed", 1)
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise SpaceError(f"{where}: space.seed = {seed!r}; expected an integer")
+    scenes = sp.get("scenes")
+    if not isinstance(scenes, list) or not scenes or not all(isinstance(s, str) for s in scenes):
+        raise SpaceError(f"{where}: space.scenes: expected a list of scene names or files")
+    scenes = [s if not s.endswith(".toml") else str((path.parent / s).resolve()) for s in scenes]
+    for k in ("width", "height", "batch"):
+        v = sp.get(k)
+        if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
+            raise SpaceError(f"{where}: space.{k} = {v!r}; expected a positive integer")
+    base = doc.get("base", {})
+    for k, v in base.items():
+        if k not in design_mod.fields():
+            raise SpaceError(f"{where}: base.{k}: unknown design field")
+        try:
+            design_mod._to_c(design_mod.fields()[k], v, f"{where}: base.{k}")
+        except design_mod.DesignError as e:
+            raise SpaceError(str(e)) from None
+    axes_doc = doc.get("axes", {})
+    if not axes_doc:
+        raise SpaceError(f"{where}: axes: expected at least one axis")
+    axes = {name: _axis_values(name, spec, where) for name, spec in axes_doc.items()}
+    constraints = []
+    for i, c in enumerate(doc.get("constraints", [])):
+        if not isinstance(c, dict) or set(c) != {"expr"} or not isinstance(c["expr"], str):
+            raise SpaceError(f"{where}: constraints[{i}]: expected a table with one key expr (a string)")
+        check_constraint(c["expr"], f"{where}: constraints[{i}]")
+        constraints.append(c["expr"])
+    return Space(path, sampling, samples, seed, scenes, sp.get("width"), sp.get("height"), sp.get("batch", 4),
+                 base, axes, constraints)
+
+
+def points(space: Space) -> tuple[list[dict], int]:
+    """The design points of the space (overrides of the default design) that satisfy the
+    constraints, in a fixed order; and how many were dropped by them."""
+    names = list(space.axes)
+    if space.sampling == "grid":
+        combos = list(itertools.product(*(space.axes[n] for n in names)))
+    else:
+        rng = random.Random(space.seed)
+        if space.sampling == "random":
+            combos = [tuple(rng.choice(space.axes[n]) for n in names) for _ in range(space.samples)]
+        else:  # Latin hypercube: every axis cut into `samples` strata, one sample per stratum
+            cols = []
+            for n in names:
+                vals = space.axes[n]
+                strata = list(range(space.samples))
+                rng.shuffle(strata)
+                cols.append([vals[min(len(vals) - 1, int((s + rng.random()) * len(vals) / space.samples))]
+                             for s in strata])
+            combos = list(zip(*cols))
+    trees = [check_constraint(c, "constraint") for c in space.constraints]
+    out, dropped, seen = [], 0, set()
+    for combo in combos:
+        over = {**space.base, **dict(zip(names, combo))}
+        try:
+            full = design_mod.resolve(over)
+        except design_mod.DesignError:
+            full = {**design_mod.default(), **over}  # invalid points are kept: they fail as rows
+        if trees and not all(holds(t, full) for t in trees):
+            dropped += 1
+            continue
+        key = json.dumps(over, sort_keys=True)
+        if key in seen:
+            continue
+        seen.add(key)
+        out.append(over)
+    return out, dropped
+
+
+def point_id(over: dict) -> str:
+    return hashlib.sha256(json.dumps(over, sort_keys=True).encode()).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------------------------
+# rows
+
+def columns() -> list[str]:
+    from . import native
+
+    units = [u for u in native.unit_names() if u != "input"]
+    scal = ["max_abs_lsb", "mean_abs_lsb", "rms_lsb", "psnr_db", "exact_fraction", "within_1lsb_fraction",
+            "max_abs_lsb_vs_exact", "rms_lsb_vs_exact", "coverage_mismatch_pixels", "pixels_covered",
+            "pixels_shaded", "cycles_total", "clock_mhz", "frame_time_ms", "area_ge", "norm_degenerate_pixels"]
+    return (["point_id", "scene", "status", "error", "method", "units_present"] + scal
+            + [f"cycles.{u}" for u in units] + [f"area.{u}" for u in units]
+            + [f"sat.{u}" for u in native.unit_names()] + [f"design.{k}" for k in design_mod.fields()]
+            + ["seconds"])
+
+
+def method_of(d: dict, phong: bool) -> str:
+    return f"{d['norm_method']}/{d['power_method']}" if phong else f"recip {d['recip_method']}"
+
+
+def run_one(scene: str, over: dict, width, height) -> dict:
+    """One (point, scene) measurement as a flat row; errors become a failed row."""
+    import time
+
+    from .render import frame_metrics, render
+
+    row = {"point_id": point_id(over), "scene": scene}
+    t0 = time.perf_counter()
+    try:
+        f = render(scene, over, width, height)
+        m = frame_metrics(f)
+        row.update(status="ok", error="", method=method_of(f.design, bool((f.stream.prim_shading == 2).any())),
+                   units_present=";".join(m["units_present"]))
+        for k in columns():
+            if k in m and not isinstance(m[k], (dict, list)):
+                row[k] = m[k]
+        for u, v in m["cycles_by_unit"].items():
+            row[f"cycles.{u}"] = v
+        for u, v in m["area_by_unit"].items():
+            row[f"area.{u}"] = v
+        for u, v in m["saturation_events"].items():
+            row[f"sat.{u}"] = v
+        for k, v in f.design.items():
+            row[f"design.{k}"] = v
+    except Exception as e:  # a failing point is a row, and the sweep goes on
+        row.update(status="failed", error=f"{type(e).__name__}: {e}")
+        for k, v in over.items():
+            row[f"design.{k}"] = v
+    row["seconds"] = round(time.perf_counter() - t0, 4)
+    return row
+
+
+def run_batch(batch: list[tuple[str, dict, int | None, int | None]]) -> list[dict]:
+    """Worker entry: plain data in, plain rows out (the native library loads in the worker)."""
+    return [run_one(scene, over, w, h) for scene, over, w, h in batch]
+
+
+# ---------------------------------------------------------------------------------------------
+# the results file
+
+def read_done(path: Path) -> set[tuple[str, str]]:
+    """Rows already in results.csv; an incomplete last line (an interrupted write) is cut off."""
+    if not path.exists():
+        return set()
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        cut = data.rfind(b"\n") + 1
+        with open(path, "r+b") as fh:
+            fh.truncate(cut)
+        data = data[:cut]
+    done = set()
+    for row in csv.DictReader(io.StringIO(data.decode())):
+        done.add((row["point_id"], row["scene"]))
+    return done
+
+
+class Appender:
+    def __init__(self, path: Path):
+        self.path = path
+        self.cols = columns()
+        new = not path.exists() or path.stat().st_size == 0
+        self.fh = open(path, "a", newline="")
+        self.w = csv.DictWriter(self.fh, fieldnames=self.cols, extrasaction="ignore", lineterminator="\n")
+        if new:
+            self.w.writeheader()
+            self.fh.flush()
+
+    def add(self, rows: list[dict]) -> None:
+        for r in rows:
+            self.w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in self.cols})
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def run(space: Space, out: Path, scheduler: str | None = None, workers: int | None = None, progress=True) -> dict:
+    """Runs every missing (point, scene) of the space; returns counts."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    pts, dropped = points(space)
+    results = out / "results.csv"
+    done = read_done(results)
+    todo = [(s, p, space.width, space.height) for p in pts for s in space.scenes if (point_id(p), s) not in done]
+    batches = [todo[i:i + space.batch] for i in range(0, len(todo), space.batch)]
+    app = Appender(results)
+    bar = tqdm(total=len(todo), unit="row", disable=not progress, desc="sweep", dynamic_ncols=True)
+    failed = 0
+    try:
+        if scheduler:
+            from distributed import Client, as_completed as dask_completed
+
+            with Client(scheduler) as client:
+                futures = client.map(run_batch, batches, pure=False)
+                for fut in dask_completed(futures):
+                    rows = fut.result()
+                    app.add(rows)
+                    failed += sum(r["status"] != "ok" for r in rows)
+                    bar.update(len(rows))
+        else:
+            import multiprocessing as mp
+
+            n = workers or os.cpu_count() or 1
+            with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
+                futures = [pool.submit(run_batch, b) for b in batches]
+                for fut in as_completed(futures):
+                    rows = fut.result()
+                    app.add(rows)
+                    failed += sum(r["status"] != "ok" for r in rows)
+                    bar.update(len(rows))
+    finally:
+        bar.close()
+        app.close()
+    write_parquet(out)
+    return {"points": len(pts), "dropped_by_constraints": dropped, "rows_run": len(todo), "rows_skipped": len(done),
+            "rows_failed_now": failed}
+
+
+def load_results(out: Path):
+    import pandas as pd
+
+    return pd.read_csv(out / "results.csv")
+
+
+def write_parquet(out: Path) -> None:
+    from .stream import atomic_write
+
+    df = load_results(out)
+    df = df.sort_values(["point_id", "scene"]).reset_index(drop=True)
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    atomic_write(out / "results.parquet", lambda f: f.write(buf.getvalue()))
+
+
+# ---------------------------------------------------------------------------------------------
+# Pareto fronts and the summary
+
+def per_point(df, error: str = "max_abs_lsb"):
+    """One row per design point: the worst error over its scenes (highest LSB, lowest PSNR) and
+    the summed cycles and frame time, the largest area; only points whose every scene ran."""
+    ok = df[df.status == "ok"].copy()
+    if error == "psnr_db":
+        ok["psnr_db"] = ok["psnr_db"].fillna(1e9)  # bit-exact images
+    g = ok.groupby("point_id")
+    agg = {"error": (error, "min" if error == "psnr_db" else "max"), "cycles_total": ("cycles_total", "sum"),
+           "frame_time_ms": ("frame_time_ms", "sum"), "area_ge": ("area_ge", "max"), "method": ("method", "first"),
+           "scenes": ("scene", "count")}
+    pp = g.agg(**agg).reset_index()
+    n_scenes = df.scene.nunique()
+    pp = pp[pp.scenes == n_scenes]
+    designs = ok.drop_duplicates("point_id").set_index("point_id")
+    dcols = [c for c in ok.columns if c.startswith("design.")]
+    return pp.join(designs[dcols], on="point_id")
+
+
+def pareto(pp, cost: str, error_up_is_bad: bool = True):
+    """The points no other point beats in both cost and error."""
+    s = pp.sort_values([cost, "error"], ascending=[True, error_up_is_bad]).reset_index(drop=True)
+    front, best = [], math.inf if error_up_is_bad else -math.inf
+    for _, r in s.iterrows():
+        better = r["error"] < best if error_up_is_bad else r["error"] > best
+        if better:
+            front.append(r)
+            best = r["error"]
+    import pandas as pd
+
+    return pd.DataFrame(front)
+
+
+def plots(pp, out: Path, error: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .stream import atomic_write
+
+    up = error != "psnr_db"
+    for cost, name, label in (("cycles_total", "pareto_error_vs_cycles.png", "cycles per frame (sum over scenes)"),
+                              ("area_ge", "pareto_error_vs_area.png", "area (gate equivalents)")):
+        fig, ax = plt.subplots(figsize=(8, 5))
+        for m, grp in pp.groupby("method"):
+            ax.scatter(grp[cost], grp["error"], s=14, alpha=0.7, label=m)
+        fr = pareto(pp, cost, up)
+        if len(fr):
+            ax.step(fr[cost], fr["error"], where="post", color="black", linewidth=1.2, label="Pareto front")
+        ax.set_xlabel(label)
+        ax.set_ylabel(("worst " if up else "lowest ") + error.replace("_", " "))
+        if cost == "cycles_total":
+            secax = ax.secondary_xaxis("top", functions=(lambda c, k=pp: c / (k["design.clock_mhz"].iloc[0] * 1e3),
+                                                         lambda t, k=pp: t * k["design.clock_mhz"].iloc[0] * 1e3))
+            secax.set_xlabel("frame time (ms) at the design clock")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=100)
+        plt.close(fig)
+        atomic_write(out / name, lambda f, b=buf: f.write(b.getvalue()))
+
+
+def summarise(space: Space, out: Path, error: str = "max_abs_lsb") -> str:
+    from .stream import atomic_write
+
+    df = load_results(out)
+    pp = per_point(df, error)
+    up = error != "psnr_db"
+    plots(pp, out, error)
+    fr = pareto(pp, "area_ge", up)
+    fr_cycles = pareto(pp, "cycles_total", up)
+    axes = [f"design.{a}" for a in space.axes]
+    text = io.StringIO()
+    fr.to_csv(text, index=False)
+    atomic_write(out / "pareto.csv", lambda f: f.write(text.getvalue().encode()))
+    lines = [f"# Sweep summary: {space.path.name if space.path else 'space'}", "",
+             f"Sampling {space.sampling}, scenes {', '.join(Path(s).stem for s in space.scenes)}, axes: "
+             + ", ".join(f"{a} ({len(v)} values)" for a, v in space.axes.items()) + ".", "",
+             f"Rows: {len(df)} ({(df.status == 'ok').sum()} ok, {(df.status != 'ok').sum()} failed); design points "
+             f"complete over every scene: {len(pp)}.", "",
+             f"## Pareto front: {error} against area", "", "| area (GE) | cycles | " + f"{error} | "
+             + " | ".join(a[7:] for a in axes) + " |", "|---|---|---|" + "---|" * len(axes)]
+    for _, r in fr.iterrows():
+        lines.append(f"| {r['area_ge']:,.0f} | {r['cycles_total']:,.0f} | {r['error']:g} | "
+                     + " | ".join(str(r[a]) for a in axes) + " |")
+    lines += ["", f"## Pareto front: {error} against cycles", "", f"{len(fr_cycles)} points; see pareto_error_vs_cycles.png.",
+              "", "## Best point per method", "", "| method | " + f"{error} | area (GE) | cycles |", "|---|---|---|---|"]
+    for m, grp in pp.groupby("method"):
+        b = grp.sort_values(["error", "area_ge"], ascending=[up, True]).iloc[0]
+        lines.append(f"| {m} | {b['error']:g} | {b['area_ge']:,.0f} | {b['cycles_total']:,.0f} |")
+    failed = df[df.status != "ok"]
+    if len(failed):
+        lines += ["", "## Failed rows", ""] + [f"- {r.point_id} {Path(r.scene).stem}: {r.error}"
+                                               for r in failed.head(20).itertuples()]
+    md = "\n".join(lines) + "\n"
+    atomic_write(out / "summary.md", lambda f: f.write(md.encode()))
+    return md
+
+
+# ---------------------------------------------------------------------------------------------
+# fit: the cheapest design for a budget
+
+# Fields fit shrinks when no space is given, each with its values from generous to lean.
+DEFAULT_FIT = {
+    "color_frac_bits": list(range(16, 3, -1)),
+    "dda_frac_bits": list(range(32, 7, -1)),
+    "dda_int_bits": list(range(8, 0, -1)),
+    "recip_frac_bits": list(range(28, 7, -1)),
+    "normal_frac_bits": list(range(16, 5, -1)),
+    "normal_dda_frac_bits": list(range(28, 9, -1)),
+    "normal_dda_int_bits": list(range(8, 0, -1)),
+    "unit_frac_bits": list(range(16, 5, -1)),
+    "norm_lut_bits": list(range(10, 1, -1)),
+    "power_frac_bits": list(range(16, 7, -1)),
+    "power_lut_bits": list(range(10, 1, -1)),
+    "shade_frac_bits": list(range(20, 7, -1)),
+}
+DEFAULT_FIT_BASE = {"norm_method": "lut_nr", "norm_nr_iterations": 2, "power_method": "lut_lerp"}
+
+
+def fit(scene: str, budget_text: str, minimise: str = "area", space: Space | None = None, width=None, height=None,
+        progress=None) -> dict:
+    """Coordinate descent from a generous design: shrink each field one step while the budget
+    holds (the field that saves most first), then repeat until no field can shrink. At the end
+    every field is at the last value of its list or one step lower breaks the budget."""
+    from . import budget as budget_mod
+    from .render import frame_metrics, render
+
+    say = progress or (lambda m: None)
+    budget = budget_mod.parse_budget(budget_text)
+    if space is not None:
+        base = dict(space.base)
+        lists = {k: sorted(v, key=_generosity(k), reverse=True) for k, v in space.axes.items()}
+    else:
+        base = dict(DEFAULT_FIT_BASE)
+        lists = dict(DEFAULT_FIT)
+    idx = {k: 0 for k in lists}
+    cache: dict[str, tuple[bool, dict]] = {}
+
+    def design_at(ix):
+        return {**base, **{k: lists[k][i] for k, i in ix.items()}}
+
+    def measure(over):
+        key = json.dumps(over, sort_keys=True)
+        if key not in cache:
+            try:
+                f = render(scene, over, width, height)
+            except (design_mod.DesignError, Exception) as e:  # an invalid combination is "does not hold"
+                cache[key] = (False, {"error": str(e)})
+                return cache[key]
+            m = frame_metrics(f)
+            e = budget_mod.errors(f)
+            m.update(p999_abs_lsb=e["p999_abs_lsb"])
+            cache[key] = (not budget_mod.meets(m, budget), m)
+        return cache[key]
+
+    ok, m = measure(design_at(idx))
+    if not ok:
+        raise ValueError(f"fit: even the most generous design breaks the budget {budget_text!r} "
+                         f"({m.get('error') or '; '.join(budget_mod.meets(m, budget))})")
+    cost_key = "area_ge" if minimise == "area" else "cycles_total"
+    changed = True
+    while changed:
+        changed = False
+        trials = []
+        for k in lists:
+            if idx[k] + 1 < len(lists[k]):
+                t = dict(idx)
+                t[k] += 1
+                good, tm = measure(design_at(t))
+                say(f"{k} -> {lists[k][t[k]]}: {'holds' if good else 'breaks'}")
+                if good:
+                    trials.append((tm[cost_key], k, t))
+        if trials:
+            trials.sort(key=lambda x: x[0])
+            idx = trials[0][2]
+            changed = True
+    final = design_at(idx)
+    ok, m = measure(final)
+    neighbours = {}
+    for k in lists:
+        if idx[k] + 1 < len(lists[k]):
+            t = dict(idx)
+            t[k] += 1
+            neighbours[k] = {"value": lists[k][t[k]], "holds": measure(design_at(t))[0]}
+        else:
+            neighbours[k] = {"value": None, "holds": None}
+    return {"scene": scene, "budget": budget_text, "minimise": minimise, "design": final, "metrics": m,
+            "one_step_leaner": neighbours, "evaluations": len(cache)}
+
+
+def _generosity(field_name: str):
+    """Order of a field's values from lean to generous (methods by the cost of their unit)."""
+    methods = {"norm_method": ["none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr", "exact"],
+               "power_method": ["schlick", "squaring", "lut", "lut_lerp", "exact"],
+               "recip_method": ["nr", "exact"], "out_round": ["trunc", "half_up", "half_even"],
+               "grad_round": ["trunc", "half_up", "half_even"]}
+    if field_name in methods:
+        return lambda v: methods[field_name].index(v)
+    return lambda v: v
+
+
+def write_design_file(d: dict, path: Path) -> None:
+    from .stream import atomic_write
+
+    lines = ["# design found by spanfx fit"]
+    for k, v in d.items():
+        lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {str(v).lower() if isinstance(v, bool) else v}")
+    text = "\n".join(lines) + "\n"
+    atomic_write(path, lambda f: f.write(text.encode()))

@@ -82,6 +82,10 @@ fuzz: tools
 vectors: venv lib
 	$(VENV)/bin/spanfx vectors --golden
 
+# Throughput, scaling, the fixed-point Python peer and a 1,000-row sweep: bench/results.{json,md}.
+bench: venv lib
+	$(VPY) bench/bench.py
+
 demo: venv lib
 	$(VENV)/bin/spanfx render teapot --out out/demo
 

@@ -1,0 +1,257 @@
+"""spanfx benchmark (`make bench`): throughput of the bit-accurate model and of the reference,
+scaling with pixels and triangles, a fixed-point Python peer, and a 1,000-row sweep.
+
+Times are medians of several runs of the C calls alone (the stream is built and quantised
+before the clock starts), on one thread. Writes bench/results.json and bench/results.md and
+prints the table. Environment: SPANFX_BENCH_QUICK=1 runs fewer repetitions and a smaller sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from pyharness import design as design_mod  # noqa: E402
+from pyharness import native  # noqa: E402
+from pyharness.geometry import ScreenPrims, screen_primitives  # noqa: E402
+from pyharness.scene import load_scene  # noqa: E402
+from pyharness.stream import quantise  # noqa: E402
+
+QUICK = os.environ.get("SPANFX_BENCH_QUICK") == "1"
+REPS = 3 if QUICK else 5
+NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "compiler": cc[0] if cc else "cc",
+            "flags": "-std=c11 -O2 -fPIC (Makefile)", "library": str(native.library_path()), "git_revision": rev}
+
+
+def full_screen(W: int, H: int, shading: int) -> ScreenPrims:
+    x = np.array([0, W, 0, W, W, 0], float)
+    y = np.array([0, 0, H, 0, H, H], float)
+    col = np.array([[0.1, 0.2, 0.3], [0.9, 0.5, 0.1], [0.3, 0.8, 0.6]] * 2)
+    n = np.array([[0.3, 0.2, 0.93], [-0.4, 0.1, 0.91], [0.1, -0.5, 0.86]] * 2)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    return ScreenPrims(W, H, np.array([0, 3, 6]), np.full(2, shading, np.uint8), x, y, np.zeros(6), col,
+                       np.full((2, 3), 0.5), n, prim_material=np.zeros(2, np.int32), mat_ambient=np.array([[0.1] * 3]),
+                       mat_diffuse=np.array([[[0.6] * 3]]), mat_specular=np.array([[[0.4] * 3]]),
+                       mat_shininess=np.array([32.0]), light_dir=np.array([[0, 0, 1.0]]),
+                       light_half=np.array([[0, 0, 1.0]]))
+
+
+def triangle_grid(n_tri: int, W: int, H: int) -> ScreenPrims:
+    """About n_tri triangles tiling the whole W x H screen (fixed covered area)."""
+    q = max(1, int(round(math.sqrt(n_tri / 2 * W / H))))
+    r = max(1, int(round(n_tri / 2 / q)))
+    xs, ys = np.linspace(0, W, q + 1), np.linspace(0, H, r + 1)
+    gx, gy = np.meshgrid(xs, ys)
+    a = np.stack([gx[:-1, :-1], gy[:-1, :-1]], -1).reshape(-1, 2)
+    b = np.stack([gx[:-1, 1:], gy[:-1, 1:]], -1).reshape(-1, 2)
+    c = np.stack([gx[1:, 1:], gy[1:, 1:]], -1).reshape(-1, 2)
+    d = np.stack([gx[1:, :-1], gy[1:, :-1]], -1).reshape(-1, 2)
+    tri = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    P = tri.shape[0]
+    rng = np.random.default_rng(1)
+    return ScreenPrims(W, H, np.arange(0, 3 * P + 1, 3), np.ones(P, np.uint8), tri[:, :, 0].ravel(),
+                       tri[:, :, 1].ravel(), np.zeros(3 * P), rng.uniform(0, 1, (3 * P, 3)), np.full((P, 3), 0.5),
+                       np.tile([0, 0, 1.0], (3 * P, 1)))
+
+
+def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool = True) -> dict:
+    W, H = prims.width, prims.height
+    d = design_mod.resolve(overrides, {"width": W, "height": H})
+    ds = design_mod.to_struct(d)
+    s = quantise(d, prims, ds)
+    L = native.lib()
+    view, fview = s.c_view(), s.c_float_view()
+    rgb, ids = np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32)
+    raw, err = native.new_counters(), native.errbuf()
+    tm = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)),
+                     err, "model")
+        tm.append(time.perf_counter() - t0)
+    shaded = native.counters_to_dict(raw)["pixels_shaded"]
+    out = {"pixels_shaded": shaded, "primitives": s.n_prims, "model_s": float(np.median(tm)),
+           "model_mpix_s": shaded / np.median(tm) / 1e6}
+    if reference:
+        ref, rids = np.empty((H, W, 3)), np.empty((H, W), np.int32)
+        tr = []
+        for _ in range(max(1, reps - 2)):
+            t0 = time.perf_counter()
+            native.check(L.spanfx_reference(ds, view, fview, native.ptr(ref), native.ptr(rids), err, len(err)), err,
+                         "reference")
+            tr.append(time.perf_counter() - t0)
+        out.update(reference_s=float(np.median(tr)), reference_mpix_s=shaded / np.median(tr) / 1e6)
+    return out
+
+
+def scene_prims(name: str, W: int, H: int) -> ScreenPrims:
+    return screen_primitives(load_scene(name), W, H)
+
+
+def fit_exponent(xs, ts) -> float:
+    return float(np.polyfit(np.log(xs), np.log(ts), 1)[0])
+
+
+def peer_fxpmath(n_rows: int = 64, n_px: int = 1920) -> dict:
+    """The same Gouraud span (3 channels, wrap-around sQ6.24 adders, 8-bit half-up output) in
+    fxpmath, vectorised over the span, against the model on the same pixels."""
+    from fxpmath import Fxp
+
+    rng = np.random.default_rng(2)
+    start = rng.uniform(0.1, 0.4, (n_rows, 3))
+    step = rng.uniform(-1e-4, 3e-4, (n_rows, 3))
+    t0 = time.perf_counter()
+    for r in range(n_rows):
+        for ch in range(3):
+            k = Fxp(np.arange(n_px), signed=True, n_word=16, n_frac=0)
+            g = Fxp(step[r, ch], signed=True, n_word=31, n_frac=24, overflow="wrap")
+            c0 = Fxp(start[r, ch], signed=True, n_word=31, n_frac=24, overflow="wrap")
+            v = Fxp(c0 + k * g, signed=True, n_word=31, n_frac=24, overflow="wrap", rounding="floor")
+            Fxp(v * 255 + 0.5, signed=False, n_word=8, n_frac=0, overflow="saturate", rounding="floor")
+    t_py = time.perf_counter() - t0
+    pixels = n_rows * n_px
+    xy = []
+    for r in range(n_rows):  # one-pixel-high spans: two triangles per row
+        xy += [[[0, r], [n_px, r], [0, r + 1]], [[n_px, r], [n_px, r + 1], [0, r + 1]]]
+    xy = np.array(xy, float)
+    P = xy.shape[0]
+    prims = ScreenPrims(n_px, n_rows, np.arange(0, 3 * P + 1, 3), np.ones(P, np.uint8), xy[:, :, 0].ravel(),
+                        xy[:, :, 1].ravel(), np.zeros(3 * P), rng.uniform(0, 1, (3 * P, 3)), np.full((P, 3), 0.5),
+                        np.tile([0, 0, 1.0], (3 * P, 1)))
+    m = timed(prims, {}, reps=REPS, reference=False)
+    return {"pixels": pixels, "fxpmath_s": t_py, "fxpmath_mpix_s": pixels / t_py / 1e6,
+            "model_mpix_s": m["model_mpix_s"], "ratio_model_over_fxpmath": m["model_mpix_s"] / (pixels / t_py / 1e6)}
+
+
+def sweep_bench(rows: int) -> dict:
+    from pyharness import sweep
+
+    text = f"""
+[space]
+sampling = "random"
+samples = {rows // 2}
+seed = 7
+scenes = ["teapot", "teapot_phong"]
+batch = 8
+[axes]
+dda_frac_bits = {{ min = 14, max = 28, step = 1 }}
+color_frac_bits = {{ min = 8, max = 14, step = 1 }}
+norm_method = ["taylor2", "lut", "lut_lerp", "lut_nr"]
+norm_lut_bits = [4, 5, 6, 7, 8]
+power_method = ["lut", "lut_lerp", "squaring"]
+unit_frac_bits = {{ min = 8, max = 14, step = 1 }}
+[[constraints]]
+expr = "dda_frac_bits >= color_frac_bits"
+"""
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "space.toml"
+        p.write_text(text)
+        space = sweep.load_space(p)
+        t0 = time.perf_counter()
+        counts = sweep.run(space, Path(tmp) / "out", progress=False)
+        dt = time.perf_counter() - t0
+    return {"rows": counts["rows_run"], "points": counts["points"], "seconds": dt,
+            "rows_per_minute": counts["rows_run"] / dt * 60, "workers": os.cpu_count(), "frame": "1280x720"}
+
+
+def main() -> int:
+    res = {"machine": machine(), "cases": [], "scaling": {}, "notes": []}
+    say = lambda m: print(f"  .. {m}", file=sys.stderr, flush=True)  # noqa: E731
+    say("full-screen pair 1920x1080")
+    res["cases"].append({"case": "full-screen pair 1920x1080, Gouraud", **timed(full_screen(1920, 1080, 1), {})})
+    for m in NORM_METHODS:
+        res["cases"].append({"case": f"full-screen pair 1920x1080, Phong {m}, Blinn, power lut",
+                             **timed(full_screen(1920, 1080, 2), {"norm_method": m, "power_method": "lut"})})
+    say("teapot and bunny")
+    res["cases"].append({"case": "teapot 1920x1080, Gouraud", **timed(scene_prims("teapot", 1920, 1080), {})})
+    res["cases"].append({"case": "teapot 1920x1080, Phong lut_nr, power lut",
+                         **timed(scene_prims("teapot_phong", 1920, 1080), {"power_method": "lut"})})
+    res["cases"].append({"case": "bunny 3840x2160, Gouraud", **timed(scene_prims("bunny", 3840, 2160), {})})
+    say("scaling with pixels")
+    sizes = [(1280, 720), (1920, 1080), (3840, 2160)] + ([] if QUICK else [(7680, 4320)])
+    px = [timed(full_screen(w, h, 1), {}, reps=3, reference=False) for w, h in sizes]
+    res["scaling"]["pixels"] = {"sizes": [f"{w}x{h}" for w, h in sizes], "pixels": [p["pixels_shaded"] for p in px],
+                                "model_s": [p["model_s"] for p in px],
+                                "exponent": fit_exponent([p["pixels_shaded"] for p in px], [p["model_s"] for p in px])}
+    say("scaling with triangles")
+    counts = [100, 1000, 10000, 100000] + ([] if QUICK else [1000000])
+    tr = [timed(triangle_grid(n, 1920, 1080), {}, reps=3, reference=False) for n in counts]
+    res["scaling"]["triangles"] = {"triangles": [t["primitives"] for t in tr], "model_s": [t["model_s"] for t in tr],
+                                   "exponent": fit_exponent([t["primitives"] for t in tr], [t["model_s"] for t in tr])}
+    res["notes"].append("counters: the cycle and overflow counters are always compiled in; there is no build "
+                        "without them to compare against yet")
+    say("fxpmath peer")
+    try:
+        res["peer"] = peer_fxpmath(16 if QUICK else 64)
+    except ImportError as e:
+        res["peer"] = {"error": f"fxpmath not installed: {e}"}
+    say("sweep")
+    res["sweep"] = sweep_bench(100 if QUICK else 1000)
+    out = ROOT / "bench"
+    (out / "results.json").write_text(json.dumps(res, indent=1) + "\n")
+    md = markdown(res)
+    (out / "results.md").write_text(md)
+    print(md)
+    return 0
+
+
+def markdown(r: dict) -> str:
+    m = r["machine"]
+    lines = [f"# spanfx benchmark ({m['git_revision']})", "",
+             f"{m['cpu']}, {m['cores']} cores; {m['compiler']}, {m['flags']}; Python {m['python']}. One thread, "
+             "median of several runs, C calls only.", "",
+             "| case | pixels shaded | model Mpix/s | reference Mpix/s |", "|---|---|---|---|"]
+    for c in r["cases"]:
+        lines.append(f"| {c['case']} | {c['pixels_shaded']:,} | {c['model_mpix_s']:.1f} | "
+                     f"{c.get('reference_mpix_s', float('nan')):.1f} |")
+    sp, st = r["scaling"]["pixels"], r["scaling"]["triangles"]
+    lines += ["", "## Scaling", "",
+              "| pixels | " + " | ".join(sp["sizes"]) + " |", "|---|" + "---|" * len(sp["sizes"]),
+              "| model s | " + " | ".join(f"{t:.4f}" for t in sp["model_s"]) + " |", "",
+              f"Time against pixel count: exponent {sp['exponent']:.3f}.", "",
+              "| triangles (fixed area) | " + " | ".join(f"{n:,}" for n in st["triangles"]) + " |",
+              "|---|" + "---|" * len(st["triangles"]),
+              "| model s | " + " | ".join(f"{t:.4f}" for t in st["model_s"]) + " |", "",
+              f"Time against triangle count at fixed covered area: exponent {st['exponent']:.3f}.", ""]
+    p = r["peer"]
+    if "error" in p:
+        lines.append(f"Peer: {p['error']}.")
+    else:
+        lines.append(f"Peer: the same Gouraud spans in fxpmath, vectorised per span: {p['fxpmath_mpix_s']:.3f} "
+                     f"Mpix/s; the model {p['model_mpix_s']:.1f} Mpix/s: {p['ratio_model_over_fxpmath']:,.0f}x.")
+    s = r["sweep"]
+    lines += ["", f"Sweep: {s['rows']} rows ({s['points']} design points x 2 scenes, teapot Gouraud and Phong at "
+                  f"{s['frame']}) in {s['seconds']:.1f} s on {s['workers']} worker processes: "
+                  f"{s['rows_per_minute']:.0f} rows per minute.", ""]
+    lines += [f"Note: {n}." for n in r["notes"]]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

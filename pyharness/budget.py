@@ -77,6 +77,7 @@ def errors(f: Frame) -> dict:
     m["p999_abs_lsb"] = float(np.percentile(a, 99.9)) if a.size else 0.0
     m["saturation_events"] = {k: v for k, v in f.counters["sat"].items() if v}
     m["norm_degenerate_pixels"] = f.counters["norm_degenerate"]
+    m["cycles_total"] = f.counters["cycles_total"]
     return m
 
 
@@ -86,7 +87,8 @@ FIGS = ("max_abs_lsb", "rms_lsb", "p999_abs_lsb", "mean_abs_lsb", "exact_fractio
 
 def summary(e: dict) -> dict:
     return {k: e[k] for k in FIGS} | {"saturation_events": e["saturation_events"],
-                                      "norm_degenerate_pixels": e["norm_degenerate_pixels"]}
+                                      "norm_degenerate_pixels": e["norm_degenerate_pixels"],
+                                      "cycles_total": e["cycles_total"]}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -527,7 +529,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
                 ok = not meets(e, budget)
                 trial_cost = area_cost(d, trial_change, f)
                 entry["tried"].append({"change": " + ".join(labels), "cost": trial_cost, "meets_budget": ok,
-                                       **{k: e[k] for k in ("max_abs_lsb", "rms_lsb", "exact_fraction")}})
+                                       **{k: e[k] for k in ("max_abs_lsb", "rms_lsb", "exact_fraction", "cycles_total")}})
                 if ok:
                     entry["fix"] = {"change": " + ".join(labels), "fields": trial_change, "cost": trial_cost,
                                     "measured": summary(e)}
@@ -573,7 +575,8 @@ def markdown(report: dict, pics: dict) -> str:
                 "", "| stage | breaks | cheapest fix (measured) |", "|---|---|---|"]
         for s in b["stages"]:
             fix = s["fix"]
-            fx = (f"{fix['change']} (+{fix['cost']:g} GE): max {fix['measured']['max_abs_lsb']} LSB, "
+            fx = (f"{fix['change']} (+{fix['cost']:g} GE, {fix['measured']['cycles_total']:,} cycles): max "
+                  f"{fix['measured']['max_abs_lsb']} LSB, "
                   f"exact {100 * fix['measured']['exact_fraction']:.2f} %") if fix else ("-" if not s["breaks"] else
                                                                                         "none of the candidates meets it")
             out.append(f"| {s['stage']} | {'; '.join(s['breaks']) or '-'} | {fx} |")

@@ -309,7 +309,13 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
                 f"{fname}: objects[{index}].normals: 'file' needs a mesh with one normal per position "
                 f"(mesh {mesh.name!r} has none or inconsistent ones); use area, angle or average"
             )
-        nrm = mesh.normals
+        nrm = np.array(mesh.normals, dtype=np.float64)
+        # a zero-length normal in the file has no direction: the area-weighted normal of the
+        # vertex takes its place, and the replacement is counted
+        bad = ~(np.linalg.norm(nrm, axis=1) > 1e-12)
+        if bad.any():
+            nrm[bad] = vertex_normals(mesh, "area")[bad]
+            stats["normals_replaced"] = stats.get("normals_replaced", 0) + int(bad.sum())
     else:
         nrm = vertex_normals(mesh, obj.normals)
 

@@ -194,12 +194,25 @@ def _tiling_region(W, H):
     return (xs > 4) & (xs < W - 4) & (ys > 4) & (ys < H - 4)
 
 
-def _mesh_normals(d, tmp: Path):
-    """A mesh file whose normals include a zero-length one (replaced by a face normal) and a
-    NaN one (refused with the file and line)."""
-    obj = tmp / "bad_normals.obj"
-    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nvn nan 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n")
-    load_obj(obj)
+def _mesh_normals(d, tmp: Path) -> str:
+    """A mesh file whose normals include a zero-length one (replaced by the vertex's area-weighted
+    normal, counted) and, in a second file, a NaN one (refused with the file and line)."""
+    from .geometry import screen_primitives
+    from .scene import load_scene
+
+    (tmp / "zero_normal.obj").write_text("v -1 -1 0\nv 1 -1 0\nv 0 1 0\nvn 0 0 0\nvn 0 0 1\nvn 0 0 1\n"
+                                         "f 1//1 2//2 3//3\n")
+    (tmp / "zero.toml").write_text('[image]\nwidth = 32\nheight = 32\n[camera]\nposition = [0, 0, 4]\n'
+                                   'target = [0, 0, 0]\n[[lights]]\ndirection = [0, 0, -1]\n[[objects]]\n'
+                                   'mesh = "zero_normal.obj"\nnormals = "file"\nshading = "phong"\n')
+    p = screen_primitives(load_scene(tmp / "zero.toml"))
+    replaced = p.stats.get("normals_replaced", 0)
+    if replaced != 1 or not np.all(np.isfinite(p.normal)) or not np.allclose(np.linalg.norm(p.normal, axis=1), 1):
+        raise AssertionError(f"the zero-length normal was not replaced (replaced {replaced})")
+    (tmp / "bad_normals.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nvn nan 0 1\nvn 0 0 1\n"
+                                         "f 1//1 2//2 3//3\n")
+    load_obj(tmp / "bad_normals.obj")
+    return "the NaN normal was accepted"
 
 
 CASES: list[Case] = [
@@ -233,8 +246,9 @@ CASES: list[Case] = [
     Case("light_sum_above_1", "three lights summing above 1: the shader and the output quantiser saturate "
          "(counted); the clamped colours within 2 LSB", 2.0, _light_sum,
          expect_events=("sat.output", "sat.shader", "sat.input"), require_events=True),
-    Case("bad_normals_in_mesh", "a mesh file with a zero-length and a NaN vertex normal: the NaN is refused "
-         "naming the file and line", 0.0, None, expect_error="bad_normals.obj:5"),
+    Case("bad_normals_in_mesh", "vertex normals from a mesh file: a zero-length one is replaced by the vertex's "
+         "area-weighted normal (counted: normals_replaced); a NaN one is refused naming the file and line", 0.0, None,
+         expect_error="bad_normals.obj:5"),
     Case("closed_tiling", "a jittered grid of 216 triangles with shared edges and vertices, some on pixel centres "
          "and corners: every pixel centre inside drawn exactly once (no hole, no double hit)", 1.0, _tiling,
          size=(96, 72), tiling=True, tiling_region=_tiling_region),
@@ -281,12 +295,13 @@ def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
     try:
         if case.build is None:
             try:
-                _mesh_normals(None, tmp)
+                msg = _mesh_normals(None, tmp)
             except MeshError as e:
                 row.update(verdict="within bound" if case.expect_error in str(e) else "fails",
-                           bound_lsb=case.bound_lsb, max_abs_lsb=0, rms_lsb=0.0, events={}, note=str(e))
+                           bound_lsb=case.bound_lsb, max_abs_lsb=0, rms_lsb=0.0, events={"normals_replaced": 1},
+                           note=f"zero-length normal replaced (1); NaN refused: {e}")
                 return row
-            row.update(verdict="fails", note="the bad normal was accepted", bound_lsb=case.bound_lsb)
+            row.update(verdict="fails", note=msg, bound_lsb=case.bound_lsb)
             return row
         W, H = case.size
         d = design_mod.resolve(overrides, {"width": W, "height": H})

@@ -261,7 +261,12 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     /* span DDA records: channel-major over the whole span, as its input records */
     if (x->tr) tspan = spanfx_trace_reserve(x->tr, SPANFX_TR_SPAN, (size_t)(n * nv));
     x->row = j;
-    for (int64_t k0 = 0; k0 < n; k0 += SPAN_CHUNK) {
+    if (!x->ph && !x->tr) {
+        /* Gouraud and flat without records: adder and quantiser fused, no buffer */
+        for (int ch = 0; ch < 3; ch++)
+            spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+    }
+    for (int64_t k0 = 0; k0 < ((x->ph || x->tr) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
         for (int ch = 0; ch < nv; ch++) {

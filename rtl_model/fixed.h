@@ -95,8 +95,19 @@ static inline int64_t fx_floor_shr(int64_t v, int n)
 }
 
 /* Right shift by n (0..62) with a rounding mode. Precondition |v| < 2^62, so the half-LSB
- * addition cannot overflow. */
-int64_t fx_shr(int64_t v, int n, fx_round mode);
+ * addition cannot overflow. Inline: it sits in the per-pixel paths. */
+static inline int64_t fx_shr(int64_t v, int n, fx_round mode)
+{
+    if (n <= 0) return v;
+    int64_t q = fx_floor_shr(v, n);
+    if (mode == FX_TRUNC) return q;
+    /* rem = v - q*2^n in [0, 2^n), computed without signed overflow. */
+    uint64_t rem = (uint64_t)v - ((uint64_t)q << n);
+    uint64_t half = UINT64_C(1) << (n - 1);
+    if (rem > half || (rem == half && (mode == FX_HALF_UP || (q & 1))))
+        q += 1;
+    return q;
+}
 
 /* floor(a / b) and ceil(a / b) for b > 0, on the real number line (C's / truncates). */
 static inline int64_t fx_div_floor(int64_t a, int64_t b)
@@ -115,8 +126,32 @@ static inline int64_t fx_div_ceil(int64_t a, int64_t b)
 
 /* The one narrowing helper: shifts v right by `shift` fraction bits (left when negative) with
  * rounding `rnd`, then fits the result into `out` with overflow mode `ovf`. Increments *events
- * (if non-null) when the value did not fit. Precondition |v| < 2^62. */
-int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, fx_ovf ovf, uint64_t *events);
+ * (if non-null) when the value did not fit. Precondition |v| < 2^62. Inline: it sits in the
+ * per-pixel paths. */
+static inline int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, fx_ovf ovf, uint64_t *events)
+{
+    int64_t lo = fx_min(out), hi = fx_max(out);
+    int64_t r;
+    if (shift >= 0) {
+        r = fx_shr(v, shift, rnd);
+    } else {
+        int k = -shift;
+        /* A left shift is exact; it overflows the format iff v is outside [lo, hi] / 2^k. */
+        if (v > fx_floor_shr(hi, k) || v < -fx_floor_shr(-lo, k)) {
+            if (events) (*events)++;
+            if (ovf == FX_SAT) return v > 0 ? hi : lo;
+            return fx_wrap_bits((uint64_t)v << k, fx_width(out), out.is_signed);
+        }
+        return fx_u2s((uint64_t)v << k);
+    }
+    if (r > hi || r < lo) {
+        if (events) (*events)++;
+        if (ovf == FX_SAT) return r > hi ? hi : lo;
+        return fx_wrap(r, out);
+    }
+    return r;
+}
+
 
 /* 64x64 -> 128-bit unsigned product, for the sign-magnitude divider paths of setup. */
 typedef struct fx_u128 {

@@ -32,6 +32,13 @@ static inline void spanfx_quant_init(spanfx_quant_unit *q, int frac_bits, int ou
     q->max_code = (INT64_C(1) << out_bits) - 1;
 }
 
+/* Quantises the span DDA's sequence c + k g (mod 2^w of reg), k = 0..n-1, straight to codes:
+ * the adder and the quantiser fused, for spans that need no per-pixel record. Bit-identical to
+ * spanfx_span_run followed by spanfx_quant_run (tests/c/test_dda.c checks it); one loop per
+ * rounding mode so the loop has no branch but the clamp. */
+void spanfx_quant_span(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, fx_fmt reg, uint16_t *out,
+                       int stride, uint64_t *sat);
+
 /* Quantises n register values into codes written with stride `stride` (interleaved RGB). */
 void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
                       int stride, uint64_t *sat);

@@ -2,6 +2,7 @@
  * random operands; wrap events equal a brute-force count of out-of-range unwrapped values. */
 #include <stdint.h>
 
+#include "../../rtl_model/quant.h"
 #include "../../rtl_model/spandda.h"
 #include "check.h"
 
@@ -43,5 +44,26 @@ int main(void)
           (long long)vals[4]);
     CHECK(spanfx_span_wraps(120, 3, 5, r8) == 2, "hand wrap count");
     CHECK(spanfx_span_wraps(-120, -3, 5, r8) == 2, "hand wrap count negative");
+    /* The fused adder + quantiser equals the adder followed by the quantiser, bit for bit, with
+     * the same saturation count, in every rounding mode and at several widths. */
+    static uint16_t fused[5000], split[5000];
+    for (int trial = 0; trial < 600; trial++) {
+        int ib = 1 + (int)(check_rand() % 8), fb = 4 + (int)(check_rand() % 29);
+        fx_fmt r = fx_sq(ib, fb);
+        int64_t c = fx_wrap((int64_t)(check_rand() >> 2), r) >> (check_rand() % 4);
+        int64_t g = fx_wrap((int64_t)(check_rand() >> 2), r) >> (fb / 2 + (int)(check_rand() % 8));
+        int64_t n = 1 + (int64_t)(check_rand() % 4000);
+        spanfx_quant_unit q;
+        static const int obs[4] = {8, 10, 12, 16};
+        spanfx_quant_init(&q, fb, obs[trial % 4], (fx_round)(trial % 3));
+        uint64_t s1 = 0, s2 = 0;
+        spanfx_quant_span(&q, c, g, n, r, fused, 1, &s1);
+        spanfx_span_run(c, g, n, r, vals);
+        spanfx_quant_run(&q, vals, n, split, 1, &s2);
+        int bad = 0;
+        for (int64_t k = 0; k < n; k++) bad += fused[k] != split[k];
+        CHECK(bad == 0 && s1 == s2, "fused span: %d codes differ, saturations %llu vs %llu (mode %d)", bad,
+              (unsigned long long)s1, (unsigned long long)s2, trial % 3);
+    }
     return check_report("test_dda");
 }

@@ -62,6 +62,111 @@ static int64_t edge_eval(const ref_edge *e, int64_t px, int64_t py)
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
+/* The shaded value of a pixel from its interpolated attribute vector val (nch values). */
+static void shade_pixel(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, int64_t p,
+                        int mode, const double *val, const double *lv, const double *hv, double *out)
+{
+    if (mode != SPANFX_SHADE_PHONG) {
+        for (int ch = 0; ch < 3; ch++) out[ch] = mode == SPANFX_SHADE_FLAT ? f->flat[p * 3 + ch] : val[ch];
+        return;
+    }
+    double un[3];
+    unit3(val, un);
+    phong_shade(d, s, f, s->prim_material[p], un, lv, hv, out);
+}
+
+/* A convex polygon by the scanline (bilinear) definition: at each scanline the attributes at
+ * the crossings of the two edges, linear along each edge, then linear across the span. */
+static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f,
+                              int64_t p, double *rgb, int32_t *prim_id)
+{
+    const int64_t W = d->width, H = d->height, h = INT64_C(1) << d->subpixel_bits;
+    const int64_t v0 = s->prim_offsets[p];
+    const int n = (int)(s->prim_offsets[p + 1] - v0);
+    const int mode = s->prim_shading[p];
+    const int64_t nl = s->n_lights;
+    int64_t X[16], Y[16], area = 0;
+    for (int k = 0; k < n; k++) {
+        X[k] = 2 * s->xq[v0 + k];
+        Y[k] = 2 * s->yq[v0 + k];
+    }
+    for (int k = 0; k < n; k++) area += X[k] * Y[(k + 1) % n] - X[(k + 1) % n] * Y[k];
+    if (area == 0) return;
+    /* attribute vector per vertex: colour, or normal then L and H of every light */
+    const int nat = mode == SPANFX_SHADE_PHONG ? 3 + 6 * (int)nl : 3;
+    double A[16][3 + 6 * SPANFX_MAX_LIGHTS];
+    for (int k = 0; k < n; k++) {
+        const int64_t vk = v0 + k;
+        for (int i = 0; i < 3; i++) A[k][i] = mode == SPANFX_SHADE_PHONG ? f->normal[vk * 3 + i] : f->color[vk * 3 + i];
+        for (int64_t l = 0; mode == SPANFX_SHADE_PHONG && l < nl; l++)
+            for (int i = 0; i < 3; i++) {
+                A[k][3 + 6 * l + i] = f->vlight[(vk * nl + l) * 3 + i];
+                A[k][6 + 6 * l + i] = f->vhalf[(vk * nl + l) * 3 + i];
+            }
+    }
+    ref_edge e[16];
+    for (int k = 0; k < n; k++) {
+        /* edges in the order that makes the doubled area positive: E > 0 inside (make_edge) */
+        int a = area > 0 ? k : (k + 1) % n, b = area > 0 ? (k + 1) % n : k;
+        e[k] = make_edge(X[a], Y[a], X[b], Y[b]);
+    }
+    int64_t xmin = X[0], xmax = X[0], ymin = Y[0], ymax = Y[0];
+    for (int k = 1; k < n; k++) {
+        xmin = X[k] < xmin ? X[k] : xmin;
+        xmax = X[k] > xmax ? X[k] : xmax;
+        ymin = Y[k] < ymin ? Y[k] : ymin;
+        ymax = Y[k] > ymax ? Y[k] : ymax;
+    }
+    int64_t i0 = fx_div_floor(xmin - h, 2 * h), i1 = fx_div_ceil(xmax - h, 2 * h);
+    int64_t j0 = fx_div_floor(ymin - h, 2 * h), j1 = fx_div_ceil(ymax - h, 2 * h);
+    if (i0 < 0) i0 = 0;
+    if (j0 < 0) j0 = 0;
+    if (i1 > W - 1) i1 = W - 1;
+    if (j1 > H - 1) j1 = H - 1;
+    for (int64_t j = j0; j <= j1; j++) {
+        const int64_t py = (2 * j + 1) * h;
+        /* the two edges this scanline crosses (half-open in y), with their crossing and values */
+        double cx[2], cv[2][3 + 6 * SPANFX_MAX_LIGHTS];
+        int found = 0;
+        for (int k = 0; k < n && found < 2; k++) {
+            int a = k, b = (k + 1) % n;
+            int64_t ya = Y[a], yb = Y[b];
+            if (ya > yb) { int t = a; a = b; b = t; ya = Y[a]; yb = Y[b]; }
+            if (!(ya <= py && py < yb)) continue;
+            double t = (double)(py - ya) / (double)(yb - ya);
+            cx[found] = (double)X[a] + t * (double)(X[b] - X[a]);
+            for (int i = 0; i < nat; i++) cv[found][i] = A[a][i] + t * (A[b][i] - A[a][i]);
+            found++;
+        }
+        if (found < 2) continue;
+        const int L = cx[0] <= cx[1] ? 0 : 1, R = 1 - L;
+        for (int64_t i = i0; i <= i1; i++) {
+            const int64_t px = (2 * i + 1) * h;
+            int inside = 1;
+            for (int k = 0; k < n && inside; k++) {
+                int64_t ev = edge_eval(&e[k], px, py);
+                if (ev < 0 || (ev == 0 && !e[k].tie_in)) inside = 0;
+            }
+            if (!inside) continue;
+            double g = cx[R] > cx[L] ? ((double)px - cx[L]) / (cx[R] - cx[L]) : 0.0;
+            double val[3 + 6 * SPANFX_MAX_LIGHTS], lv[3 * SPANFX_MAX_LIGHTS], hv[3 * SPANFX_MAX_LIGHTS];
+            for (int q = 0; q < nat; q++) val[q] = cv[L][q] + g * (cv[R][q] - cv[L][q]);
+            for (int64_t l = 0; l < nl; l++)
+                for (int q = 0; q < 3; q++) {
+                    lv[l * 3 + q] = f->light[l * 3 + q];
+                    hv[l * 3 + q] = f->half[l * 3 + q];
+                }
+            for (int64_t l = 0; mode == SPANFX_SHADE_PHONG && l < nl; l++)
+                if (s->light_interp[l]) {
+                    unit3(val + 3 + 6 * l, lv + l * 3);
+                    unit3(val + 6 + 6 * l, hv + l * 3);
+                }
+            shade_pixel(d, s, f, p, mode, val, lv, hv, rgb + (j * W + i) * 3);
+            prim_id[j * W + i] = (int32_t)p;
+        }
+    }
+}
+
 int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
                      int32_t *prim_id, char *err, size_t errlen)
 {
@@ -73,6 +178,10 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
     for (int64_t k = 0; k < W * H; k++) prim_id[k] = -1;
 
     for (int64_t p = 0; p < s->n_prims; p++) {
+        if (s->prim_offsets[p + 1] - s->prim_offsets[p] > 3) {
+            reference_polygon(d, s, f, p, rgb, prim_id);
+            continue;
+        }
         int64_t v[3] = {s->prim_offsets[p], s->prim_offsets[p] + 1, s->prim_offsets[p] + 2};
         int64_t x[3], y[3];
         for (int k = 0; k < 3; k++) {

@@ -276,6 +276,13 @@ int spanfx_vectors_write(const spanfx_design *d, const spanfx_stream *s, const c
         snprintf(err, errlen, "vectors: out of memory for a %dx%d frame", d->width, d->height);
         goto done;
     }
+    for (int64_t p = 0; p < s->n_prims; p++)
+        if (s->prim_offsets[p + 1] - s->prim_offsets[p] != 3) {
+            snprintf(err, errlen, "vectors: primitive %lld has %lld vertices; the vector format carries triangles "
+                     "(split polygons, keep_polygons = false)", (long long)p,
+                     (long long)(s->prim_offsets[p + 1] - s->prim_offsets[p]));
+            goto done;
+        }
     if (spanfx_engine_run(d, s, rgb, ids, &c, &tr, err, errlen) != 0) goto done;
     if (tr.failed) {
         snprintf(err, errlen, "vectors: out of memory for the trace");

@@ -15,6 +15,11 @@
  *   span_dda   ceil(n / P) per span of n visible pixels: P adder lanes per channel.
  *   output     ceil(n / P) per span: the quantiser runs beside the span DDA, one pixel per lane.
  *
+ * Convex polygons (polygon.h): setup as above without the triangle's gradients, plus per edge
+ * one reciprocal and ch products; every scanline also needs one reciprocal (the span width) and
+ * ch products before its span starts, so a polygon scanline costs
+ * max(scanline_cycles + recip + ch, span cycles).
+ *
  * Composition. The edge walker and the span DDA are decoupled by a one-span FIFO, so a
  * scanline costs max(walker cycles, span cycles). A triangle's raster time is the sum over its
  * scanlines (the left-edge start cost added to its scanline). With setup_overlap, setup of

@@ -9,6 +9,7 @@
 #include "cycles.h"
 #include "edgewalk.h"
 #include "normalise.h"
+#include "polygon.h"
 #include "power.h"
 #include "quant.h"
 #include "setup.h"
@@ -94,6 +95,34 @@ static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err
     return 0;
 }
 
+/* Convex: every turn the same way (collinear vertices allowed) and one loop around. */
+static int convex(const int64_t *x, const int64_t *y, int n)
+{
+    int sign = 0, ychanges = 0;
+    int64_t last_dy = 0;
+    for (int k = 0; k < n; k++) {
+        int a = k, b = (k + 1) % n, c = (k + 2) % n;
+        int64_t cr = (x[b] - x[a]) * (y[c] - y[b]) - (y[b] - y[a]) * (x[c] - x[b]);
+        int sg = cr > 0 ? 1 : cr < 0 ? -1 : 0;
+        if (sg && sign && sg != sign) return 0;
+        if (sg) sign = sg;
+        int64_t dy = y[b] - y[a];
+        if (dy != 0) {
+            if (last_dy != 0 && (dy > 0) != (last_dy > 0)) ychanges++;
+            last_dy = dy;
+        }
+    }
+    /* close the loop: compare the last direction with the first */
+    for (int k = 0; k < n; k++) {
+        int64_t dy = y[(k + 1) % n] - y[k];
+        if (dy != 0) {
+            if ((dy > 0) != (last_dy > 0)) ychanges++;
+            break;
+        }
+    }
+    return ychanges <= 2;
+}
+
 int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen)
 {
     if (s->n_prims < 0 || s->n_verts < 0) {
@@ -108,9 +137,14 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
     int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) {
         int64_t n = s->prim_offsets[p + 1] - s->prim_offsets[p];
-        if (n != 3) {
-            snprintf(err, errlen, "stream: primitive %lld has %lld vertices; this engine takes triangles",
-                     (long long)p, (long long)n);
+        if (n < 3 || n > SPANFX_POLY_MAX_VERTS) {
+            snprintf(err, errlen, "stream: primitive %lld has %lld vertices; allowed 3 to %d (convex polygons)",
+                     (long long)p, (long long)n, SPANFX_POLY_MAX_VERTS);
+            return -1;
+        }
+        if (n > 3 && !convex(s->xq + s->prim_offsets[p], s->yq + s->prim_offsets[p], (int)n)) {
+            snprintf(err, errlen, "stream: primitive %lld (%lld vertices) is not a convex polygon", (long long)p,
+                     (long long)n);
             return -1;
         }
         if (s->prim_shading[p] > SPANFX_SHADE_PHONG) {
@@ -363,6 +397,68 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     return cyc;
 }
 
+/* A convex polygon by the scanline method (polygon.h). Returns its raster cycles; *setup gets
+ * its setup cycles. */
+static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int nv, const int64_t *attr, int nch,
+                        const int64_t *flat, int32_t prim, uint64_t *setup)
+{
+    const spanfx_design *d = x->d;
+    spanfx_counters *c = x->c;
+    spanfx_poly_out po;
+    const int interp = attr != NULL;
+    const uint64_t recip = (uint64_t)spanfx_recip_cycles(&x->su->recip);
+    /* vertex sort and edge dividers as for triangles; per edge one reciprocal and nch products */
+    *setup = spanfx_cycles_setup(d, &x->su->recip, 0) + (interp ? (uint64_t)nv * (recip + (uint64_t)nch) : 0);
+    if (!spanfx_poly_setup(x->su, nv, px, py, attr, nch, flat, &po, c)) {
+        c->prims_degenerate++;
+        return 0;
+    }
+    const int64_t H = d->height;
+    int64_t r0 = po.row_top < 0 ? 0 : po.row_top, r1 = po.row_end > H ? H : po.row_end;
+    int li = 0, ri = 0;
+    spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
+    int64_t fl[SPANFX_MAX_CHANNELS] = {0}, fr[SPANFX_MAX_CHANNELS] = {0}, start[SPANFX_MAX_CHANNELS] = {0};
+    spanfx_setup_out view;
+    view.nch = po.nch;
+    for (int k = 0; k < SPANFX_MAX_CHANNELS; k++) view.gx[k] = 0;
+    const uint64_t walk = (uint64_t)d->scanline_cycles + (interp ? recip + (uint64_t)nch : 0);
+    uint64_t cyc = 0, spans_before = c->spans;
+    for (int64_t j = r0; j < r1; j++) {
+        while (li < po.left.n && po.left.edge[li].row_end <= j) li++;
+        while (ri < po.right.n && po.right.edge[ri].row_end <= j) ri++;
+        if (li >= po.left.n || ri >= po.right.n) break;
+        const spanfx_poly_edge *le = &po.left.edge[li], *re = &po.right.edge[ri];
+        if (lw.e != &le->e) {
+            spanfx_walk_init(&lw, &le->e, j, d->subpixel_bits);
+            spanfx_poly_edge_values(x->su, le, po.nch, j, fl, c);
+        }
+        if (rw.e != &re->e) {
+            spanfx_walk_init(&rw, &re->e, j, d->subpixel_bits);
+            spanfx_poly_edge_values(x->su, re, po.nch, j, fr, c);
+        }
+        uint64_t sc = 0;
+        if (lw.i < rw.i) {
+            if (!interp) {
+                for (int k = 0; k < 3; k++) start[k] = po.c0[k];
+                sc = span(x, &view, j, lw.i, rw.i, start, prim);
+            } else if (spanfx_poly_span(x->su, po.nch, le, &lw, fl, re, &rw, fr, view.gx, start, c)) {
+                sc = span(x, &view, j, lw.i, rw.i, start, prim);
+            }
+        }
+        cyc += sc > walk ? sc : walk;
+        c->busy[SPANFX_UNIT_EDGE_WALK] += walk;
+        c->scanlines++;
+        spanfx_walk_step(&lw);
+        spanfx_walk_step(&rw);
+        for (int k = 0; k < po.nch; k++) {
+            fl[k] = fx_add_wrap(fl[k], le->gy[k], x->reg);
+            fr[k] = fx_add_wrap(fr[k], re->gy[k], x->reg);
+        }
+    }
+    if (c->spans > spans_before) c->prims_drawn++;
+    return cyc;
+}
+
 /* Loads the material table into registers and one power unit per material. Returns 0, or -1
  * when memory for the power units cannot be had. */
 static int phong_begin(phong_ctx *ph, const spanfx_design *d, const spanfx_stream *s, spanfx_material_regs **mats)
@@ -401,10 +497,10 @@ static int phong_begin(phong_ctx *ph, const spanfx_design *d, const spanfx_strea
 
 /* Gathers the Phong attribute rows of a triangle's vertices: normal, then L and H of each
  * interpolated light. */
-static void phong_attr(const phong_ctx *ph, const spanfx_stream *s, int64_t v, int64_t *attr)
+static void phong_attr(const phong_ctx *ph, const spanfx_stream *s, int64_t v, int nv, int64_t *attr)
 {
     const int64_t nl = s->n_lights;
-    for (int k = 0; k < 3; k++) {
+    for (int k = 0; k < nv; k++) {
         int64_t *row = attr + k * ph->nch;
         const int64_t vk = v + k;
         for (int i = 0; i < 3; i++) row[i] = s->normal_q[vk * 3 + i];
@@ -498,7 +594,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
     phong_ctx ph;
-    int64_t phong_rows[3 * SPANFX_MAX_CHANNELS];
+    int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     if (any_phong && phong_begin(&ph, d, s, &mats) != 0) {
@@ -514,6 +610,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
 
     for (int64_t p = 0; p < s->n_prims; p++) {
         const int64_t v = s->prim_offsets[p];
+        const int nv = (int)(s->prim_offsets[p + 1] - v);
         const int mode = s->prim_shading[p];
         x.prim = p;
         const int64_t *attr = NULL;
@@ -522,7 +619,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             attr = s->color_q + v * 3;
             nch = 3;
         } else if (mode == SPANFX_SHADE_PHONG) {
-            phong_attr(&ph, s, v, phong_rows);
+            phong_attr(&ph, s, v, nv, phong_rows);
             attr = phong_rows;
             nch = ph.nch;
         }
@@ -538,6 +635,13 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             ph.ii = ph.ii_vectors > ph.ii_power ? ph.ii_vectors : ph.ii_power;
             if (ph.ii < 1) ph.ii = 1;
             x.ph = &ph;
+        }
+        if (nv > 3) {
+            uint64_t setup = 0, raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, s->flat_q + p * 3,
+                                                 (int32_t)p, &setup);
+            c->busy[SPANFX_UNIT_SETUP] += setup;
+            spanfx_cycles_add(&acc, setup, raster);
+            continue;
         }
         spanfx_setup_out o;
         int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, s->flat_q + p * 3, &o, c);

@@ -11,7 +11,7 @@ void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg,
     spanfx_recip_init(&u->recip, d);
 }
 
-static void edge_make(spanfx_edge *e, int64_t xa, int64_t ya, int64_t xb, int64_t yb, int64_t U)
+void spanfx_edge_make(spanfx_edge *e, int64_t xa, int64_t ya, int64_t xb, int64_t yb, int64_t U)
 {
     e->xa = xa;
     e->ya = ya;
@@ -27,30 +27,28 @@ static void edge_make(spanfx_edge *e, int64_t xa, int64_t ya, int64_t xb, int64_
     }
 }
 
-/* First scanline row whose centre (2j+1)h is at or below y: ceil((y - h) / U). */
-static int64_t row_at_or_below(int64_t y, int64_t h, int64_t U)
+int64_t spanfx_row_at_or_below(int64_t y, int64_t h, int64_t U)
 {
     return fx_div_ceil(y - h, U);
 }
 
-/* sign(num) * |num| * 2^(sp+df-cf) / a through the reciprocal unit, into the register. */
-static int64_t gradient(const spanfx_setup_unit *u, int64_t num, spanfx_recip r, int a_neg,
-                        spanfx_counters *c)
+int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, spanfx_recip r, int a_neg,
+                              spanfx_counters *c)
 {
     if (num == 0) return 0;
     int neg = (num < 0) != a_neg;
     uint64_t mag = num < 0 ? (uint64_t)0 - (uint64_t)num : (uint64_t)num;
     fx_u128 p = fx_mul_u64(mag, r.mant);
-    int shift = r.shift - (u->sp + u->reg.frac_bits - u->cf);
+    int shift = r.shift - k;
     int too_big = 0;
     uint64_t g;
     if (shift >= 0) {
         g = fx_shr_mag(p, shift, u->grad_round, &too_big);
     } else {
-        int k = -shift;
+        int left = -shift;
         g = fx_shr_mag(p, 0, FX_TRUNC, &too_big);
-        if (!too_big && g > (((UINT64_C(1) << 62) - 1u) >> k)) too_big = 1;
-        g = too_big ? (UINT64_C(1) << 62) - 1u : g << k;
+        if (!too_big && g > (((UINT64_C(1) << 62) - 1u) >> left)) too_big = 1;
+        g = too_big ? (UINT64_C(1) << 62) - 1u : g << left;
     }
     uint64_t lim = (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u);
     if (too_big || g > lim) {
@@ -58,6 +56,12 @@ static int64_t gradient(const spanfx_setup_unit *u, int64_t num, spanfx_recip r,
         g = lim;
     }
     return neg ? -(int64_t)(g - 1u) - 1 : (int64_t)g;
+}
+
+/* sign(num) * |num| * 2^(sp+df-cf) / a through the reciprocal unit, into the register. */
+static int64_t gradient(const spanfx_setup_unit *u, int64_t num, spanfx_recip r, int a_neg, spanfx_counters *c)
+{
+    return spanfx_setup_quotient(u, num, u->sp + u->reg.frac_bits - u->cf, r, a_neg, c);
 }
 
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
@@ -75,15 +79,15 @@ int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const 
     if (y[b] < y[m]) { s = m; m = b; b = s; }
     if (y[m] < y[t]) { s = t; t = m; m = s; }
     int64_t xt = 2 * x[t], yt = 2 * y[t], xm = 2 * x[m], ym = 2 * y[m], xb = 2 * x[b], yb = 2 * y[b];
-    edge_make(&o->edge[0], xt, yt, xb, yb, U);
-    edge_make(&o->edge[1], xt, yt, xm, ym, U);
-    edge_make(&o->edge[2], xm, ym, xb, yb, U);
+    spanfx_edge_make(&o->edge[0], xt, yt, xb, yb, U);
+    spanfx_edge_make(&o->edge[1], xt, yt, xm, ym, U);
+    spanfx_edge_make(&o->edge[2], xm, ym, xb, yb, U);
     /* The middle vertex lies left of the long edge iff this cross product is positive. */
     int64_t cross = (xb - xt) * (ym - yt) - (xm - xt) * (yb - yt);
     o->long_is_left = cross < 0;
-    o->row_top = row_at_or_below(yt, h, U);
-    o->row_mid = row_at_or_below(ym, h, U);
-    o->row_end = row_at_or_below(yb, h, U);
+    o->row_top = spanfx_row_at_or_below(yt, h, U);
+    o->row_mid = spanfx_row_at_or_below(ym, h, U);
+    o->row_end = spanfx_row_at_or_below(yb, h, U);
     o->x0 = 2 * x[0];
     o->y0 = 2 * y[0];
 

@@ -95,6 +95,19 @@ int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const 
                           const int64_t *attr, int nch, const int64_t *flat, spanfx_setup_out *o,
                           spanfx_counters *c);
 
+/* An edge from (xa, ya) to (xb, yb), doubled units, ya <= yb: its deltas and the quotient and
+ * remainder of its column step (zero for a horizontal edge). */
+void spanfx_edge_make(spanfx_edge *e, int64_t xa, int64_t ya, int64_t xb, int64_t yb, int64_t U);
+
+/* First scanline row whose centre (2j+1)h is at or below y: ceil((y - h) / U). */
+int64_t spanfx_row_at_or_below(int64_t y, int64_t h, int64_t U);
+
+/* sign(num) |num| 2^k / a as a register value, with r the reciprocal of |a| (sign-magnitude
+ * product, grad_round on the magnitude, saturating and counted in sat[setup]). The gradient
+ * divider of triangles and the per-edge and per-span dividers of polygons. */
+int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, spanfx_recip r, int a_neg,
+                              spanfx_counters *c);
+
 /* Value of the plane at the first pixel of a left edge's first visible scanline: pixel (i, j). */
 void spanfx_setup_start(const spanfx_setup_unit *u, const spanfx_setup_out *o, int64_t i, int64_t j,
                         int64_t out[SPANFX_MAX_CHANNELS], spanfx_counters *c);

@@ -1,0 +1,60 @@
+"""Convex polygons through the harness: quads kept as quads are filled by the scanline
+(bilinear) method and match the reference's same definition."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyharness import metrics
+from pyharness.render import render
+from pyharness.scene import load_scene
+
+ROOT = Path(__file__).resolve().parent.parent
+
+SCENE = """
+[image]
+width = 96
+height = 96
+[camera]
+position = [0, 0, 3]
+target = [0, 0, 0]
+[[lights]]
+direction = [0.3, -0.2, -1]
+[[materials]]
+name = "m"
+ambient = [0.2, 0.2, 0.2]
+diffuse = [0.8, 0.6, 0.4]
+specular = [0.5, 0.5, 0.5]
+shininess = 20
+[[objects]]
+shape = "quad"
+shape_args = {{ size = 1.6, tilt_deg = 50 }}
+rotate_deg = [0, 0, {rot}]
+material = "m"
+shading = "{shading}"
+normals = "file"
+keep_polygons = true
+"""
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_quad_kept_as_polygon_matches_reference(tmp_path, shading):
+    p = tmp_path / "q.toml"
+    p.write_text(SCENE.format(rot=30, shading=shading))
+    f = render(load_scene(p))
+    assert int(np.diff(f.stream.prim_offsets).max()) == 4  # a real quad reached the engine
+    e = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, 8)
+    assert e["coverage_mismatch_pixels"] == 0 and e["pixels_covered"] > 2000
+    assert e["max_abs_lsb"] <= (2 if shading == "phong" else 1)
+
+
+def test_vectors_refuse_polygons(tmp_path):
+    p = tmp_path / "q.toml"
+    p.write_text(SCENE.format(rot=0, shading="gouraud"))
+    r = subprocess.run([sys.executable, "-m", "pyharness", "vectors", str(p), "--out", str(tmp_path / "v")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "carries triangles" in r.stderr
+    assert not (tmp_path / "v").exists()

@@ -59,6 +59,21 @@ static int64_t edge_eval(const ref_edge *e, int64_t px, int64_t py)
     return e->dx * (py - e->ay) - e->dy * (px - e->ax);
 }
 
+/* Pixel columns [*i0, *i1] and rows [*j0, *j1] on screen whose centres (2i+1)h can fall inside
+ * the bounding box of doubled coordinates [xmin, xmax] x [ymin, ymax]. */
+static void box_pixels(int64_t xmin, int64_t xmax, int64_t ymin, int64_t ymax, int64_t h, int64_t W, int64_t H,
+                       int64_t *i0, int64_t *i1, int64_t *j0, int64_t *j1)
+{
+    *i0 = fx_div_floor(xmin - h, 2 * h);
+    *i1 = fx_div_ceil(xmax - h, 2 * h);
+    *j0 = fx_div_floor(ymin - h, 2 * h);
+    *j1 = fx_div_ceil(ymax - h, 2 * h);
+    if (*i0 < 0) *i0 = 0;
+    if (*j0 < 0) *j0 = 0;
+    if (*i1 > W - 1) *i1 = W - 1;
+    if (*j1 > H - 1) *j1 = H - 1;
+}
+
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
@@ -117,12 +132,8 @@ static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, co
         ymin = Y[k] < ymin ? Y[k] : ymin;
         ymax = Y[k] > ymax ? Y[k] : ymax;
     }
-    int64_t i0 = fx_div_floor(xmin - h, 2 * h), i1 = fx_div_ceil(xmax - h, 2 * h);
-    int64_t j0 = fx_div_floor(ymin - h, 2 * h), j1 = fx_div_ceil(ymax - h, 2 * h);
-    if (i0 < 0) i0 = 0;
-    if (j0 < 0) j0 = 0;
-    if (i1 > W - 1) i1 = W - 1;
-    if (j1 > H - 1) j1 = H - 1;
+    int64_t i0, i1, j0, j1;
+    box_pixels(xmin, xmax, ymin, ymax, h, W, H, &i0, &i1, &j0, &j1);
     for (int64_t j = j0; j <= j1; j++) {
         const int64_t py = (2 * j + 1) * h;
         /* the two edges this scanline crosses (half-open in y), with their crossing and values */
@@ -202,15 +213,9 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
                          make_edge(x[0], y[0], x[1], y[1])};
         const double inv_area = 1.0 / (double)area;
         const int mode = s->prim_shading[p];
-        /* Pixel columns and rows whose centres (2i+1)h can fall inside the bounding box. */
-        int64_t i0 = fx_div_floor(min3(x[0], x[1], x[2]) - h, 2 * h);
-        int64_t i1 = fx_div_ceil(max3(x[0], x[1], x[2]) - h, 2 * h);
-        int64_t j0 = fx_div_floor(min3(y[0], y[1], y[2]) - h, 2 * h);
-        int64_t j1 = fx_div_ceil(max3(y[0], y[1], y[2]) - h, 2 * h);
-        if (i0 < 0) i0 = 0;
-        if (j0 < 0) j0 = 0;
-        if (i1 > W - 1) i1 = W - 1;
-        if (j1 > H - 1) j1 = H - 1;
+        int64_t i0, i1, j0, j1;
+        box_pixels(min3(x[0], x[1], x[2]), max3(x[0], x[1], x[2]), min3(y[0], y[1], y[2]), max3(y[0], y[1], y[2]), h,
+                   W, H, &i0, &i1, &j0, &j1);
         for (int64_t j = j0; j <= j1; j++) {
             const int64_t py = (2 * j + 1) * h;
             for (int64_t i = i0; i <= i1; i++) {

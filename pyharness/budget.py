@@ -138,7 +138,7 @@ def _norm_rel(d: dict, min_len: float) -> float:
     return lsb * 2.0 ** -fr + 0.5 * 2.0 ** -d["norm_sq_frac_bits"] / max(s_lo, 1e-30)
 
 
-def _power_abs(d: dict, n: float) -> float:
+def power_abs(d: dict, n: float) -> float:
     """Absolute error in value of x^n from the power unit, x exact to f bits (power.h)."""
     f, k, m = d["power_frac_bits"], d["power_lut_bits"], d["power_method"]
     if m == "exact":
@@ -213,7 +213,7 @@ def bounds(f: Frame) -> dict:
         fu = d["unit_frac_bits"]
         unit_q = math.sqrt(3) * 2.0 ** -(fu + 1)
         out["normalise"] = min(scale, (sens * (_norm_rel(d, min_len) + 2 * unit_q)) * scale)
-        out["power"] = min(scale, (spe * (_power_abs(d, n_max) + min(1.0, n_max * 2.0 ** -(d["power_frac_bits"] + 1))))
+        out["power"] = min(scale, (spe * (power_abs(d, n_max) + min(1.0, n_max * 2.0 ** -(d["power_frac_bits"] + 1))))
                            * scale)
         pf = d["power_frac_bits"]
         out["shader"] = ((dif + spe) * 2.0 ** -(pf + 1) * 2 + 2.0 ** -(d["shade_frac_bits"] + 1)) * scale

@@ -63,18 +63,26 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
                  {"geometry": t1 - t0, "model": t_model, "reference": t_ref}, dict(prims.stats), gouraud)
 
 
+def run_model(ds, stream: EngineStream, W: int, H: int, what: str = "model"):
+    """The model alone on a stream: (codes, primitive ids, raw counters)."""
+    L = native.lib()
+    rgb = np.empty((H, W, 3), np.uint16)
+    ids = np.empty((H, W), np.int32)
+    raw = native.new_counters()
+    err = native.errbuf()
+    native.check(L.spanfx_render(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
+                                 len(err)), err, what)
+    return rgb, ids, raw
+
+
 def model_and_reference(ds, stream: EngineStream, W: int, H: int):
     """Runs the model and the reference on a stream: (model codes, model ids, reference,
     reference ids, counters, model seconds, reference seconds)."""
     L = native.lib()
     view = stream.c_view()
-    rgb = np.empty((H, W, 3), np.uint16)
-    ids = np.empty((H, W), np.int32)
-    raw = native.new_counters()
     err = native.errbuf()
     t0 = time.perf_counter()
-    native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)), err,
-                 "model")
+    rgb, ids, raw = run_model(ds, stream, W, H)
     t1 = time.perf_counter()
     ref = np.empty((H, W, 3), np.float64)
     ref_ids = np.empty((H, W), np.int32)
@@ -90,17 +98,9 @@ def model_and_reference(ds, stream: EngineStream, W: int, H: int):
 def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:
     """The model's image of the same stream with every Phong primitive Gouraud-shaded (vertex
     colours lit by the host): what a Gouraud engine would show of a Phong scene."""
-    L = native.lib()
     alt = EngineStream(stream.width, stream.height, dict(stream.arrays), stream.formats)
     alt.arrays["prim_shading"] = np.where(stream.prim_shading == 2, 1, stream.prim_shading).astype(np.uint8)
-    rgb = np.empty((H, W, 3), np.uint16)
-    ids = np.empty((H, W), np.int32)
-    raw = native.new_counters()
-    err = native.errbuf()
-    view = alt.c_view()
-    native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)), err,
-                 "model (Gouraud comparison)")
-    return rgb
+    return run_model(ds, alt, W, H, "model (Gouraud comparison)")[0]
 
 
 def frame_metrics(f: Frame) -> dict:

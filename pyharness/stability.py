@@ -258,21 +258,11 @@ CASES: list[Case] = [
 def power_bound_lsb(d: dict, n: int) -> float:
     """Output-LSB bound of the specular power unit (power.h) at exponent n, for the specular
     weight 0.5 of the exponent cases, plus 2 LSB for the rest of the path."""
-    f, k = d["power_frac_bits"], d["power_lut_bits"]
+    from .budget import power_abs
+
     scale = (2 ** d["out_bits"] - 1) * 0.5
-    m = d["power_method"]
-    if m == "exact":
-        v = 2.0 ** -(f + 1)
-    elif m == "lut":
-        v = min(1.0, n * 2.0 ** -(k + 1)) + 2.0 ** -(f + 1)
-    elif m == "lut_lerp":
-        v = min(1.0, n * (n - 1) / 8 * 2.0 ** (-2 * k)) + 1.5 * 2.0 ** -f
-    elif m == "squaring":
-        v = min(n, 2 ** (f // 2)) * 2.0 ** -f
-    else:
-        v = 0.21
     # x itself is rounded to f bits before the power: up to n x^(n-1) 2^-(f+1), at most 1
-    v += min(1.0, n * 2.0 ** -(f + 1))
+    v = power_abs(d, n) + min(1.0, n * 2.0 ** -(d["power_frac_bits"] + 1))
     return min(scale * v + 2.0, 2 ** d["out_bits"] - 1)
 
 

@@ -65,7 +65,8 @@ static int64_t s_at(const spanfx_norm_unit *u, uint64_t S)
     return u->fr >= u->fs ? (int64_t)(S << (u->fr - u->fs)) : (int64_t)(S >> (u->fs - u->fr));
 }
 
-void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e)
+/* The 1/sqrt stage; inline so that the per-pixel loop keeps it in registers. */
+static inline void rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e)
 {
     const int fr = u->fr;
     const int64_t one = INT64_C(1) << fr;
@@ -116,6 +117,11 @@ void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, in
     *mant = (uint64_t)y;
 }
 
+void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e)
+{
+    rsqrt(u, S, mant, e);
+}
+
 void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n, int64_t *const out[3],
                      spanfx_counters *c)
 {
@@ -144,7 +150,7 @@ void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int6
         }
         uint64_t R;
         int e;
-        spanfx_norm_rsqrt(u, (uint64_t)S, &R, &e);
+        rsqrt(u, (uint64_t)S, &R, &e);
         const int shift = u->fn + u->fr - u->fu - e;
         for (int i = 0; i < 3; i++) out[i][p] = fx_narrow(v[i] * (int64_t)R, shift, nout, u->rnd, FX_SAT, sat);
     }

@@ -61,11 +61,47 @@ void spanfx_power_init(spanfx_power_unit *u, const spanfx_design *d);
 /* Loads the unit for shininess n (1..2048): fills the table of lut and lut_lerp. */
 void spanfx_power_load(spanfx_power_unit *u, int n);
 
-/* y = x^n (per the method) for x a uQ1.f code in [0, 2^f]. */
-int64_t spanfx_power_eval(const spanfx_power_unit *u, int64_t x);
-
 /* x^n exactly rounded to f bits, by the integer generator (the exact method and the tables). */
 int64_t spanfx_power_exact(int64_t x, int f, int n);
+
+/* The methods' datapaths, inline: they run per pixel. */
+static inline int64_t spanfx_power_squaring(int64_t x, int f, int n)
+{
+    int64_t acc = INT64_C(1) << f, base = x;
+    for (int m = n; m > 0; m >>= 1) {
+        if (m & 1) acc = (acc * base) >> f;
+        if (m > 1) base = (base * base) >> f;
+    }
+    return acc;
+}
+
+/* x / (n - n x + x) with x = X 2^-f: Y = X 2^f / (n (2^f - X) + X), rounded to nearest. */
+static inline int64_t spanfx_power_schlick(int64_t X, int f, int n)
+{
+    int64_t den = (int64_t)n * ((INT64_C(1) << f) - X) + X;
+    if (den <= 0) return INT64_C(1) << f;
+    int64_t num = X << f;
+    return (2 * num + den) / (2 * den);
+}
+
+static inline int64_t spanfx_power_eval(const spanfx_power_unit *u, int64_t x)
+{
+    const int f = u->f, k = u->k;
+    switch (u->method) {
+    case SPANFX_POW_EXACT: return spanfx_power_exact(x, f, u->n);
+    case SPANFX_POW_LUT: return u->table[(x + (INT64_C(1) << (f - k - 1))) >> (f - k)];
+    case SPANFX_POW_LUT_LERP: {
+        const int sh = f - k;
+        int64_t i = x >> sh;
+        if (sh == 0 || i >= (INT64_C(1) << k)) return u->table[i];
+        int64_t a = u->table[i], b = u->table[i + 1], frac = x & ((INT64_C(1) << sh) - 1);
+        return a + (((b - a) * frac) >> sh);
+    }
+    case SPANFX_POW_SQUARING: return spanfx_power_squaring(x, f, u->n);
+    default: return spanfx_power_schlick(x, f, u->n);
+    }
+}
+
 
 /* Cycles per pixel (initiation interval) for the loaded n. */
 int spanfx_power_cycles(const spanfx_power_unit *u, int pipelined);

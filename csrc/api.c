@@ -122,6 +122,7 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
     case SPANFX_FMT_COLOR: f = fx_uq(d->color_int_bits, d->color_frac_bits); break;
     case SPANFX_FMT_NORMAL: f = fx_sq(1, d->normal_frac_bits); break;
     case SPANFX_FMT_UNIT: f = fx_sq(1, d->unit_frac_bits); break;
+    case SPANFX_FMT_DEPTH: f = fx_uq(0, d->depth_bits); rnd = FX_HALF_EVEN; break;
     default: snprintf(err, errlen, "quantize: unknown format %d", format); return -1;
     }
     if (cols < 1) cols = 1;
@@ -228,6 +229,7 @@ double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, doub
 {
     spanfx_presence p;
     spanfx_stream_presence(s, &p);
+    p.depth = d->depth_test;
     for (int u = 0; u < SPANFX_UNIT_COUNT; u++) omitted[u] = spanfx_unit_omitted(u, &p);
     return spanfx_area(d, &p, by_unit);
 }

@@ -9,6 +9,8 @@
 #include "spanfx.h"
 
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "../rtl_model/shader.h"
@@ -77,6 +79,17 @@ static void box_pixels(int64_t xmin, int64_t xmax, int64_t ymin, int64_t ymax, i
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
+/* The depth test on exact z (design depth_func) against a double z-buffer, which it updates;
+ * without a depth unit (zb NULL) every fragment passes. */
+static int depth_pass(const spanfx_design *d, double z, double *zb)
+{
+    if (!zb) return 1;
+    const int f = d->depth_func;
+    const int pass = f == 0 ? z < *zb : f == 1 ? z <= *zb : f == 2 ? z > *zb : f == 3 ? z >= *zb : 1;
+    if (pass) *zb = z;
+    return pass;
+}
+
 /* The shaded value of a pixel from its interpolated attribute vector val (nch values). */
 static void shade_pixel(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, int64_t p,
                         int mode, const double *val, const double *lv, const double *hv, double *out)
@@ -93,7 +106,7 @@ static void shade_pixel(const spanfx_design *d, const spanfx_stream *s, const sp
 /* A convex polygon by the scanline (bilinear) definition: at each scanline the attributes at
  * the crossings of the two edges, linear along each edge, then linear across the span. */
 static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f,
-                              int64_t p, double *rgb, int32_t *prim_id)
+                              int64_t p, double *rgb, int32_t *prim_id, double *zbuf)
 {
     const int64_t W = d->width, H = d->height, h = INT64_C(1) << d->subpixel_bits;
     const int64_t v0 = s->prim_offsets[p];
@@ -108,8 +121,8 @@ static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, co
     for (int k = 0; k < n; k++) area += X[k] * Y[(k + 1) % n] - X[(k + 1) % n] * Y[k];
     if (area == 0) return;
     /* attribute vector per vertex: colour, or normal then L and H of every light */
-    const int nat = mode == SPANFX_SHADE_PHONG ? 3 + 6 * (int)nl : 3;
-    double A[16][3 + 6 * SPANFX_MAX_LIGHTS];
+    const int nat = mode == SPANFX_SHADE_PHONG ? 3 + 6 * (int)nl : 3, nz = nat + 1; /* z last */
+    double A[16][4 + 6 * SPANFX_MAX_LIGHTS];
     for (int k = 0; k < n; k++) {
         const int64_t vk = v0 + k;
         for (int i = 0; i < 3; i++) A[k][i] = mode == SPANFX_SHADE_PHONG ? f->normal[vk * 3 + i] : f->color[vk * 3 + i];
@@ -118,6 +131,7 @@ static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, co
                 A[k][3 + 6 * l + i] = f->vlight[(vk * nl + l) * 3 + i];
                 A[k][6 + 6 * l + i] = f->vhalf[(vk * nl + l) * 3 + i];
             }
+        A[k][nat] = zbuf ? f->z[vk] : 0.0;
     }
     ref_edge e[16];
     for (int k = 0; k < n; k++) {
@@ -137,7 +151,7 @@ static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, co
     for (int64_t j = j0; j <= j1; j++) {
         const int64_t py = (2 * j + 1) * h;
         /* the two edges this scanline crosses (half-open in y), with their crossing and values */
-        double cx[2], cv[2][3 + 6 * SPANFX_MAX_LIGHTS];
+        double cx[2], cv[2][4 + 6 * SPANFX_MAX_LIGHTS];
         int found = 0;
         for (int k = 0; k < n && found < 2; k++) {
             int a = k, b = (k + 1) % n;
@@ -146,7 +160,7 @@ static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, co
             if (!(ya <= py && py < yb)) continue;
             double t = (double)(py - ya) / (double)(yb - ya);
             cx[found] = (double)X[a] + t * (double)(X[b] - X[a]);
-            for (int i = 0; i < nat; i++) cv[found][i] = A[a][i] + t * (A[b][i] - A[a][i]);
+            for (int i = 0; i < nz; i++) cv[found][i] = A[a][i] + t * (A[b][i] - A[a][i]);
             found++;
         }
         if (found < 2) continue;
@@ -160,8 +174,9 @@ static void reference_polygon(const spanfx_design *d, const spanfx_stream *s, co
             }
             if (!inside) continue;
             double g = cx[R] > cx[L] ? ((double)px - cx[L]) / (cx[R] - cx[L]) : 0.0;
-            double val[3 + 6 * SPANFX_MAX_LIGHTS], lv[3 * SPANFX_MAX_LIGHTS], hv[3 * SPANFX_MAX_LIGHTS];
-            for (int q = 0; q < nat; q++) val[q] = cv[L][q] + g * (cv[R][q] - cv[L][q]);
+            double val[4 + 6 * SPANFX_MAX_LIGHTS], lv[3 * SPANFX_MAX_LIGHTS], hv[3 * SPANFX_MAX_LIGHTS];
+            for (int q = 0; q < nz; q++) val[q] = cv[L][q] + g * (cv[R][q] - cv[L][q]);
+            if (!depth_pass(d, val[nat], zbuf ? zbuf + j * W + i : NULL)) continue;
             for (int64_t l = 0; l < nl; l++)
                 for (int q = 0; q < 3; q++) {
                     lv[l * 3 + q] = f->light[l * 3 + q];
@@ -186,11 +201,21 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
     const int64_t W = d->width, H = d->height;
     const int64_t h = INT64_C(1) << d->subpixel_bits;
     memset(rgb, 0, (size_t)(W * H * 3) * sizeof *rgb);
+    double *zbuf = NULL;
+    if (d->depth_test) {
+        zbuf = malloc((size_t)(W * H) * sizeof *zbuf);
+        if (!zbuf) {
+            snprintf(err, errlen, "reference: out of memory for the depth buffer");
+            return -1;
+        }
+        const double clear = d->depth_func == 2 || d->depth_func == 3 ? -1.0 : 2.0;
+        for (int64_t k = 0; k < W * H; k++) zbuf[k] = clear;
+    }
     for (int64_t k = 0; k < W * H; k++) prim_id[k] = -1;
 
     for (int64_t p = 0; p < s->n_prims; p++) {
         if (s->prim_offsets[p + 1] - s->prim_offsets[p] > 3) {
-            reference_polygon(d, s, f, p, rgb, prim_id);
+            reference_polygon(d, s, f, p, rgb, prim_id, zbuf);
             continue;
         }
         int64_t v[3] = {s->prim_offsets[p], s->prim_offsets[p] + 1, s->prim_offsets[p] + 2};
@@ -227,6 +252,11 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
                     if (ev[k] < 0 || (ev[k] == 0 && !e[k].tie_in)) inside = 0;
                 }
                 if (!inside) continue;
+                if (zbuf) {
+                    double z = 0.0;
+                    for (int k = 0; k < 3; k++) z += (double)ev[k] * inv_area * f->z[v[k]];
+                    if (!depth_pass(d, z, zbuf + j * W + i)) continue;
+                }
                 double *out = rgb + (j * W + i) * 3;
                 const double *attr = mode == SPANFX_SHADE_GOURAUD ? f->color : f->normal;
                 double val[3];
@@ -269,5 +299,6 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
             }
         }
     }
+    free(zbuf);
     return 0;
 }

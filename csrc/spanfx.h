@@ -39,9 +39,10 @@ int spanfx_unit_count(void);
  * design's rounding. format: SPANFX_FMT_POSITION (sQ(coord_int_bits).(subpixel_bits), pos_round;
  * a value outside the format is an error), SPANFX_FMT_COLOR (uQ(color_int_bits).(color_frac_bits),
  * color_round, saturating), SPANFX_FMT_NORMAL (sQ1.(normal_frac_bits), color_round, saturating),
- * SPANFX_FMT_UNIT (sQ1.(unit_frac_bits), color_round, saturating). NaN or infinity is an error
+ * SPANFX_FMT_UNIT (sQ1.(unit_frac_bits), color_round, saturating), SPANFX_FMT_DEPTH (uQ0.(depth_bits),
+ * round half even, saturating). NaN or infinity is an error
  * naming `what` and the index (row and column for `cols` > 1). Saturations are added to *sat. */
-enum { SPANFX_FMT_POSITION = 0, SPANFX_FMT_COLOR = 1, SPANFX_FMT_NORMAL = 2, SPANFX_FMT_UNIT = 3 };
+enum { SPANFX_FMT_POSITION = 0, SPANFX_FMT_COLOR = 1, SPANFX_FMT_NORMAL = 2, SPANFX_FMT_UNIT = 3, SPANFX_FMT_DEPTH = 4 };
 int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
                     uint64_t *sat, const char *what, char *err, size_t errlen);
 
@@ -58,6 +59,7 @@ typedef struct spanfx_stream_float {
     const double *half;         /* n_lights x 3 */
     const double *vlight;       /* n_verts x n_lights x 3: per-vertex L of interpolated lights */
     const double *vhalf;        /* n_verts x n_lights x 3: per-vertex H */
+    const double *z;            /* n_verts: window depth in [0, 1] */
 } spanfx_stream_float;
 
 /* The bit-accurate model (rtl_model/engine.h). */

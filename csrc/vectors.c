@@ -276,6 +276,10 @@ int spanfx_vectors_write(const spanfx_design *d, const spanfx_stream *s, const c
         snprintf(err, errlen, "vectors: out of memory for a %dx%d frame", d->width, d->height);
         goto done;
     }
+    if (d->depth_test) {
+        snprintf(err, errlen, "vectors: the vector format carries no depth unit yet (design depth_test = false)");
+        goto done;
+    }
     for (int64_t p = 0; p < s->n_prims; p++)
         if (s->prim_offsets[p + 1] - s->prim_offsets[p] != 3) {
             snprintf(err, errlen, "vectors: primitive %lld has %lld vertices; the vector format carries triangles "

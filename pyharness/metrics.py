@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "output")
+CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output")
 
 
 def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.ndarray]:

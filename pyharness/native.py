@@ -19,7 +19,7 @@ _ERRLEN = 1024
 
 # the scalar counters of spanfx_counters (rtl_model/counters.h), in order, after the per-unit arrays
 COUNTER_FIELDS = ("cycles_total", "prims_in", "prims_drawn", "prims_degenerate", "scanlines", "spans",
-                  "pixels_shaded", "norm_degenerate")
+                  "pixels_shaded", "norm_degenerate", "depth_failed")
 _PKG = Path(__file__).resolve().parent
 
 
@@ -65,6 +65,7 @@ class Stream(ctypes.Structure):
         ("light_interp", ctypes.c_void_p),
         ("vlight_q", ctypes.c_void_p),
         ("vhalf_q", ctypes.c_void_p),
+        ("zq", ctypes.c_void_p),
     ]
 
 
@@ -73,11 +74,11 @@ class StreamFloat(ctypes.Structure):
 
     _fields_ = [(name, ctypes.c_void_p) for name in
                 ("color", "flat", "normal", "mat_ambient", "mat_diffuse", "mat_specular", "light", "half",
-                 "vlight", "vhalf")]
+                 "vlight", "vhalf", "z")]
 
 
 # boundary formats of spanfx_quantize
-FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT = 0, 1, 2, 3
+FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT, FMT_DEPTH = 0, 1, 2, 3, 4
 
 
 @lru_cache(maxsize=1)

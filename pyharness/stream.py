@@ -34,8 +34,9 @@ _QUANTISED = (
     ("light_half", "half_q", native.FMT_UNIT),
     ("vlight", "vlight_q", native.FMT_NORMAL),
     ("vhalf", "vhalf_q", native.FMT_NORMAL),
+    ("z", "zq", native.FMT_DEPTH),
 )
-ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "z", "mat_shininess", "light_interp") + tuple(
+ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "mat_shininess", "light_interp") + tuple(
     a for pair in _QUANTISED for a in pair[:2])
 
 
@@ -68,13 +69,13 @@ class EngineStream:
                              P(a["yq"]), P(a["color_q"]), P(a["flat_q"]), P(a["normal_q"]), P(a["prim_material"]),
                              a["mat_ambient"].shape[0], a["light_dir"].shape[0], P(a["mat_ambient_q"]),
                              P(a["mat_diffuse_q"]), P(a["mat_specular_q"]), P(a["mat_shininess"]), P(a["light_q"]),
-                             P(a["half_q"]), P(a["light_interp"]), P(a["vlight_q"]), P(a["vhalf_q"]))
+                             P(a["half_q"]), P(a["light_interp"]), P(a["vlight_q"]), P(a["vhalf_q"]), P(a["zq"]))
 
     def c_float_view(self) -> native.StreamFloat:
         a, P = self.arrays, native.ptr
         return native.StreamFloat(P(a["color"]), P(a["flat_color"]), P(a["normal"]), P(a["mat_ambient"]),
                                   P(a["mat_diffuse"]), P(a["mat_specular"]), P(a["light_dir"]), P(a["light_half"]),
-                                  P(a["vlight"]), P(a["vhalf"]))
+                                  P(a["vlight"]), P(a["vhalf"]), P(a["z"]))
 
     def save_npz(self, path: str | Path) -> None:
         arrays = dict(self.arrays)

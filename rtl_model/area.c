@@ -37,6 +37,8 @@ const char *spanfx_unit_omitted(int unit, const spanfx_presence *p)
     case SPANFX_UNIT_POWER:
         if (!p->phong) return "no Phong primitives";
         return p->specular ? NULL : "no material with a specular colour";
+    case SPANFX_UNIT_DEPTH:
+        return p->depth ? NULL : "depth_test off: visibility by stream (painter's) order";
     default: return NULL;
     }
 }
@@ -146,6 +148,16 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
                              12 + pf, "x / (n - n x + x)");
             if (pm == 4) add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, units, 12, pf, "n (1 - x)");
         }
+    }
+    /* depth unit: z as one more accumulator per lane, rounding, compare; the z-buffer memory is
+     * external, like the framebuffer, and not counted */
+    if (p->depth) {
+        const int wz = p->phong ? wnrm : wcol;
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_ADDER, 2 * lanes, wz, 0, "z adder and rounding");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_REGISTER, 2 * lanes, wz + d->depth_bits, 0, "z and buffer word");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, lanes, d->depth_bits + 1, 0, "depth compare");
+        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw + 1 > d->depth_bits + 1 ? aw + 1 : d->depth_bits + 1,
+            wc + 1, "z gradient numerators (shared)");
     }
     /* output quantiser: v (2^n - 1) as a shift and a subtract, rounding add, clamp; per channel and lane */
     const int win = p->phong ? d->shade_frac_bits + 3 : wcol;

@@ -55,6 +55,7 @@ typedef struct spanfx_presence {
     int interp_lights;   /* lights whose L and H are interpolated */
     int n_lights;        /* lights of the shader */
     int max_shininess;   /* largest exponent (squaring: its multiplies) */
+    int depth;           /* the design's depth unit (depth_test) */
 } spanfx_presence;
 
 #define SPANFX_MAX_PARTS 96

@@ -18,6 +18,7 @@ typedef enum spanfx_unit {
     SPANFX_UNIT_NORMALISE,   /* approximate 1/sqrt(N.N) and scaling of the normal (Phong) */
     SPANFX_UNIT_SHADER,      /* ambient + diffuse + specular per pixel (Phong) */
     SPANFX_UNIT_POWER,       /* specular power x^n (Phong) */
+    SPANFX_UNIT_DEPTH,       /* z compare and z-buffer write (depth.h) */
     SPANFX_UNIT_OUTPUT,      /* output quantiser */
     SPANFX_UNIT_COUNT
 } spanfx_unit;
@@ -34,6 +35,7 @@ typedef struct spanfx_counters {
     uint64_t spans;             /* non-empty spans */
     uint64_t pixels_shaded;     /* pixel writes, overdraw included */
     uint64_t norm_degenerate;   /* Phong pixels whose N.N was below one LSB: ambient only */
+    uint64_t depth_failed;      /* fragments the depth test discarded */
 } spanfx_counters;
 
 const char *spanfx_unit_name(int unit);

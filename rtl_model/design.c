@@ -51,6 +51,9 @@ static const spanfx_field fields[] = {
     F(setup_cycles, SPANFX_FIELD_INT, 1, 64, NULL, "fixed setup latency per primitive (sort, deltas, area)"),
     F(scanline_cycles, SPANFX_FIELD_INT, 1, 16, NULL, "edge walker cycles per scanline"),
     F(setup_overlap, SPANFX_FIELD_BOOL, 0, 1, NULL, "setup of the next primitive overlaps the raster of the current"),
+    F(depth_test, SPANFX_FIELD_BOOL, 0, 1, NULL, "depth unit present: z-buffer visibility (else stream order)"),
+    F(depth_bits, SPANFX_FIELD_INT, 8, 24, NULL, "bits of the z-buffer uQ0.f (<= the accumulators' fraction bits)"),
+    F(depth_func, SPANFX_FIELD_ENUM, 0, 4, "less,lequal,greater,gequal,always", "depth compare: a pixel is written when its z compares so against the buffer"),
 };
 
 const spanfx_field *spanfx_design_fields(int *count)
@@ -103,6 +106,9 @@ void spanfx_design_set_default(spanfx_design *d)
     d->setup_cycles = 4;
     d->scanline_cycles = 1;
     d->setup_overlap = 1;
+    d->depth_test = 0;
+    d->depth_bits = 20;
+    d->depth_func = 0;
 }
 
 static int in_list(long v, const char *list)
@@ -187,6 +193,12 @@ int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
                  "design fields normal_dda_int_bits + normal_dda_frac_bits + coord_int_bits + subpixel_bits = %d "
                  "exceed 58: the prestep product would not fit the 62-bit datapath",
                  (int)(d->normal_dda_int_bits + d->normal_dda_frac_bits + d->coord_int_bits + d->subpixel_bits));
+        return -1;
+    }
+    if (d->depth_test && (d->depth_bits > d->dda_frac_bits || d->depth_bits > d->normal_dda_frac_bits)) {
+        snprintf(err, errlen, "design field depth_bits = %d must be <= dda_frac_bits = %d and normal_dda_frac_bits = %d "
+                 "(z rides in the attribute accumulators)", (int)d->depth_bits, (int)d->dda_frac_bits,
+                 (int)d->normal_dda_frac_bits);
         return -1;
     }
     /* The prestep product (gradient x offset in half-subpixel units, two terms summed) must

@@ -76,6 +76,10 @@ typedef struct spanfx_design {
     int32_t setup_cycles;      /* 1..64, fixed setup latency: vertex sort, deltas, area */
     int32_t scanline_cycles;   /* 1..16, edge walker cycles per scanline */
     int32_t setup_overlap;     /* 1: setup of the next primitive overlaps the current raster */
+    /* depth unit (depth.h): z interpolated as one more attribute channel, z-buffer uQ0.depth_bits */
+    int32_t depth_test;        /* 1: the depth unit is present and resolves visibility */
+    int32_t depth_bits;        /* 8..24, <= the accumulators' fraction bits */
+    int32_t depth_func;        /* 0 less, 1 lequal, 2 greater, 3 gequal, 4 always */
 } spanfx_design;
 
 typedef enum spanfx_field_kind { SPANFX_FIELD_INT = 0, SPANFX_FIELD_BOOL = 1, SPANFX_FIELD_ENUM = 2, SPANFX_FIELD_REAL = 3 } spanfx_field_kind;

@@ -23,7 +23,7 @@
 const char *spanfx_unit_name(int unit)
 {
     static const char *const names[SPANFX_UNIT_COUNT] = {"input",     "setup",  "recip", "edge_walk", "span_dda",
-                                                         "normalise", "shader", "power", "output"};
+                                                         "normalise", "shader", "power", "depth", "output"};
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
 }
 
@@ -168,6 +168,7 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
         check_range(s->flat_q, s->n_prims, 3, col, "flat_q", err, errlen))
         return -1;
     if (any_phong && check_phong(d, s, err, errlen) != 0) return -1;
+    if (d->depth_test && check_range(s->zq, s->n_verts, 1, fx_uq(0, d->depth_bits), "zq", err, errlen)) return -1;
     return 0;
 }
 
@@ -201,6 +202,8 @@ typedef struct raster_ctx {
     int64_t row;                       /* scanline being drawn */
     int64_t x0;                        /* first pixel of the current chunk */
     int64_t *norm_in, *norm_out;       /* reserved normaliser records of the current chunk */
+    int64_t *zbuf;                     /* depth unit: the z-buffer (NULL without one) */
+    int zch;                           /* depth channel of the current primitive, or -1 */
 } raster_ctx;
 
 /* Channels used by the span: the interpolated ones, or the 3 constant colours of a flat
@@ -269,6 +272,34 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     }
 }
 
+/* The depth unit (design depth_test): each fragment's z, from its accumulator (the primitive's
+ * last channel) rounded to nearest even to uQ0.depth_bits, is compared with the z-buffer by
+ * depth_func; a passing fragment writes its colour codes, its primitive and its z. Returns the
+ * number written. */
+static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j, int64_t i0, const uint16_t *codes,
+                           int32_t prim)
+{
+    const spanfx_design *d = x->d;
+    const int64_t W = d->width;
+    const fx_fmt zf = fx_uq(0, d->depth_bits);
+    const int shift = x->reg.frac_bits - d->depth_bits, func = d->depth_func;
+    int64_t *zb = x->zbuf + j * W + i0;
+    uint16_t *out = x->rgb + (j * W + i0) * 3;
+    int32_t *ids = x->prim_id + j * W + i0;
+    uint64_t written = 0;
+    for (int64_t k = 0; k < m; k++) {
+        const int64_t zc = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, &x->c->sat[SPANFX_UNIT_DEPTH]);
+        const int64_t old = zb[k];
+        const int pass = func == 0 ? zc < old : func == 1 ? zc <= old : func == 2 ? zc > old : func == 3 ? zc >= old : 1;
+        if (!pass) continue;
+        zb[k] = zc;
+        ids[k] = prim;
+        for (int ch = 0; ch < 3; ch++) out[k * 3 + ch] = codes[k * 3 + ch];
+        written++;
+    }
+    return written;
+}
+
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
  * (Gouraud, flat) or the Phong units. Returns the span's cycles. */
 static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_t il, int64_t ir,
@@ -295,12 +326,14 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     /* span DDA records: channel-major over the whole span, as its input records */
     if (x->tr) tspan = spanfx_trace_reserve(x->tr, SPANFX_TR_SPAN, (size_t)(n * nv));
     x->row = j;
-    if (!x->ph && !x->tr) {
+    const int depth = x->zbuf != NULL;
+    uint64_t written = 0;
+    if (!x->ph && !x->tr && !depth) {
         /* Gouraud and flat without records: adder and quantiser fused, no buffer */
         for (int ch = 0; ch < 3; ch++)
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
     }
-    for (int64_t k0 = 0; k0 < ((x->ph || x->tr) ? n : 0); k0 += SPAN_CHUNK) {
+    for (int64_t k0 = 0; k0 < ((x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
         for (int ch = 0; ch < nv; ch++) {
@@ -316,15 +349,20 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
                     r[4] = vals[ch][k];
                 }
         }
+        uint16_t chunk[SPAN_CHUNK * 3];
+        uint16_t *dst = depth ? chunk : row + k0 * 3;
         if (x->ph) {
-            phong_chunk(x, vals, m, row + k0 * 3);
+            phong_chunk(x, vals, m, dst);
         } else {
             for (int ch = 0; ch < 3; ch++)
-                spanfx_quant_run(&x->q, vals[ch], m, row + k0 * 3 + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+                spanfx_quant_run(&x->q, vals[ch], m, dst + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         }
+        if (depth) written += depth_test(x, vals[x->zch], m, j, a + k0, chunk, prim);
     }
-    int32_t *ids = x->prim_id + j * W + a;
-    for (int64_t k = 0; k < n; k++) ids[k] = prim;
+    if (!depth) {
+        int32_t *ids = x->prim_id + j * W + a;
+        for (int64_t k = 0; k < n; k++) ids[k] = prim;
+    }
     if (x->tr)
         for (int64_t k = 0; k < n; k++) {
             int64_t r[6] = {x->prim, j, a + k, row[k * 3], row[k * 3 + 1], row[k * 3 + 2]};
@@ -341,8 +379,12 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     }
     c->busy[SPANFX_UNIT_SPAN_DDA] += lanes;
     c->busy[SPANFX_UNIT_OUTPUT] += lanes;
+    if (depth) {
+        c->busy[SPANFX_UNIT_DEPTH] += lanes;
+        c->depth_failed += (uint64_t)n - written;
+    }
     c->spans++;
-    c->pixels_shaded += (uint64_t)n;
+    c->pixels_shaded += depth ? written : (uint64_t)n;
     return cyc;
 }
 
@@ -400,7 +442,7 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
 /* A convex polygon by the scanline method (polygon.h). Returns its raster cycles; *setup gets
  * its setup cycles. */
 static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int nv, const int64_t *attr, int nch,
-                        const int64_t *flat, int32_t prim, uint64_t *setup)
+                        int zch, const int64_t *flat, int32_t prim, uint64_t *setup)
 {
     const spanfx_design *d = x->d;
     spanfx_counters *c = x->c;
@@ -409,7 +451,7 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
     const uint64_t recip = (uint64_t)spanfx_recip_cycles(&x->su->recip);
     /* vertex sort and edge dividers as for triangles; per edge one reciprocal and nch products */
     *setup = spanfx_cycles_setup(d, &x->su->recip, 0) + (interp ? (uint64_t)nv * (recip + (uint64_t)nch) : 0);
-    if (!spanfx_poly_setup(x->su, nv, px, py, attr, nch, flat, &po, c)) {
+    if (!spanfx_poly_setup(x->su, nv, px, py, attr, nch, zch, flat, &po, c)) {
         c->prims_degenerate++;
         return 0;
     }
@@ -595,6 +637,18 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
     phong_ctx ph;
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
+    int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
+    x.zbuf = NULL;
+    if (d->depth_test) {
+        x.zbuf = malloc((size_t)npix * sizeof *x.zbuf);
+        if (!x.zbuf) {
+            snprintf(err, errlen, "engine: out of memory for a %dx%d depth buffer", d->width, d->height);
+            return -1;
+        }
+        /* cleared beyond every code: the first fragment always passes a less or greater test */
+        const int64_t clear = d->depth_func == 2 || d->depth_func == 3 ? -1 : INT64_C(1) << d->depth_bits;
+        for (int64_t k = 0; k < npix; k++) x.zbuf[k] = clear;
+    }
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     if (any_phong && phong_begin(&ph, d, s, &mats) != 0) {
@@ -614,7 +668,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         const int mode = s->prim_shading[p];
         x.prim = p;
         const int64_t *attr = NULL;
-        int nch = 0;
+        int nch = 0, zch = -1;
         if (mode == SPANFX_SHADE_GOURAUD) {
             attr = s->color_q + v * 3;
             nch = 3;
@@ -623,6 +677,19 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             attr = phong_rows;
             nch = ph.nch;
         }
+        if (d->depth_test) {
+            /* depth is one more channel, last; a flat primitive interpolates its constant colour */
+            for (int k = 0; k < nv; k++) {
+                for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + (nch ? 1 : 4)) + ch] = attr[k * nch + ch];
+                if (!nch)
+                    for (int ch = 0; ch < 3; ch++) depth_rows[k * 4 + ch] = s->flat_q[p * 3 + ch];
+            }
+            if (!nch) nch = 3;
+            for (int k = 0; k < nv; k++) depth_rows[k * (nch + 1) + nch] = s->zq[v + k];
+            zch = nch++;
+            attr = depth_rows;
+        }
+        x.zch = zch;
         x.su = mode == SPANFX_SHADE_PHONG ? &su_normal : &su_color;
         x.reg = x.su->reg;
         x.ph = NULL;
@@ -637,14 +704,14 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             x.ph = &ph;
         }
         if (nv > 3) {
-            uint64_t setup = 0, raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, s->flat_q + p * 3,
+            uint64_t setup = 0, raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3,
                                                  (int32_t)p, &setup);
             c->busy[SPANFX_UNIT_SETUP] += setup;
             spanfx_cycles_add(&acc, setup, raster);
             continue;
         }
         spanfx_setup_out o;
-        int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, s->flat_q + p * 3, &o, c);
+        int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, c);
         if (tr) trace_setup(tr, s, p, attr, nch, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
         uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
@@ -675,5 +742,6 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     c->cycles_total = spanfx_cycles_end(&acc);
     free(ph.power);
     free(mats);
+    free(x.zbuf);
     return 0;
 }

@@ -42,6 +42,7 @@ typedef struct spanfx_stream {
     const uint8_t *light_interp;  /* n_lights: 1 when L and H vary (point light or local viewer) */
     const int64_t *vlight_q;      /* n_verts x n_lights x 3, per-vertex unit L, sQ1.(normal_frac_bits) */
     const int64_t *vhalf_q;       /* n_verts x n_lights x 3, per-vertex unit H, same format */
+    const int64_t *zq;            /* n_verts, window depth uQ0.(depth_bits); read when depth_test is on */
 } spanfx_stream;
 
 /* What the stream needs of the chip (area.h): which datapaths its primitives use. */

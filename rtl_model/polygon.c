@@ -2,10 +2,9 @@
 #include "polygon.h"
 
 static void chain(const spanfx_setup_unit *u, int n, const int64_t *X, const int64_t *Y, const int64_t *attr, int nch,
-                  int top, int bottom, int dir, spanfx_poly_chain *ch, spanfx_counters *c)
+                  int zch, int top, int bottom, int dir, spanfx_poly_chain *ch, spanfx_counters *c)
 {
     const int64_t h = INT64_C(1) << u->sp, U = 2 * h;
-    const int shift_in = u->reg.frac_bits - u->cf;
     ch->n = 0;
     for (int a = top; a != bottom;) {
         int b = (a + dir + n) % n;
@@ -17,6 +16,7 @@ static void chain(const spanfx_setup_unit *u, int n, const int64_t *X, const int
             pe->rdy = spanfx_recip_eval(&u->recip, (uint64_t)pe->e.dy, c);
             for (int k = 0; k < nch; k++) {
                 int64_t fa = attr[a * nch + k], fb = attr[b * nch + k];
+                const int shift_in = u->reg.frac_bits - (k == zch ? u->zf : u->cf);
                 pe->fa[k] = fx_narrow(fa, -shift_in, u->reg, FX_TRUNC, FX_SAT, &c->sat[SPANFX_UNIT_SETUP]);
                 /* step per scanline (U doubled units): (fb - fa) U 2^(df-cf) / dy */
                 pe->gy[k] = spanfx_setup_quotient(u, fb - fa, shift_in + u->sp + 1, pe->rdy, 0, c);
@@ -27,7 +27,7 @@ static void chain(const spanfx_setup_unit *u, int n, const int64_t *X, const int
 }
 
 int spanfx_poly_setup(const spanfx_setup_unit *u, int n, const int64_t *x, const int64_t *y, const int64_t *attr,
-                      int nch, const int64_t *flat, spanfx_poly_out *o, spanfx_counters *c)
+                      int nch, int zch, const int64_t *flat, spanfx_poly_out *o, spanfx_counters *c)
 {
     int64_t X[SPANFX_POLY_MAX_VERTS], Y[SPANFX_POLY_MAX_VERTS], area = 0;
     int top = 0, bottom = 0;
@@ -46,8 +46,8 @@ int spanfx_poly_setup(const spanfx_setup_unit *u, int n, const int64_t *x, const
     /* y down: a positive shoelace area runs clockwise on screen, so the chain in index order
      * from the top vertex is the right one */
     const int fwd = area > 0 ? 1 : -1;
-    chain(u, n, X, Y, attr, o->nch, top, bottom, -fwd, &o->left, c);
-    chain(u, n, X, Y, attr, o->nch, top, bottom, fwd, &o->right, c);
+    chain(u, n, X, Y, attr, o->nch, zch, top, bottom, -fwd, &o->left, c);
+    chain(u, n, X, Y, attr, o->nch, zch, top, bottom, fwd, &o->right, c);
     const int64_t h = INT64_C(1) << u->sp, U = 2 * h;
     o->row_top = spanfx_row_at_or_below(Y[top], h, U);
     o->row_end = spanfx_row_at_or_below(Y[bottom], h, U);

@@ -64,11 +64,11 @@ typedef struct spanfx_poly_out {
     spanfx_poly_chain left, right;
 } spanfx_poly_out;
 
-/* Sets up a convex polygon of n vertices (codes sQ(ci).(sp)); attr: n rows of nch codes, or
- * NULL with flat. Returns 0 for a polygon without area, 1 otherwise. Counts the reciprocals in
+/* Sets up a convex polygon of n vertices (codes sQ(ci).(sp)); attr: n rows of nch codes
+ * (channel zch, if >= 0, a depth code uQ0.zf), or NULL with flat. Returns 0 for a polygon without area, 1 otherwise. Counts the reciprocals in
  * c. */
 int spanfx_poly_setup(const spanfx_setup_unit *u, int n, const int64_t *x, const int64_t *y, const int64_t *attr,
-                      int nch, const int64_t *flat, spanfx_poly_out *o, spanfx_counters *c);
+                      int nch, int zch, const int64_t *flat, spanfx_poly_out *o, spanfx_counters *c);
 
 /* The edge's attribute values at the centre of scanline `row` (prestep from its top vertex). */
 void spanfx_poly_edge_values(const spanfx_setup_unit *u, const spanfx_poly_edge *pe, int nch, int64_t row,

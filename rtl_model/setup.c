@@ -6,6 +6,7 @@ void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg,
     u->reg = reg;
     u->sp = d->subpixel_bits;
     u->cf = in_frac;
+    u->zf = d->depth_bits;
     u->prestep = d->prestep;
     u->grad_round = (fx_round)d->grad_round;
     spanfx_recip_init(&u->recip, d);
@@ -58,14 +59,8 @@ int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, sp
     return neg ? -(int64_t)(g - 1u) - 1 : (int64_t)g;
 }
 
-/* sign(num) * |num| * 2^(sp+df-cf) / a through the reciprocal unit, into the register. */
-static int64_t gradient(const spanfx_setup_unit *u, int64_t num, spanfx_recip r, int a_neg, spanfx_counters *c)
-{
-    return spanfx_setup_quotient(u, num, u->sp + u->reg.frac_bits - u->cf, r, a_neg, c);
-}
-
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
-                          const int64_t *attr, int nch, const int64_t *flat, spanfx_setup_out *o,
+                          const int64_t *attr, int nch, int zch, const int64_t *flat, spanfx_setup_out *o,
                           spanfx_counters *c)
 {
     const int64_t h = INT64_C(1) << u->sp, U = 2 * h;
@@ -105,9 +100,10 @@ int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const 
     spanfx_recip r = spanfx_recip_eval(&u->recip, amag, c);
     for (int k = 0; k < nch; k++) {
         int64_t c0 = attr[0 * nch + k], dc1 = attr[1 * nch + k] - c0, dc2 = attr[2 * nch + k] - c0;
-        o->c0[k] = fx_narrow(c0, -shift_in, u->reg, FX_TRUNC, FX_SAT, &c->sat[SPANFX_UNIT_SETUP]);
-        o->gx[k] = gradient(u, dc1 * dy2 - dc2 * dy1, r, area < 0, c);
-        o->gy[k] = gradient(u, dc2 * dx1 - dc1 * dx2, r, area < 0, c);
+        const int in = k == zch ? u->zf : u->cf, sh = u->reg.frac_bits - in;
+        o->c0[k] = fx_narrow(c0, -sh, u->reg, FX_TRUNC, FX_SAT, &c->sat[SPANFX_UNIT_SETUP]);
+        o->gx[k] = spanfx_setup_quotient(u, dc1 * dy2 - dc2 * dy1, u->sp + sh, r, area < 0, c);
+        o->gy[k] = spanfx_setup_quotient(u, dc2 * dx1 - dc1 * dx2, u->sp + sh, r, area < 0, c);
     }
     return 1;
 }

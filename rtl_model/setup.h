@@ -53,8 +53,8 @@
 #include "recip.h"
 
 /* Attribute channels: 3 colours, or a normal and, per light whose vectors are interpolated
- * (point light or local viewer), its L and H: 3 + 6 x 4. */
-#define SPANFX_MAX_CHANNELS 27
+ * (point light or local viewer), its L and H: 3 + 6 x 4; and depth, last, with the depth unit. */
+#define SPANFX_MAX_CHANNELS 28
 
 typedef struct spanfx_edge {
     int64_t xa, ya, yb;   /* top and bottom, doubled units */
@@ -67,6 +67,7 @@ typedef struct spanfx_setup_unit {
     fx_fmt reg;           /* gradient and accumulator format sQ(dda_int_bits).(dda_frac_bits) */
     int sp;               /* subpixel bits */
     int cf;               /* fraction bits of the boundary codes of the attributes */
+    int zf;               /* fraction bits of the boundary depth codes (depth_bits) */
     int prestep;
     fx_round grad_round;
     spanfx_recip_unit recip;
@@ -88,11 +89,11 @@ typedef struct spanfx_setup_out {
 void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg, int in_frac);
 
 /* Sets up one triangle. x, y: vertex codes sQ(ci).(sp); attr: 3 rows (one per vertex) of nch
- * attribute codes (Gouraud colours, or Phong normal and light vectors), or NULL with flat = the
- * 3 flat colour codes. Returns 0 for a degenerate triangle (nothing to draw), 1 otherwise.
- * Counts saturation of gradients in c. */
+ * attribute codes (Gouraud colours, or Phong normal and light vectors; channel zch, if >= 0, a
+ * depth code uQ0.zf), or NULL with flat = the 3 flat colour codes. Returns 0 for a degenerate
+ * triangle (nothing to draw), 1 otherwise. Counts saturation of gradients in c. */
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
-                          const int64_t *attr, int nch, const int64_t *flat, spanfx_setup_out *o,
+                          const int64_t *attr, int nch, int zch, const int64_t *flat, spanfx_setup_out *o,
                           spanfx_counters *c);
 
 /* An edge from (xa, ya) to (xb, yb), doubled units, ya <= yb: its deltas and the quotient and

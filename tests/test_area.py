@@ -14,13 +14,13 @@ def figures(scene, overrides=None):
 
 def test_gouraud_scene_leaves_out_the_phong_units():
     m = figures("sphere")
-    assert set(m["units_omitted"]) == {"normalise", "shader", "power"}
+    assert set(m["units_omitted"]) == {"normalise", "shader", "power", "depth"}
     assert m["units_omitted"]["normalise"] == "no Phong primitives"
     assert all(m["area_by_unit"][u] == 0 for u in m["units_omitted"])
     assert all(m["cycles_by_unit"][u] == 0 for u in m["units_omitted"])
     assert m["area_ge"] == sum(m["area_by_unit"].values())
     phong = figures("highlight")
-    assert phong["units_omitted"] == {} and phong["area_ge"] > 1.5 * m["area_ge"]
+    assert set(phong["units_omitted"]) == {"depth"} and phong["area_ge"] > 1.5 * m["area_ge"]
 
 
 def test_flat_scene_needs_no_reciprocal():
@@ -33,7 +33,7 @@ def test_no_specular_material_leaves_out_the_power_unit():
     p = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 2, specular=0.0)
     s = quantise(d, p, design_mod.to_struct(d))
     a = metrics.area_figures(design_mod.to_struct(d), s)
-    assert a["units_omitted"] == {"power": "no material with a specular colour"}
+    assert a["units_omitted"]["power"] == "no material with a specular colour" and "shader" not in a["units_omitted"]
     p2 = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 2, specular=0.5)
     a2 = metrics.area_figures(design_mod.to_struct(d), quantise(d, p2, design_mod.to_struct(d)))
     assert a2["area_ge"] > a["area_ge"] and a2["area_by_unit"]["power"] > 0

@@ -65,6 +65,7 @@ static inline spanfx_stream ts_view(const test_stream *t)
     s.light_q = s.half_q = NULL;
     s.light_interp = NULL;
     s.vlight_q = s.vhalf_q = NULL;
+    s.zq = NULL;
     return s;
 }
 

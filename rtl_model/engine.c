@@ -272,10 +272,15 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     }
 }
 
-/* The depth unit (design depth_test): each fragment's z, from its accumulator (the primitive's
- * last channel) rounded to nearest even to uQ0.depth_bits, is compared with the z-buffer by
- * depth_func; a passing fragment writes its colour codes, its primitive and its z. Returns the
- * number written. */
+/* The depth unit (design depth_test). Input: the fragment's z accumulator (the primitive's last
+ * channel, in the primitive's accumulator format). Output: z rounded to nearest even to the
+ * z-buffer format uQ0.depth_bits (saturating, counted in sat[depth]), compared with the buffer
+ * by depth_func; a passing fragment writes its colour codes, its primitive and its z. The buffer
+ * is cleared beyond every code, so the first fragment passes a less or greater test. Error: z
+ * carries the boundary rounding 2^-(depth_bits+1), the interpolation error of its channel and the
+ * buffer rounding, so two surfaces within about one buffer LSB of each other may resolve
+ * differently from the reference's exact z (tests/test_depth.py bounds those pixels). Returns
+ * the number written. */
 static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j, int64_t i0, const uint16_t *codes,
                            int32_t prim)
 {

@@ -3,8 +3,9 @@
 Conventions
 -----------
 * World and eye space are right-handed; the camera looks down -z in eye space
-  (OpenGL).  :func:`perspective` maps eye depth ``-near .. -far`` to NDC
-  ``-1 .. 1``; window depth is ``z = (ndc_z + 1) / 2`` in [0, 1], 0 at near.
+  (OpenGL).  :func:`perspective` and :func:`orthographic` map eye depth
+  ``-near .. -far`` to NDC ``-1 .. 1``; window depth is ``z = (ndc_z + 1) / 2``
+  in [0, 1], 0 at near.
 * Screen space is in pixels with the origin at the top-left corner of the
   image, x to the right and y DOWN.  Pixel (i, j) covers [i, i+1) x [j, j+1);
   its centre is (i + 0.5, j + 0.5).  The camera target projects to
@@ -15,7 +16,8 @@ Conventions
   scale factors) are handled.
 
 Pipeline of :func:`screen_primitives`, per object: model matrix; vertex
-normals (area / angle / average computed on the polygon mesh, or the file's);
+normals (area / angle / average computed on the polygon mesh, per smoothing
+group with ``crease_deg``, or the file's);
 eye space (normals with the inverse transpose); primitives (polygons fan-
 triangulated unless ``keep_polygons``; a kept polygon that is not convex on
 screen is fan-triangulated anyway); then each primitive is, in this order,
@@ -26,7 +28,9 @@ vertex is outside the guard band ``|x|, |y| < guard`` or it is entirely
 outside the image (``culled_outside``).  ``faces_in`` counts primitives after
 triangulation, so ``faces_in = culled_backface + culled_near + culled_outside
 + prims_out``.  The survivors of all objects are sorted back to front by mean
-window depth (stable: ties keep object order, then face order).
+window depth (stable: ties keep object order, then face order).  The camera
+projects in perspective (:func:`perspective`) or orthographically
+(:func:`orthographic`).
 """
 
 from __future__ import annotations
@@ -37,12 +41,14 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .mesh import Mesh, fan_triangulate, vertex_normals
+from .mesh import Mesh, crease_normals, fan_triangulate, vertex_normals
 from .scene import SceneError, object_mesh
 
 __all__ = [
     "look_at",
     "perspective",
+    "orthographic",
+    "projection_matrix",
     "model_matrix",
     "viewport",
     "shade_vertices",
@@ -103,6 +109,29 @@ def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.
     m[2, 3] = 2.0 * far * near / (near - far)
     m[3, 2] = -1.0
     return m
+
+
+def orthographic(height: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """4x4 OpenGL orthographic projection (glOrtho) of a view ``height`` world units high and
+    ``height * aspect`` wide, centred on the view axis: eye z in [-near, -far] -> NDC z in [-1, 1], w = 1."""
+    if not (height > 0 and math.isfinite(height)):
+        raise ValueError(f"orthographic: height must be a positive number, got {height}")
+    if not (aspect > 0 and 0 < near < far):
+        raise ValueError(f"orthographic: need aspect > 0 and 0 < near < far (got {aspect}, {near}, {far})")
+    m = np.zeros((4, 4))
+    m[0, 0] = 2.0 / (height * aspect)
+    m[1, 1] = 2.0 / height
+    m[2, 2] = -2.0 / (far - near)
+    m[2, 3] = -(far + near) / (far - near)
+    m[3, 3] = 1.0
+    return m
+
+
+def projection_matrix(camera, aspect: float) -> np.ndarray:
+    """The camera's 4x4 projection: :func:`perspective` (fov_deg) or :func:`orthographic` (ortho_height)."""
+    if getattr(camera, "projection", "perspective") == "orthographic":
+        return orthographic(camera.ortho_height, aspect, camera.near, camera.far)
+    return perspective(camera.fov_deg, aspect, camera.near, camera.far)
 
 
 def _rot(axis: int, deg: float) -> np.ndarray:
@@ -302,6 +331,7 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     M = model_matrix(obj.translate, obj.rotate_deg, obj.scale)
     MV = view @ M
     # --- vertex normals in model space
+    crease = getattr(obj, "crease_deg", None)
     if obj.normals == "file":
         if mesh.normals is None:
             fname = scene.path.name if getattr(scene, "path", None) is not None else scene.name
@@ -316,6 +346,10 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         if bad.any():
             nrm[bad] = vertex_normals(mesh, "area")[bad]
             stats["normals_replaced"] = stats.get("normals_replaced", 0) + int(bad.sum())
+    elif crease is not None:
+        # per smoothing group: vertices along sharp edges are split, one copy per group
+        mesh, nrm, sharp = crease_normals(mesh, obj.normals, crease)
+        stats["sharp_edges"] = stats.get("sharp_edges", 0) + sharp
     else:
         nrm = vertex_normals(mesh, obj.normals)
 
@@ -459,7 +493,7 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
         raise ValueError(f"screen_primitives: width and height must be positive, got {width}x{height}")
     cam = scene.camera
     view = look_at(cam.position, cam.target, cam.up)
-    proj = perspective(cam.fov_deg, width / height, cam.near, cam.far)
+    proj = projection_matrix(cam, width / height)
     stats = {"faces_in": 0, "culled_backface": 0, "culled_near": 0, "culled_outside": 0, "prims_out": 0}
     parts = [
         _object_prims(i, obj, object_mesh(obj), view, proj, scene, width, height, float(guard), stats)

@@ -11,10 +11,13 @@ errors)::
     position = [0, 3, 8]               # required
     target = [0, 1, 0]                 # required
     up = [0, 1, 0]                     # default [0, 1, 0]
-    fov_deg = 40                       # vertical field of view, default 45, 0 < fov < 180
+    projection = "perspective"         # perspective (default) | orthographic
+    fov_deg = 40                       # perspective: vertical field of view, default 45, 0 < fov < 180
+    ortho_height = 4.0                 # orthographic (required, forbidden otherwise): view height, world units, > 0
     near = 0.1                         # default 0.1, > 0
     far = 100                          # default 100, > near
-    viewer = "infinite"                # infinite (V = +z in eye space) | local (V toward the eye per point)
+    viewer = "infinite"                # infinite (V = +z in eye space) | local (V toward the eye per point;
+                                       # perspective only)
     [ambient]                          # optional
     color = [0.1, 0.1, 0.1]            # ambient light, default [0, 0, 0]
     [[lights]]                         # at least one, at most 4
@@ -30,16 +33,19 @@ errors)::
     specular = [0.5, 0.5, 0.5]         # default [0, 0, 0]
     shininess = 32                     # default 32, 1 .. 2048 (the specular power unit's exponents)
     [[objects]]                        # at least one
-    mesh = "../data/meshes/teapot.obj" # exactly one of mesh / shape
-    shape = "sphere"                   # "sphere" (segments, rings, radius) or "quad" (size, tilt_deg)
-    shape_args = { segments = 12 }     # only with shape; defaults as in pyharness.mesh; sphere:
-                                       # segments 3 .. 1024, rings 2 .. 512
+    mesh = "../data/meshes/teapot.obj" # exactly one of mesh / shape; an OBJ or (suffix .ply) PLY file
+    shape = "sphere"                   # a key of SHAPES: "sphere" (segments, rings, radius) or
+                                       # "quad" (size, tilt_deg)
+    shape_args = { segments = 12 }     # only with shape; defaults in SHAPES, integer ranges in
+                                       # SHAPE_INT_RANGES (sphere: segments 3 .. 1024, rings 2 .. 512)
     material = "porcelain"             # name of a [[materials]] entry, default: "default"
     translate = [0, 0, 0]              # default [0, 0, 0]
     rotate_deg = [0, 30, 0]            # Euler degrees, applied X then Y then Z; default 0
     scale = 1.0                        # number or 3 numbers, non-zero; default 1
     shading = "gouraud"                # flat | gouraud | phong, default gouraud
     normals = "area"                   # area | angle | average | file, default area
+    crease_deg = 30                    # default none; 0 .. 180: computed normals per smoothing group,
+                                       # edges whose faces meet at more than this stay sharp
     keep_polygons = false              # default false (polygons are fan-triangulated)
 
 Colours are non-negative; every number must be finite and at most 1e12 in magnitude (scale
@@ -48,19 +54,23 @@ mesh is reported with the object's key and the mesh's own ``FILE:LINE``.
 
 Mesh references: ``mesh = "some/path.obj"`` is relative to the directory of the
 scene file (absolute paths are allowed); ``mesh = "builtin:NAME"`` names the
-mesh ``pyharness/data/meshes/NAME.obj`` shipped with the harness.  The built-in
+mesh ``pyharness/data/meshes/NAME.obj`` (or ``NAME.ply``) shipped with the harness.  The built-in
 scenes use the relative form ``../data/meshes/teapot.obj``.  The loaded
 :class:`Object` carries the resolved absolute path in ``mesh``.
 
 The material named ``"default"`` always exists (the defaults above) unless a
 scene defines its own material of that name.
 
-Errors raise :class:`SceneError` with a message ``FILE: KEY: what was expected``.
+Errors raise :class:`SceneError` with a message ``FILE:LINE: KEY: what was expected``: the
+line of the key in the file, or of its table when the key is missing (``FILE: KEY: ...`` where
+there is no line: a missing top-level table, and the count of a 3-vector).  The complete
+format, with the geometry stage, is in docs/scenes.md.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -68,7 +78,7 @@ from os import PathLike
 from pathlib import Path
 from typing import Any
 
-from .mesh import Mesh, load_obj, quad, uv_sphere
+from .mesh import MESH_SUFFIXES, Mesh, cube, cylinder, icosphere, load_mesh, quad, quad_grid, torus, uv_sphere
 
 __all__ = [
     "SceneError",
@@ -105,12 +115,33 @@ _REQUIRED_HINTS = {
     "objects": "expected at least one [[objects]] entry",
 }
 VIEWERS = ("infinite", "local")
+PROJECTIONS = ("perspective", "orthographic")
 NORMAL_SOURCES = ("area", "angle", "average", "file")
 SHAPES: dict[str, dict[str, tuple[type, Any]]] = {
-    # arg name -> (type, default)
+    # arg name -> (type, default); the generators are in pyharness.mesh
     "sphere": {"segments": (int, 32), "rings": (int, 16), "radius": (float, 1.0)},
     "quad": {"size": (float, 2.0), "tilt_deg": (float, 0.0)},
+    # pyharness.mesh also generates icosphere, torus, cylinder, cube and quad_grid (their argument
+    # ranges are below); they are not selectable by name in scene files yet
 }
+# integer arguments: (lowest, highest); float arguments not listed here are positive numbers
+SHAPE_INT_RANGES: dict[tuple[str, str], tuple[int, int]] = {
+    ("sphere", "segments"): (3, MAX_SPHERE["segments"]),
+    ("sphere", "rings"): (2, MAX_SPHERE["rings"]),
+    ("icosphere", "subdivisions"): (0, 7),
+    ("torus", "segments"): (3, 1024),
+    ("torus", "rings"): (3, 512),
+    ("cylinder", "segments"): (3, 1024),
+    ("quad_grid", "nx"): (1, 1024),
+    ("quad_grid", "ny"): (1, 1024),
+    ("quad_grid", "seed"): (0, 2**63 - 1),
+}
+# float arguments with a closed or open range: (low, high, open) -- open: strictly between
+SHAPE_FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
+    "tilt_deg": (-90.0, 90.0, True),
+    "jitter": (0.0, 0.45, False),
+}
+MAX_CREASE = 180.0
 
 
 class SceneError(ValueError):
@@ -129,6 +160,8 @@ class Camera:
     near: float = 0.1
     far: float = 100.0
     viewer: str = "infinite"  # "infinite": V = (0, 0, 1) everywhere; "local": V toward the eye per point
+    projection: str = "perspective"  # "perspective" (fov_deg) | "orthographic" (ortho_height)
+    ortho_height: float | None = None  # orthographic: world units from the bottom to the top of the view
 
 
 @dataclass(frozen=True)
@@ -156,8 +189,8 @@ DEFAULT_MATERIAL = Material()
 
 @dataclass
 class Object:
-    mesh: str | None = None  # resolved absolute path of an OBJ file
-    shape: str | None = None  # "sphere" | "quad"
+    mesh: str | None = None  # resolved absolute path of an OBJ or PLY file
+    shape: str | None = None  # a key of SHAPES
     shape_args: dict = field(default_factory=dict)
     translate: Vec3 = (0.0, 0.0, 0.0)
     rotate_deg: Vec3 = (0.0, 0.0, 0.0)
@@ -166,6 +199,7 @@ class Object:
     normals: str = "area"
     keep_polygons: bool = False
     material: Material = DEFAULT_MATERIAL
+    crease_deg: float | None = None  # None: one smooth normal per position; else split along sharper edges
 
 
 @dataclass
@@ -187,11 +221,17 @@ class Scene:
 
 
 class _Ctx:
-    def __init__(self, fname: str):
+    def __init__(self, fname: str, lines: "_Lines | None" = None):
         self.fname = fname
+        self.lines = lines
 
-    def err(self, key: str, msg: str) -> SceneError:
-        return SceneError(f"{self.fname}: {key}: {msg}")
+    def where(self, key: str) -> str:
+        """``FILE:LINE`` of a key (the line of the key, else of its table), or ``FILE``."""
+        line = self.lines.find(key) if (self.lines is not None and key) else None
+        return f"{self.fname}:{line}" if line else self.fname
+
+    def err(self, key: str, msg: str, line: bool = True) -> SceneError:
+        return SceneError(f"{self.where(key) if line else self.fname}: {key}: {msg}")
 
     # -- structure
     def table(self, value: Any, key: str) -> dict:
@@ -250,8 +290,8 @@ class _Ctx:
     def vec3(self, value: Any, key: str) -> Vec3:
         if not isinstance(value, list):
             raise self.err(key, f"expected 3 numbers, got {_tname(value)}")
-        if len(value) != 3:
-            raise self.err(key, f"expected 3 numbers, got {len(value)}")
+        if len(value) != 3:  # (this message keeps the FILE: KEY: form without the line)
+            raise self.err(key, f"expected 3 numbers, got {len(value)}", line=False)
         return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
 
     def color(self, value: Any, key: str) -> Vec3:
@@ -295,12 +335,152 @@ def _unit3(v: Vec3) -> Vec3:
 
 
 # ----------------------------------------------------------------------------
+# where each key is written (for line numbers in messages)
+# ----------------------------------------------------------------------------
+
+
+def _split_dotted(s: str) -> list[str]:
+    """TOML dotted key -> parts (bare or quoted)."""
+    parts, cur, i, n = [], "", 0, len(s)
+    while i < n:
+        ch = s[i]
+        if ch in "\"'":
+            j = s.find(ch, i + 1)
+            if j < 0:
+                j = n
+            cur += s[i + 1:j]
+            i = j + 1
+        elif ch == ".":
+            parts.append(cur.strip())
+            cur = ""
+            i += 1
+        else:
+            cur += ch
+            i += 1
+    parts.append(cur.strip())
+    return [p for p in parts]
+
+
+class _Lines:
+    """The line (1-based) on which each table and key of a TOML text is written.
+
+    Paths are written like the keys of the messages: ``image.width``, ``lights[1]``,
+    ``objects[0].shape_args``.  A light scanner, not a parser: it runs only on text that
+    tomllib has accepted, so it tracks strings, comments and brackets and nothing more.
+    """
+
+    def __init__(self, text: str):
+        self.at: dict[str, int] = {}
+        self._arrays: dict[str, int] = {}
+        table = ""
+        depth = 0  # inside a multi-line array or inline table
+        ml: str | None = None  # inside a multi-line string: its delimiter
+        for lineno, line in enumerate(text.splitlines(), start=1):
+            i = 0
+            if ml is None and depth == 0:
+                s = line.strip()
+                if s.startswith("["):
+                    double = s.startswith("[[")
+                    end = s.find("]]") if double else s.find("]")
+                    name = s[2:end] if double else s[1:end]
+                    table = self._header(_split_dotted(name), double)
+                    self.at.setdefault(table, lineno)
+                    continue
+                eq = self._key_end(line)
+                if eq is not None:
+                    parts = _split_dotted(line[:eq])
+                    path = table
+                    for p in parts:
+                        path = f"{path}.{p}" if path else p
+                        self.at.setdefault(path, lineno)
+                    i = eq + 1
+            depth, ml = self._scan(line, i, depth, ml)
+
+    def _header(self, parts: list[str], array: bool) -> str:
+        path, plain = "", ""
+        for k, p in enumerate(parts):
+            plain = f"{plain}.{p}" if plain else p
+            path = f"{path}.{p}" if path else p
+            last = k == len(parts) - 1
+            if last and array:
+                self._arrays[plain] = self._arrays.get(plain, 0) + 1
+                path += f"[{self._arrays[plain] - 1}]"
+            elif plain in self._arrays:
+                path += f"[{self._arrays[plain] - 1}]"
+        return path
+
+    @staticmethod
+    def _key_end(line: str) -> int | None:
+        """Index of the '=' that ends the key of a key/value line, or None."""
+        q = None
+        for i, ch in enumerate(line):
+            if q:
+                if ch == q:
+                    q = None
+            elif ch in "\"'":
+                q = ch
+            elif ch == "#":
+                return None
+            elif ch == "=":
+                return i if line[:i].strip() else None
+        return None
+
+    @staticmethod
+    def _scan(line: str, i: int, depth: int, ml: str | None) -> tuple[int, str | None]:
+        n = len(line)
+        while i < n:
+            if ml is not None:
+                j = line.find(ml, i)
+                if j < 0:
+                    return depth, ml
+                i, ml = j + 3, None
+                continue
+            ch = line[i]
+            if ch == "#":
+                break
+            if line.startswith('"""', i) or line.startswith("'''", i):
+                ml = line[i:i + 3]
+                i += 3
+                continue
+            if ch == '"':
+                i += 1
+                while i < n and line[i] != '"':
+                    i += 2 if line[i] == "\\" else 1
+                i += 1
+                continue
+            if ch == "'":
+                j = line.find("'", i + 1)
+                i = n if j < 0 else j + 1
+                continue
+            if ch in "[{":
+                depth += 1
+            elif ch in "]}":
+                depth = max(0, depth - 1)
+            i += 1
+        return depth, ml
+
+    def find(self, key: str) -> int | None:
+        """The line of ``key`` or, failing that, of the nearest enclosing key or table."""
+        k = key
+        while k:
+            if k in self.at:
+                return self.at[k]
+            if k.endswith("]") and "[" in k:
+                k = k[: k.rindex("[")]
+            elif "." in k:
+                k = k[: k.rindex(".")]
+            else:
+                return None
+        return None
+
+
+# ----------------------------------------------------------------------------
 # loading
 # ----------------------------------------------------------------------------
 
 _TOP_KEYS = ("description", "image", "camera", "ambient", "lights", "materials", "objects")
 _IMAGE_KEYS = ("width", "height")
-_CAMERA_KEYS = ("position", "target", "up", "fov_deg", "near", "far", "viewer")
+_CAMERA_KEYS = ("position", "target", "up", "fov_deg", "near", "far", "viewer", "projection", "ortho_height")
 _AMBIENT_KEYS = ("color",)
 _LIGHT_KEYS = ("direction", "color", "intensity", "type", "position")
 _MATERIAL_KEYS = ("name", "ambient", "diffuse", "specular", "shininess")
@@ -315,6 +495,7 @@ _OBJECT_KEYS = (
     "shading",
     "normals",
     "keep_polygons",
+    "crease_deg",
 )
 
 
@@ -338,18 +519,21 @@ def _resolve(name_or_path: str | PathLike) -> tuple[Path, str, str]:
 def load_scene(name_or_path: str | PathLike) -> Scene:
     """Load a built-in scene by name (``"teapot"``) or a scene file by path."""
     path, name, fname = _resolve(name_or_path)
-    ctx = _Ctx(fname)
     try:
         raw = path.read_bytes()
     except OSError as exc:
         raise SceneError(f"{fname}: cannot read scene file: {exc.strerror or exc}") from None
     try:
-        doc = tomllib.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
+        doc = tomllib.loads(text)
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
         raise SceneError(f"{fname}: line {line}: not UTF-8 text (byte {raw[exc.start]:#04x})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError(f"{fname}: TOML syntax error: {exc}") from None
+        m = re.search(r"at line (\d+)", str(exc))
+        where = f"{fname}:{m.group(1)}" if m else fname
+        raise SceneError(f"{where}: TOML syntax error: {exc}") from None
+    ctx = _Ctx(fname, _Lines(text))
     return _build_scene(doc, ctx, name, path)
 
 
@@ -439,7 +623,25 @@ def _build_camera(value: Any, ctx: _Ctx) -> Camera:
     if _norm(cross) <= 1e-9:
         raise ctx.err("camera.up", "expected a vector not parallel to the viewing direction")
     viewer = ctx.enum(cam["viewer"], "camera.viewer", VIEWERS) if "viewer" in cam else "infinite"
-    return Camera(position=position, target=target, up=up, fov_deg=fov, near=near, far=far, viewer=viewer)
+    projection = ctx.enum(cam["projection"], "camera.projection", PROJECTIONS) if "projection" in cam \
+        else "perspective"
+    ortho_height = None
+    if projection == "orthographic":
+        if "fov_deg" in cam:
+            raise ctx.err("camera.fov_deg", "an orthographic camera has ortho_height (the view's height in "
+                                            "world units), not fov_deg")
+        if "ortho_height" not in cam:
+            raise ctx.err("camera.ortho_height", "an orthographic camera needs ortho_height (a positive number: "
+                                                 "the view's height in world units)")
+        ortho_height = ctx.positive(cam["ortho_height"], "camera.ortho_height")
+        if viewer == "local":
+            raise ctx.err("camera.viewer", "an orthographic camera looks along one direction everywhere: "
+                                           "expected 'infinite', got 'local'")
+    elif "ortho_height" in cam:
+        raise ctx.err("camera.ortho_height", "only for projection = \"orthographic\" (a perspective camera "
+                                             "has fov_deg)")
+    return Camera(position=position, target=target, up=up, fov_deg=fov, near=near, far=far, viewer=viewer,
+                  projection=projection, ortho_height=ortho_height)
 
 
 def _build_light(t: dict, ctx: _Ctx, key: str) -> Light:
@@ -484,6 +686,43 @@ def _build_material(t: dict, ctx: _Ctx, key: str) -> tuple[str, Material]:
     return mname, Material(ambient=ambient, diffuse=diffuse, specular=specular, shininess=shininess)
 
 
+def _shape_args(shape: str, t: dict, ctx: _Ctx, key: str) -> dict:
+    """The checked arguments of a procedural shape, every default filled in."""
+    spec = SHAPES[shape]
+    args_raw = ctx.table(t.get("shape_args", {}), f"{key}.shape_args")
+    ctx.keys(args_raw, f"{key}.shape_args", tuple(spec))
+    out: dict = {}
+    for arg, (typ, default) in spec.items():
+        akey = f"{key}.shape_args.{arg}"
+        if arg not in args_raw:
+            out[arg] = default
+            continue
+        v = args_raw[arg]
+        if typ is bool:
+            out[arg] = ctx.boolean(v, akey)
+        elif typ is int:
+            n = ctx.integer(v, akey)
+            lo, hi = SHAPE_INT_RANGES[(shape, arg)]
+            if n < lo:
+                raise ctx.err(akey, f"expected an integer >= {lo}, got {n}")
+            if n > hi:
+                raise ctx.err(akey, f"expected an integer from {lo} to {hi}, got {n}")
+            out[arg] = n
+        elif arg in SHAPE_FLOAT_RANGES:
+            lo, hi, open_ = SHAPE_FLOAT_RANGES[arg]
+            x = ctx.number(v, akey)
+            if (open_ and not lo < x < hi) or (not open_ and not lo <= x <= hi):
+                raise ctx.err(akey, f"expected a number {'between' if open_ else 'from'} {lo:g} "
+                                    f"{'and' if open_ else 'to'} {hi:g}, got {v}")
+            out[arg] = x
+        else:
+            out[arg] = ctx.positive(v, akey)
+    if shape == "torus" and not out["minor"] < out["major"]:
+        raise ctx.err(f"{key}.shape_args.minor", f"expected a number smaller than major ({out['major']:g}: the "
+                                                 f"tube may not cross the axis), got {out['minor']:g}")
+    return out
+
+
 def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], base: Path) -> Object:
     ctx.keys(t, key, _OBJECT_KEYS)
     has_mesh, has_shape = "mesh" in t, "shape" in t
@@ -497,9 +736,12 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
             raise ctx.err(f"{key}.shape_args", "only allowed together with 'shape'")
         ref = ctx.string(t["mesh"], f"{key}.mesh")
         if ref.startswith("builtin:"):
-            p = MESHES_DIR / f"{ref[len('builtin:'):]}.obj"
-            if not p.is_file():
-                avail = ", ".join(sorted("builtin:" + q.stem for q in MESHES_DIR.glob("*.obj")))
+            stem = ref[len("builtin:"):]
+            p = next((q for q in (MESHES_DIR / f"{stem}{suf}" for suf in MESH_SUFFIXES) if q.is_file()),
+                     MESHES_DIR / f"{stem}.obj")
+            if not stem or "/" in stem or not p.is_file():
+                avail = ", ".join(sorted({"builtin:" + q.stem for suf in MESH_SUFFIXES
+                                          for q in MESHES_DIR.glob(f"*{suf}")}))
                 raise ctx.err(f"{key}.mesh", f"no built-in mesh {ref!r} (available: {avail})")
         else:
             p = Path(ref)
@@ -510,37 +752,14 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
         mesh_path = str(p.resolve())
         try:  # read and check the mesh now (cached for object_mesh), so errors name the object
             st = Path(mesh_path).stat()
-            _cached_obj(mesh_path, st.st_mtime_ns, st.st_size)
+            _cached_mesh(mesh_path, st.st_mtime_ns, st.st_size)
         except ValueError as exc:  # MeshError: FILE:LINE: what
             raise ctx.err(f"{key}.mesh", str(exc)) from None
         except OSError as exc:
             raise ctx.err(f"{key}.mesh", f"cannot read mesh file {p}: {exc.strerror or exc}") from None
     else:
         shape = ctx.enum(t["shape"], f"{key}.shape", tuple(SHAPES))
-        spec = SHAPES[shape]
-        args_raw = ctx.table(t.get("shape_args", {}), f"{key}.shape_args")
-        ctx.keys(args_raw, f"{key}.shape_args", tuple(spec))
-        for arg, (typ, default) in spec.items():
-            akey = f"{key}.shape_args.{arg}"
-            if arg not in args_raw:
-                shape_args[arg] = default
-            elif typ is int:
-                shape_args[arg] = ctx.integer(args_raw[arg], akey)
-            elif arg == "tilt_deg":
-                shape_args[arg] = ctx.number(args_raw[arg], akey)
-                if abs(shape_args[arg]) >= 90.0:
-                    raise ctx.err(akey, f"expected a number between -90 and 90, got {args_raw[arg]}")
-            else:
-                shape_args[arg] = ctx.positive(args_raw[arg], akey)
-        if shape == "sphere":
-            if shape_args["segments"] < 3:
-                raise ctx.err(f"{key}.shape_args.segments", f"expected an integer >= 3, got {shape_args['segments']}")
-            if shape_args["rings"] < 2:
-                raise ctx.err(f"{key}.shape_args.rings", f"expected an integer >= 2, got {shape_args['rings']}")
-            for arg, lo in (("segments", 3), ("rings", 2)):
-                if shape_args[arg] > MAX_SPHERE[arg]:
-                    raise ctx.err(f"{key}.shape_args.{arg}",
-                                  f"expected an integer from {lo} to {MAX_SPHERE[arg]}, got {shape_args[arg]}")
+        shape_args = _shape_args(shape, t, ctx, key)
 
     material = DEFAULT_MATERIAL
     if "material" in t:
@@ -572,6 +791,15 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
     shading = ctx.enum(t["shading"], f"{key}.shading", SHADINGS) if "shading" in t else "gouraud"
     normals = ctx.enum(t["normals"], f"{key}.normals", NORMAL_SOURCES) if "normals" in t else "area"
     keep = ctx.boolean(t["keep_polygons"], f"{key}.keep_polygons") if "keep_polygons" in t else False
+    crease = None
+    if "crease_deg" in t:
+        crease = ctx.number(t["crease_deg"], f"{key}.crease_deg")
+        if not 0.0 <= crease <= MAX_CREASE:
+            raise ctx.err(f"{key}.crease_deg", f"expected a number of degrees from 0 to {MAX_CREASE:g}, "
+                                               f"got {t['crease_deg']}")
+        if normals == "file":
+            raise ctx.err(f"{key}.crease_deg", "applies to computed normals (normals = area, angle or average), "
+                                               "not to the file's normals")
     return Object(
         mesh=mesh_path,
         shape=shape,
@@ -583,6 +811,7 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
         normals=normals,
         keep_polygons=keep,
         material=material,
+        crease_deg=crease,
     )
 
 
@@ -605,16 +834,19 @@ def builtin_scenes() -> list[tuple[str, str]]:
 
 
 @lru_cache(maxsize=16)
-def _cached_obj(path: str, mtime_ns: int, size: int) -> Mesh:
-    m = load_obj(path)
+def _cached_mesh(path: str, mtime_ns: int, size: int) -> Mesh:
+    m = load_mesh(path)
     _freeze(m)
     return m
 
 
+_GENERATORS = {"sphere": uv_sphere, "quad": quad, "icosphere": icosphere, "torus": torus, "cylinder": cylinder,
+               "cube": cube, "quad_grid": quad_grid}
+
+
 @lru_cache(maxsize=32)
 def _cached_shape(shape: str, args: tuple) -> Mesh:
-    kw = dict(args)
-    m = uv_sphere(**kw) if shape == "sphere" else quad(**kw)
+    m = _GENERATORS[shape](**dict(args))
     _freeze(m)
     return m
 
@@ -626,10 +858,10 @@ def _freeze(m: Mesh) -> None:
 
 
 def object_mesh(obj: Object) -> Mesh:
-    """The (cached, read-only) mesh of a scene object: its OBJ file or its procedural shape."""
+    """The (cached, read-only) mesh of a scene object: its mesh file or its procedural shape."""
     if obj.mesh is not None:
         st = Path(obj.mesh).stat()
-        return _cached_obj(obj.mesh, st.st_mtime_ns, st.st_size)
+        return _cached_mesh(obj.mesh, st.st_mtime_ns, st.st_size)
     if obj.shape is None:
         raise ValueError("object has neither a mesh nor a shape")
     return _cached_shape(obj.shape, tuple(sorted(obj.shape_args.items())))

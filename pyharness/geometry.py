@@ -17,20 +17,25 @@ Conventions
 
 Pipeline of :func:`screen_primitives`, per object: model matrix; vertex
 normals (area / angle / average computed on the polygon mesh, per smoothing
-group with ``crease_deg``, or the file's);
-eye space (normals with the inverse transpose); primitives (polygons fan-
+group with ``crease_deg``, or the file's); eye space (normals with the inverse
+transpose); lit vertex colours and light vectors; primitives (polygons fan-
 triangulated unless ``keep_polygons``; a kept polygon that is not convex on
 screen is fan-triangulated anyway); then each primitive is, in this order,
-dropped if any vertex is in front of the near plane (``culled_near``; no
-clipping yet), dropped if back-facing or of zero screen area
+clipped against the near plane if it crosses it (Sutherland-Hodgman in eye
+space, keeping the part beyond z = -near; the new vertices interpolate
+position, colour, normal and the light vectors; the clipped polygon is fan-
+triangulated unless the object keeps polygons and it is convex on screen;
+``clipped_near`` counts such primitives, ``clip_extra`` the primitives the
+triangulation added), dropped if it lies entirely in front of the near plane
+(``culled_near``), dropped if back-facing or of zero screen area
 (``culled_backface``), dropped if any vertex lies beyond the far plane, any
 vertex is outside the guard band ``|x|, |y| < guard`` or it is entirely
 outside the image (``culled_outside``).  ``faces_in`` counts primitives after
-triangulation, so ``faces_in = culled_backface + culled_near + culled_outside
-+ prims_out``.  The survivors of all objects are sorted back to front by mean
-window depth (stable: ties keep object order, then face order).  The camera
-projects in perspective (:func:`perspective`) or orthographically
-(:func:`orthographic`).
+triangulation and before clipping, so ``faces_in + clip_extra = culled_backface
++ culled_near + culled_outside + prims_out``.  The survivors of all objects are
+sorted back to front by mean window depth (stable: ties keep object order, then
+face order).  The camera projects in perspective (:func:`perspective`) or
+orthographically (:func:`orthographic`).  docs/scenes.md describes it all.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ __all__ = [
     "perspective",
     "orthographic",
     "projection_matrix",
+    "clip_polygon_near",
     "model_matrix",
     "viewport",
     "shade_vertices",
@@ -380,16 +386,7 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
             ok_near = ~_prim_any(before_near, offs, fi)
             split = big & ok_near & ~_convex_mask(sx, sy, offs, fi)
             if np.any(split):
-                # fan-triangulate polygons that are not convex on screen, in place in face order
-                keep_f = np.nonzero(~split)[0]
-                split_f = np.nonzero(split)[0]
-                k_offs, k_corner = _gather(offs, fi, keep_f)
-                s_offs, s_corner = _gather(offs, fi, split_f)
-                tris, tri_face = fan_triangulate(s_offs, s_corner)
-                all_offs = np.concatenate([k_offs, k_offs[-1] + 3 * np.arange(1, len(tris) + 1)])
-                all_corner = np.concatenate([k_corner, tris.reshape(-1)])
-                key = np.concatenate([keep_f.astype(np.float64), split_f[tri_face] + 0.5])
-                p_offs, corner_v = _gather(all_offs, all_corner, np.argsort(key, kind="stable"))
+                p_offs, corner_v = _split_nonconvex(offs, fi, split)
     elif np.all(sizes == 3):
         p_offs, corner_v = offs, fi
     else:
@@ -401,8 +398,39 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     nprim = p_offs.size - 1
     stats["faces_in"] += nprim
 
+    mat = obj.material
+    viewer = scene.camera.viewer
+    vcol = shade_vertices(n_eye, eye3, mat, scene.lights, scene.ambient_light, view=view, viewer=viewer)
+    vL, vH, _ = light_vectors(scene.lights, eye3, view, viewer)
+
+    # --- near-plane clipping: primitives with some (not all) vertices in front of the plane
+    src = None  # pre-clip primitive of each primitive, when clipping changed the list
+    pre_offs, pre_corner = p_offs, corner_v
+    n_front = _prim_sum(before_near[corner_v].astype(np.int64), p_offs)
+    straddle = (n_front > 0) & (n_front < np.diff(p_offs))
+    if np.any(straddle):
+        verts = {"eye": eye3, "normal": n_eye, "color": vcol, "vlight": vL, "vhalf": vH}
+        new_verts, p_offs, corner_v, src, extra, clipped = _clip_near(p_offs, corner_v, straddle, verts, near,
+                                                                      obj.keep_polygons, proj, width, height)
+        nv = new_verts["eye"]
+        if nv.shape[0]:
+            ch = np.hstack([nv, np.ones((nv.shape[0], 1))]) @ proj.T
+            nx_, ny_, _ = viewport(ch[:, :3] / ch[:, 3:4], width, height)
+            nz_ = np.zeros(nv.shape[0])  # on the near plane: window depth 0 exactly
+            sx, sy, sz = np.concatenate([sx, nx_]), np.concatenate([sy, ny_]), np.concatenate([sz, nz_])
+            eye3 = np.vstack([eye3, nv])
+            n_eye = np.vstack([n_eye, new_verts["normal"]])
+            vcol = np.vstack([vcol, new_verts["color"]])
+            vL = np.concatenate([vL, new_verts["vlight"]])
+            vH = np.concatenate([vH, new_verts["vhalf"]])
+            before_near = np.concatenate([before_near, np.zeros(nv.shape[0], bool)])
+            beyond_far = np.concatenate([beyond_far, nv[:, 2] < -far])
+        stats["clipped_near"] += clipped
+        stats["clip_extra"] += extra
+        nprim = p_offs.size - 1
+
     # --- culling
-    cull_near = _prim_any(before_near[corner_v], p_offs)
+    cull_near = _prim_any(before_near[corner_v], p_offs)  # after clipping: entirely in front
     nxt = _next_in_prim(p_offs)
     cx, cy = sx[corner_v], sy[corner_v]
     shoelace = 0.5 * _prim_sum(cx * cy[nxt] - cx[nxt] * cy, p_offs)
@@ -429,19 +457,21 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     k_offs, kv = _gather(p_offs, corner_v, keep)
     k_sizes = np.diff(k_offs)
 
-    mat = obj.material
-    viewer = scene.camera.viewer
-    vcol = shade_vertices(n_eye, eye3, mat, scene.lights, scene.ambient_light, view=view, viewer=viewer)
-    vL, vH, _ = light_vectors(scene.lights, eye3, view, viewer)
-    # flat: face normal (Newell, eye space) at the centroid
-    knxt = _next_in_prim(k_offs)
-    pe = eye3[kv]
+    # flat: face normal (Newell, eye space) at the centroid, of the primitive as it was before
+    # clipping (the pieces of a clipped primitive share its colour)
+    if src is None:
+        f_offs, fv = k_offs, kv
+    else:
+        f_offs, fv = _gather(pre_offs, pre_corner, src[keep])
+    f_sizes = np.diff(f_offs)
+    knxt = _next_in_prim(f_offs)
+    pe = eye3[fv]
     if keep.size:
-        p0 = np.repeat(pe[k_offs[:-1]], k_sizes, axis=0)
-        fnorm = _prim_sum(np.cross(pe - p0, pe[knxt] - p0), k_offs)
+        p0 = np.repeat(pe[f_offs[:-1]], f_sizes, axis=0)
+        fnorm = _prim_sum(np.cross(pe - p0, pe[knxt] - p0), f_offs)
         if np.linalg.det(M[:3, :3]) < 0:
             fnorm = -fnorm
-        centroid = _prim_sum(pe, k_offs) / k_sizes[:, None]
+        centroid = _prim_sum(pe, f_offs) / f_sizes[:, None]
         fcol = shade_vertices(_unit_rows(fnorm), centroid, mat, scene.lights, scene.ambient_light, view=view,
                               viewer=viewer)
         depth = _prim_sum(sz[kv], k_offs) / k_sizes
@@ -461,6 +491,113 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         "depth": depth,
         "shading": np.full(keep.size, SHADING_CODES[obj.shading], dtype=np.uint8),
     }
+
+
+def _split_nonconvex(offs: np.ndarray, corners: np.ndarray, split: np.ndarray):
+    """Fan-triangulate the primitives marked ``split``, in place in primitive order."""
+    keep_f = np.nonzero(~split)[0]
+    split_f = np.nonzero(split)[0]
+    k_offs, k_corner = _gather(offs, corners, keep_f)
+    s_offs, s_corner = _gather(offs, corners, split_f)
+    tris, tri_face = fan_triangulate(s_offs, s_corner)
+    all_offs = np.concatenate([k_offs, k_offs[-1] + 3 * np.arange(1, len(tris) + 1)])
+    all_corner = np.concatenate([k_corner, tris.reshape(-1)])
+    key = np.concatenate([keep_f.astype(np.float64), split_f[tri_face] + 0.5])
+    return _gather(all_offs, all_corner, np.argsort(key, kind="stable"))
+
+
+def clip_polygon_near(eye: np.ndarray, near: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sutherland-Hodgman clipping of one polygon (eye-space vertices, in order) against the near
+    plane z = -near, keeping the part beyond it (z <= -near).
+
+    Returns ``(a, t)``: output vertex k is ``(1 - t[k]) * v[a[k]] + t[k] * v[(a[k] + 1) % n]``, so
+    an input vertex kept as it is has t = 0 and an intersection with an edge has 0 < t < 1 (any
+    attribute is interpolated with the same weights).  Fewer than 3 vertices: nothing is left.
+    """
+    z = np.asarray(eye, dtype=np.float64)[:, 2]
+    n = z.size
+    inside = z <= -near
+    a_out: list[int] = []
+    t_out: list[float] = []
+    for i in range(n):
+        j = (i + 1) % n
+        if inside[i]:
+            a_out.append(i)
+            t_out.append(0.0)
+        if inside[i] != inside[j]:
+            a_out.append(i)
+            t_out.append(float((-near - z[i]) / (z[j] - z[i])))
+    return np.array(a_out, dtype=np.int64), np.array(t_out, dtype=np.float64)
+
+
+def _clip_near(p_offs, corner_v, straddle, verts: dict, near: float, keep_polygons: bool, proj, width, height):
+    """Clip the straddling primitives against the near plane and splice their pieces in place.
+
+    ``verts`` holds per-vertex arrays (eye position, unit normal, colour, unit L and H per light).
+    Returns (the new vertices' arrays, new offsets, new corners, the pre-clip primitive of each
+    primitive, the number of primitives added by fan triangulation, the number clipped).  New vertices are numbered
+    after the existing ones; position and colour are interpolated linearly in eye space, the
+    normal and the light vectors too and then normalised.  A piece is a triangle (the clipped
+    polygon fan-triangulated) unless ``keep_polygons``: then the clipped polygon stays whole if it
+    is convex on screen.
+    """
+    V = verts["eye"].shape[0]
+    new: dict[str, list] = {k: [] for k in verts}
+    n_new = 0
+    piece_corners: list[np.ndarray] = []
+    piece_src: list[int] = []
+    piece_rank: list[int] = []
+    whole = np.ones(straddle.size, dtype=bool)  # primitives that stay as they are
+    for p in np.nonzero(straddle)[0]:
+        cv = corner_v[p_offs[p]:p_offs[p + 1]]
+        idx, t = clip_polygon_near(verts["eye"][cv], near)
+        if idx.size < 3:  # only a vertex or an edge lies on the plane: it stays whole (culled as in front)
+            continue
+        whole[p] = False
+        ids = np.empty(idx.size, dtype=np.int64)
+        for k, (i, tk) in enumerate(zip(idx, t)):
+            if tk == 0.0:
+                ids[k] = cv[i]
+                continue
+            va, vb = cv[i], cv[(i + 1) % cv.size]
+            for key, arr in verts.items():
+                x = (1.0 - tk) * arr[va] + tk * arr[vb]
+                if key == "eye":
+                    x[2] = -near  # exactly on the plane
+                elif key == "normal":
+                    x = _unit_rows(x[None, :])[0]
+                elif key in ("vlight", "vhalf"):
+                    x = _unit_rows(x, fallback=(0.0, 0.0, 0.0))
+                new[key].append(x)
+            ids[k] = V + n_new
+            n_new += 1
+        m = ids.size
+        pieces = None
+        if keep_polygons and m > 3:
+            e = np.vstack([verts["eye"], np.array(new["eye"]).reshape(-1, 3)])[ids]
+            ch = np.hstack([e, np.ones((m, 1))]) @ proj.T
+            qx, qy, _ = viewport(ch[:, :3] / ch[:, 3:4], width, height)
+            if _convex_mask(qx, qy, np.array([0, m], dtype=np.int64), np.arange(m))[0]:
+                pieces = [ids]  # a kept polygon is split only if it is not convex on screen
+        if pieces is None:
+            pieces = [np.array([ids[0], ids[k], ids[k + 1]]) for k in range(1, m - 1)]
+        for r, pc in enumerate(pieces, start=1):
+            piece_corners.append(pc)
+            piece_src.append(int(p))
+            piece_rank.append(r)
+    clipped = int((~whole).sum())
+    extra = len(piece_corners) - clipped
+    keep_p = np.nonzero(whole)[0]
+    k_offs, k_corner = _gather(p_offs, corner_v, keep_p)
+    sizes = np.array([pc.size for pc in piece_corners], dtype=np.int64)
+    all_offs = np.concatenate([k_offs, k_offs[-1] + np.cumsum(sizes)]).astype(np.int64)
+    all_corner = np.concatenate([k_corner] + piece_corners).astype(np.int64)
+    src = np.concatenate([keep_p, np.array(piece_src, dtype=np.int64)])
+    rank = np.concatenate([np.zeros(keep_p.size, np.int64), np.array(piece_rank, dtype=np.int64)])
+    order = np.lexsort((rank, src))  # pieces in place of their primitive, in order
+    o_offs, o_corner = _gather(all_offs, all_corner, order)
+    res = {key: np.array(new[key], dtype=np.float64).reshape((n_new,) + arr.shape[1:]) for key, arr in verts.items()}
+    return res, o_offs, o_corner, src[order], extra, clipped
 
 
 def _gather(offsets: np.ndarray, corners: np.ndarray, sel: np.ndarray):
@@ -494,7 +631,8 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
     cam = scene.camera
     view = look_at(cam.position, cam.target, cam.up)
     proj = projection_matrix(cam, width / height)
-    stats = {"faces_in": 0, "culled_backface": 0, "culled_near": 0, "culled_outside": 0, "prims_out": 0}
+    stats = {"faces_in": 0, "culled_backface": 0, "culled_near": 0, "clipped_near": 0, "clip_extra": 0,
+             "culled_outside": 0, "prims_out": 0}
     parts = [
         _object_prims(i, obj, object_mesh(obj), view, proj, scene, width, height, float(guard), stats)
         for i, obj in enumerate(scene.objects)

@@ -34,8 +34,11 @@ errors)::
     shininess = 32                     # default 32, 1 .. 2048 (the specular power unit's exponents)
     [[objects]]                        # at least one
     mesh = "../data/meshes/teapot.obj" # exactly one of mesh / shape; an OBJ or (suffix .ply) PLY file
-    shape = "sphere"                   # a key of SHAPES: "sphere" (segments, rings, radius) or
-                                       # "quad" (size, tilt_deg)
+    shape = "sphere"                   # a key of SHAPES: "sphere" (segments, rings, radius), "quad"
+                                       # (size, tilt_deg), "icosphere" (subdivisions, radius), "torus"
+                                       # (major, minor, segments, rings), "cylinder" (segments, radius,
+                                       # height, caps), "cube" (size), "quad_grid" (nx, ny, size,
+                                       # jitter, seed, tilt_deg)
     shape_args = { segments = 12 }     # only with shape; defaults in SHAPES, integer ranges in
                                        # SHAPE_INT_RANGES (sphere: segments 3 .. 1024, rings 2 .. 512)
     material = "porcelain"             # name of a [[materials]] entry, default: "default"
@@ -121,8 +124,12 @@ SHAPES: dict[str, dict[str, tuple[type, Any]]] = {
     # arg name -> (type, default); the generators are in pyharness.mesh
     "sphere": {"segments": (int, 32), "rings": (int, 16), "radius": (float, 1.0)},
     "quad": {"size": (float, 2.0), "tilt_deg": (float, 0.0)},
-    # pyharness.mesh also generates icosphere, torus, cylinder, cube and quad_grid (their argument
-    # ranges are below); they are not selectable by name in scene files yet
+    "icosphere": {"subdivisions": (int, 2), "radius": (float, 1.0)},
+    "torus": {"major": (float, 1.0), "minor": (float, 0.35), "segments": (int, 32), "rings": (int, 16)},
+    "cylinder": {"segments": (int, 32), "radius": (float, 1.0), "height": (float, 2.0), "caps": (bool, True)},
+    "cube": {"size": (float, 2.0)},
+    "quad_grid": {"nx": (int, 8), "ny": (int, 8), "size": (float, 2.0), "jitter": (float, 0.0), "seed": (int, 0),
+                  "tilt_deg": (float, 0.0)},
 }
 # integer arguments: (lowest, highest); float arguments not listed here are positive numbers
 SHAPE_INT_RANGES: dict[tuple[str, str], tuple[int, int]] = {

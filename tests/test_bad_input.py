@@ -252,8 +252,8 @@ CATALOGUE: list[Case] = [
           "lights[0].type: expected one of 'directional', 'point', got 'spot'"),
     scene("scene_bad_viewer", 'viewer = "infinite"', 'viewer = "orthographic"',
           "camera.viewer: expected one of 'infinite', 'local', got 'orthographic'"),
-    scene("scene_bad_shape", 'mesh = "tri.obj"', 'shape = "cube"',
-          "objects[0].shape: expected one of 'sphere', 'quad', got 'cube'"),
+    scene("scene_bad_shape", 'mesh = "tri.obj"', 'shape = "dodecahedron"',
+          "objects[0].shape: expected one of 'sphere', 'quad', 'icosphere', 'torus', 'cylinder', 'cube', 'quad_grid', got 'dodecahedron'"),
     # ---------------------------------------------------------------- scene files: references, structure
     scene("scene_point_light_no_position", "direction = [0, 0, -1]", 'type = "point"',
           "lights[0].position: a point light needs a position"),

@@ -192,7 +192,7 @@ def test_unknown_key_in_lights(tmp_path):
         ("target = [0, 0, 0]", "target = 0", "camera.target", "3 numbers"),
         ('shape = "quad"', 'shape = "quad"\nshading = "toon"', "objects[0].shading", "'flat', 'gouraud', 'phong'"),
         ('shape = "quad"', 'shape = "quad"\nnormals = "magic"', "objects[0].normals", "'file'"),
-        ('shape = "quad"', 'shape = "cube"', "objects[0].shape", "'sphere', 'quad'"),
+        ('shape = "quad"', 'shape = "dodecahedron"', "objects[0].shape", "'sphere', 'quad'"),
         ('shape = "quad"', 'shape = "quad"\nshape_args = { sides = 4 }', "objects[0].shape_args.sides", "size"),
         ('shape = "quad"', 'shape = "quad"\nshape_args = { size = -1 }', "objects[0].shape_args.size", "positive"),
         ('shape = "quad"', 'shape = "sphere"\nshape_args = { rings = 1 }', "objects[0].shape_args.rings", ">= 2"),

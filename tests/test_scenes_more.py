@@ -639,7 +639,7 @@ def test_docs_cover_every_key():
 # ---------------------------------------------------------------------------
 # the newer built-in scenes
 
-NEW_SCENES = ["spot", "fandisk", "suzanne", "sphere_grid", "overlap"]
+NEW_SCENES = ["spot", "fandisk", "suzanne", "sphere_grid", "mach_bands", "rotated_quad", "overlap"]
 
 
 @pytest.mark.parametrize("name", NEW_SCENES)
@@ -707,3 +707,98 @@ def test_overlap_painters_order_agrees_with_the_depth_unit():
     assert np.bincount(mat, minlength=3).min() > 5000
     e = metrics.shading_error(b.model_rgb, b.model_id, b.ref_rgb, b.ref_id, 8)
     assert e["coverage_mismatch_pixels"] == 0 and e["max_abs_lsb"] <= 2
+
+
+def test_rotated_quad_orientation_dependence():
+    s = load_scene("rotated_quad")
+    angles = sorted({o.rotate_deg[2] for o in s.objects})
+    assert angles == [0, 15, 30, 45, 60, 75]
+    f = render(s)
+    sizes = np.diff(f.stream.prim_offsets)
+    assert set(sizes.tolist()) == {3, 4}  # kept quads above, host triangles below
+    # every copy shares its corner colours (a headlight), but the kept quads' pictures differ
+    # from a turned copy of the unturned one, the triangles' much less
+    rgb = f.model_rgb.astype(float)
+    H, W = f.model_id.shape
+    scale = H / s.camera.ortho_height
+
+    def patch(obj, ang=0.0):
+        x, y, _ = obj.translate
+        cx, cy = W / 2 + x * scale, H / 2 - y * scale
+        rr = np.linspace(-0.45, 0.45, 15) * scale
+        u, v = np.meshgrid(rr, rr)
+        c, sn = math.cos(math.radians(ang)), math.sin(math.radians(ang))
+        px, py = cx + c * u - sn * v, cy - (sn * u + c * v)
+        return rgb[py.astype(int), px.astype(int)]
+
+    def diff(row):
+        objs = [o for o in s.objects if o.keep_polygons == (row == 0)]
+        ref = patch(objs[0])
+        return max(np.abs(patch(o, o.rotate_deg[2]) - ref).mean() for o in objs[1:])
+
+    assert diff(0) > 2 * diff(1)
+
+
+# ---------------------------------------------------------------------------
+# the shapes in scene files
+
+SHAPE_SCENE = """[image]
+width = 96
+height = 96
+[camera]
+position = [0, 1.5, 5]
+target = [0, 0, 0]
+[[lights]]
+direction = [-0.3, -0.6, -1]
+[[objects]]
+shape = "{shape}"
+shape_args = {{ {args} }}
+normals = "{normals}"
+"""
+
+
+@pytest.mark.parametrize("shape,args,generator", [
+    ("icosphere", "subdivisions = 3, radius = 1.2", lambda: icosphere(3, 1.2)),
+    ("torus", "major = 1.2, minor = 0.4, segments = 24, rings = 12", lambda: torus(1.2, 0.4, 24, 12)),
+    ("cylinder", "segments = 10, radius = 0.8, height = 1.5, caps = false", lambda: cylinder(10, 0.8, 1.5, False)),
+    ("cube", "size = 1.5", lambda: cube(1.5)),
+    ("quad_grid", "nx = 3, ny = 2, size = 2.0, jitter = 0.3, seed = 5", lambda: quad_grid(3, 2, 2.0, 0.3, 5)),
+])
+def test_shapes_in_scene_files(tmp_path, shape, args, generator):
+    from pyharness.scene import object_mesh
+
+    p = tmp_path / "s.toml"
+    p.write_text(SHAPE_SCENE.format(shape=shape, args=args, normals="file"))
+    s = load_scene(p)
+    m, g = object_mesh(s.objects[0]), generator()
+    np.testing.assert_array_equal(m.positions, g.positions)
+    np.testing.assert_array_equal(m.face_indices, g.face_indices)
+    np.testing.assert_array_equal(m.normals, g.normals)
+    f = render(s)
+    e = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, 8)
+    assert e["pixels_covered"] > 500 and e["coverage_mismatch_pixels"] == 0 and e["max_abs_lsb"] <= 1
+    # the defaults alone are a valid shape too
+    p.write_text(SHAPE_SCENE.format(shape=shape, args="", normals="area"))
+    assert screen_primitives(load_scene(p)).stats["prims_out"] > 0
+
+
+@pytest.mark.parametrize("shape,args,key,fragment", [
+    ("icosphere", "subdivisions = 8", "shape_args.subdivisions", "expected an integer from 0 to 7, got 8"),
+    ("icosphere", "subdivisions = 1.5", "shape_args.subdivisions", "expected an integer"),
+    ("torus", "major = 1, minor = 1", "shape_args.minor", "expected a number smaller than major (1"),
+    ("torus", "rings = 2", "shape_args.rings", "expected an integer >= 3, got 2"),
+    ("cylinder", "caps = 1", "shape_args.caps", "expected true or false, got integer 1"),
+    ("cylinder", "height = 0", "shape_args.height", "expected a positive number"),
+    ("cube", "size = -2", "shape_args.size", "expected a positive number"),
+    ("cube", "sides = 6", "shape_args.sides", "unknown key (allowed keys: size)"),
+    ("quad_grid", "jitter = 0.5", "shape_args.jitter", "expected a number from 0 to 0.45, got 0.5"),
+    ("quad_grid", "seed = -1", "shape_args.seed", "expected an integer >= 0, got -1"),
+    ("quad_grid", "nx = 0", "shape_args.nx", "expected an integer >= 1, got 0"),
+    ("quad_grid", "tilt_deg = 90", "shape_args.tilt_deg", "expected a number between -90 and 90, got 90"),
+])
+def test_shape_argument_errors(tmp_path, shape, args, key, fragment):
+    p = tmp_path / "s.toml"
+    p.write_text(SHAPE_SCENE.format(shape=shape, args=args, normals="area"))
+    with pytest.raises(SceneError) as ei:
+        load_scene(p)
+    assert f"s.toml:11: objects[0].{key}: {fragment}" in str(ei.value), str(ei.value)

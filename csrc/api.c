@@ -228,8 +228,7 @@ int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t
 double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, double *by_unit, const char **omitted)
 {
     spanfx_presence p;
-    spanfx_stream_presence(s, &p);
-    p.depth = d->depth_test;
+    spanfx_chip_presence(d, s, &p);
     for (int u = 0; u < SPANFX_UNIT_COUNT; u++) omitted[u] = spanfx_unit_omitted(u, &p);
     return spanfx_area(d, &p, by_unit);
 }

@@ -30,10 +30,10 @@ void spanfx_cycles_add(spanfx_cycle_acc *a, uint64_t setup, uint64_t raster)
     a->have_pending = 1;
 }
 
-uint64_t spanfx_cycles_end(spanfx_cycle_acc *a)
+uint64_t spanfx_cycles_end(spanfx_cycle_acc *a, uint64_t fill)
 {
     if (a->overlap && a->have_pending) a->total += a->pending_raster;
     a->have_pending = 0;
-    a->total += SPANFX_PIPE_LATENCY;
+    a->total += fill;
     return a->total;
 }

@@ -24,9 +24,9 @@
  * scanline costs max(walker cycles, span cycles). A triangle's raster time is the sum over its
  * scanlines (the left-edge start cost added to its scanline). With setup_overlap, setup of
  * triangle k+1 runs while triangle k is rasterised (a one-entry setup FIFO):
- *     total = setup_0 + sum_k max(raster_k, setup_{k+1}) + raster_last + SPANFX_PIPE_LATENCY
- * without it, total = sum_k (setup_k + raster_k) + SPANFX_PIPE_LATENCY. Degenerate triangles
- * cost their setup and nothing else. Frame time = total / clock.
+ *     total = setup_0 + sum_k max(raster_k, setup_{k+1}) + raster_last + fill
+ * without it, total = sum_k (setup_k + raster_k) + fill, with fill the pipeline fill below.
+ * Degenerate triangles cost their setup and nothing else. Frame time = total / clock.
  */
 #ifndef SPANFX_CYCLES_H
 #define SPANFX_CYCLES_H
@@ -37,8 +37,15 @@
 #include "design.h"
 #include "recip.h"
 
-/* Pipeline fill of span DDA -> output quantiser -> framebuffer write, once per frame. */
+/* Pipeline fill of span DDA -> output quantiser -> framebuffer write, once per frame. Every
+ * other unit present in the pixel pipeline adds its depth to the fill, because a pixel passes
+ * its registers even when the unit has nothing to do for it (a Gouraud pixel through a forced
+ * normaliser): the normaliser its multiplies in sequence (spanfx_norm_cycles unpipelined), the
+ * shader 2 (dot products, then the colour sum), the power unit its multiplies for the largest
+ * exponent (spanfx_power_cycles unpipelined), the depth unit 1 (compare and write). */
 #define SPANFX_PIPE_LATENCY 3
+#define SPANFX_SHADER_DEPTH 2
+#define SPANFX_DEPTH_DEPTH 1
 
 /* Frame composition state. */
 typedef struct spanfx_cycle_acc {
@@ -58,6 +65,7 @@ static inline uint64_t spanfx_cycles_span(int64_t n, int lanes)
 void spanfx_cycles_begin(spanfx_cycle_acc *a, const spanfx_design *d);
 /* One primitive: its setup and raster cycles. */
 void spanfx_cycles_add(spanfx_cycle_acc *a, uint64_t setup, uint64_t raster);
-uint64_t spanfx_cycles_end(spanfx_cycle_acc *a);
+/* Composes the last primitive and adds the pipeline fill (fill cycles). */
+uint64_t spanfx_cycles_end(spanfx_cycle_acc *a, uint64_t fill);
 
 #endif

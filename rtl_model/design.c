@@ -54,6 +54,8 @@ static const spanfx_field fields[] = {
     F(depth_test, SPANFX_FIELD_BOOL, 0, 1, NULL, "depth unit present: z-buffer visibility (else stream order)"),
     F(depth_bits, SPANFX_FIELD_INT, 8, 24, NULL, "bits of the z-buffer uQ0.f (<= the accumulators' fraction bits)"),
     F(depth_func, SPANFX_FIELD_ENUM, 0, 4, "less,lequal,greater,gequal,always", "depth compare: a pixel is written when its z compares so against the buffer"),
+    F(force_normalise, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep the normaliser and shader in the chip even when no primitive is Phong (for comparison)"),
+    F(force_power, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep the specular power unit in the chip even when no material has a specular colour (for comparison)"),
 };
 
 const spanfx_field *spanfx_design_fields(int *count)
@@ -109,6 +111,8 @@ void spanfx_design_set_default(spanfx_design *d)
     d->depth_test = 0;
     d->depth_bits = 20;
     d->depth_func = 0;
+    d->force_normalise = 0;
+    d->force_power = 0;
 }
 
 static int in_list(long v, const char *list)

@@ -80,6 +80,10 @@ typedef struct spanfx_design {
     int32_t depth_test;        /* 1: the depth unit is present and resolves visibility */
     int32_t depth_bits;        /* 8..24, <= the accumulators' fraction bits */
     int32_t depth_func;        /* 0 less, 1 lequal, 2 greater, 3 gequal, 4 always */
+    /* units kept in the chip although the stream does not need them, to compare against the
+     * chip that leaves them out (area.h); they change cost, never an image */
+    int32_t force_normalise;   /* 1: normaliser and shader present without Phong primitives */
+    int32_t force_power;       /* 1: power unit present without a specular material */
 } spanfx_design;
 
 typedef enum spanfx_field_kind { SPANFX_FIELD_INT = 0, SPANFX_FIELD_BOOL = 1, SPANFX_FIELD_ENUM = 2, SPANFX_FIELD_REAL = 3 } spanfx_field_kind;

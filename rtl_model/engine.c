@@ -27,7 +27,7 @@ const char *spanfx_unit_name(int unit)
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
 }
 
-void spanfx_stream_presence(const spanfx_stream *s, spanfx_presence *p)
+void spanfx_chip_presence(const spanfx_design *d, const spanfx_stream *s, spanfx_presence *p)
 {
     p->interpolated = p->phong = p->specular = p->interp_lights = 0;
     p->n_lights = (int)s->n_lights;
@@ -46,6 +46,28 @@ void spanfx_stream_presence(const spanfx_stream *s, spanfx_presence *p)
     }
     if (p->phong)
         for (int64_t k = 0; k < s->n_lights; k++) p->interp_lights += s->light_interp[k] != 0;
+    p->depth = d->depth_test;
+    /* the power unit sits in the shader, so forcing it brings the Phong path with it */
+    if (d->force_normalise || d->force_power) p->phong = 1;
+    if (d->force_power) p->specular = 1;
+}
+
+uint64_t spanfx_pipeline_fill(const spanfx_design *d, const spanfx_presence *p)
+{
+    uint64_t fill = SPANFX_PIPE_LATENCY;
+    if (p->phong) {
+        spanfx_norm_unit nu;
+        spanfx_norm_init(&nu, d);
+        fill += (uint64_t)spanfx_norm_cycles(&nu, 0) + SPANFX_SHADER_DEPTH;
+    }
+    if (p->specular) {
+        spanfx_power_unit pw;
+        spanfx_power_init(&pw, d);
+        spanfx_power_load(&pw, p->max_shininess);
+        fill += (uint64_t)spanfx_power_cycles(&pw, 0);
+    }
+    if (p->depth) fill += SPANFX_DEPTH_DEPTH;
+    return fill;
 }
 
 /* Every code of an array (n rows of `cols` values) within format f; the message names the array,
@@ -744,7 +766,9 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         if (c->spans > spans_before) c->prims_drawn++;
         spanfx_cycles_add(&acc, setup, raster);
     }
-    c->cycles_total = spanfx_cycles_end(&acc);
+    spanfx_presence pr;
+    spanfx_chip_presence(d, s, &pr);
+    c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));
     free(ph.power);
     free(mats);
     free(x.zbuf);

@@ -45,9 +45,13 @@ typedef struct spanfx_stream {
     const int64_t *zq;            /* n_verts, window depth uQ0.(depth_bits); read when depth_test is on */
 } spanfx_stream;
 
-/* What the stream needs of the chip (area.h): which datapaths its primitives use. */
+/* Which units the chip has for this stream and design (area.h): the datapaths its primitives
+ * use, the depth unit when depth_test is on, and the units the design forces present. */
 struct spanfx_presence;
-void spanfx_stream_presence(const spanfx_stream *s, struct spanfx_presence *p);
+void spanfx_chip_presence(const spanfx_design *d, const spanfx_stream *s, struct spanfx_presence *p);
+
+/* Pipeline fill cycles of that chip (cycles.h). */
+uint64_t spanfx_pipeline_fill(const spanfx_design *d, const struct spanfx_presence *p);
 
 /* Checks the stream against the design's formats. 0, or -1 with a message naming the
  * primitive or vertex, the array and the allowed range. */

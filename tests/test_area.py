@@ -4,7 +4,7 @@ import numpy as np
 
 from pyharness import design as design_mod
 from pyharness import metrics, stability
-from pyharness.render import frame_metrics, render
+from pyharness.render import frame_metrics, model_and_reference, render
 from pyharness.stream import quantise
 
 
@@ -56,3 +56,52 @@ def test_interpolated_lights_add_channels():
     hl = figures("highlight")["area_by_unit"]
     # L and H: six more normal-format channels and two more normalisers per pixel
     assert pl["span_dda"] > 1.5 * hl["span_dda"] and pl["normalise"] > 2.5 * hl["normalise"]
+
+
+def forced_pair(scene_or_prims, unit_override, base=None):
+    """The same frame rendered with a unit forced present and left out: (forced, omitted), each
+    as (rgb, ids, metrics)."""
+    out = []
+    for force in (True, False):
+        over = dict(base or {}, **({unit_override: True} if force else {}))
+        if isinstance(scene_or_prims, str):
+            f = render(scene_or_prims, over, 96, 96)
+            out.append((f.model_rgb, f.model_id, frame_metrics(f)))
+        else:
+            d = design_mod.resolve({"width": 32, "height": 32}, over)
+            ds = design_mod.to_struct(d)
+            s = quantise(d, scene_or_prims, ds)
+            rgb, ids, _, _, counters, _, _ = model_and_reference(ds, s, 32, 32)
+            m = dict(metrics.cost_figures(counters, d), **metrics.area_figures(ds, s))
+            out.append((rgb, ids, m))
+    return out
+
+
+def assert_forced_costs_more(unit, forced, omitted):
+    (rgb_f, ids_f, m_f), (rgb_o, ids_o, m_o) = forced, omitted
+    assert np.array_equal(rgb_f, rgb_o) and np.array_equal(ids_f, ids_o)
+    assert unit in m_f["units_present"] and unit in m_o["units_omitted"]
+    assert m_f["area_by_unit"][unit] > 0 and m_o["area_by_unit"][unit] == 0
+    assert m_o["area_ge"] < m_f["area_ge"]
+    assert m_o["cycles_total"] < m_f["cycles_total"]
+
+
+def test_forced_normaliser_changes_cost_not_the_image():
+    # a Gouraud scene does not need the Phong path: forcing it in adds area and pipeline fill
+    forced, omitted = forced_pair("sphere", "force_normalise")
+    assert_forced_costs_more("normalise", forced, omitted)
+    assert "shader" in forced[2]["units_present"] and "power" in forced[2]["units_omitted"]
+
+
+def test_forced_power_unit_changes_cost_not_the_image():
+    # a Phong triangle whose material has no specular colour does not need the power unit
+    p = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 2, specular=0.0)
+    forced, omitted = forced_pair(p, "force_power")
+    assert_forced_costs_more("power", forced, omitted)
+    assert forced[2]["units_omitted"].get("normalise") is None
+
+
+def test_depth_unit_is_not_needed_by_a_single_convex_object():
+    # the culled sphere never overlaps itself, so the z-buffer changes nothing but the cost
+    forced, omitted = forced_pair("sphere", "depth_test")
+    assert_forced_costs_more("depth", forced, omitted)

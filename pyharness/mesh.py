@@ -203,14 +203,18 @@ def _is_float(s: str) -> bool:
         return False
 
 
-def load_obj(path: str | PathLike) -> Mesh:
-    """Load a Wavefront OBJ file.  Raises :class:`MeshError` (``FILE:LINE: ...``)."""
-    path = Path(path)
-    fname = str(path)
+def _read_bytes(path: str | PathLike) -> tuple[str, bytes]:
+    """The file's name as messages give it, and its bytes; MeshError when it cannot be read."""
+    fname = str(Path(path))
     try:
-        data = path.read_bytes()
+        return fname, Path(path).read_bytes()
     except OSError as exc:
         raise MeshError(f"{fname}:0: cannot read file: {exc.strerror or exc}") from None
+
+
+def load_obj(path: str | PathLike) -> Mesh:
+    """Load a Wavefront OBJ file.  Raises :class:`MeshError` (``FILE:LINE: ...``)."""
+    fname, data = _read_bytes(path)
     text = data.decode("utf-8", errors="replace")
 
     pos: list[tuple[float, float, float]] = []
@@ -319,7 +323,7 @@ def load_obj(path: str | PathLike) -> Mesh:
         face_offsets=face_offsets,
         face_indices=face_indices,
         normals=normals,
-        name=path.stem,
+        name=Path(path).stem,
     )
 
 
@@ -374,12 +378,7 @@ def load_ply(path: str | PathLike) -> Mesh:
     """
     import plyfile  # imported here: only PLY meshes need it
 
-    path = Path(path)
-    fname = str(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise MeshError(f"{fname}:0: cannot read file: {exc.strerror or exc}") from None
+    fname, data = _read_bytes(path)
     if not data.startswith(b"ply"):
         raise MeshError(f"{fname}:1: not a PLY file (expected 'ply' on the first line)")
     header_lines = _ply_header_lines(data)
@@ -484,7 +483,8 @@ def load_ply(path: str | PathLike) -> Mesh:
             raise MeshError(f"{where('vertex', r)}: non-finite normal ({', '.join(str(v) for v in nrm[r])})")
         normals = nrm
 
-    return Mesh(positions=positions, face_offsets=face_offsets, face_indices=flat, normals=normals, name=path.stem)
+    return Mesh(positions=positions, face_offsets=face_offsets, face_indices=flat, normals=normals,
+                name=Path(path).stem)
 
 
 def load_mesh(path: str | PathLike) -> Mesh:
@@ -581,39 +581,11 @@ def vertex_normals(mesh: Mesh, mode: str = "area") -> np.ndarray:
     P = mesh.positions
     offs = mesh.face_offsets
     fi = mesh.face_indices
-    V = P.shape[0]
     weld, W = weld_map(P)
     wi = weld[fi]  # welded id per corner
-    sizes = np.diff(offs)
-    face_of_corner = np.repeat(np.arange(sizes.size), sizes)
+    w, fn, fok, face_of_corner = _corner_weights(P, offs, fi, mode)
 
-    area = polygon_area_vectors(P, offs, fi)
-    fn, fok = _unit(area)
-
-    if mode == "area":
-        w = area[face_of_corner]
-    elif mode == "average":
-        w = fn[face_of_corner] * fok[face_of_corner, None]
-    else:  # angle
-        cur = P[fi]
-        a = P[fi[_prev_corner(offs)]] - cur
-        b = P[fi[_next_corner(offs)]] - cur
-        ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
-        w = fn[face_of_corner] * (ang * fok[face_of_corner])[:, None]
-
-    acc = np.empty((W, 3), dtype=np.float64)
-    for k in range(3):
-        acc[:, k] = np.bincount(wi, weights=w[:, k], minlength=W)
-
-    # fallback: the normal of some adjacent non-degenerate face
-    fb = np.zeros((W, 3), dtype=np.float64)
-    fb[:, 2] = 1.0
-    good = fok[face_of_corner]
-    fb[wi[good]] = fn[face_of_corner][good]
-
-    out_w, _ = _unit(acc, fallback=fb)
-    out = out_w[weld]
-    return out
+    return _group_normals(wi, W, w, fn, fok, face_of_corner)[weld]
 
 
 def _corner_weights(P: np.ndarray, offs: np.ndarray, fi: np.ndarray, mode: str):
@@ -634,6 +606,21 @@ def _corner_weights(P: np.ndarray, offs: np.ndarray, fi: np.ndarray, mode: str):
         ang = np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
         w = fn[face_of_corner] * (ang * fok[face_of_corner])[:, None]
     return w, fn, fok, face_of_corner
+
+
+def _group_normals(group: np.ndarray, n: int, w: np.ndarray, fn: np.ndarray, fok: np.ndarray,
+                   face_of_corner: np.ndarray) -> np.ndarray:
+    """(n, 3) unit normals: the sum of the corner weights w of each group (group[corner] in
+    0..n-1). A group whose sum is zero takes the normal of one of its non-degenerate faces, or
+    (0, 0, 1) when it has none, so the result is never NaN."""
+    acc = np.empty((n, 3), dtype=np.float64)
+    for k in range(3):
+        acc[:, k] = np.bincount(group, weights=w[:, k], minlength=n)
+    fb = np.zeros((n, 3), dtype=np.float64)
+    fb[:, 2] = 1.0
+    good = fok[face_of_corner]
+    fb[group[good]] = fn[face_of_corner][good]
+    return _unit(acc, fallback=fb)[0]
 
 
 def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -719,15 +706,7 @@ def crease_normals(mesh: Mesh, mode: str = "area", crease_deg: float = 30.0):
     v = np.concatenate([np.where(same_dir, c2, n2), np.where(same_dir, n2, c2)])
     group = _components(C, u, v)
 
-    # normal per group
-    acc = np.empty((C, 3), dtype=np.float64)
-    for k in range(3):
-        acc[:, k] = np.bincount(group, weights=w[:, k], minlength=C)
-    fb = np.zeros((C, 3), dtype=np.float64)
-    fb[:, 2] = 1.0
-    good = fok[face_of_corner]
-    fb[group[good]] = fn[face_of_corner][good]
-    gn, _ = _unit(acc, fallback=fb)
+    gn = _group_normals(group, C, w, fn, fok, face_of_corner)
 
     # split vertices: one per (original vertex, group)
     pair = fi * np.int64(C) + group

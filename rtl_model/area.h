@@ -47,11 +47,11 @@ typedef struct spanfx_part {
     const char *what;  /* its role, e.g. "gradient multiplier" */
 } spanfx_part;
 
-/* What the stream needs of the chip. */
+/* What the stream needs of the chip, and what the design forces present (spanfx_chip_presence). */
 typedef struct spanfx_presence {
     int interpolated;    /* Gouraud or Phong primitives: reciprocal and gradients */
-    int phong;           /* Phong primitives: normaliser, shader */
-    int specular;        /* a Phong material with a specular colour: power unit */
+    int phong;           /* Phong primitives (or force_normalise, force_power): normaliser, shader */
+    int specular;        /* a Phong material with a specular colour (or force_power): power unit */
     int interp_lights;   /* lights whose L and H are interpolated */
     int n_lights;        /* lights of the shader */
     int max_shininess;   /* largest exponent (squaring: its multiplies) */

@@ -56,7 +56,7 @@ int spanfx_design_set(spanfx_design *d, const char *name, double value, char *er
         snprintf(err, errlen, "unknown design field '%s'", name);
         return -1;
     }
-    if (!(value >= f->min && value <= f->max)) {
+    if (!(value >= f->min && value <= f->max) && !(f->kind == SPANFX_FIELD_AUTO && value == 0)) {
         snprintf(err, errlen, "design field %s = %g is out of range [%g, %g] (%s)", name, value, f->min,
                  f->max, f->doc);
         return -1;
@@ -118,11 +118,11 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
     fx_fmt f;
     fx_round rnd = (fx_round)d->color_round;
     switch (format) {
-    case SPANFX_FMT_POSITION: f = fx_sq(d->coord_int_bits, d->subpixel_bits); rnd = (fx_round)d->pos_round; break;
+    case SPANFX_FMT_POSITION: f = fx_sq(spanfx_coord_int_bits(d), d->subpixel_bits); rnd = (fx_round)d->pos_round; break;
     case SPANFX_FMT_COLOR: f = fx_uq(d->color_int_bits, d->color_frac_bits); break;
     case SPANFX_FMT_NORMAL: f = fx_sq(1, d->normal_frac_bits); break;
     case SPANFX_FMT_UNIT: f = fx_sq(1, d->unit_frac_bits); break;
-    case SPANFX_FMT_DEPTH: f = fx_uq(0, d->depth_bits); rnd = FX_HALF_EVEN; break;
+    case SPANFX_FMT_DEPTH: f = fx_uq(0, spanfx_depth_bits(d)); rnd = FX_HALF_EVEN; break;
     default: snprintf(err, errlen, "quantize: unknown format %d", format); return -1;
     }
     if (cols < 1) cols = 1;
@@ -231,4 +231,15 @@ double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, doub
     spanfx_chip_presence(d, s, &p);
     for (int u = 0; u < SPANFX_UNIT_COUNT; u++) omitted[u] = spanfx_unit_omitted(u, &p);
     return spanfx_area(d, &p, by_unit);
+}
+
+void spanfx_chip_summary(const spanfx_design *d, const spanfx_stream *s, int *out)
+{
+    spanfx_presence p;
+    spanfx_chip_presence(d, s, &p);
+    out[0] = spanfx_coord_int_bits(d);
+    out[1] = p.color_channels;
+    out[2] = p.grey;
+    out[3] = p.depth;
+    out[4] = p.overlap;
 }

@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../rtl_model/presence.h"
 #include "../rtl_model/shader.h"
 
 /* v scaled to unit length, or the zero vector for a zero v. */
@@ -198,11 +199,15 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
 {
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
     if (spanfx_stream_check(d, s, err, errlen) != 0) return -1;
+    /* visibility by exact depth where the chip has a depth unit, else by stream order like it */
+    spanfx_presence pr;
+    spanfx_chip_presence(d, s, &pr);
+    if (spanfx_stream_check_depth(d, s, &pr, err, errlen) != 0) return -1;
     const int64_t W = d->width, H = d->height;
     const int64_t h = INT64_C(1) << d->subpixel_bits;
     memset(rgb, 0, (size_t)(W * H * 3) * sizeof *rgb);
     double *zbuf = NULL;
-    if (d->depth_test) {
+    if (pr.depth) {
         zbuf = malloc((size_t)(W * H) * sizeof *zbuf);
         if (!zbuf) {
             snprintf(err, errlen, "reference: out of memory for the depth buffer");

@@ -26,10 +26,11 @@ int spanfx_design_field_count(void);
 /* Describes field i; the strings are static. kind: spanfx_field_kind. choices may be NULL. */
 int spanfx_design_field_info(int i, const char **name, int *kind, double *min, double *max,
                              const char **choices, const char **doc);
-/* Sets a field by name (enums by index, bools 0/1); checks type and range of that field. */
+/* Sets a field by name (enums by index, bools 0/1, auto fields 0 for auto); checks type and range of that field. */
 int spanfx_design_set(spanfx_design *d, const char *name, double value, char *err, size_t errlen);
 int spanfx_design_get(const spanfx_design *d, const char *name, double *value, char *err, size_t errlen);
 int spanfx_design_validate(const spanfx_design *d, char *err, size_t errlen);
+/* spanfx_coord_int_bits(d), the position bits with "auto" resolved, is declared in design.h. */
 
 size_t spanfx_counters_size(void);
 int spanfx_unit_count(void);
@@ -70,6 +71,10 @@ int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
  * GE per unit into by_unit (SPANFX_UNIT_COUNT entries). omitted (SPANFX_UNIT_COUNT entries)
  * receives, per unit, why it is left out, or NULL when present (static strings). */
 double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, double *by_unit, const char **omitted);
+/* The datapaths of the chip the stream needs (rtl_model/presence.h), into out (5 ints):
+ * position integer bits, colour channels (1 or 3), grey stream (0/1), depth unit (0/1), and
+ * with depth_test auto whether primitives overlap (0/1; -1 when not asked). */
+void spanfx_chip_summary(const spanfx_design *d, const spanfx_stream *s, int *out);
 
 /* The normaliser unit alone (rtl_model/normalise.h) on n normals given as n x 3 register codes
  * sQ1.(normal_dda_frac_bits); out: n x 3 codes sQ1.(unit_frac_bits). *degenerate receives the

@@ -8,6 +8,7 @@
 
 #include "../rtl_model/normalise.h"
 #include "../rtl_model/power.h"
+#include "../rtl_model/presence.h"
 #include "../rtl_model/recip.h"
 #include "../rtl_model/trace.h"
 #include "vectors_units.h"
@@ -29,7 +30,7 @@ static void qname(char *buf, size_t n, int is_signed, int ib, int fb)
 void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
 {
     memset(l, 0, sizeof *l);
-    const int ci = d->coord_int_bits, sp = d->subpixel_bits;
+    const int ci = spanfx_coord_int_bits(d), sp = d->subpixel_bits;
     const int wc = 1 + ci + sp;
     const int colw = d->color_int_bits + d->color_frac_bits;
     const int wcol = 1 + d->dda_int_bits + d->dda_frac_bits, wnrm = 1 + d->normal_dda_int_bits + d->normal_dda_frac_bits;
@@ -243,20 +244,20 @@ static int write_records(const char *dir, const spanfx_vlayout *l, const int64_t
     snprintf(path, sizeof path, "%s/%s", dir, l->file);
     FILE *f = fopen(path, "w");
     if (!f) {
-        snprintf(err, errlen, "vectors: cannot write %s: %s", path, strerror(errno));
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
         return -1;
     }
     for (size_t r = 0; r < n; r++) {
         if (spanfx_vector_pack(l, v + r * (size_t)nf, line) != 0) {
             fclose(f);
-            snprintf(err, errlen, "vectors: record %zu of %s does not fit its layout", r, l->file);
+            snprintf(err, errlen, "record %zu of %s does not fit its layout", r, l->file);
             return -1;
         }
         fputs(line, f);
         fputc('\n', f);
     }
     if (fclose(f) != 0) {
-        snprintf(err, errlen, "vectors: error writing %s", path);
+        snprintf(err, errlen, "error writing %s", path);
         return -1;
     }
     return 0;
@@ -273,23 +274,27 @@ int spanfx_vectors_write(const spanfx_design *d, const spanfx_stream *s, const c
     spanfx_counters c;
     int rc = -1;
     if (!rgb || !ids) {
-        snprintf(err, errlen, "vectors: out of memory for a %dx%d frame", d->width, d->height);
+        snprintf(err, errlen, "out of memory for a %dx%d frame", d->width, d->height);
         goto done;
     }
-    if (d->depth_test) {
-        snprintf(err, errlen, "vectors: the vector format carries no depth unit yet (design depth_test = false)");
+    spanfx_presence pr;
+    spanfx_chip_presence(d, s, &pr);
+    if (pr.depth) {
+        snprintf(err, errlen, "the vector format carries no depth unit yet, and this chip has one (%s); "
+                 "set depth_test = \"off\" for stream-order visibility",
+                 d->depth_test == SPANFX_DEPTH_ON ? "depth_test = on" : "depth_test = auto and primitives overlap");
         goto done;
     }
     for (int64_t p = 0; p < s->n_prims; p++)
         if (s->prim_offsets[p + 1] - s->prim_offsets[p] != 3) {
-            snprintf(err, errlen, "vectors: primitive %lld has %lld vertices; the vector format carries triangles "
+            snprintf(err, errlen, "primitive %lld has %lld vertices; the vector format carries triangles "
                      "(split polygons, keep_polygons = false)", (long long)p,
                      (long long)(s->prim_offsets[p + 1] - s->prim_offsets[p]));
             goto done;
         }
     if (spanfx_engine_run(d, s, rgb, ids, &c, &tr, err, errlen) != 0) goto done;
     if (tr.failed) {
-        snprintf(err, errlen, "vectors: out of memory for the trace");
+        snprintf(err, errlen, "out of memory for the trace");
         goto done;
     }
     for (int k = 0; k < SPANFX_TR_KINDS; k++) {

@@ -41,7 +41,7 @@ def exact_fields(stage: str, d: dict) -> dict:
     if stage == "input":
         return {"color_frac_bits": 16, "normal_frac_bits": 16, "color_round": "half_even"}
     if stage == "interp":
-        room = 58 - d["coord_int_bits"] - d["subpixel_bits"] - 8
+        room = 58 - design_mod.coord_int_bits(d) - d["subpixel_bits"] - 8
         return {"recip_method": "exact", "recip_frac_bits": 28, "grad_round": "half_even", "prestep": True,
                 "dda_int_bits": 8, "dda_frac_bits": min(32, room), "normal_dda_int_bits": 8,
                 "normal_dda_frac_bits": min(28, room)}

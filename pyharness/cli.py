@@ -225,6 +225,8 @@ def cmd_design(args) -> int:
         rng = f"one of {', '.join(f.choices)}" if f.choices else f"{f.min:g}..{f.max:g}"
         if f.kind == "bool":
             rng = "true or false"
+        if f.kind == "auto":
+            rng = f'"auto" or {f.min:g}..{f.max:g}'
         print(f"\n# {f.doc} ({rng})")
         v = d[name]
         val = f'"{v}"' if isinstance(v, str) else ("true" if v is True else "false" if v is False else v)

@@ -3,7 +3,8 @@
 The fields, their ranges and meanings come from the C library's field table (rtl_model/
 design.c), so there is one description of the design point. In Python a design point is a
 plain dict {field: value}: ints, bools, floats, and enum fields as their names (for example
-out_round = "half_even"). Plain dicts travel to sweep workers as they are.
+out_round = "half_even"); a field the model can derive (kind "auto", stored as 0 in C) is an
+int or "auto". Plain dicts travel to sweep workers as they are.
 
 A design file is TOML with any subset of the fields at top level; unknown fields, wrong types
 and out-of-range values are errors naming the file and the field.
@@ -20,7 +21,7 @@ from pathlib import Path
 
 from . import native
 
-KINDS = {0: "int", 1: "bool", 2: "enum", 3: "real"}
+KINDS = {0: "int", 1: "bool", 2: "enum", 3: "real", 4: "auto"}
 
 
 class DesignError(ValueError):
@@ -59,6 +60,8 @@ def _from_c(f: Field, v: float):
         return bool(v)
     if f.kind == "enum":
         return f.choices[int(v)]
+    if f.kind == "auto" and v == 0:
+        return "auto"
     return int(v)
 
 
@@ -82,8 +85,13 @@ def _to_c(f: Field, v, where: str) -> float:
         if not isinstance(v, bool):
             raise DesignError(f"{where}: {f.name} = {_show(v)}; expected true or false")
         return float(v)
-    if f.kind == "int":
+    if f.kind == "auto" and v == "auto":
+        return 0.0
+    if f.kind in ("int", "auto"):
         if isinstance(v, bool) or not isinstance(v, int):
+            if f.kind == "auto":
+                raise DesignError(f"{where}: {f.name} = {_show(v)}; expected \"auto\" or an integer in "
+                                  f"[{f.min:g}, {f.max:g}]")
             raise DesignError(f"{where}: {f.name} = {_show(v)}; expected an integer in [{f.min:g}, {f.max:g}]")
         if f.choices and str(v) not in f.choices:
             raise DesignError(f"{where}: {f.name} = {v}; expected one of {', '.join(f.choices)}")
@@ -136,6 +144,12 @@ def resolve(*overrides: dict, where: str = "design") -> dict:
     for o in overrides:
         d.update(o)
     return from_struct(to_struct(d, where))
+
+
+def coord_int_bits(design: dict) -> int:
+    """The integer bits of screen positions of a design point, "auto" resolved by the model
+    (rtl_model/design.h: the least the resolution allows)."""
+    return int(native.lib().spanfx_coord_int_bits(to_struct(design)))
 
 
 def load_file(path: str | Path) -> dict:

@@ -608,6 +608,16 @@ def _gather(offsets: np.ndarray, corners: np.ndarray, sel: np.ndarray):
     return new, corners[pos]
 
 
+def guard_band(design: dict) -> float:
+    """The guard band of a design point in pixels: a vertex with |x| or |y| at or beyond it is
+    culled with its primitive.  It is the position format's range, 2^coord_int_bits, less one
+    pixel so that rounding to subpixel codes cannot leave the format; "auto" position bits
+    (the least the resolution allows) make it at least the screen again beyond its far edges."""
+    from . import design as design_mod
+
+    return 2.0 ** design_mod.coord_int_bits(design) - 1.0
+
+
 def _prim_any(flags: np.ndarray, offsets: np.ndarray, corner_v: np.ndarray | None = None) -> np.ndarray:
     """(P,) any(flag) per primitive; flags per corner, or per vertex if corner_v given."""
     if corner_v is not None:
@@ -618,16 +628,20 @@ def _prim_any(flags: np.ndarray, offsets: np.ndarray, corner_v: np.ndarray | Non
 
 
 def screen_primitives(scene, width: int | None = None, height: int | None = None,
-                      guard: float = 8192.0) -> ScreenPrims:
+                      guard: float | None = None) -> ScreenPrims:
     """Build the engine's screen-space primitive stream for ``scene`` (a :class:`pyharness.scene.Scene`).
 
     ``width`` / ``height`` override the scene's image size (the aspect ratio
-    follows the override).
+    follows the override).  ``guard`` is the guard band in pixels; by default
+    the edge of the default design's position range at this size
+    (:func:`guard_band`).
     """
     width = int(scene.width if width is None else width)
     height = int(scene.height if height is None else height)
     if width <= 0 or height <= 0:
         raise ValueError(f"screen_primitives: width and height must be positive, got {width}x{height}")
+    if guard is None:
+        guard = guard_band({"width": width, "height": height})
     cam = scene.camera
     view = look_at(cam.position, cam.target, cam.up)
     proj = projection_matrix(cam, width / height)

@@ -1,7 +1,11 @@
 """Error and cost figures of a rendered frame (the keys of metrics.json, docs/metrics.md).
 
-Shading error is measured in output LSB on pixel channels covered by both the model and the
-reference; pixels covered by only one of them are counted apart (coverage_mismatch_pixels).
+Shading error is measured in output LSB on pixel channels where the model and the reference
+drew the same primitive. Pixels covered by only one of them are counted apart
+(coverage_mismatch_pixels), and so are pixels where both drew but a different primitive won the
+depth test (primitive_mismatch_pixels: two surfaces within the z-buffer's precision of each
+other; visibility_max_abs_lsb is the largest error there), since those measure the depth unit's
+precision, not the shading.
 The LSB figures compare the model's code with the correctly rounded reference code
 round_half_even(clamp(ref, 0, 1) * (2^n - 1)); PSNR and the *_vs_exact figures compare with the
 unrounded value clamp(ref, 0, 1) * (2^n - 1).
@@ -25,7 +29,9 @@ def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.
 
 def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> dict:
     covered_m, covered_r = model_id >= 0, ref_id >= 0
-    both = covered_m & covered_r
+    drawn = covered_m & covered_r
+    both = drawn & (model_id == ref_id)
+    other = drawn & ~both
     exact, code = reference_codes(ref_rgb, out_bits)
     m = model_rgb[both].astype(np.float64)
     err = m - code[both]
@@ -34,9 +40,10 @@ def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> dict:
     n = a.size
     scale = float((1 << out_bits) - 1)
     out = {
-        "pixels_covered": int(both.sum()),
+        "pixels_covered": int(drawn.sum()),
         "coverage_mismatch_pixels": int((covered_m ^ covered_r).sum()),
-        "primitive_mismatch_pixels": int((both & (model_id != ref_id)).sum()),
+        "primitive_mismatch_pixels": int(other.sum()),
+        "visibility_max_abs_lsb": int(np.abs(model_rgb[other].astype(np.float64) - code[other]).max(initial=0)),
         "channels_measured": int(n),
     }
     if n == 0:
@@ -105,4 +112,39 @@ def area_figures(design_struct, stream) -> dict:
         "area_by_unit": {u: round(float(by[names.index(u)]), 1) for u in chip},
         "units_present": [u for u in chip if omitted[names.index(u)] is None],
         "units_omitted": {u: omitted[names.index(u)].decode() for u in chip if omitted[names.index(u)] is not None},
+        "datapaths": datapaths(design_struct, stream),
+    }
+
+
+def datapaths(design_struct, stream) -> dict:
+    """The widths the chip takes from the scene (rtl_model/presence.h), each with its reason."""
+    import ctypes
+
+    from . import native
+
+    L = native.lib()
+    out = (ctypes.c_int * 5)()
+    L.spanfx_chip_summary(design_struct, stream.c_view(), out)
+    bits, ncol, grey, depth, overlap = list(out)
+    val = ctypes.c_double()
+    err = native.errbuf()
+    vals = {}
+    for name in ("coord_int_bits", "width", "height", "force_rgb", "depth_test"):
+        native.check(L.spanfx_design_get(design_struct, name.encode(), ctypes.byref(val), err, len(err)), err,
+                     "design")
+        vals[name] = int(val.value)
+    W, H = vals["width"], vals["height"]
+    pos_why = (f"auto: the least with {W}x{H} <= 2^(bits-1), a guard band of one screen"
+               if vals["coord_int_bits"] == 0 else "set by the design")
+    if ncol == 1:
+        col_why = "grey stream: every colour it carries has r = g = b"
+    elif grey:
+        col_why = "grey stream, three channels forced (force_rgb)"
+    else:
+        col_why = "the stream carries colours with r, g, b apart"
+    mode = ("off", "on", "auto")[vals["depth_test"]]
+    return {
+        "position_bits": {"bits": bits, "why": pos_why},
+        "color_channels": {"channels": ncol, "why": col_why},
+        "depth": {"present": bool(depth), "depth_test": mode, "overlap": None if overlap < 0 else bool(overlap)},
     }

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import design as design_mod
 from . import images, metrics, native
-from .geometry import screen_primitives
+from .geometry import guard_band, screen_primitives
 from .scene import Scene, load_scene
 from .stream import EngineStream, atomic_write, quantise
 
@@ -50,7 +50,7 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     L = native.lib()
     t0 = time.perf_counter()
     say(f"geometry: {scene.name} at {W}x{H}")
-    prims = screen_primitives(scene, W, H)
+    prims = screen_primitives(scene, W, H, guard_band(d))
     stream = quantise(d, prims, ds)
     t1 = time.perf_counter()
     say(f"model: {stream.n_prims} primitives")

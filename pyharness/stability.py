@@ -124,13 +124,13 @@ def _full_screen(d):
 
 
 def _at_limits(d):
-    lim = 2.0 ** d["coord_int_bits"] - 2.0 ** -d["subpixel_bits"]
+    lim = 2.0 ** design_mod.coord_int_bits(d) - 2.0 ** -d["subpixel_bits"]
     xy = [[[-lim, -lim], [lim, -lim], [-lim, lim]]]
     return prims(64, 64, xy, 1, color=[[0.2, 0.4, 0.6], [0.6, 0.4, 0.2], [0.4, 0.6, 0.2]])
 
 
 def _beyond_limits(d):
-    lim = 2.0 ** d["coord_int_bits"]
+    lim = 2.0 ** design_mod.coord_int_bits(d)
     return prims(64, 64, [[[-lim - 3, 0], [30, 0], [0, 30]]], 1)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import design as design_mod
 from . import native
 from .geometry import ScreenPrims
 
@@ -125,7 +126,7 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
                                        native.ptr(sat), src.encode(), err, len(err)), err, "engine boundary")
         a[dst] = out
     formats = {
-        "position_format": f"sQ{design['coord_int_bits']}.{design['subpixel_bits']}",
+        "position_format": f"sQ{design_mod.coord_int_bits(design)}.{design['subpixel_bits']}",
         "color_format": f"uQ{design['color_int_bits']}.{design['color_frac_bits']}",
         "normal_format": f"sQ1.{design['normal_frac_bits']}",
         "unit_format": f"sQ1.{design['unit_frac_bits']}",

@@ -94,7 +94,7 @@ def _axis_values(name: str, spec, where: str) -> list:
             raise SpaceError(f"{where}: axes.{name}: expected numbers with min <= max and step > 0")
         n = int(math.floor((hi - lo) / step + 1e-9)) + 1
         values = [lo + k * step for k in range(n)]
-        if f.kind == "int":
+        if f.kind in ("int", "auto"):
             values = [int(round(v)) for v in values]
     else:
         raise SpaceError(f"{where}: axes.{name}: expected a list of values or a table {{min, max, step}}")

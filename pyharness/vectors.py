@@ -23,7 +23,7 @@ import numpy as np
 from . import __version__
 from . import design as design_mod
 from . import native
-from .geometry import screen_primitives
+from .geometry import guard_band, screen_primitives
 from .render import resolve_design
 from .scene import load_scene
 from .stream import quantise
@@ -62,7 +62,7 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
     scene = load_scene(scene_ref)
     d = resolve_design(scene, overrides, width, height)
     ds = design_mod.to_struct(d)
-    prims = screen_primitives(scene, d["width"], d["height"])
+    prims = screen_primitives(scene, d["width"], d["height"], guard_band(d))
     stream = quantise(d, prims, ds)
     shin = np.ascontiguousarray(np.unique(stream.mat_shininess) if stream.mat_shininess.size else
                                 np.array([8, 32, 128]), np.int32)

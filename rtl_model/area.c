@@ -38,7 +38,9 @@ const char *spanfx_unit_omitted(int unit, const spanfx_presence *p)
         if (!p->phong) return "no Phong primitives";
         return p->specular ? NULL : "no material with a specular colour";
     case SPANFX_UNIT_DEPTH:
-        return p->depth ? NULL : "depth_test off: visibility by stream (painter's) order";
+        if (p->depth) return NULL;
+        return p->overlap == 0 ? "depth_test auto: no two primitives cover a common pixel"
+                               : "depth_test off: visibility by stream (painter's) order";
     default: return NULL;
     }
 }
@@ -46,18 +48,19 @@ const char *spanfx_unit_omitted(int unit, const spanfx_presence *p)
 int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_part *parts)
 {
     part_list l = {parts, 0};
-    const int ci = d->coord_int_bits, sp = d->subpixel_bits;
+    const int ci = spanfx_coord_int_bits(d), sp = d->subpixel_bits;
     const int wc = 1 + ci + sp + 1; /* doubled positions */
     const int wcol = 1 + d->dda_int_bits + d->dda_frac_bits;
     const int wnrm = 1 + d->normal_dda_int_bits + d->normal_dda_frac_bits;
-    /* channels the accumulators must hold: colours always; normals and light vectors for Phong */
-    const int nch_col = 3, nch_nrm = p->phong ? 3 + 6 * p->interp_lights : 0;
+    /* channels the accumulators must hold: colours always (one for a grey stream); normals and
+     * light vectors for Phong */
+    const int nch_col = p->color_channels, nch_nrm = p->phong ? 3 + 6 * p->interp_lights : 0;
     const int lanes = d->pixels_per_clock;
     const int cw = d->color_int_bits + d->color_frac_bits, nw = 2 + d->normal_frac_bits;
     const int aw = p->phong && nw > cw + 1 ? nw : cw + 1; /* attribute difference width */
 
     /* setup */
-    add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 3, 2 * wc + aw * (3 + nch_nrm), 0, "vertex registers");
+    add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 3, 2 * wc + aw * (nch_col + nch_nrm), 0, "vertex registers");
     add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_COMPARATOR, 3, wc, 0, "vertex sort by y");
     add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_ADDER, 6, wc + 1, 0, "edge deltas");
     add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 2, wc + 1, wc + 1, "doubled area (cross product)");
@@ -129,10 +132,12 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         const int nl = p->n_lights > 0 ? p->n_lights : 1;
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 6 * nl * lanes, fu, fu, "N.L and N.H (or R.V)");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 4 * nl * lanes, 2 * fu + 2, 0, "dot product sums");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 6 * nl * lanes, cw, pf, "diffuse and specular colours");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 3 * (2 * nl) * lanes, cw + pf + 2, 0, "colour sums");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, 3 * lanes, d->shade_frac_bits + 3, 0, "colour registers");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RAM, 1, (3 + 6 * nl) * cw + 12, 0, "material registers");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 2 * nch_col * nl * lanes, cw, pf,
+            "diffuse and specular colours");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, nch_col * (2 * nl) * lanes, cw + pf + 2, 0, "colour sums");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, nch_col * lanes, d->shade_frac_bits + 3, 0,
+            "colour registers");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RAM, 1, nch_col * (1 + 2 * nl) * cw + 12, 0, "material registers");
         if (p->specular) {
             const int k = d->power_lut_bits, pm = d->power_method;
             const int units = nl * lanes;
@@ -154,16 +159,18 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
     if (p->depth) {
         const int wz = p->phong ? wnrm : wcol;
         add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_ADDER, 2 * lanes, wz, 0, "z adder and rounding");
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_REGISTER, 2 * lanes, wz + d->depth_bits, 0, "z and buffer word");
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, lanes, d->depth_bits + 1, 0, "depth compare");
-        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw + 1 > d->depth_bits + 1 ? aw + 1 : d->depth_bits + 1,
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_REGISTER, 2 * lanes, wz + spanfx_depth_bits(d), 0, "z and buffer word");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, lanes, spanfx_depth_bits(d) + 1, 0, "depth compare");
+        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw + 1 > spanfx_depth_bits(d) + 1 ? aw + 1 : spanfx_depth_bits(d) + 1,
             wc + 1, "z gradient numerators (shared)");
     }
-    /* output quantiser: v (2^n - 1) as a shift and a subtract, rounding add, clamp; per channel and lane */
+    /* output quantiser: v (2^n - 1) as a shift and a subtract, rounding add, clamp; per channel and
+     * lane (a grey chip drives one code onto all three framebuffer channels) */
     const int win = p->phong ? d->shade_frac_bits + 3 : wcol;
-    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_ADDER, 3 * lanes * 2, win + d->out_bits, 0, "scale and round");
-    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_COMPARATOR, 3 * lanes * 2, d->out_bits + 2, 0, "clamp to [0, 2^n - 1]");
-    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_REGISTER, 3 * lanes, d->out_bits, 0, "output codes");
+    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_ADDER, nch_col * lanes * 2, win + d->out_bits, 0, "scale and round");
+    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_COMPARATOR, nch_col * lanes * 2, d->out_bits + 2, 0,
+        "clamp to [0, 2^n - 1]");
+    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_REGISTER, nch_col * lanes, d->out_bits, 0, "output codes");
     return l.n;
 }
 

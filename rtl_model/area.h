@@ -2,7 +2,7 @@
  *
  * Each unit lists its components (adders, multipliers, registers, ROM and RAM bits, dividers)
  * with their widths, derived from the design point and from which datapaths the stream needs
- * (spanfx_presence); the area follows from these lists by the formulas below, so a reader can
+ * (presence.h); the area follows from these lists by the formulas below, so a reader can
  * count the hardware and check the estimate from the same description. A unit the stream does
  * not need is not instantiated: no components, no area, and a reason.
  *
@@ -25,6 +25,7 @@
 
 #include "counters.h"
 #include "design.h"
+#include "presence.h"
 
 typedef enum spanfx_part_kind {
     SPANFX_PART_ADDER = 0,
@@ -47,16 +48,6 @@ typedef struct spanfx_part {
     const char *what;  /* its role, e.g. "gradient multiplier" */
 } spanfx_part;
 
-/* What the stream needs of the chip, and what the design forces present (spanfx_chip_presence). */
-typedef struct spanfx_presence {
-    int interpolated;    /* Gouraud or Phong primitives: reciprocal and gradients */
-    int phong;           /* Phong primitives (or force_normalise, force_power): normaliser, shader */
-    int specular;        /* a Phong material with a specular colour (or force_power): power unit */
-    int interp_lights;   /* lights whose L and H are interpolated */
-    int n_lights;        /* lights of the shader */
-    int max_shininess;   /* largest exponent (squaring: its multiplies) */
-    int depth;           /* the design's depth unit (depth_test) */
-} spanfx_presence;
 
 #define SPANFX_MAX_PARTS 96
 

@@ -3,7 +3,7 @@
 
 uint64_t spanfx_cycles_setup(const spanfx_design *d, const spanfx_recip_unit *r, int channels)
 {
-    uint64_t c = (uint64_t)d->setup_cycles + 2u * (uint64_t)(d->coord_int_bits + 2);
+    uint64_t c = (uint64_t)d->setup_cycles + 2u * (uint64_t)(spanfx_coord_int_bits(d) + 2);
     if (channels > 0) c += (uint64_t)spanfx_recip_cycles(r) + 2u * (uint64_t)channels;
     return c;
 }

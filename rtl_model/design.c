@@ -12,7 +12,7 @@
 static const spanfx_field fields[] = {
     F(width, SPANFX_FIELD_INT, 1, 8192, NULL, "frame width in pixels (at most 2^(coord_int_bits-1): a guard band of one screen)"),
     F(height, SPANFX_FIELD_INT, 1, 8192, NULL, "frame height in pixels (at most 2^(coord_int_bits-1))"),
-    F(coord_int_bits, SPANFX_FIELD_INT, 8, 15, NULL, "integer bits of screen positions sQi.f (range +-2^i pixels)"),
+    F(coord_int_bits, SPANFX_FIELD_AUTO, 8, 15, NULL, "integer bits of screen positions sQi.f (range +-2^i pixels); auto: the least the resolution allows"),
     F(subpixel_bits, SPANFX_FIELD_INT, 0, 8, NULL, "fraction bits of screen positions"),
     F(pos_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of host positions to subpixel codes"),
     F(prestep, SPANFX_FIELD_BOOL, 0, 1, NULL, "step start values from the plane origin to the first pixel centre"),
@@ -51,11 +51,12 @@ static const spanfx_field fields[] = {
     F(setup_cycles, SPANFX_FIELD_INT, 1, 64, NULL, "fixed setup latency per primitive (sort, deltas, area)"),
     F(scanline_cycles, SPANFX_FIELD_INT, 1, 16, NULL, "edge walker cycles per scanline"),
     F(setup_overlap, SPANFX_FIELD_BOOL, 0, 1, NULL, "setup of the next primitive overlaps the raster of the current"),
-    F(depth_test, SPANFX_FIELD_BOOL, 0, 1, NULL, "depth unit present: z-buffer visibility (else stream order)"),
-    F(depth_bits, SPANFX_FIELD_INT, 8, 24, NULL, "bits of the z-buffer uQ0.f (<= the accumulators' fraction bits)"),
+    F(depth_test, SPANFX_FIELD_ENUM, 0, 2, "off,on,auto", "depth unit: on (z-buffer visibility), off (stream order), auto (present when primitives overlap on screen)"),
+    F(depth_bits, SPANFX_FIELD_AUTO, 8, 24, NULL, "bits of the z-buffer uQ0.f (<= the accumulators' fraction bits); auto: as many as they carry, at most 24"),
     F(depth_func, SPANFX_FIELD_ENUM, 0, 4, "less,lequal,greater,gequal,always", "depth compare: a pixel is written when its z compares so against the buffer"),
     F(force_normalise, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep the normaliser and shader in the chip even when no primitive is Phong (for comparison)"),
     F(force_power, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep the specular power unit in the chip even when no material has a specular colour (for comparison)"),
+    F(force_rgb, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep three colour channels in the chip even for a grey scene (for comparison)"),
 };
 
 const spanfx_field *spanfx_design_fields(int *count)
@@ -69,7 +70,7 @@ void spanfx_design_set_default(spanfx_design *d)
     memset(d, 0, sizeof *d);
     d->width = 1280;
     d->height = 720;
-    d->coord_int_bits = 14;
+    d->coord_int_bits = 0; /* auto */
     d->subpixel_bits = 4;
     d->pos_round = FX_HALF_EVEN;
     d->prestep = 1;
@@ -108,11 +109,28 @@ void spanfx_design_set_default(spanfx_design *d)
     d->setup_cycles = 4;
     d->scanline_cycles = 1;
     d->setup_overlap = 1;
-    d->depth_test = 0;
-    d->depth_bits = 20;
+    d->depth_test = 2; /* auto */
+    d->depth_bits = 0; /* auto */
     d->depth_func = 0;
     d->force_normalise = 0;
     d->force_power = 0;
+    d->force_rgb = 0;
+}
+
+int spanfx_coord_int_bits(const spanfx_design *d)
+{
+    if (d->coord_int_bits != 0) return d->coord_int_bits;
+    const int32_t side = d->width > d->height ? d->width : d->height;
+    int k = 0;
+    while (k < 30 && (INT64_C(1) << k) < side) k++;
+    return k + 1 < 8 ? 8 : k + 1;
+}
+
+int spanfx_depth_bits(const spanfx_design *d)
+{
+    if (d->depth_bits != 0) return d->depth_bits;
+    int b = d->dda_frac_bits < d->normal_dda_frac_bits ? d->dda_frac_bits : d->normal_dda_frac_bits;
+    return b < 24 ? b : 24;
 }
 
 static int in_list(long v, const char *list)
@@ -142,24 +160,26 @@ int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
             memcpy(&x, p, sizeof x);
             v = x;
         }
+        if (f[i].kind == SPANFX_FIELD_AUTO && v == 0) continue;
         if (!(v >= f[i].min && v <= f[i].max)) {
             snprintf(err, errlen, "design field %s = %g is out of range [%g, %g] (%s)", f[i].name, v,
                      f[i].min, f[i].max, f[i].doc);
             return -1;
         }
-        if (f[i].kind == SPANFX_FIELD_INT && f[i].choices && !in_list((long)v, f[i].choices)) {
+        if ((f[i].kind == SPANFX_FIELD_INT || f[i].kind == SPANFX_FIELD_AUTO) && f[i].choices && !in_list((long)v, f[i].choices)) {
             snprintf(err, errlen, "design field %s = %g is not one of {%s}", f[i].name, v, f[i].choices);
             return -1;
         }
     }
     /* Positions span +-2^coord_int_bits: the screen plus a guard band as wide again, so a
      * vertex on the far screen edge (x = width) and primitives reaching past it stay exact. */
-    long lim = 1L << (d->coord_int_bits - 1);
+    const int ci = spanfx_coord_int_bits(d);
+    long lim = 1L << (ci - 1);
     if (d->width > lim || d->height > lim) {
         snprintf(err, errlen,
                  "design fields width = %d, height = %d exceed 2^(coord_int_bits-1) = %ld: the screen and its guard "
                  "band would not fit sQ%d.%d",
-                 (int)d->width, (int)d->height, lim, (int)d->coord_int_bits, (int)d->subpixel_bits);
+                 (int)d->width, (int)d->height, lim, ci, (int)d->subpixel_bits);
         return -1;
     }
     if (d->dda_frac_bits < d->color_frac_bits) {
@@ -192,22 +212,23 @@ int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
                  (int)d->power_lut_bits, (int)d->power_frac_bits);
         return -1;
     }
-    if (d->normal_dda_int_bits + d->normal_dda_frac_bits + d->coord_int_bits + d->subpixel_bits + 4 > 62) {
+    if (d->normal_dda_int_bits + d->normal_dda_frac_bits + ci + d->subpixel_bits + 4 > 62) {
         snprintf(err, errlen,
                  "design fields normal_dda_int_bits + normal_dda_frac_bits + coord_int_bits + subpixel_bits = %d "
                  "exceed 58: the prestep product would not fit the 62-bit datapath",
-                 (int)(d->normal_dda_int_bits + d->normal_dda_frac_bits + d->coord_int_bits + d->subpixel_bits));
+                 (int)(d->normal_dda_int_bits + d->normal_dda_frac_bits + ci + d->subpixel_bits));
         return -1;
     }
-    if (d->depth_test && (d->depth_bits > d->dda_frac_bits || d->depth_bits > d->normal_dda_frac_bits)) {
+    /* with auto, spanfx_stream_check_depth asks the same once the stream needs the unit */
+    if (d->depth_test == 1 && (spanfx_depth_bits(d) > d->dda_frac_bits || spanfx_depth_bits(d) > d->normal_dda_frac_bits)) {
         snprintf(err, errlen, "design field depth_bits = %d must be <= dda_frac_bits = %d and normal_dda_frac_bits = %d "
-                 "(z rides in the attribute accumulators)", (int)d->depth_bits, (int)d->dda_frac_bits,
+                 "(z rides in the attribute accumulators)", spanfx_depth_bits(d), (int)d->dda_frac_bits,
                  (int)d->normal_dda_frac_bits);
         return -1;
     }
     /* The prestep product (gradient x offset in half-subpixel units, two terms summed) must
      * stay inside the 63-bit signed container: see setup.h. */
-    int prod_bits = d->dda_int_bits + d->dda_frac_bits + d->coord_int_bits + d->subpixel_bits + 4;
+    int prod_bits = d->dda_int_bits + d->dda_frac_bits + ci + d->subpixel_bits + 4;
     if (prod_bits > 62) {
         snprintf(err, errlen,
                  "design fields dda_int_bits + dda_frac_bits + coord_int_bits + subpixel_bits = %d exceed 58: "

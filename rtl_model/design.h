@@ -27,8 +27,8 @@ typedef struct spanfx_design {
     /* frame */
     int32_t width;             /* pixels, 1..8192 and at most 2^(coord_int_bits-1) */
     int32_t height;            /* pixels, 1..8192 and at most 2^(coord_int_bits-1) */
-    /* screen positions: sQ(coord_int_bits).(subpixel_bits) */
-    int32_t coord_int_bits;    /* 8..15 */
+    /* screen positions: sQ(coord_int_bits).(subpixel_bits); read through spanfx_coord_int_bits */
+    int32_t coord_int_bits;    /* 8..15, or 0 (auto): the least that the resolution allows */
     int32_t subpixel_bits;     /* 0..8 */
     int32_t pos_round;         /* fx_round, host float -> position code */
     int32_t prestep;           /* 1: start values stepped to the first pixel centre */
@@ -77,16 +77,25 @@ typedef struct spanfx_design {
     int32_t scanline_cycles;   /* 1..16, edge walker cycles per scanline */
     int32_t setup_overlap;     /* 1: setup of the next primitive overlaps the current raster */
     /* depth unit (depth.h): z interpolated as one more attribute channel, z-buffer uQ0.depth_bits */
-    int32_t depth_test;        /* 1: the depth unit is present and resolves visibility */
-    int32_t depth_bits;        /* 8..24, <= the accumulators' fraction bits */
+    int32_t depth_test;        /* spanfx_depth_mode (presence.h): off, on, or auto (when primitives overlap) */
+    int32_t depth_bits;        /* 8..24, <= the accumulators' fraction bits, or 0 (auto): read through spanfx_depth_bits */
     int32_t depth_func;        /* 0 less, 1 lequal, 2 greater, 3 gequal, 4 always */
     /* units kept in the chip although the stream does not need them, to compare against the
      * chip that leaves them out (area.h); they change cost, never an image */
     int32_t force_normalise;   /* 1: normaliser and shader present without Phong primitives */
     int32_t force_power;       /* 1: power unit present without a specular material */
+    int32_t force_rgb;         /* 1: three colour channels for a grey stream */
 } spanfx_design;
 
-typedef enum spanfx_field_kind { SPANFX_FIELD_INT = 0, SPANFX_FIELD_BOOL = 1, SPANFX_FIELD_ENUM = 2, SPANFX_FIELD_REAL = 3 } spanfx_field_kind;
+/* SPANFX_FIELD_AUTO: an integer in [min, max], or 0 for "auto", a value the model derives from the
+ * rest of the design point (design files spell it "auto"). */
+typedef enum spanfx_field_kind {
+    SPANFX_FIELD_INT = 0,
+    SPANFX_FIELD_BOOL = 1,
+    SPANFX_FIELD_ENUM = 2,
+    SPANFX_FIELD_REAL = 3,
+    SPANFX_FIELD_AUTO = 4
+} spanfx_field_kind;
 
 typedef struct spanfx_field {
     const char *name;
@@ -101,6 +110,17 @@ typedef struct spanfx_field {
 const spanfx_field *spanfx_design_fields(int *count);
 
 void spanfx_design_set_default(spanfx_design *d);
+
+/* The integer bits of screen positions: coord_int_bits, or with 0 (auto) the least that holds
+ * the screen and a guard band as wide again beyond its far edges (the check below):
+ * ceil(log2(max(width, height))) + 1, at least 8. Narrower positions shorten the coordinate
+ * registers, the edge dividers and their cycles (cycles.h); the geometry stage culls at the
+ * edge of this range (pyharness/geometry.py), so a smaller screen has a narrower guard band. */
+int spanfx_coord_int_bits(const spanfx_design *d);
+
+/* The z-buffer bits: depth_bits, or with 0 (auto) as many as the accumulators that carry z hold:
+ * min(dda_frac_bits, normal_dda_frac_bits, 24). */
+int spanfx_depth_bits(const spanfx_design *d);
 
 /* Checks every field's range and the combinations the datapath needs. Returns 0, or -1 with a
  * message naming the field and its allowed range in err (caller-owned, errlen bytes). */

@@ -11,6 +11,7 @@
 #include "normalise.h"
 #include "polygon.h"
 #include "power.h"
+#include "presence.h"
 #include "quant.h"
 #include "setup.h"
 #include "shader.h"
@@ -25,31 +26,6 @@ const char *spanfx_unit_name(int unit)
     static const char *const names[SPANFX_UNIT_COUNT] = {"input",     "setup",  "recip", "edge_walk", "span_dda",
                                                          "normalise", "shader", "power", "depth", "output"};
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
-}
-
-void spanfx_chip_presence(const spanfx_design *d, const spanfx_stream *s, spanfx_presence *p)
-{
-    p->interpolated = p->phong = p->specular = p->interp_lights = 0;
-    p->n_lights = (int)s->n_lights;
-    p->max_shininess = 1;
-    for (int64_t k = 0; k < s->n_prims; k++) {
-        p->interpolated |= s->prim_shading[k] != SPANFX_SHADE_FLAT;
-        if (s->prim_shading[k] != SPANFX_SHADE_PHONG) continue;
-        p->phong = 1;
-        const int64_t m = s->prim_material[k];
-        if (m < 0 || m >= s->n_materials) continue;
-        for (int64_t i = 0; i < s->n_lights * 3; i++)
-            if (s->mat_specular_q[m * s->n_lights * 3 + i] != 0) {
-                p->specular = 1;
-                if (s->mat_shininess[m] > p->max_shininess) p->max_shininess = s->mat_shininess[m];
-            }
-    }
-    if (p->phong)
-        for (int64_t k = 0; k < s->n_lights; k++) p->interp_lights += s->light_interp[k] != 0;
-    p->depth = d->depth_test;
-    /* the power unit sits in the shader, so forcing it brings the Phong path with it */
-    if (d->force_normalise || d->force_power) p->phong = 1;
-    if (d->force_power) p->specular = 1;
 }
 
 uint64_t spanfx_pipeline_fill(const spanfx_design *d, const spanfx_presence *p)
@@ -183,15 +159,31 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
             }
         }
     }
-    const fx_fmt pos = fx_sq(d->coord_int_bits, d->subpixel_bits), col = fx_uq(d->color_int_bits, d->color_frac_bits);
+    const fx_fmt pos = fx_sq(spanfx_coord_int_bits(d), d->subpixel_bits), col = fx_uq(d->color_int_bits, d->color_frac_bits);
     if (check_range(s->xq, s->n_verts, 1, pos, "xq", err, errlen) ||
         check_range(s->yq, s->n_verts, 1, pos, "yq", err, errlen) ||
         check_range(s->color_q, s->n_verts, 3, col, "color_q", err, errlen) ||
         check_range(s->flat_q, s->n_prims, 3, col, "flat_q", err, errlen))
         return -1;
     if (any_phong && check_phong(d, s, err, errlen) != 0) return -1;
-    if (d->depth_test && check_range(s->zq, s->n_verts, 1, fx_uq(0, d->depth_bits), "zq", err, errlen)) return -1;
     return 0;
+}
+
+int spanfx_stream_check_depth(const spanfx_design *d, const spanfx_stream *s, const spanfx_presence *p, char *err,
+                              size_t errlen)
+{
+    if (!p->depth) return 0;
+    if (spanfx_depth_bits(d) > d->dda_frac_bits || spanfx_depth_bits(d) > d->normal_dda_frac_bits) {
+        snprintf(err, errlen, "design field depth_bits = %d must be <= dda_frac_bits = %d and normal_dda_frac_bits = %d "
+                 "(z rides in the attribute accumulators), and the depth unit is present (depth_test = auto and "
+                 "primitives overlap)", spanfx_depth_bits(d), (int)d->dda_frac_bits, (int)d->normal_dda_frac_bits);
+        return -1;
+    }
+    if (!s->zq && s->n_verts > 0) {
+        snprintf(err, errlen, "stream: no window depth (zq) for the depth unit");
+        return -1;
+    }
+    return check_range(s->zq, s->n_verts, 1, fx_uq(0, spanfx_depth_bits(d)), "zq", err, errlen);
 }
 
 typedef struct phong_ctx {
@@ -226,13 +218,20 @@ typedef struct raster_ctx {
     int64_t *norm_in, *norm_out;       /* reserved normaliser records of the current chunk */
     int64_t *zbuf;                     /* depth unit: the z-buffer (NULL without one) */
     int zch;                           /* depth channel of the current primitive, or -1 */
+    int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
 } raster_ctx;
 
-/* Channels used by the span: the interpolated ones, or the 3 constant colours of a flat
+/* Channels used by the span: the interpolated ones, or the constant colours of a flat
  * primitive. */
-static int span_channels(const spanfx_setup_out *o)
+static int span_channels(const raster_ctx *x, const spanfx_setup_out *o)
 {
-    return o->nch > 3 ? o->nch : 3;
+    return o->nch > 0 ? o->nch : x->ncol;
+}
+
+/* A grey chip drives its one colour code onto all three framebuffer channels. */
+static void grey_to_rgb(uint16_t *rgb, int64_t n)
+{
+    for (int64_t k = 0; k < n; k++) rgb[k * 3 + 1] = rgb[k * 3 + 2] = rgb[k * 3];
 }
 
 /* Phong pixels of a chunk: normal (channels 0-2) and interpolated light vectors (3 + 6 i ..)
@@ -283,11 +282,14 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     }
     const int64_t *const n3[3] = {unit[0], unit[1], unit[2]};
     spanfx_shader_run(&ph->shader, ph->pw, ph->mat, n3, ph->n_interp ? &lv : NULL, m, c3, x->c);
-    for (int ch = 0; ch < 3; ch++) spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);
+    for (int ch = 0; ch < x->ncol; ch++)
+        spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);
+    if (x->ncol == 1) grey_to_rgb(row, m);
     if (x->tr) {
+        const int g = x->ncol > 1, b2 = 2 * g; /* a grey shader's one colour, as the output bus carries it */
         for (int64_t p = 0; p < m; p++) {
             int64_t a[7] = {x->prim, x->row, x->x0 + p, ph->material, unit[0][p], unit[1][p], unit[2][p]};
-            int64_t b[6] = {x->prim, x->row, x->x0 + p, col[0][p], col[1][p], col[2][p]};
+            int64_t b[6] = {x->prim, x->row, x->x0 + p, col[0][p], col[g][p], col[b2][p]};
             spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_IN, a);
             spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_OUT, b);
         }
@@ -308,8 +310,8 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
 {
     const spanfx_design *d = x->d;
     const int64_t W = d->width;
-    const fx_fmt zf = fx_uq(0, d->depth_bits);
-    const int shift = x->reg.frac_bits - d->depth_bits, func = d->depth_func;
+    const fx_fmt zf = fx_uq(0, spanfx_depth_bits(d));
+    const int shift = x->reg.frac_bits - spanfx_depth_bits(d), func = d->depth_func;
     int64_t *zb = x->zbuf + j * W + i0;
     uint16_t *out = x->rgb + (j * W + i0) * 3;
     int32_t *ids = x->prim_id + j * W + i0;
@@ -340,7 +342,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     uint16_t *row = x->rgb + (j * W + a) * 3;
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
     int64_t start[SPANFX_MAX_CHANNELS];
-    const int nv = span_channels(o);
+    const int nv = span_channels(x, o);
     int64_t *tspan = NULL;
     for (int ch = 0; ch < nv; ch++) {
         start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
@@ -357,8 +359,9 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     uint64_t written = 0;
     if (!x->ph && !x->tr && !depth) {
         /* Gouraud and flat without records: adder and quantiser fused, no buffer */
-        for (int ch = 0; ch < 3; ch++)
+        for (int ch = 0; ch < x->ncol; ch++)
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+        if (x->ncol == 1) grey_to_rgb(row, n);
     }
     for (int64_t k0 = 0; k0 < ((x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
@@ -381,8 +384,9 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         if (x->ph) {
             phong_chunk(x, vals, m, dst);
         } else {
-            for (int ch = 0; ch < 3; ch++)
+            for (int ch = 0; ch < x->ncol; ch++)
                 spanfx_quant_run(&x->q, vals[ch], m, dst + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+            if (x->ncol == 1) grey_to_rgb(dst, m);
         }
         if (depth) written += depth_test(x, vals[x->zch], m, j, a + k0, chunk, prim);
     }
@@ -448,7 +452,7 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
         if (x->tr) {
             int64_t r[4] = {x->prim, j, lw->i, rw->i};
             spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
-            for (int ch = 0; ch < span_channels(o); ch++) {
+            for (int ch = 0; ch < span_channels(x, o); ch++) {
                 int64_t e[4] = {x->prim, j, ch, cl[ch]};
                 spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
             }
@@ -530,10 +534,11 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
 
 /* Loads the material table into registers and one power unit per material. Returns 0, or -1
  * when memory for the power units cannot be had. */
-static int phong_begin(phong_ctx *ph, const spanfx_design *d, const spanfx_stream *s, spanfx_material_regs **mats)
+static int phong_begin(phong_ctx *ph, const spanfx_design *d, const spanfx_stream *s, int ncol,
+                       spanfx_material_regs **mats)
 {
     spanfx_norm_init(&ph->norm, d);
-    spanfx_shader_init(&ph->shader, d, (int)s->n_lights, s->light_q, s->half_q);
+    spanfx_shader_init(&ph->shader, d, (int)s->n_lights, s->light_q, s->half_q, ncol);
     spanfx_quant_init(&ph->q, d->shade_frac_bits, d->out_bits, (fx_round)d->out_round);
     const int64_t nm = s->n_materials, nl = s->n_lights;
     ph->power = malloc((size_t)nm * sizeof *ph->power);
@@ -611,7 +616,7 @@ static void trace_frame(spanfx_trace *tr, const spanfx_stream *s)
 
 /* Setup's input and output records of primitive p. */
 static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
-                        int ok, const spanfx_setup_out *o)
+                        int ncol, int ok, const spanfx_setup_out *o)
 {
     const int64_t v = s->prim_offsets[p];
     const int mode = s->prim_shading[p];
@@ -621,7 +626,7 @@ static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, con
         in[4 + 2 * k] = s->yq[v + k];
     }
     spanfx_trace_emit(tr, SPANFX_TR_SETUP_IN, in);
-    const int n = attr ? nch : 3;
+    const int n = attr ? nch : ncol;
     for (int ch = 0; ch < n; ch++) {
         int64_t a[5] = {p, ch, 0, 0, 0};
         for (int k = 0; k < 3; k++) a[2 + k] = attr ? attr[k * nch + ch] : s->flat_q[p * 3 + ch];
@@ -642,6 +647,9 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     memset(c, 0, sizeof *c);
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
     if (spanfx_stream_check(d, s, err, errlen) != 0) return -1;
+    spanfx_presence pr;
+    spanfx_chip_presence(d, s, &pr);
+    if (spanfx_stream_check_depth(d, s, &pr, err, errlen) != 0) return -1;
     const int64_t npix = (int64_t)d->width * d->height;
     memset(rgb, 0, (size_t)npix * 3 * sizeof *rgb);
     for (int64_t k = 0; k < npix; k++) prim_id[k] = -1;
@@ -657,6 +665,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     x.ph = NULL;
     x.tr = tr;
     x.norm_in = x.norm_out = NULL;
+    x.ncol = pr.color_channels;
     spanfx_quant_init(&x.q, d->dda_frac_bits, d->out_bits, (fx_round)d->out_round);
     if (tr) trace_frame(tr, s);
 
@@ -665,20 +674,21 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     phong_ctx ph;
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
+    int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
     x.zbuf = NULL;
-    if (d->depth_test) {
+    if (pr.depth) {
         x.zbuf = malloc((size_t)npix * sizeof *x.zbuf);
         if (!x.zbuf) {
             snprintf(err, errlen, "engine: out of memory for a %dx%d depth buffer", d->width, d->height);
             return -1;
         }
         /* cleared beyond every code: the first fragment always passes a less or greater test */
-        const int64_t clear = d->depth_func == 2 || d->depth_func == 3 ? -1 : INT64_C(1) << d->depth_bits;
+        const int64_t clear = d->depth_func == 2 || d->depth_func == 3 ? -1 : INT64_C(1) << spanfx_depth_bits(d);
         for (int64_t k = 0; k < npix; k++) x.zbuf[k] = clear;
     }
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
-    if (any_phong && phong_begin(&ph, d, s, &mats) != 0) {
+    if (any_phong && phong_begin(&ph, d, s, x.ncol, &mats) != 0) {
         free(ph.power);
         free(mats);
         snprintf(err, errlen, "engine: out of memory for %lld materials", (long long)s->n_materials);
@@ -696,7 +706,11 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         x.prim = p;
         const int64_t *attr = NULL;
         int nch = 0, zch = -1;
-        if (mode == SPANFX_SHADE_GOURAUD) {
+        if (mode == SPANFX_SHADE_GOURAUD && x.ncol == 1) {
+            for (int k = 0; k < nv; k++) grey_rows[k] = s->color_q[(v + k) * 3];
+            attr = grey_rows;
+            nch = 1;
+        } else if (mode == SPANFX_SHADE_GOURAUD) {
             attr = s->color_q + v * 3;
             nch = 3;
         } else if (mode == SPANFX_SHADE_PHONG) {
@@ -704,14 +718,15 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             attr = phong_rows;
             nch = ph.nch;
         }
-        if (d->depth_test) {
+        if (pr.depth) {
             /* depth is one more channel, last; a flat primitive interpolates its constant colour */
+            const int nc = x.ncol;
             for (int k = 0; k < nv; k++) {
-                for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + (nch ? 1 : 4)) + ch] = attr[k * nch + ch];
+                for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + (nch ? 1 : nc + 1)) + ch] = attr[k * nch + ch];
                 if (!nch)
-                    for (int ch = 0; ch < 3; ch++) depth_rows[k * 4 + ch] = s->flat_q[p * 3 + ch];
+                    for (int ch = 0; ch < nc; ch++) depth_rows[k * (nc + 1) + ch] = s->flat_q[p * 3 + ch];
             }
-            if (!nch) nch = 3;
+            if (!nch) nch = nc;
             for (int k = 0; k < nv; k++) depth_rows[k * (nch + 1) + nch] = s->zq[v + k];
             zch = nch++;
             attr = depth_rows;
@@ -739,7 +754,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         }
         spanfx_setup_out o;
         int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, c);
-        if (tr) trace_setup(tr, s, p, attr, nch, ok, &o);
+        if (tr) trace_setup(tr, s, p, attr, nch, x.ncol, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
         uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
         c->busy[SPANFX_UNIT_SETUP] += setup;
@@ -766,8 +781,6 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         if (c->spans > spans_before) c->prims_drawn++;
         spanfx_cycles_add(&acc, setup, raster);
     }
-    spanfx_presence pr;
-    spanfx_chip_presence(d, s, &pr);
     c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));
     free(ph.power);
     free(mats);

@@ -42,20 +42,22 @@ typedef struct spanfx_stream {
     const uint8_t *light_interp;  /* n_lights: 1 when L and H vary (point light or local viewer) */
     const int64_t *vlight_q;      /* n_verts x n_lights x 3, per-vertex unit L, sQ1.(normal_frac_bits) */
     const int64_t *vhalf_q;       /* n_verts x n_lights x 3, per-vertex unit H, same format */
-    const int64_t *zq;            /* n_verts, window depth uQ0.(depth_bits); read when depth_test is on */
+    const int64_t *zq;            /* n_verts, window depth uQ0.(depth_bits); read by the depth unit (may be NULL without one) */
 } spanfx_stream;
 
-/* Which units the chip has for this stream and design (area.h): the datapaths its primitives
- * use, the depth unit when depth_test is on, and the units the design forces present. */
+/* Pipeline fill cycles of the chip the stream needs (presence.h, cycles.h). */
 struct spanfx_presence;
-void spanfx_chip_presence(const spanfx_design *d, const spanfx_stream *s, struct spanfx_presence *p);
-
-/* Pipeline fill cycles of that chip (cycles.h). */
 uint64_t spanfx_pipeline_fill(const spanfx_design *d, const struct spanfx_presence *p);
 
 /* Checks the stream against the design's formats. 0, or -1 with a message naming the
- * primitive or vertex, the array and the allowed range. */
+ * primitive or vertex, the array and the allowed range. Depth codes are checked by
+ * spanfx_stream_check_depth, once the chip is known to have a depth unit. */
 int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *err, size_t errlen);
+
+/* With a depth unit present (p->depth): depth codes within uQ0.depth_bits and depth_bits within
+ * the accumulators that carry z. 0, or -1 with a message. */
+int spanfx_stream_check_depth(const spanfx_design *d, const spanfx_stream *s, const struct spanfx_presence *p,
+                              char *err, size_t errlen);
 
 /* Renders the stream. rgb: width x height x 3 codes, row-major from the top row; prim_id:
  * width x height, the primitive that wrote each pixel or -1. Both caller-owned, overwritten.

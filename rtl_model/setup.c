@@ -6,7 +6,7 @@ void spanfx_setup_init(spanfx_setup_unit *u, const spanfx_design *d, fx_fmt reg,
     u->reg = reg;
     u->sp = d->subpixel_bits;
     u->cf = in_frac;
-    u->zf = d->depth_bits;
+    u->zf = spanfx_depth_bits(d);
     u->prestep = d->prestep;
     u->grad_round = (fx_round)d->grad_round;
     spanfx_recip_init(&u->recip, d);

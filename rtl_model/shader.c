@@ -2,8 +2,9 @@
 #include "shader.h"
 
 void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lights, const int64_t *light,
-                        const int64_t *half)
+                        const int64_t *half, int channels)
 {
+    u->channels = channels;
     u->fu = d->unit_frac_bits;
     u->pf = d->power_frac_bits;
     u->cf = d->color_frac_bits;
@@ -41,7 +42,7 @@ void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
     for (int64_t p = 0; p < n; p++) {
         const int64_t nx = nrm[0][p], ny = nrm[1][p], nz = nrm[2][p];
         int64_t acc[3];
-        for (int ch = 0; ch < 3; ch++) acc[ch] = m->ambient[ch] << u->pf;
+        for (int ch = 0; ch < u->channels; ch++) acc[ch] = m->ambient[ch] << u->pf;
         for (int k = 0; k < u->n_lights; k++) {
             int64_t Lp[3], Hp[3];
             const int64_t *L = u->L[k], *H = u->H[k];
@@ -67,8 +68,8 @@ void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
                 }
                 y = spanfx_power_eval(pw, x);
             }
-            for (int ch = 0; ch < 3; ch++) acc[ch] += m->diffuse[k][ch] * d + m->specular[k][ch] * y;
+            for (int ch = 0; ch < u->channels; ch++) acc[ch] += m->diffuse[k][ch] * d + m->specular[k][ch] * y;
         }
-        for (int ch = 0; ch < 3; ch++) out[ch][p] = fx_narrow(acc[ch], sum_frac - u->fo, ofmt, u->rnd, FX_SAT, sat);
+        for (int ch = 0; ch < u->channels; ch++) out[ch][p] = fx_narrow(acc[ch], sum_frac - u->fo, ofmt, u->rnd, FX_SAT, sat);
     }
 }

@@ -39,6 +39,7 @@ typedef struct spanfx_shader_unit {
     int phong;            /* 1: (R.V)^n, 0: (N.H)^n */
     fx_round rnd;
     int n_lights;
+    int channels;         /* colour channels: 3, or 1 for a grey stream (presence.h) */
     int64_t L[SPANFX_MAX_LIGHTS][3];
     int64_t H[SPANFX_MAX_LIGHTS][3];
 } spanfx_shader_unit;
@@ -52,7 +53,7 @@ typedef struct spanfx_material_regs {
 
 /* light, half: n_lights x 3 codes sQ1.unit_frac_bits (may be NULL when n_lights is 0). */
 void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lights, const int64_t *light,
-                        const int64_t *half);
+                        const int64_t *half, int channels);
 
 /* Per-pixel light vectors of a span: for light k, lv[k][i] and hv[k][i] are the channel arrays
  * of L and H (sQ1.fu), or lv[k][0] is NULL when light k uses the frame constants. */
@@ -61,8 +62,9 @@ typedef struct spanfx_light_vectors {
     const int64_t *hv[SPANFX_MAX_LIGHTS][3];
 } spanfx_light_vectors;
 
-/* Shades n pixels: N' in three channel arrays, out colour in three channel arrays (sQ2.fo).
- * lights may be NULL when every light is a frame constant. */
+/* Shades n pixels: N' in three channel arrays, out colour in u->channels channel arrays
+ * (sQ2.fo; a grey chip computes out[0] only). lights may be NULL when every light is a frame
+ * constant. */
 void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
                        const int64_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
                        int64_t *const out[3], spanfx_counters *c);

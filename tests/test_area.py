@@ -58,12 +58,13 @@ def test_interpolated_lights_add_channels():
     assert pl["span_dda"] > 1.5 * hl["span_dda"] and pl["normalise"] > 2.5 * hl["normalise"]
 
 
-def forced_pair(scene_or_prims, unit_override, base=None):
-    """The same frame rendered with a unit forced present and left out: (forced, omitted), each
-    as (rgb, ids, metrics)."""
+def forced_pair(scene_or_prims, force, base=None):
+    """The same frame rendered with a unit forced present (the design keys in `force`, or one
+    key set true) and left out: (forced, omitted), each as (rgb, ids, metrics)."""
+    force = {force: True} if isinstance(force, str) else force
     out = []
-    for force in (True, False):
-        over = dict(base or {}, **({unit_override: True} if force else {}))
+    for forced in (True, False):
+        over = dict(base or {}, **(force if forced else {}))
         if isinstance(scene_or_prims, str):
             f = render(scene_or_prims, over, 96, 96)
             out.append((f.model_rgb, f.model_id, frame_metrics(f)))
@@ -103,5 +104,72 @@ def test_forced_power_unit_changes_cost_not_the_image():
 
 def test_depth_unit_is_not_needed_by_a_single_convex_object():
     # the culled sphere never overlaps itself, so the z-buffer changes nothing but the cost
-    forced, omitted = forced_pair("sphere", "depth_test")
+    forced, omitted = forced_pair("sphere", {"depth_test": "on"})
     assert_forced_costs_more("depth", forced, omitted)
+    assert omitted[2]["units_omitted"]["depth"] == "depth_test auto: no two primitives cover a common pixel"
+
+
+def assert_same_image_cheaper(forced, omitted):
+    (rgb_f, ids_f, m_f), (rgb_o, ids_o, m_o) = forced, omitted
+    assert np.array_equal(rgb_f, rgb_o) and np.array_equal(ids_f, ids_o)
+    assert m_o["area_ge"] < m_f["area_ge"]
+    assert m_o["cycles_total"] <= m_f["cycles_total"]
+
+
+def test_grey_scene_needs_one_colour_channel():
+    # mach_bands: flat and Gouraud cylinders of a grey material under a white light
+    forced, omitted = forced_pair("mach_bands", "force_rgb")
+    assert_same_image_cheaper(forced, omitted)
+    grey, rgb = omitted[2]["datapaths"]["color_channels"], forced[2]["datapaths"]["color_channels"]
+    assert grey["channels"] == 1 and grey["why"].startswith("grey stream")
+    assert rgb["channels"] == 3 and "force_rgb" in rgb["why"]
+    # a third of the colour hardware: span DDA and output quantiser, and a third of setup's products
+    for unit in ("span_dda", "output"):
+        assert omitted[2]["area_by_unit"][unit] < 0.5 * forced[2]["area_by_unit"][unit]
+    assert omitted[2]["cycles_by_unit"]["setup"] < forced[2]["cycles_by_unit"]["setup"]
+    assert omitted[2]["cycles_total"] < forced[2]["cycles_total"]
+    # the Phong path too: a grey material shades one channel
+    p = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]], [[31, 1], [31, 31], [1, 31]]], 2,
+                        normal=[[0.3, 0.2, 0.93], [-0.3, 0.1, 0.95], [0.1, -0.4, 0.91]] * 2)
+    p.mat_ambient = np.array([[0.1, 0.1, 0.1]])
+    forced, omitted = forced_pair(p, "force_rgb")
+    assert_same_image_cheaper(forced, omitted)
+    assert omitted[2]["area_by_unit"]["shader"] < forced[2]["area_by_unit"]["shader"]
+    assert forced[0][..., 0].max() > 100  # lit, so the channels carry something
+
+
+def test_a_coloured_scene_keeps_three_channels():
+    m = figures("sphere")
+    assert m["datapaths"]["color_channels"] == {"channels": 3,
+                                                "why": "the stream carries colours with r, g, b apart"}
+    # one channel apart in one vertex is enough
+    col = [[0.5, 0.5, 0.5]] * 3
+    grey = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 1, color=col)
+    tinted = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 1, color=col[:2] + [[0.5, 0.5, 0.51]])
+    d = design_mod.resolve({"width": 32, "height": 32})
+    ds = design_mod.to_struct(d)
+    assert metrics.area_figures(ds, quantise(d, grey, ds))["datapaths"]["color_channels"]["channels"] == 1
+    assert metrics.area_figures(ds, quantise(d, tinted, ds))["datapaths"]["color_channels"]["channels"] == 3
+
+
+def test_position_bits_follow_the_resolution():
+    for (W, H), bits in {(64, 48): 8, (256, 256): 9, (320, 180): 10, (1280, 720): 12, (1920, 1080): 12,
+                         (2048, 2048): 12, (2049, 16): 13, (8192, 64): 14}.items():
+        d = design_mod.resolve({"width": W, "height": H})
+        assert d["coord_int_bits"] == "auto" and design_mod.coord_int_bits(d) == bits, (W, H)
+        # the least that the check allows: one bit fewer is refused
+        if bits > 8:
+            try:
+                design_mod.resolve(d, {"coord_int_bits": bits - 1})
+            except design_mod.DesignError as e:
+                assert "exceed 2^(coord_int_bits-1)" in str(e)
+            else:
+                raise AssertionError(f"{W}x{H} accepted {bits - 1} position bits")
+    # wider positions than the screen needs change the cost, never the image
+    forced, omitted = forced_pair("teapot", {"coord_int_bits": 14})
+    assert_same_image_cheaper(forced, omitted)
+    assert omitted[2]["cycles_total"] < forced[2]["cycles_total"]
+    assert omitted[2]["area_by_unit"]["setup"] < forced[2]["area_by_unit"]["setup"]
+    assert omitted[2]["datapaths"]["position_bits"]["bits"] == 8
+    assert omitted[2]["datapaths"]["position_bits"]["why"].startswith("auto: the least with 96x96")
+    assert forced[2]["datapaths"]["position_bits"] == {"bits": 14, "why": "set by the design"}

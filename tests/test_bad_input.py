@@ -357,7 +357,7 @@ CATALOGUE: list[Case] = [
          ("--out out.png: exists and is not a directory",), {"out.png": b"\x89PNG keep me"}),
     # ---------------------------------------------------------------- vector directories (spanfx-sim)
     vec("vec_truncated_hex", _hex("span_dda.hex", lambda b: b[: len(b) // 2 + 7]),
-        "vec/span_dda.hex: 48607 bytes, expected 3888 records of 25 bytes", "truncated file"),
+        "vec/span_dda.hex: 16207 bytes, expected 1296 records of 25 bytes", "truncated file"),
     vec("vec_truncated_hex_sha", _hex("span_dda.hex", lambda b: b[: len(b) // 2], fix_sha=False),
         "vec/span_dda.hex: sha256", "does not match the manifest", "truncated"),
     vec("vec_non_hex_character", _hex("span_dda.hex", lambda b: b[:30] + b"g" + b[31:]),

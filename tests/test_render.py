@@ -1,6 +1,7 @@
 """End to end: scene -> stream -> model and reference -> metrics and files."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -33,7 +34,8 @@ def test_pixels_shaded_counts_every_write(teapot_frame):
     c = teapot_frame.counters
     covered = int((teapot_frame.model_id >= 0).sum())
     assert c["pixels_shaded"] >= covered  # overdraw counts each write
-    assert c["busy"]["span_dda"] == c["pixels_shaded"]  # one pixel per clock by default
+    # one fragment per clock by default; the teapot overlaps itself, so the depth unit rejects some
+    assert c["busy"]["span_dda"] == c["pixels_shaded"] + c["depth_failed"] and c["depth_failed"] > 0
     assert c["cycles_total"] > c["busy"]["span_dda"]
 
 
@@ -101,8 +103,11 @@ def test_dyadic_flat_and_gouraud_are_bit_exact():
 
 
 def test_flat_cycles_skip_the_reciprocal():
-    f = render("teapot_flat")
+    f = render("teapot_flat", {"depth_test": "off"})
     assert f.counters["busy"]["recip"] == 0
+    # with the depth unit (the teapot overlaps itself) z is interpolated, through the reciprocal
+    z = render("teapot_flat")
+    assert z.counters["busy"]["recip"] > 0 and z.counters["busy"]["depth"] > 0
     g = render("teapot")
     assert g.counters["busy"]["recip"] > 0
 
@@ -134,7 +139,10 @@ def test_write_outputs(tmp_path, quad_frame):
     for k in ("prim_offsets", "prim_shading", "x", "y", "color", "flat_color", "xq", "yq", "color_q", "flat_q"):
         assert k in z.files, k
     assert np.array_equal(z["xq"], quad_frame.stream.xq)
-    assert str(z["meta_position_format"]) == "sQ14.4"
+    # "auto" position bits: the least with width and height <= 2^(bits - 1), at least 8
+    W, H = quad_frame.design["width"], quad_frame.design["height"]
+    bits = max(8, math.ceil(math.log2(max(W, H))) + 1)
+    assert quad_frame.design["coord_int_bits"] == "auto" and str(z["meta_position_format"]) == f"sQ{bits}.4"
 
 
 def test_ten_bit_output_tiff(tmp_path):

@@ -694,8 +694,10 @@ def test_sphere_grid_spread_and_fandisk_creases():
 
 
 def test_overlap_painters_order_agrees_with_the_depth_unit():
-    a = render("overlap")
-    b = render("overlap", {"depth_test": True})
+    a = render("overlap", {"depth_test": "off"})
+    b = render("overlap", {"depth_test": "on"})
+    auto = render("overlap")  # the objects overlap: the default design builds the depth unit
+    assert np.array_equal(auto.model_rgb, b.model_rgb) and np.array_equal(auto.model_id, b.model_id)
     covered = a.model_id >= 0
     assert np.array_equal(covered, b.model_id >= 0)
     # three objects overlap on screen: each is partly hidden, and the painter's order hides the same

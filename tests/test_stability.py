@@ -48,7 +48,7 @@ def test_expected_flags(default_rows):
     assert by["zero_area_collinear"]["events"]["prims_degenerate"] == 3
     assert by["closed_tiling"]["holes"] == 0 and by["closed_tiling"]["double_hits"] == 0
     assert by["closed_tiling"]["pixels"] > 4000
-    assert "refused" in by["beyond_coordinate_limits"]["note"] and "outside sQ14.4" in by["beyond_coordinate_limits"]["note"]
+    assert "refused" in by["beyond_coordinate_limits"]["note"] and "outside sQ8.4" in by["beyond_coordinate_limits"]["note"]  # 64x64: auto position bits 8
     assert "bad_normals.obj:5" in by["bad_normals_in_mesh"]["note"]
     assert by["light_sum_above_1"]["events"]["sat.output"] > 0
 
@@ -98,13 +98,16 @@ def test_overflow_is_counted_with_the_documented_output():
     assert c["sat"]["input"] == 2 and s.color_q[0, 0] == (1 << 13) - 1 and s.color_q[0, 2] == 0
     # setup: colour 0 to 1.9 across a quarter pixel needs 7.6 per pixel, beyond sQ1.f: the gradient
     # saturates to the register's largest value and the event is counted
-    p = stability.prims(32, 8, [[[1, 1], [1.25, 1], [1, 7]]], 1, color=[[0, 0, 0], [1.9, 1.9, 1.9], [0, 0, 0]])
+    p = stability.prims(32, 8, [[[1, 1], [1.25, 1], [1, 7]]], 1, color=[[0, 0, 0], [1.9, 1.8, 1.7], [0, 0, 0]])
     s, (rgb, ids, *_, c, _, _) = run_prims({"dda_int_bits": 1}, p)
     assert c["sat"]["setup"] >= 3
     # output: values above 1 clamp to the largest code
     p = stability.prims(32, 32, [[[1, 1], [31, 1], [1, 31]]], 1, color=[[1.5, 1.5, 1.5]] * 3)
     s, (rgb, ids, *_, c, _, _) = run_prims({}, p)
-    assert c["sat"]["output"] == 3 * int((ids >= 0).sum()) and rgb[ids >= 0].min() == 255
+    # a grey triangle: the chip has one colour channel, so one clamp per pixel
+    assert c["sat"]["output"] == int((ids >= 0).sum()) and rgb[ids >= 0].min() == 255
+    s, (rgb3, ids3, *_, c3, _, _) = run_prims({"force_rgb": True}, p)
+    assert c3["sat"]["output"] == 3 * int((ids >= 0).sum()) and np.array_equal(rgb3, rgb)
     # shader: without a normaliser a normal of length 1.2 gives N.L = 1.2, clamped to 1 and counted;
     # the exact normaliser brings it back to 1 and nothing is clamped
     tri = [[[1, 1], [31, 1], [1, 31]]]

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from pyharness import design as design_mod
 from pyharness import vectors
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -177,3 +178,17 @@ def test_cli_writes_a_replayable_set(tmp_path):
     assert m["design"]["power_method"] == "schlick" and m["level"] == 2
     assert m["files"]["unit_power.hex"]["records"] == 4097  # every 12-bit input of the scene's exponent
     assert sim(tmp_path / "v").returncode == 0
+
+
+def test_docs_tables_match_the_default_layouts():
+    # docs/vectors.md gives every file's fields at the default design (1280x720)
+    import re
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "vectors.md").read_text()
+    for lay in vectors.layouts(design_mod.default()):
+        sec = re.search(r"### `%s`.*?Record: (\d+) bits" % re.escape(lay["file"]), doc, re.S)
+        assert sec, lay["file"]
+        rows = re.findall(r"^\| `(\w+)` \| (\d+) \| (yes|no) \| ([^|]+) \|$", sec.group(0), re.M)
+        want = [(f["name"], str(f["bits"]), "yes" if f["signed"] else "no", f["q"]) for f in lay["fields"]]
+        assert [(a, b, c, d.strip()) for a, b, c, d in rows] == want, lay["file"]
+        assert int(sec.group(1)) == lay["record_bits"], lay["file"]

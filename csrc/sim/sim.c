@@ -142,8 +142,11 @@ static int design_from_json(const json *jd, const char *mpath, spanfx_design *d,
             value = hit;
         } else if (v->type == JSON_BOOL || v->type == JSON_NUMBER) {
             value = v->number;
+        } else if (kind == SPANFX_FIELD_AUTO && v->type == JSON_STRING && strcmp(v->string, "auto") == 0) {
+            value = 0;
         } else {
-            msgf(err, errlen, "%s: design.%s: expected a number or a boolean", mpath, key);
+            msgf(err, errlen, "%s: design.%s: expected %s", mpath, key,
+                 kind == SPANFX_FIELD_AUTO ? "a number or \"auto\"" : "a number or a boolean");
             return -1;
         }
         if (spanfx_design_set(d, key, value, err, errlen) != 0) return design_fail(mpath, err, errlen);
@@ -342,10 +345,12 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
         if (p < 0 || p >= P) { msgf(err, errlen, "setup_attr_in.hex: line %zu: primitive %lld; expected a primitive below %lld (the records of setup_in.hex)", r + 1, (long long)p, (long long)P); return -1; }
         for (int k = 0; k < 3; k++) {
             const int64_t v = 3 * p + k, a = f[2 + k];
+            /* a grey chip records one colour channel: channel 0 stands for all three until the
+             * records of channels 1 and 2, which follow it, say otherwise */
             if (t->shading[p] == SPANFX_SHADE_FLAT) {
-                if (ch < 3) t->flat_q[p * 3 + ch] = a;
+                for (int64_t c = ch; c < (ch == 0 ? 3 : ch + 1) && c < 3; c++) t->flat_q[p * 3 + c] = a;
             } else if (t->shading[p] == SPANFX_SHADE_GOURAUD) {
-                if (ch < 3) t->color_q[v * 3 + ch] = a;
+                for (int64_t c = ch; c < (ch == 0 ? 3 : ch + 1) && c < 3; c++) t->color_q[v * 3 + c] = a;
             } else if (ch < 3) {
                 t->normal_q[v * 3 + ch] = a;
             } else {

@@ -195,7 +195,7 @@ static void test_gouraud_accuracy(void)
     d.dda_int_bits = 2;
     ts_clear(&ts);
     int64_t sx[3] = {10 << 4, (10 << 4) + 1, 10 << 4}, sy[3] = {0, 20 << 4, 40 << 4};
-    double scol[9] = {0, 0, 0, 1, 1, 1, 0, 0, 0};
+    double scol[9] = {0, 0, 0, 1, 1, 0.75, 0, 0, 0}; /* not grey: all three channels present */
     ts_add(&ts, &d, sx, sy, scol, 1);
     spanfx_counters c;
     run_both(&d, &c);

@@ -85,13 +85,13 @@ static inline int64_t fx_mul_wrap(int64_t a, int64_t k, fx_fmt f)
     return fx_wrap_bits((uint64_t)a * (uint64_t)k, fx_width(f), f.is_signed);
 }
 
-/* floor(v / 2^n) for any v and 0 <= n <= 63: the arithmetic shift, defined for negatives. */
+/* floor(v / 2^n) for any v and 0 <= n <= 63: the arithmetic shift, defined for negatives.
+ * Without a branch on the sign (signs of normal components alternate unpredictably): a
+ * negative v is complemented, shifted and complemented back. */
 static inline int64_t fx_floor_shr(int64_t v, int n)
 {
-    uint64_t u = (uint64_t)v;
-    if (n == 0) return v;
-    if (v >= 0) return (int64_t)(u >> n);
-    return fx_u2s(~((~u) >> n));
+    const uint64_t u = (uint64_t)v, m = UINT64_C(0) - (u >> 63);
+    return fx_u2s(((u ^ m) >> n) ^ m);
 }
 
 /* Right shift by n (0..62) with a rounding mode. Precondition |v| < 2^62, so the half-LSB
@@ -102,11 +102,10 @@ static inline int64_t fx_shr(int64_t v, int n, fx_round mode)
     int64_t q = fx_floor_shr(v, n);
     if (mode == FX_TRUNC) return q;
     /* rem = v - q*2^n in [0, 2^n), computed without signed overflow. */
-    uint64_t rem = (uint64_t)v - ((uint64_t)q << n);
-    uint64_t half = UINT64_C(1) << (n - 1);
-    if (rem > half || (rem == half && (mode == FX_HALF_UP || (q & 1))))
-        q += 1;
-    return q;
+    const uint64_t rem = (uint64_t)v - ((uint64_t)q << n);
+    const uint64_t half = UINT64_C(1) << (n - 1);
+    const int tie_up = mode == FX_HALF_UP ? 1 : (int)(q & 1);
+    return q + (int64_t)((rem > half) | ((rem == half) & tie_up));
 }
 
 /* floor(a / b) and ceil(a / b) for b > 0, on the real number line (C's / truncates). */
@@ -164,12 +163,25 @@ fx_u128 fx_mul_u64(uint64_t a, uint64_t b);
  * it; sets *too_big when the result does not fit in 62 bits (the result is then 2^62 - 1). */
 uint64_t fx_shr_mag(fx_u128 m, int n, fx_round rnd, int *too_big);
 
-/* Number of significant bits of x (0 for 0). */
+/* Number of significant bits of x (0 for 0): the leading-zero counter of the normaliser and the
+ * reciprocal seed. */
 static inline int fx_bitlen(uint64_t x)
 {
+#if defined(__GNUC__) || defined(__clang__)
+    return x ? 64 - __builtin_clzll(x) : 0;
+#else
     int n = 0;
     while (x) { n++; x >>= 1; }
     return n;
+#endif
 }
+
+/* Per-pixel helpers a loop specialises on a constant argument: inlined whatever the compiler's
+ * size heuristics, so the constant folds its branches away. */
+#if defined(__GNUC__) || defined(__clang__)
+#define FX_ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define FX_ALWAYS_INLINE static inline
+#endif
 
 #endif

@@ -65,14 +65,15 @@ static int64_t s_at(const spanfx_norm_unit *u, uint64_t S)
     return u->fr >= u->fs ? (int64_t)(S << (u->fr - u->fs)) : (int64_t)(S >> (u->fs - u->fr));
 }
 
-/* The 1/sqrt stage; inline so that the per-pixel loop keeps it in registers. */
-static inline void rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e)
+/* The 1/sqrt stage of `method` (a constant where the per-pixel loops call it, so the switch
+ * folds away and the stage stays in registers). */
+FX_ALWAYS_INLINE void rsqrt(const spanfx_norm_unit *u, int method, uint64_t S, uint64_t *mant, int *e)
 {
     const int fr = u->fr;
     const int64_t one = INT64_C(1) << fr;
     int64_t r;
     *e = 0;
-    switch (u->method) {
+    switch (method) {
     case SPANFX_NORM_NONE:
         *mant = (uint64_t)one;
         return;
@@ -93,11 +94,11 @@ static inline void rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, 
     uint64_t top = sh >= 0 ? S >> sh : S << -sh;
     int j = (int)top - (1 << (k - 2));
     *e = u->fs / 2 - q;
-    if (u->method == SPANFX_NORM_LUT) {
+    if (method == SPANFX_NORM_LUT) {
         *mant = u->lut[j];
         return;
     }
-    if (u->method == SPANFX_NORM_LUT_LERP) {
+    if (method == SPANFX_NORM_LUT_LERP) {
         int64_t a = u->lut[j], b = u->lut[j + 1];
         int64_t frac = sh > 0 ? (int64_t)(S & ((UINT64_C(1) << sh) - 1u)) : 0;
         *mant = (uint64_t)(a + (sh > 0 ? fx_floor_shr((b - a) * frac, sh) : 0));
@@ -119,11 +120,12 @@ static inline void rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, 
 
 void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e)
 {
-    rsqrt(u, S, mant, e);
+    rsqrt(u, u->method, S, mant, e);
 }
 
-void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n, int64_t *const out[3],
-                     spanfx_counters *c)
+/* The per-pixel loop of one method and rounding mode; each caller below passes constants. */
+FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round rnd, const int64_t *const in[3],
+                                int64_t n, int64_t *const out[3], spanfx_counters *c)
 {
     const fx_fmt nin = fx_sq(1, u->fn), nout = fx_sq(1, u->fu), sfmt = fx_uq(2, u->fs);
     uint64_t *sat = &c->sat[SPANFX_UNIT_NORMALISE];
@@ -140,7 +142,7 @@ void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int6
             for (int i = 0; i < 3; i++) out[i][p] = 0;
             continue;
         }
-        if (u->method == SPANFX_NORM_EXACT) {
+        if (method == SPANFX_NORM_EXACT) {
             double len = sqrt((double)sum);
             for (int i = 0; i < 3; i++) {
                 int64_t q = round_even(ldexp((double)v[i] / len, u->fu));
@@ -150,8 +152,32 @@ void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int6
         }
         uint64_t R;
         int e;
-        rsqrt(u, (uint64_t)S, &R, &e);
+        rsqrt(u, method, (uint64_t)S, &R, &e);
         const int shift = u->fn + u->fr - u->fu - e;
-        for (int i = 0; i < 3; i++) out[i][p] = fx_narrow(v[i] * (int64_t)R, shift, nout, u->rnd, FX_SAT, sat);
+        for (int i = 0; i < 3; i++) out[i][p] = fx_narrow(v[i] * (int64_t)R, shift, nout, rnd, FX_SAT, sat);
+    }
+}
+
+FX_ALWAYS_INLINE void norm_method(const spanfx_norm_unit *u, int method, const int64_t *const in[3], int64_t n,
+                                  int64_t *const out[3], spanfx_counters *c)
+{
+    switch (u->rnd) {
+    case FX_TRUNC: norm_loop(u, method, FX_TRUNC, in, n, out, c); break;
+    case FX_HALF_UP: norm_loop(u, method, FX_HALF_UP, in, n, out, c); break;
+    default: norm_loop(u, method, FX_HALF_EVEN, in, n, out, c); break;
+    }
+}
+
+void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n, int64_t *const out[3],
+                     spanfx_counters *c)
+{
+    switch (u->method) {
+    case SPANFX_NORM_EXACT: norm_method(u, SPANFX_NORM_EXACT, in, n, out, c); break;
+    case SPANFX_NORM_NONE: norm_method(u, SPANFX_NORM_NONE, in, n, out, c); break;
+    case SPANFX_NORM_TAYLOR1: norm_method(u, SPANFX_NORM_TAYLOR1, in, n, out, c); break;
+    case SPANFX_NORM_TAYLOR2: norm_method(u, SPANFX_NORM_TAYLOR2, in, n, out, c); break;
+    case SPANFX_NORM_LUT: norm_method(u, SPANFX_NORM_LUT, in, n, out, c); break;
+    case SPANFX_NORM_LUT_LERP: norm_method(u, SPANFX_NORM_LUT_LERP, in, n, out, c); break;
+    default: norm_method(u, SPANFX_NORM_LUT_NR, in, n, out, c); break;
     }
 }

@@ -28,12 +28,82 @@ void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, u
         acc = (acc + step) & mask;                                                   \
     }
 
+/* A span whose adder never wraps (the usual case: start values saturate, see spandda.h). Then
+ * t = v (2^n - 1) is linear along the span, t_k = t_0 + k G with G = g (2^n - 1), exactly
+ * (|t| < 2^56 inside the register's range). The code is monotone in k, so the pixels that clamp
+ * are a prefix and a suffix, found by division from the thresholds of the rounding mode:
+ *     code >= 0    iff t >= lo,  lo = 0 (trunc) or -2^(f-1) (half_up, half_even)
+ *     code <= max  iff t <  hi,  hi = (max + 1) 2^f, less 2^(f-1) when rounding to nearest
+ * (half_even rounds the tie at max + 1/2 up, since max = 2^n - 1 is odd). Between them the
+ * code is (t + bias) >> f on a non-negative operand, bias 0, 2^(f-1), or for half_even
+ * 2^(f-1) - 1 + bit f of t (which decides the tie toward the even code): no clamp, no
+ * branch, one add per pixel, the same codes as the sequential loop. */
+static void quant_span_linear(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, uint16_t *out, int stride,
+                              uint64_t *sat)
+{
+    const int f = q->frac_bits, ob = q->out_bits;
+    const int64_t max = q->max_code, half = INT64_C(1) << (f - 1), scale = max;
+    const int64_t t0 = c * scale, G = g * scale;
+    const int64_t lo = q->rnd == FX_TRUNC ? 0 : -half;
+    const int64_t hi = (int64_t)((uint64_t)(max + 1) << f) - (q->rnd == FX_TRUNC ? 0 : half);
+    (void)ob;
+    /* [a, b): the pixels without clamp; before a the code is `first`, from b on `last` */
+    int64_t a, b;
+    uint16_t first, last;
+    if (G > 0) {
+        a = t0 >= lo ? 0 : fx_div_ceil(lo - t0, G);
+        b = t0 >= hi ? 0 : fx_div_ceil(hi - t0, G);
+        first = 0;
+        last = (uint16_t)max;
+    } else if (G < 0) {
+        a = t0 < hi ? 0 : fx_div_floor(t0 - hi, -G) + 1;
+        b = t0 < lo ? 0 : fx_div_floor(t0 - lo, -G) + 1;
+        first = (uint16_t)max;
+        last = 0;
+    } else {
+        const int inside = t0 >= lo && t0 < hi;
+        a = inside ? 0 : n;
+        b = n;
+        first = (uint16_t)(t0 < lo ? 0 : max);
+        last = first;
+    }
+    if (a > n) a = n;
+    if (b > n) b = n;
+    if (b < a) b = a;
+    for (int64_t k = 0; k < a; k++) out[k * stride] = first;
+    for (int64_t k = b; k < n; k++) out[k * stride] = last;
+    *sat += (uint64_t)(a + (n - b));
+    uint64_t t = (uint64_t)t0 + (uint64_t)a * (uint64_t)G;
+    const uint64_t step = (uint64_t)G;
+    uint16_t *o = out + a * stride;
+    const int64_t m = b - a;
+    switch (q->rnd) {
+    case FX_TRUNC:
+        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = (uint16_t)(t >> f);
+        break;
+    case FX_HALF_UP:
+        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = (uint16_t)((t + (uint64_t)half) >> f);
+        break;
+    default:
+        for (int64_t k = 0; k < m; k++, t += step)
+            o[k * stride] = (uint16_t)((t + (uint64_t)half - 1u + ((t >> f) & 1u)) >> f);
+        break;
+    }
+}
+
 void spanfx_quant_span(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, fx_fmt reg, uint16_t *out,
                        int stride, uint64_t *sat)
 {
     const int w = fx_width(reg), f = q->frac_bits, ob = q->out_bits;
     const uint64_t mask = (UINT64_C(1) << w) - 1u, sign = UINT64_C(1) << (w - 1);
     const int64_t max = q->max_code, half = INT64_C(1) << (f - 1);
+    if (n <= 0) return;
+    /* c is a register value, so the span stays inside the register iff its last value does */
+    const int64_t cs = fx_wrap(c, reg), end = cs + (n - 1) * fx_wrap(g, reg);
+    if (end >= fx_min(reg) && end <= fx_max(reg)) {
+        quant_span_linear(q, cs, fx_wrap(g, reg), n, out, stride, sat);
+        return;
+    }
     uint64_t acc = (uint64_t)c & mask, step = (uint64_t)g & mask, events = 0;
     switch (q->rnd) {
     case FX_TRUNC:

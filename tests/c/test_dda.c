@@ -46,7 +46,7 @@ int main(void)
     CHECK(spanfx_span_wraps(-120, -3, 5, r8) == 2, "hand wrap count negative");
     /* The fused adder + quantiser equals the adder followed by the quantiser, bit for bit, with
      * the same saturation count, in every rounding mode and at several widths. */
-    static uint16_t fused[5000], split[5000];
+    static uint16_t fused[15000], split[15000];
     for (int trial = 0; trial < 600; trial++) {
         int ib = 1 + (int)(check_rand() % 8), fb = 4 + (int)(check_rand() % 29);
         fx_fmt r = fx_sq(ib, fb);
@@ -65,5 +65,41 @@ int main(void)
         CHECK(bad == 0 && s1 == s2, "fused span: %d codes differ, saturations %llu vs %llu (mode %d)", bad,
               (unsigned long long)s1, (unsigned long long)s2, trial % 3);
     }
+    /* The same on spans that never wrap (the quantiser's closed form, quant.c), aimed at its edges:
+     * values from below 0 to above 1 so that both clamps and the linear middle occur, rising,
+     * falling and flat, narrow fractions so that rounding ties are frequent, spans from 1 pixel. */
+    int linear = 0, both_clamps = 0, ties = 0;
+    for (int trial = 0; trial < 6000; trial++) {
+        int ib = 1 + (int)(check_rand() % 4), fb = 4 + (int)(check_rand() % (trial % 2 ? 5 : 29));
+        fx_fmt r = fx_sq(ib, fb);
+        const int64_t one = INT64_C(1) << fb;
+        int64_t n = 1 + (int64_t)(check_rand() % (trial % 5 ? 600 : 4000));
+        int64_t c = (int64_t)(check_rand() % (uint64_t)(3 * one)) - one;
+        int64_t span = (int64_t)(check_rand() % (uint64_t)(6 * one)) - 3 * one; /* total change */
+        int64_t g = trial % 7 == 0 ? 0 : span / n;
+        if (c + (n - 1) * g > fx_max(r) || c + (n - 1) * g < fx_min(r) || c > fx_max(r) || c < fx_min(r)) continue;
+        linear++;
+        spanfx_quant_unit q;
+        static const int obs[4] = {8, 10, 12, 16};
+        spanfx_quant_init(&q, fb, obs[trial % 4], (fx_round)(trial % 3));
+        uint64_t s1 = 0, s2 = 0;
+        spanfx_quant_span(&q, c, g, n, r, fused, 3, &s1);
+        spanfx_span_run(c, g, n, r, vals);
+        spanfx_quant_run(&q, vals, n, split, 3, &s2);
+        int bad = 0, lo = 0, hi = 0;
+        for (int64_t k = 0; k < n; k++) {
+            bad += fused[k * 3] != split[k * 3];
+            lo |= vals[k] < 0;
+            hi |= vals[k] > one;
+            const int64_t t = vals[k] * q.max_code;
+            ties += fb > 1 && (t & (one - 1)) == one / 2;
+        }
+        both_clamps += lo && hi;
+        CHECK(bad == 0 && s1 == s2, "linear span c=%lld g=%lld n=%lld f=%d out %d mode %d: %d codes differ, "
+              "saturations %llu vs %llu", (long long)c, (long long)g, (long long)n, fb, obs[trial % 4], trial % 3,
+              bad, (unsigned long long)s1, (unsigned long long)s2);
+    }
+    CHECK(linear > 4000 && both_clamps > 100 && ties > 1000, "linear spans %d, with both clamps %d, ties %d", linear,
+          both_clamps, ties);
     return check_report("test_dda");
 }

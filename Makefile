@@ -24,6 +24,12 @@ build/libspanfx.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_SRC) -lm
 
+# The same library with the counters compiled out (rtl_model/counters.h), for the benchmark's
+# cost-of-counting figure and the test that it draws the same images.
+build/libspanfx_nocount.so: $(LIB_SRC) $(HEADERS)
+	@mkdir -p build
+	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -shared -o $@ $(LIB_SRC) -lm
+
 build/spanfx-sim: $(SIM_SRC) $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_SRC) -lm
@@ -83,13 +89,13 @@ vectors: venv lib
 	$(VENV)/bin/spanfx vectors --golden
 
 # Throughput, scaling, the fixed-point Python peer and a 1,000-row sweep: bench/results.{json,md}.
-bench: venv lib
+bench: venv lib build/libspanfx_nocount.so
 	$(VPY) bench/bench.py
 
 demo: venv lib
 	$(VENV)/bin/spanfx render teapot --out out/demo
 
-test: venv lib tools ctest
+test: venv lib build/libspanfx_nocount.so tools ctest
 	$(VPY) -m pytest -q tests
 
 clean:

@@ -18,7 +18,13 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# numpy's BLAS thread pool would spin on the second core of a 2-core machine and slow the
+# single-threaded C calls measured here; nothing below uses BLAS.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import ctypes  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -97,7 +103,7 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
         tm.append(time.perf_counter() - t0)
     shaded = native.counters_to_dict(raw)["pixels_shaded"]
     out = {"pixels_shaded": shaded, "primitives": s.n_prims, "model_s": float(np.median(tm)),
-           "model_mpix_s": shaded / np.median(tm) / 1e6}
+           "model_mpix_s": shaded / np.median(tm) / 1e6, "model_best_mpix_s": shaded / min(tm) / 1e6}
     if reference:
         ref, rids = np.empty((H, W, 3)), np.empty((H, W), np.int32)
         tr = []
@@ -108,6 +114,45 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
             tr.append(time.perf_counter() - t0)
         out.update(reference_s=float(np.median(tr)), reference_mpix_s=shaded / np.median(tr) / 1e6)
     return out
+
+
+def nocount_lib():
+    """build/libspanfx_nocount.so: the model with its counters compiled out (rtl_model/counters.h)."""
+    path = ROOT / "build" / "libspanfx_nocount.so"
+    if not path.is_file():
+        subprocess.run(["make", "-s", "build/libspanfx_nocount.so"], cwd=ROOT, check=True)
+    L = ctypes.CDLL(str(path))
+    L.spanfx_render.restype = ctypes.c_int
+    L.spanfx_render.argtypes = native.lib().spanfx_render.argtypes
+    return L
+
+
+def counters_cost(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1) -> dict:
+    """The model with and without counters on the same stream, calls interleaved (alternating
+    which goes first) so that both see the same machine; the cost is the relative difference of
+    the medians."""
+    W, H = prims.width, prims.height
+    d = design_mod.resolve(overrides, {"width": W, "height": H})
+    ds = design_mod.to_struct(d)
+    s = quantise(d, prims, ds)
+    view = s.c_view()
+    libs = {"with": native.lib(), "without": nocount_lib()}
+    out = {k: (np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32)) for k in libs}
+    raw, err = native.new_counters(), native.errbuf()
+    tm = {k: [] for k in libs}
+    for r in range(reps):
+        for k in (("with", "without") if r % 2 == 0 else ("without", "with")):  # ABBA: no order bias
+            L, (rgb, ids) = libs[k], out[k]
+            t0 = time.perf_counter()
+            native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)),
+                         err, f"model {k} counters")
+            tm[k].append(time.perf_counter() - t0)
+    if not (np.array_equal(out["with"][0], out["without"][0]) and np.array_equal(out["with"][1], out["without"][1])):
+        raise RuntimeError("the model without counters drew a different image")
+    med = {k: float(np.median(v)) for k, v in tm.items()}
+    px = W * H
+    return {"with_mpix_s": px / med["with"] / 1e6, "without_mpix_s": px / med["without"] / 1e6,
+            "cost_percent": 100.0 * (med["with"] - med["without"]) / med["without"]}
 
 
 def scene_prims(name: str, W: int, H: int) -> ScreenPrims:
@@ -204,8 +249,11 @@ def main() -> int:
     tr = [timed(triangle_grid(n, 1920, 1080), {}, reps=3, reference=False) for n in counts]
     res["scaling"]["triangles"] = {"triangles": [t["primitives"] for t in tr], "model_s": [t["model_s"] for t in tr],
                                    "exponent": fit_exponent([t["primitives"] for t in tr], [t["model_s"] for t in tr])}
-    res["notes"].append("counters: the cycle and overflow counters are always compiled in; there is no build "
-                        "without them to compare against yet")
+    say("cost of the counters")
+    res["counters"] = {
+        "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}),
+        "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"}),
+    }
     say("fxpmath peer")
     try:
         res["peer"] = peer_fxpmath(16 if QUICK else 64)
@@ -226,10 +274,11 @@ def markdown(r: dict) -> str:
     lines = [f"# spanfx benchmark ({m['git_revision']})", "",
              f"{m['cpu']}, {m['cores']} cores; {m['compiler']}, {m['flags']}; Python {m['python']}. One thread, "
              "median of several runs, C calls only.", "",
-             "| case | pixels shaded | model Mpix/s | reference Mpix/s |", "|---|---|---|---|"]
+             "| case | pixels shaded | model Mpix/s (median) | model, best run | reference Mpix/s |",
+             "|---|---|---|---|---|"]
     for c in r["cases"]:
         lines.append(f"| {c['case']} | {c['pixels_shaded']:,} | {c['model_mpix_s']:.1f} | "
-                     f"{c.get('reference_mpix_s', float('nan')):.1f} |")
+                     f"{c['model_best_mpix_s']:.1f} | {c.get('reference_mpix_s', float('nan')):.1f} |")
     sp, st = r["scaling"]["pixels"], r["scaling"]["triangles"]
     lines += ["", "## Scaling", "",
               "| pixels | " + " | ".join(sp["sizes"]) + " |", "|---|" + "---|" * len(sp["sizes"]),
@@ -239,6 +288,28 @@ def markdown(r: dict) -> str:
               "|---|" + "---|" * len(st["triangles"]),
               "| model s | " + " | ".join(f"{t:.4f}" for t in st["model_s"]) + " |", "",
               f"Time against triangle count at fixed covered area: exponent {st['exponent']:.3f}.", ""]
+    lines += ["## Counters", "", "Full-screen pair at 1920x1080, the model with its counters and built without them "
+              "(`build/libspanfx_nocount.so`, `-DSPANFX_NO_COUNTERS`), calls interleaved, medians:", "",
+              "| case | with counters Mpix/s | without Mpix/s | cost |", "|---|---|---|---|"]
+    for name, c in r["counters"].items():
+        lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % |")
+    lines.append("")
+    by = {c["case"]: c for c in r["cases"]}
+    g, ph = by["full-screen pair 1920x1080, Gouraud"], by["full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut"]
+    cost = max(c["cost_percent"] for c in r["counters"].values())
+    rows = [("Gouraud, full screen, counters on", ">= 300 Mpix/s", g["model_mpix_s"], g["model_mpix_s"] >= 300),
+            ("Phong lut_nr + Blinn + power lut, full screen", ">= 120 Mpix/s", ph["model_mpix_s"],
+             ph["model_mpix_s"] >= 120),
+            ("reference, Gouraud", ">= half the model", g["reference_mpix_s"],
+             g["reference_mpix_s"] >= 0.5 * g["model_mpix_s"]),
+            ("reference, Phong", ">= half the model", ph["reference_mpix_s"],
+             ph["reference_mpix_s"] >= 0.5 * ph["model_mpix_s"]),
+            ("cost of the counters", "< 10 %", cost, cost < 10)]
+    lines += ["## Targets", "", "| target | wanted | measured (median) | met |", "|---|---|---|---|"]
+    for name, want, got, ok in rows:
+        unit = " %" if "counters" in name else " Mpix/s"
+        lines.append(f"| {name} | {want} | {got:.1f}{unit} | {'yes' if ok else 'no'} |")
+    lines.append("")
     p = r["peer"]
     if "error" in p:
         lines.append(f"Peer: {p['error']}.")

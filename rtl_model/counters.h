@@ -40,4 +40,15 @@ typedef struct spanfx_counters {
 
 const char *spanfx_unit_name(int unit);
 
+/* Every count goes through SPANFX_COUNT (lvalue += n). A build with -DSPANFX_NO_COUNTERS
+ * compiles the busy, saturation, wrap and event counts out, n unevaluated, so that `make bench`
+ * can measure what counting costs (build/libspanfx_nocount.so); the clamps and wraps themselves
+ * stay, so the images are the same (tests/test_counters_off.py). The frame's cycle total, a
+ * per-primitive composition (cycles.h), stays in both builds. */
+#ifdef SPANFX_NO_COUNTERS
+#define SPANFX_COUNT(lvalue, n) ((void)sizeof((lvalue) += (n))) /* not evaluated */
+#else
+#define SPANFX_COUNT(lvalue, n) ((void)((lvalue) += (n)))
+#endif
+
 #endif

@@ -346,7 +346,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     int64_t *tspan = NULL;
     for (int ch = 0; ch < nv; ch++) {
         start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
-        c->wrap[SPANFX_UNIT_SPAN_DDA] += spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg);
+        SPANFX_COUNT(c->wrap[SPANFX_UNIT_SPAN_DDA], spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg));
         if (x->tr) {
             int64_t r[8] = {x->prim, j, a, n, ch, fx_width(x->reg), start[ch], o->gx[ch]};
             spanfx_trace_emit(x->tr, SPANFX_TR_SPAN_IN, r);
@@ -404,18 +404,18 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     if (x->ph) {
         phong_ctx *ph = x->ph;
         cyc = lanes * (uint64_t)ph->ii;
-        c->busy[SPANFX_UNIT_NORMALISE] += lanes * (uint64_t)ph->ii_vectors;
-        c->busy[SPANFX_UNIT_SHADER] += lanes;
-        if (ph->mat->has_specular) c->busy[SPANFX_UNIT_POWER] += lanes * (uint64_t)ph->ii_power;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_NORMALISE], lanes * (uint64_t)ph->ii_vectors);
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_SHADER], lanes);
+        if (ph->mat->has_specular) SPANFX_COUNT(c->busy[SPANFX_UNIT_POWER], lanes * (uint64_t)ph->ii_power);
     }
-    c->busy[SPANFX_UNIT_SPAN_DDA] += lanes;
-    c->busy[SPANFX_UNIT_OUTPUT] += lanes;
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
     if (depth) {
-        c->busy[SPANFX_UNIT_DEPTH] += lanes;
-        c->depth_failed += (uint64_t)n - written;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
+        SPANFX_COUNT(c->depth_failed, (uint64_t)n - written);
     }
-    c->spans++;
-    c->pixels_shaded += depth ? written : (uint64_t)n;
+    SPANFX_COUNT(c->spans, 1);
+    SPANFX_COUNT(c->pixels_shaded, depth ? written : (uint64_t)n);
     return cyc;
 }
 
@@ -438,7 +438,7 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
         spanfx_walk_init(lw, le, r0, d->subpixel_bits);
         spanfx_setup_start(x->su, o, lw->i, r0, cl, c);
         uint64_t load = 1u + (uint64_t)o->nch;
-        c->busy[SPANFX_UNIT_EDGE_WALK] += load;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], load);
         cyc += load;
     }
     if (rw->e != re) spanfx_walk_init(rw, re, r0, d->subpixel_bits);
@@ -459,8 +459,8 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
         }
         uint64_t sc = span(x, o, j, lw->i, rw->i, cl, prim);
         cyc += sc > walk ? sc : walk;
-        c->busy[SPANFX_UNIT_EDGE_WALK] += walk;
-        c->scanlines++;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
+        SPANFX_COUNT(c->scanlines, 1);
         /* Stepping past the last row leaves a continuing edge ready for the next segment. */
         int carry = spanfx_walk_step(lw);
         spanfx_walk_step(rw);
@@ -483,7 +483,7 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
     /* vertex sort and edge dividers as for triangles; per edge one reciprocal and nch products */
     *setup = spanfx_cycles_setup(d, &x->su->recip, 0) + (interp ? (uint64_t)nv * (recip + (uint64_t)nch) : 0);
     if (!spanfx_poly_setup(x->su, nv, px, py, attr, nch, zch, flat, &po, c)) {
-        c->prims_degenerate++;
+        SPANFX_COUNT(c->prims_degenerate, 1);
         return 0;
     }
     const int64_t H = d->height;
@@ -519,8 +519,8 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
             }
         }
         cyc += sc > walk ? sc : walk;
-        c->busy[SPANFX_UNIT_EDGE_WALK] += walk;
-        c->scanlines++;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
+        SPANFX_COUNT(c->scanlines, 1);
         spanfx_walk_step(&lw);
         spanfx_walk_step(&rw);
         for (int k = 0; k < po.nch; k++) {
@@ -528,7 +528,7 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
             fr[k] = fx_add_wrap(fr[k], re->gy[k], x->reg);
         }
     }
-    if (c->spans > spans_before) c->prims_drawn++;
+    if (c->spans > spans_before) SPANFX_COUNT(c->prims_drawn, 1);
     return cyc;
 }
 
@@ -748,7 +748,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         if (nv > 3) {
             uint64_t setup = 0, raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3,
                                                  (int32_t)p, &setup);
-            c->busy[SPANFX_UNIT_SETUP] += setup;
+            SPANFX_COUNT(c->busy[SPANFX_UNIT_SETUP], setup);
             spanfx_cycles_add(&acc, setup, raster);
             continue;
         }
@@ -757,9 +757,9 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         if (tr) trace_setup(tr, s, p, attr, nch, x.ncol, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
         uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
-        c->busy[SPANFX_UNIT_SETUP] += setup;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_SETUP], setup);
         if (!ok) {
-            c->prims_degenerate++;
+            SPANFX_COUNT(c->prims_degenerate, 1);
             spanfx_cycles_add(&acc, setup, 0);
             continue;
         }
@@ -778,7 +778,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         uint64_t spans_before = c->spans;
         uint64_t raster = segment(&x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
         raster += segment(&x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
-        if (c->spans > spans_before) c->prims_drawn++;
+        if (c->spans > spans_before) SPANFX_COUNT(c->prims_drawn, 1);
         spanfx_cycles_add(&acc, setup, raster);
     }
     c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));

@@ -29,6 +29,8 @@
 
 #include <stdint.h>
 
+#include "counters.h"
+
 typedef enum fx_round { FX_TRUNC = 0, FX_HALF_UP = 1, FX_HALF_EVEN = 2 } fx_round;
 typedef enum fx_ovf { FX_WRAP = 0, FX_SAT = 1 } fx_ovf;
 
@@ -137,14 +139,14 @@ static inline int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, 
         int k = -shift;
         /* A left shift is exact; it overflows the format iff v is outside [lo, hi] / 2^k. */
         if (v > fx_floor_shr(hi, k) || v < -fx_floor_shr(-lo, k)) {
-            if (events) (*events)++;
+            if (events) SPANFX_COUNT(*events, 1);
             if (ovf == FX_SAT) return v > 0 ? hi : lo;
             return fx_wrap_bits((uint64_t)v << k, fx_width(out), out.is_signed);
         }
         return fx_u2s((uint64_t)v << k);
     }
     if (r > hi || r < lo) {
-        if (events) (*events)++;
+        if (events) SPANFX_COUNT(*events, 1);
         if (ovf == FX_SAT) return r > hi ? hi : lo;
         return fx_wrap(r, out);
     }

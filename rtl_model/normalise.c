@@ -138,7 +138,7 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
         }
         int64_t S = fx_narrow((int64_t)(sum >> (2 * u->fn - u->fs)), 0, sfmt, FX_TRUNC, FX_SAT, sat);
         if (S == 0) {
-            c->norm_degenerate++;
+            SPANFX_COUNT(c->norm_degenerate, 1);
             for (int i = 0; i < 3; i++) out[i][p] = 0;
             continue;
         }

@@ -8,11 +8,11 @@ void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, u
     for (int64_t k = 0; k < n; k++) {
         int64_t t = fx_u2s((uint64_t)v[k] << q->out_bits) - v[k];
         int64_t code = fx_shr(t, q->frac_bits, q->rnd);
-        if (code < 0) { code = 0; events++; }
-        if (code > q->max_code) { code = q->max_code; events++; }
+        SPANFX_COUNT(events, (uint64_t)(code < 0) + (uint64_t)(code > q->max_code));
+        code = code < 0 ? 0 : (code > q->max_code ? q->max_code : code);
         out[k * stride] = (uint16_t)code;
     }
-    *sat += events;
+    SPANFX_COUNT(*sat, events);
 }
 
 /* One fused loop; ROUND computes the code from t = v (2^n - 1) at f fraction bits. */
@@ -22,7 +22,7 @@ void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, u
         const int64_t t = fx_u2s((uint64_t)v << ob) - v;                             \
         int64_t code;                                                                \
         ROUND;                                                                       \
-        events += (uint64_t)(code < 0) + (uint64_t)(code > max);                     \
+        SPANFX_COUNT(events, (uint64_t)(code < 0) + (uint64_t)(code > max));         \
         code = code < 0 ? 0 : (code > max ? max : code);                             \
         out[k * stride] = (uint16_t)code;                                            \
         acc = (acc + step) & mask;                                                   \
@@ -72,7 +72,7 @@ static void quant_span_linear(const spanfx_quant_unit *q, int64_t c, int64_t g, 
     if (b < a) b = a;
     for (int64_t k = 0; k < a; k++) out[k * stride] = first;
     for (int64_t k = b; k < n; k++) out[k * stride] = last;
-    *sat += (uint64_t)(a + (n - b));
+    SPANFX_COUNT(*sat, (uint64_t)(a + (n - b)));
     uint64_t t = (uint64_t)t0 + (uint64_t)a * (uint64_t)G;
     const uint64_t step = (uint64_t)G;
     uint16_t *o = out + a * stride;
@@ -120,5 +120,5 @@ void spanfx_quant_span(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t
         })
         break;
     }
-    *sat += events;
+    SPANFX_COUNT(*sat, events);
 }

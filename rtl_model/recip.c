@@ -67,6 +67,6 @@ spanfx_recip spanfx_recip_eval(const spanfx_recip_unit *u, uint64_t a, spanfx_co
     int n = fx_bitlen(a);
     r.mant = u->method == SPANFX_RECIP_EXACT ? recip_exact(a, n, u->frac_bits) : recip_nr(u, a, n);
     r.shift = u->frac_bits + n - 1;
-    if (c) c->busy[SPANFX_UNIT_RECIP] += (uint64_t)spanfx_recip_cycles(u);
+    if (c) SPANFX_COUNT(c->busy[SPANFX_UNIT_RECIP], (uint64_t)spanfx_recip_cycles(u));
     return r;
 }

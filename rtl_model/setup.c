@@ -53,7 +53,7 @@ int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, sp
     }
     uint64_t lim = (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u);
     if (too_big || g > lim) {
-        c->sat[SPANFX_UNIT_SETUP]++;
+        SPANFX_COUNT(c->sat[SPANFX_UNIT_SETUP], 1);
         g = lim;
     }
     return neg ? -(int64_t)(g - 1u) - 1 : (int64_t)g;

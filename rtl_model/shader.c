@@ -75,7 +75,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         for (int64_t p = 0; p < m; p++) {
             int over;
             d[p] = clamp01(u, rnd, nl[p], 2 * fu, &over);
-            events += (uint64_t)over;
+            SPANFX_COUNT(events, (uint64_t)over);
         }
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
@@ -86,21 +86,21 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
                     const int64_t rv = 2 * nl[p] * nz[p] - (lz ? lz[p] : u->L[k][2]) * one3;
                     int over;
                     x[p] = clamp01(u, rnd, rv, 3 * fu, &over);
-                    events += (uint64_t)(over & (nl[p] > 0));
+                    SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
                 }
             } else if (interp) {
                 const int64_t *hx = lights->hv[k][0] + p0, *hy = lights->hv[k][1] + p0, *hz = lights->hv[k][2] + p0;
                 for (int64_t p = 0; p < m; p++) {
                     int over;
                     x[p] = clamp01(u, rnd, nx[p] * hx[p] + ny[p] * hy[p] + nz[p] * hz[p], 2 * fu, &over);
-                    events += (uint64_t)(over & (nl[p] > 0));
+                    SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
                 }
             } else {
                 const int64_t hx = u->H[k][0], hy = u->H[k][1], hz = u->H[k][2];
                 for (int64_t p = 0; p < m; p++) {
                     int over;
                     x[p] = clamp01(u, rnd, nx[p] * hx + ny[p] * hy + nz[p] * hz, 2 * fu, &over);
-                    events += (uint64_t)(over & (nl[p] > 0));
+                    SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
                 }
             }
             power_block(pw, pw->method, x, m, y);
@@ -119,7 +119,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
     const int shift = u->cf + u->pf - u->fo;
     for (int ch = 0; ch < nch; ch++)
         for (int64_t p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, &events);
-    *sat += events;
+    SPANFX_COUNT(*sat, events);
 }
 
 FX_ALWAYS_INLINE void shade_all(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw,

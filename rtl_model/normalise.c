@@ -129,32 +129,48 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
 {
     const fx_fmt nin = fx_sq(1, u->fn), nout = fx_sq(1, u->fu), sfmt = fx_uq(2, u->fs);
     uint64_t *sat = &c->sat[SPANFX_UNIT_NORMALISE];
-    for (int64_t p = 0; p < n; p++) {
-        int64_t v[3];
-        uint64_t sum = 0;
-        for (int i = 0; i < 3; i++) {
-            v[i] = fx_narrow(in[i][p], 0, nin, FX_TRUNC, FX_SAT, sat);
-            sum += (uint64_t)(v[i] * v[i]);
-        }
-        int64_t S = fx_narrow((int64_t)(sum >> (2 * u->fn - u->fs)), 0, sfmt, FX_TRUNC, FX_SAT, sat);
-        if (S == 0) {
-            SPANFX_COUNT(c->norm_degenerate, 1);
-            for (int i = 0; i < 3; i++) out[i][p] = 0;
-            continue;
+    /* A block at a time, stage by stage: N.N of every pixel, then 1/sqrt of every pixel, then
+     * the scaling; each stage's pixels are independent, so the long multiply chain of the
+     * Newton step of one pixel overlaps the next pixel's instead of stalling on it. */
+    enum { NB = 64 };
+    int64_t v[3][NB], S[NB];
+    uint64_t R[NB];
+    int e[NB];
+    for (int64_t p0 = 0; p0 < n; p0 += NB) {
+        const int64_t m = n - p0 < NB ? n - p0 : NB;
+        for (int64_t p = 0; p < m; p++) {
+            uint64_t sum = 0;
+            for (int i = 0; i < 3; i++) {
+                v[i][p] = fx_narrow(in[i][p0 + p], 0, nin, FX_TRUNC, FX_SAT, sat);
+                sum += (uint64_t)(v[i][p] * v[i][p]);
+            }
+            S[p] = fx_narrow((int64_t)(sum >> (2 * u->fn - u->fs)), 0, sfmt, FX_TRUNC, FX_SAT, sat);
         }
         if (method == SPANFX_NORM_EXACT) {
-            double len = sqrt((double)sum);
-            for (int i = 0; i < 3; i++) {
-                int64_t q = round_even(ldexp((double)v[i] / len, u->fu));
-                out[i][p] = fx_narrow(q, 0, nout, FX_TRUNC, FX_SAT, sat);
+            for (int64_t p = 0; p < m; p++) {
+                if (S[p] == 0) continue;
+                const double len = sqrt((double)(v[0][p] * v[0][p] + v[1][p] * v[1][p] + v[2][p] * v[2][p]));
+                for (int i = 0; i < 3; i++) {
+                    int64_t q = round_even(ldexp((double)v[i][p] / len, u->fu));
+                    out[i][p0 + p] = fx_narrow(q, 0, nout, FX_TRUNC, FX_SAT, sat);
+                }
             }
-            continue;
+        } else {
+            /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and the
+             * result is replaced by zero below */
+            for (int64_t p = 0; p < m; p++) rsqrt(u, method, S[p] ? (uint64_t)S[p] : 1u, &R[p], &e[p]);
+            for (int64_t p = 0; p < m; p++) {
+                if (S[p] == 0) continue;
+                const int shift = u->fn + u->fr - u->fu - e[p];
+                for (int i = 0; i < 3; i++)
+                    out[i][p0 + p] = fx_narrow(v[i][p] * (int64_t)R[p], shift, nout, rnd, FX_SAT, sat);
+            }
         }
-        uint64_t R;
-        int e;
-        rsqrt(u, method, (uint64_t)S, &R, &e);
-        const int shift = u->fn + u->fr - u->fu - e;
-        for (int i = 0; i < 3; i++) out[i][p] = fx_narrow(v[i] * (int64_t)R, shift, nout, rnd, FX_SAT, sat);
+        for (int64_t p = 0; p < m; p++)
+            if (S[p] == 0) {
+                SPANFX_COUNT(c->norm_degenerate, 1);
+                for (int i = 0; i < 3; i++) out[i][p0 + p] = 0;
+            }
     }
 }
 

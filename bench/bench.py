@@ -297,17 +297,17 @@ def markdown(r: dict) -> str:
     by = {c["case"]: c for c in r["cases"]}
     g, ph = by["full-screen pair 1920x1080, Gouraud"], by["full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut"]
     cost = max(c["cost_percent"] for c in r["counters"].values())
-    rows = [("Gouraud, full screen, counters on", ">= 300 Mpix/s", g["model_mpix_s"], g["model_mpix_s"] >= 300),
-            ("Phong lut_nr + Blinn + power lut, full screen", ">= 120 Mpix/s", ph["model_mpix_s"],
+    mp = " Mpix/s"
+    rows = [("Gouraud, full screen, counters on", ">= 300 Mpix/s", g["model_mpix_s"], mp, g["model_mpix_s"] >= 300),
+            ("Phong lut_nr + Blinn + power lut, full screen", ">= 120 Mpix/s", ph["model_mpix_s"], mp,
              ph["model_mpix_s"] >= 120),
-            ("reference, Gouraud", ">= half the model", g["reference_mpix_s"],
+            ("reference, Gouraud", ">= half the model", g["reference_mpix_s"], mp,
              g["reference_mpix_s"] >= 0.5 * g["model_mpix_s"]),
-            ("reference, Phong", ">= half the model", ph["reference_mpix_s"],
+            ("reference, Phong", ">= half the model", ph["reference_mpix_s"], mp,
              ph["reference_mpix_s"] >= 0.5 * ph["model_mpix_s"]),
-            ("cost of the counters", "< 10 %", cost, cost < 10)]
+            ("cost of the counters (the larger of the two)", "< 10 %", cost, " %", cost < 10)]
     lines += ["## Targets", "", "| target | wanted | measured (median) | met |", "|---|---|---|---|"]
-    for name, want, got, ok in rows:
-        unit = " %" if "counters" in name else " Mpix/s"
+    for name, want, got, unit, ok in rows:
         lines.append(f"| {name} | {want} | {got:.1f}{unit} | {'yes' if ok else 'no'} |")
     lines.append("")
     p = r["peer"]

@@ -216,7 +216,8 @@ typedef struct raster_ctx {
     int64_t row;                       /* scanline being drawn */
     int64_t x0;                        /* first pixel of the current chunk */
     int64_t *norm_in, *norm_out;       /* reserved normaliser records of the current chunk */
-    int64_t *zbuf;                     /* depth unit: the z-buffer (NULL without one) */
+    int32_t *zbuf;                     /* depth unit: the z-buffer, codes 0..2^24 and the clear values
+                                        * -1 and 2^depth_bits (NULL without one) */
     int zch;                           /* depth channel of the current primitive, or -1 */
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
 } raster_ctx;
@@ -312,7 +313,7 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
     const int64_t W = d->width;
     const fx_fmt zf = fx_uq(0, spanfx_depth_bits(d));
     const int shift = x->reg.frac_bits - spanfx_depth_bits(d), func = d->depth_func;
-    int64_t *zb = x->zbuf + j * W + i0;
+    int32_t *zb = x->zbuf + j * W + i0;
     uint16_t *out = x->rgb + (j * W + i0) * 3;
     int32_t *ids = x->prim_id + j * W + i0;
     uint64_t written = 0;
@@ -321,7 +322,7 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
         const int64_t old = zb[k];
         const int pass = func == 0 ? zc < old : func == 1 ? zc <= old : func == 2 ? zc > old : func == 3 ? zc >= old : 1;
         if (!pass) continue;
-        zb[k] = zc;
+        zb[k] = (int32_t)zc;
         ids[k] = prim;
         for (int ch = 0; ch < 3; ch++) out[k * 3 + ch] = codes[k * 3 + ch];
         written++;
@@ -366,8 +367,12 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     for (int64_t k0 = 0; k0 < ((x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
+        /* Gouraud and flat colours in front of the depth unit, without records, take the fused
+         * closed form; the adder outputs are wanted only for z, the Phong units and records */
+        const int fused = !x->ph && !x->tr;
         for (int ch = 0; ch < nv; ch++) {
             int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
+            if (fused && ch != x->zch) continue;
             spanfx_span_run(s0, o->gx[ch], m, x->reg, vals[ch]);
             if (tspan)
                 for (int64_t k = 0; k < m; k++) {
@@ -383,6 +388,12 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         uint16_t *dst = depth ? chunk : row + k0 * 3;
         if (x->ph) {
             phong_chunk(x, vals, m, dst);
+        } else if (fused) {
+            for (int ch = 0; ch < x->ncol; ch++) {
+                int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
+                spanfx_quant_span(&x->q, s0, o->gx[ch], m, x->reg, dst + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+            }
+            if (x->ncol == 1) grey_to_rgb(dst, m);
         } else {
             for (int ch = 0; ch < x->ncol; ch++)
                 spanfx_quant_run(&x->q, vals[ch], m, dst + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
@@ -683,7 +694,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             return -1;
         }
         /* cleared beyond every code: the first fragment always passes a less or greater test */
-        const int64_t clear = d->depth_func == 2 || d->depth_func == 3 ? -1 : INT64_C(1) << spanfx_depth_bits(d);
+        const int32_t clear = d->depth_func == 2 || d->depth_func == 3 ? -1 : INT32_C(1) << spanfx_depth_bits(d);
         for (int64_t k = 0; k < npix; k++) x.zbuf[k] = clear;
     }
     spanfx_material_regs *mats = NULL;

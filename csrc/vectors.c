@@ -35,7 +35,10 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
     const int colw = d->color_int_bits + d->color_frac_bits;
     const int wcol = 1 + d->dda_int_bits + d->dda_frac_bits, wnrm = 1 + d->normal_dda_int_bits + d->normal_dda_frac_bits;
     const int wmax = wcol > wnrm ? wcol : wnrm;
-    const int attrw = (colw + 1 > 2 + d->normal_frac_bits) ? colw + 1 : 2 + d->normal_frac_bits;
+    const int attrw0 = (colw + 1 > 2 + d->normal_frac_bits) ? colw + 1 : 2 + d->normal_frac_bits;
+    /* with a possible depth unit the last channel of a primitive carries its z codes uQ0.db */
+    const int db = spanfx_depth_bits(d);
+    const int attrw = d->depth_test != SPANFX_DEPTH_OFF && db + 1 > attrw0 ? db + 1 : attrw0;
     const int wu = 2 + d->unit_frac_bits;
     char qc[24], qcol[24], qn[24], qu[24], qreg[24];
     qname(qc, sizeof qc, 1, ci, sp);
@@ -68,7 +71,7 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
         break;
     case SPANFX_TR_SETUP_ATTR_IN:
         l->file = "setup_attr_in.hex"; l->unit = "setup";
-        l->desc = "per primitive and channel: the three vertices' boundary codes (colour uQ, or normal and light vectors sQ1.normal_frac_bits; flat: the flat colour three times)";
+        l->desc = "per primitive and channel: the three vertices' boundary codes (colour uQ, or normal and light vectors sQ1.normal_frac_bits; flat: the flat colour three times; with a depth unit the last channel is z uQ0.depth_bits)";
         field(l, "prim", 24, 0, "index"); field(l, "ch", 8, 0, "index");
         field(l, "a0", attrw, 1, "code"); field(l, "a1", attrw, 1, "code"); field(l, "a2", attrw, 1, "code");
         break;
@@ -141,11 +144,21 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
         field(l, "b", 3 + d->shade_frac_bits, 1, qs);
         break;
     }
+    case SPANFX_TR_DEPTH: {
+        char qz[24];
+        qname(qz, sizeof qz, 0, 0, db);
+        l->file = "depth.hex"; l->unit = "depth";
+        l->desc = "per fragment reaching the depth unit: its z rounded to the buffer format, the buffer's code before "
+                  "(-1 or 2^depth_bits: cleared), and whether it passed depth_func and was written";
+        field(l, "prim", 24, 0, "index"); field(l, "row", 16, 0, "row"); field(l, "x", 16, 0, "column");
+        field(l, "z", db, 0, qz); field(l, "old", db + 2, 1, "code or clear"); field(l, "pass", 1, 0, "flag");
+        break;
+    }
     case SPANFX_TR_PIXEL: {
         char qo[24];
         qname(qo, sizeof qo, 0, 0, d->out_bits);
         l->file = "pixels.hex"; l->unit = "output";
-        l->desc = "per pixel write, in order (overdraw included): the output codes";
+        l->desc = "per pixel write, in order (overdraw included; with a depth unit, the fragments that pass): the output codes";
         field(l, "prim", 24, 0, "index"); field(l, "row", 16, 0, "row"); field(l, "x", 16, 0, "column");
         field(l, "r", d->out_bits, 0, qo); field(l, "g", d->out_bits, 0, qo); field(l, "b", d->out_bits, 0, qo);
         break;
@@ -275,14 +288,6 @@ int spanfx_vectors_write(const spanfx_design *d, const spanfx_stream *s, const c
     int rc = -1;
     if (!rgb || !ids) {
         snprintf(err, errlen, "out of memory for a %dx%d frame", d->width, d->height);
-        goto done;
-    }
-    spanfx_presence pr;
-    spanfx_chip_presence(d, s, &pr);
-    if (pr.depth) {
-        snprintf(err, errlen, "the vector format carries no depth unit yet, and this chip has one (%s); "
-                 "set depth_test = \"off\" for stream-order visibility",
-                 d->depth_test == SPANFX_DEPTH_ON ? "depth_test = on" : "depth_test = auto and primitives overlap");
         goto done;
     }
     for (int64_t p = 0; p < s->n_prims; p++)

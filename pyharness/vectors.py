@@ -22,7 +22,7 @@ import numpy as np
 
 from . import __version__
 from . import design as design_mod
-from . import native
+from . import metrics, native
 from .geometry import guard_band, screen_primitives
 from .render import resolve_design
 from .scene import load_scene
@@ -73,6 +73,8 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
         err = native.errbuf()
         native.check(native.lib().spanfx_vectors_write(ds, stream.c_view(), str(tmp).encode(), seed, level,
                                                        native.ptr(shin), shin.size, err, len(err)), err, "vectors")
+        dp = metrics.datapaths(ds, stream)
+        chip = {"color_channels": dp["color_channels"]["channels"], "depth": dp["depth"]["present"]}
         files = {}
         for lay in layouts(d):
             data = (tmp / lay["file"]).read_bytes()
@@ -84,11 +86,13 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
         manifest = {
             "format_version": FORMAT_VERSION,
             "generator": f"spanfx {__version__}",
-            "scene": {"name": scene.name, "source": scene_ref if Path(scene_ref).suffix == ".toml" else scene.name,
+            "scene": {"name": scene.name,
+                      "source": scene_ref if Path(scene_ref).suffix == ".toml" else scene.name,
                       "width": d["width"], "height": d["height"], "primitives": stream.n_prims},
             "seed": seed,
             "level": level,
             "design": d,
+            "chip": chip,
             "files": files,
         }
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")

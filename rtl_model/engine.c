@@ -321,10 +321,18 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
         const int64_t zc = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, &x->c->sat[SPANFX_UNIT_DEPTH]);
         const int64_t old = zb[k];
         const int pass = func == 0 ? zc < old : func == 1 ? zc <= old : func == 2 ? zc > old : func == 3 ? zc >= old : 1;
+        if (x->tr) {
+            int64_t r[6] = {x->prim, j, i0 + k, zc, old, pass};
+            spanfx_trace_emit(x->tr, SPANFX_TR_DEPTH, r);
+        }
         if (!pass) continue;
         zb[k] = (int32_t)zc;
         ids[k] = prim;
         for (int ch = 0; ch < 3; ch++) out[k * 3 + ch] = codes[k * 3 + ch];
+        if (x->tr) {
+            int64_t r[6] = {x->prim, j, i0 + k, codes[k * 3], codes[k * 3 + 1], codes[k * 3 + 2]};
+            spanfx_trace_emit(x->tr, SPANFX_TR_PIXEL, r);
+        }
         written++;
     }
     return written;
@@ -405,7 +413,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         int32_t *ids = x->prim_id + j * W + a;
         for (int64_t k = 0; k < n; k++) ids[k] = prim;
     }
-    if (x->tr)
+    if (x->tr && !depth) /* with a depth unit, the test emits the writes that pass */
         for (int64_t k = 0; k < n; k++) {
             int64_t r[6] = {x->prim, j, a + k, row[k * 3], row[k * 3 + 1], row[k * 3 + 2]};
             spanfx_trace_emit(x->tr, SPANFX_TR_PIXEL, r);

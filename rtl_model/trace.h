@@ -28,6 +28,7 @@ typedef enum spanfx_trace_kind {
     SPANFX_TR_NORM_OUT,      /* prim, row, x, vec, ux, uy, uz, zero (1: the degenerate output) */
     SPANFX_TR_SHADE_IN,      /* prim, row, x, material, nx, ny, nz */
     SPANFX_TR_SHADE_OUT,     /* prim, row, x, r, g, b */
+    SPANFX_TR_DEPTH,         /* prim, row, x, z, old, pass: the fragment's z code, the buffer's, the test */
     SPANFX_TR_PIXEL,         /* prim, row, x, r, g, b: output codes written to the framebuffer */
     SPANFX_TR_KINDS
 } spanfx_trace_kind;

@@ -192,3 +192,52 @@ def test_docs_tables_match_the_default_layouts():
         want = [(f["name"], str(f["bits"]), "yes" if f["signed"] else "no", f["q"]) for f in lay["fields"]]
         assert [(a, b, c, d.strip()) for a, b, c, d in rows] == want, lay["file"]
         assert int(sec.group(1)) == lay["record_bits"], lay["file"]
+
+
+def test_depth_vectors_carry_the_depth_unit(tmp_path):
+    d = ROOT / "vectors" / "two_spheres_depth"
+    m = json.loads((d / "manifest.json").read_text())
+    assert m["chip"] == {"color_channels": 3, "depth": True} and m["design"]["depth_test"] == "auto"
+    assert m["design"]["depth_func"] == "greater"
+    lay = m["files"]["depth.hex"]
+    names = [f["name"] for f in lay["fields"]]
+    assert names == ["prim", "row", "x", "z", "old", "pass"]
+    recs = []
+    for line in (d / "depth.hex").read_text().splitlines():
+        v, out = int(line, 16), {}
+        for f in reversed(lay["fields"]):
+            out[f["name"]] = v & ((1 << f["bits"]) - 1)
+            v >>= f["bits"]
+        recs.append(out)
+    passed = sum(r["pass"] for r in recs)
+    # drawn back to front under "greater", the nearer sphere fails where they overlap; only the
+    # passing fragments are written
+    assert 0 < passed < len(recs)
+    assert passed == m["files"]["pixels.hex"]["records"]
+    # the channel after the colours carries z (uQ0.depth_bits codes), wider than a colour code
+    attr = m["files"]["setup_attr_in.hex"]
+    assert max(f["bits"] for f in attr["fields"]) >= 21
+    # a manifest that names another chip is refused: z would be read as a fourth colour channel
+    bad = tmp_path / "v"
+    shutil.copytree(d, bad)
+    m["chip"]["depth"] = False
+    (bad / "manifest.json").write_text(json.dumps(m))
+    r = sim(bad)
+    assert r.returncode == 2 and "this chip has 3 colour channels" in r.stderr, r.stderr
+    # an altered depth decision is a mismatch of the depth unit
+    shutil.rmtree(bad)
+    shutil.copytree(d, bad)
+    lines = (bad / "depth.hex").read_text().splitlines()
+    k = len(lines) // 2
+    lines[k] = flip_last_digit(lines[k])
+    rewrite(bad, "depth.hex", "\n".join(lines) + "\n")
+    r = sim(bad)
+    assert r.returncode == 1 and "MISMATCH depth.hex (unit depth)" in r.stdout, r.stdout + r.stderr
+
+
+def test_teapot_vectors_with_the_default_design(tmp_path):
+    # the teapot overlaps itself: the default chip has a depth unit, and its vectors replay
+    m = vectors.write("teapot", {}, tmp_path / "v", 24, 24)
+    assert m["chip"]["depth"] is True and m["files"]["depth.hex"]["records"] > 0
+    r = sim(tmp_path / "v")
+    assert r.returncode == 0, r.stdout + r.stderr

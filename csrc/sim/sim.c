@@ -265,7 +265,7 @@ static void unpack(const vfile *vf, size_t r, int64_t *f)
 /* The stream rebuilt from the stimulus files; arrays owned here. */
 typedef struct sim_stream {
     spanfx_stream s;
-    int64_t *offsets, *xq, *yq, *color_q, *flat_q, *normal_q, *amb, *dif, *spe, *light_q, *half_q, *vlight, *vhalf;
+    int64_t *offsets, *xq, *yq, *color_q, *flat_q, *normal_q, *amb, *dif, *spe, *light_q, *half_q, *vlight, *vhalf, *zq;
     uint8_t *shading, *interp;
     int32_t *material, *shin;
 } sim_stream;
@@ -273,11 +273,32 @@ typedef struct sim_stream {
 static void sim_stream_free(sim_stream *t)
 {
     void *p[] = {t->offsets, t->xq, t->yq, t->color_q, t->flat_q, t->normal_q, t->amb, t->dif, t->spe, t->light_q,
-                 t->half_q, t->vlight, t->vhalf, t->shading, t->interp, t->material, t->shin};
+                 t->half_q, t->vlight, t->vhalf, t->zq, t->shading, t->interp, t->material, t->shin};
     for (size_t k = 0; k < sizeof p / sizeof p[0]; k++) free(p[k]);
 }
 
-static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
+/* The chip the vectors were made for (manifest "chip"): its colour channels and whether it has a
+ * depth unit, which say what each attribute channel of setup_attr_in.hex holds. */
+typedef struct sim_chip {
+    int color_channels;
+    int depth;
+} sim_chip;
+
+static int chip_from_json(const json *jc, const char *mpath, sim_chip *chip, char *err, size_t errlen)
+{
+    const json *n = jc ? json_get(jc, "color_channels") : NULL, *z = jc ? json_get(jc, "depth") : NULL;
+    if (!jc || jc->type != JSON_OBJECT || !n || n->type != JSON_NUMBER || (n->number != 1 && n->number != 3) || !z ||
+        z->type != JSON_BOOL) {
+        msgf(err, errlen, "%s: \"chip\" is missing or malformed; expected {\"color_channels\": 1 or 3, \"depth\": "
+             "true or false}", mpath);
+        return -1;
+    }
+    chip->color_channels = (int)n->number;
+    chip->depth = z->number != 0;
+    return 0;
+}
+
+static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char *err, size_t errlen)
 {
     const vfile *lights = &files[SPANFX_TR_LIGHT], *mats = &files[SPANFX_TR_MATERIAL];
     const vfile *sin = &files[SPANFX_TR_SETUP_IN], *sattr = &files[SPANFX_TR_SETUP_ATTR_IN];
@@ -291,6 +312,7 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
     t->color_q = calloc((size_t)V * 3 + 1, sizeof(int64_t));
     t->normal_q = calloc((size_t)V * 3 + 1, sizeof(int64_t));
     t->flat_q = calloc((size_t)P * 3 + 1, sizeof(int64_t));
+    t->zq = calloc((size_t)V + 1, sizeof(int64_t));
     t->vlight = calloc((size_t)(V * K * 3) + 1, sizeof(int64_t));
     t->vhalf = calloc((size_t)(V * K * 3) + 1, sizeof(int64_t));
     t->amb = calloc((size_t)M * 3 + 1, sizeof(int64_t));
@@ -304,7 +326,7 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
     t->shin = calloc((size_t)M + 1, sizeof(int32_t));
     if (!t->offsets || !t->xq || !t->yq || !t->color_q || !t->normal_q || !t->flat_q || !t->vlight || !t->vhalf ||
         !t->amb || !t->dif || !t->spe || !t->light_q || !t->half_q || !t->shading || !t->interp || !t->material ||
-        !t->shin) {
+        !t->shin || !t->zq) {
         msgf(err, errlen, "out of memory for %lld primitives", (long long)P);
         return -1;
     }
@@ -339,18 +361,27 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
         t->material[p] = (int32_t)f[2];
         for (int k = 0; k < 3; k++) { t->xq[3 * p + k] = f[3 + 2 * k]; t->yq[3 * p + k] = f[4 + 2 * k]; }
     }
+    int64_t n_interp = 0;
+    for (int64_t l = 0; l < K; l++) n_interp += t->interp[l] != 0;
+    const int ncol = chip->color_channels;
     for (size_t r = 0; r < sattr->n; r++) {
         unpack(sattr, r, f);
         const int64_t p = f[0], ch = f[1];
         if (p < 0 || p >= P) { msgf(err, errlen, "setup_attr_in.hex: line %zu: primitive %lld; expected a primitive below %lld (the records of setup_in.hex)", r + 1, (long long)p, (long long)P); return -1; }
+        /* z rides last: after the colour channels, or after the normal and light vectors */
+        const int64_t zch = t->shading[p] == SPANFX_SHADE_PHONG ? 3 + 6 * n_interp : ncol;
         for (int k = 0; k < 3; k++) {
             const int64_t v = 3 * p + k, a = f[2 + k];
-            /* a grey chip records one colour channel: channel 0 stands for all three until the
-             * records of channels 1 and 2, which follow it, say otherwise */
-            if (t->shading[p] == SPANFX_SHADE_FLAT) {
-                for (int64_t c = ch; c < (ch == 0 ? 3 : ch + 1) && c < 3; c++) t->flat_q[p * 3 + c] = a;
+            if (chip->depth && ch == zch) {
+                t->zq[v] = a;
+            } else if (t->shading[p] != SPANFX_SHADE_PHONG && ch >= ncol) {
+                msgf(err, errlen, "setup_attr_in.hex: line %zu: channel %lld of a %s primitive; this chip has %d colour channel%s%s", r + 1, (long long)ch, t->shading[p] == SPANFX_SHADE_FLAT ? "flat" : "Gouraud", ncol, ncol == 1 ? "" : "s", chip->depth ? " and z" : "");
+                return -1;
+            } else if (t->shading[p] == SPANFX_SHADE_FLAT) {
+                /* a grey chip's one channel stands for all three */
+                for (int c = (int)ch; c < (ncol == 1 ? 3 : (int)ch + 1); c++) t->flat_q[p * 3 + c] = a;
             } else if (t->shading[p] == SPANFX_SHADE_GOURAUD) {
-                for (int64_t c = ch; c < (ch == 0 ? 3 : ch + 1) && c < 3; c++) t->color_q[v * 3 + c] = a;
+                for (int c = (int)ch; c < (ncol == 1 ? 3 : (int)ch + 1); c++) t->color_q[v * 3 + c] = a;
             } else if (ch < 3) {
                 t->normal_q[v * 3 + ch] = a;
             } else {
@@ -386,6 +417,7 @@ static int rebuild(const vfile *files, sim_stream *t, char *err, size_t errlen)
     s->light_interp = t->interp;
     s->vlight_q = t->vlight;
     s->vhalf_q = t->vhalf;
+    s->zq = t->zq;
     return 0;
 }
 
@@ -520,7 +552,9 @@ int main(int argc, char **argv)
         return fail2(msg);
     }
     spanfx_design d;
-    if (design_from_json(json_get(man, "design"), path, &d, err, sizeof err) != 0) {
+    sim_chip chip;
+    if (design_from_json(json_get(man, "design"), path, &d, err, sizeof err) != 0 ||
+        chip_from_json(json_get(man, "chip"), path, &chip, err, sizeof err) != 0) {
         json_free(man);
         return fail2(err);
     }
@@ -536,10 +570,21 @@ int main(int argc, char **argv)
     json_free(man);
     sim_stream st;
     memset(&st, 0, sizeof st);
-    if (rc == 0 && rebuild(vf, &st, err, sizeof err) != 0) {
+    if (rc == 0 && rebuild(vf, &chip, &st, err, sizeof err) != 0) {
         char msg[2048];
         msgf(msg, sizeof msg, "%s/%s", dir, err);
         rc = fail2(msg);
+    }
+    if (rc == 0) {
+        /* the rebuilt stream must need the chip the manifest names */
+        int sum[5];
+        spanfx_chip_summary(&d, &st.s, sum);
+        if (sum[1] != chip.color_channels || sum[3] != chip.depth) {
+            msgf(err, sizeof err, "%s: \"chip\" has %d colour channel%s and %s depth unit, but the stream of these "
+                 "vectors needs %d and %s", path, chip.color_channels, chip.color_channels == 1 ? "" : "s",
+                 chip.depth ? "a" : "no", sum[1], sum[3] ? "one" : "none");
+            rc = fail2(err);
+        }
     }
     if (rc == 0) {
         const int64_t npix = (int64_t)d.width * d.height;

@@ -77,6 +77,27 @@ static void box_pixels(int64_t xmin, int64_t xmax, int64_t ymin, int64_t ymax, i
     if (*j1 > H - 1) *j1 = H - 1;
 }
 
+/* The columns [*lo, *hi] of row centre py inside edge e, among [*lo, *hi]: E(i) at the centre
+ * (2i+1)h is linear in i, so the inside test (E >= 0, or > 0 without the tie) bounds i on one
+ * side, found by exact division; the same pixels as testing each centre. */
+static void edge_columns(const ref_edge *e, int64_t py, int64_t h, int64_t *lo, int64_t *hi)
+{
+    const int64_t t = e->tie_in ? 0 : 1;
+    const int64_t B = e->dx * (py - e->ay) - e->dy * (h - e->ax); /* E(i) = B - dy 2h i */
+    const int64_t s = 2 * h * e->dy;
+    if (s == 0) {
+        if (B < t) *hi = *lo - 1;
+        return;
+    }
+    if (s < 0) {
+        const int64_t m = fx_div_ceil(t - B, -s);
+        if (m > *lo) *lo = m;
+    } else {
+        const int64_t m = fx_div_floor(B - t, s);
+        if (m < *hi) *hi = m;
+    }
+}
+
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
@@ -246,24 +267,27 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
         int64_t i0, i1, j0, j1;
         box_pixels(min3(x[0], x[1], x[2]), max3(x[0], x[1], x[2]), min3(y[0], y[1], y[2]), max3(y[0], y[1], y[2]), h,
                    W, H, &i0, &i1, &j0, &j1);
+        double av[3][3]; /* the vertices' colours or normals */
+        const double *attr = mode == SPANFX_SHADE_GOURAUD ? f->color : f->normal;
+        for (int k = 0; k < 3; k++)
+            for (int ch = 0; ch < 3; ch++) av[k][ch] = mode == SPANFX_SHADE_FLAT ? 0.0 : attr[v[k] * 3 + ch];
         for (int64_t j = j0; j <= j1; j++) {
             const int64_t py = (2 * j + 1) * h;
-            for (int64_t i = i0; i <= i1; i++) {
-                const int64_t px = (2 * i + 1) * h;
-                int64_t ev[3];
-                int inside = 1;
-                for (int k = 0; k < 3; k++) {
-                    ev[k] = edge_eval(&e[k], px, py);
-                    if (ev[k] < 0 || (ev[k] == 0 && !e[k].tie_in)) inside = 0;
-                }
-                if (!inside) continue;
+            int64_t lo = i0, hi = i1;
+            for (int k = 0; k < 3; k++) edge_columns(&e[k], py, h, &lo, &hi);
+            int64_t ev[3];
+            for (int k = 0; k < 3; k++) ev[k] = edge_eval(&e[k], (2 * lo + 1) * h, py);
+            for (int64_t i = lo; i <= hi; i++) {
+                if (i > lo)
+                    for (int k = 0; k < 3; k++) ev[k] -= 2 * h * e[k].dy; /* E at the next centre */
+                double w[3]; /* barycentric weights */
+                for (int k = 0; k < 3; k++) w[k] = (double)ev[k] * inv_area;
                 if (zbuf) {
                     double z = 0.0;
-                    for (int k = 0; k < 3; k++) z += (double)ev[k] * inv_area * f->z[v[k]];
+                    for (int k = 0; k < 3; k++) z += w[k] * f->z[v[k]];
                     if (!depth_pass(d, z, zbuf + j * W + i)) continue;
                 }
                 double *out = rgb + (j * W + i) * 3;
-                const double *attr = mode == SPANFX_SHADE_GOURAUD ? f->color : f->normal;
                 double val[3];
                 for (int ch = 0; ch < 3; ch++) {
                     if (mode == SPANFX_SHADE_FLAT) {
@@ -271,7 +295,7 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
                         continue;
                     }
                     double acc = 0.0;
-                    for (int k = 0; k < 3; k++) acc += (double)ev[k] * inv_area * attr[v[k] * 3 + ch];
+                    for (int k = 0; k < 3; k++) acc += w[k] * av[k][ch];
                     val[ch] = acc;
                 }
                 if (mode == SPANFX_SHADE_PHONG) {
@@ -289,9 +313,8 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
                         double a[3] = {0, 0, 0}, b[3] = {0, 0, 0};
                         for (int k = 0; k < 3; k++)
                             for (int q = 0; q < 3; q++) {
-                                double w = (double)ev[k] * inv_area;
-                                a[q] += w * f->vlight[(v[k] * nl + l) * 3 + q];
-                                b[q] += w * f->vhalf[(v[k] * nl + l) * 3 + q];
+                                a[q] += w[k] * f->vlight[(v[k] * nl + l) * 3 + q];
+                                b[q] += w[k] * f->vhalf[(v[k] * nl + l) * 3 + q];
                             }
                         unit3(a, pl + l * 3);
                         unit3(b, ph + l * 3);

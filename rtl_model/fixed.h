@@ -97,17 +97,16 @@ static inline int64_t fx_floor_shr(int64_t v, int n)
 }
 
 /* Right shift by n (0..62) with a rounding mode. Precondition |v| < 2^62, so the half-LSB
- * addition cannot overflow. Inline: it sits in the per-pixel paths. */
+ * addition cannot overflow. Inline: it sits in the per-pixel paths. Each mode is one floor
+ * shift of a biased value: half_up adds half an LSB; half_even adds half an LSB less one plus
+ * bit n of v (the parity of floor(v / 2^n)), which sends a tie up exactly when the floor is odd. */
 static inline int64_t fx_shr(int64_t v, int n, fx_round mode)
 {
     if (n <= 0) return v;
-    int64_t q = fx_floor_shr(v, n);
-    if (mode == FX_TRUNC) return q;
-    /* rem = v - q*2^n in [0, 2^n), computed without signed overflow. */
-    const uint64_t rem = (uint64_t)v - ((uint64_t)q << n);
-    const uint64_t half = UINT64_C(1) << (n - 1);
-    const int tie_up = mode == FX_HALF_UP ? 1 : (int)(q & 1);
-    return q + (int64_t)((rem > half) | ((rem == half) & tie_up));
+    const uint64_t u = (uint64_t)v, half = UINT64_C(1) << (n - 1);
+    if (mode == FX_TRUNC) return fx_floor_shr(v, n);
+    if (mode == FX_HALF_UP) return fx_floor_shr(fx_u2s(u + half), n);
+    return fx_floor_shr(fx_u2s(u + half - 1u + ((u >> n) & 1u)), n);
 }
 
 /* floor(a / b) and ceil(a / b) for b > 0, on the real number line (C's / truncates). */

@@ -27,7 +27,7 @@ static void test_shr_dyadic(void)
     CHECK(fx_shr(5, 1, FX_HALF_UP) == 3, "2.5 up");
     /* Against a brute-force rounding on a grid of values and shifts. */
     for (int n = 1; n < 12; n++) {
-        for (int64_t v = -5000; v <= 5000; v += 7) {
+        for (int64_t v = -5000; v <= 5000; v++) {
             int64_t den = INT64_C(1) << n;
             int64_t fl = v >= 0 ? v / den : -((-v + den - 1) / den);
             double fr = (double)(v - fl * den) / (double)den;
@@ -37,6 +37,23 @@ static void test_shr_dyadic(void)
             CHECK(fx_shr(v, n, FX_HALF_UP) == up, "up %lld>>%d", (long long)v, n);
             CHECK(fx_shr(v, n, FX_HALF_EVEN) == even, "even %lld>>%d", (long long)v, n);
         }
+    }
+    /* Large magnitudes up to the precondition |v| < 2^62, every shift, an integer reference. */
+    for (int trial = 0; trial < 20000; trial++) {
+        const int n = 1 + trial % 61;
+        int64_t v = (int64_t)(check_rand() >> 2) >> (trial % 40);
+        if (trial & 1) v = -v;
+        const int64_t den = INT64_C(1) << n;
+        const int64_t fl = v >= 0 ? v / den : -((-v + den - 1) / den);
+        const int64_t rem = v - fl * den; /* in [0, den) */
+        const int64_t up = rem >= den / 2 ? fl + 1 : fl;
+        const int64_t even = rem > den / 2 || (rem == den / 2 && (fl & 1)) ? fl + 1 : fl;
+        CHECK(fx_shr(v, n, FX_TRUNC) == fl && fx_shr(v, n, FX_HALF_UP) == up && fx_shr(v, n, FX_HALF_EVEN) == even,
+              "large %lld>>%d", (long long)v, n);
+        /* the tie itself, which random values rarely hit */
+        const int64_t tie = fl * den + den / 2;
+        CHECK(fx_shr(tie, n, FX_HALF_UP) == fl + 1 && fx_shr(tie, n, FX_HALF_EVEN) == fl + (fl & 1),
+              "tie %lld>>%d", (long long)tie, n);
     }
 }
 

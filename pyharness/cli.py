@@ -51,6 +51,20 @@ def _table(rows: list[tuple[str, str]]) -> str:
     return "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
 
 
+def chip_line(m: dict) -> str:
+    """The chip the scene needs, in a line: positions, colour channels, the units left out."""
+    dp = m["datapaths"]
+    depth = dp["depth"]
+    parts = [f"sQ{dp['position_bits']['bits']}.{m['design']['subpixel_bits']} positions",
+             f"{dp['color_channels']['channels']} colour channel{'s' if dp['color_channels']['channels'] > 1 else ''}",
+             "depth unit" + (" (primitives overlap)" if depth["overlap"] else "") if depth["present"]
+             else "no depth unit"]
+    left = [u for u in m["units_omitted"] if u != "depth"]
+    if left:
+        parts.append("without " + ", ".join(left))
+    return "; ".join(parts)
+
+
 def summary_rows(m: dict) -> list[tuple[str, str]]:
     psnr = "inf (bit-exact)" if m["psnr_db"] is None else f"{m['psnr_db']:.2f} dB"
     sat = sum(m["saturation_events"].values())
@@ -63,6 +77,9 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
         ("exact / within 1 LSB", f"{100 * m['exact_fraction']:.3f} % / {100 * m['within_1lsb_fraction']:.3f} %"),
         ("PSNR vs exact", psnr),
         ("coverage mismatch", f"{m['coverage_mismatch_pixels']} pixels"),
+        *([("depth near-ties", f"{m['primitive_mismatch_pixels']} pixels, max {m['visibility_max_abs_lsb']} LSB")]
+          if m.get("primitive_mismatch_pixels") else []),
+        *([("chip", chip_line(m))] if "datapaths" in m else []),
         *([("Gouraud vs Phong reference", f"max {m['gouraud_vs_phong_reference']['max_abs_lsb']} LSB, "
                                           f"rms {m['gouraud_vs_phong_reference']['rms_lsb']:.3f} LSB")]
           if "gouraud_vs_phong_reference" in m else []),

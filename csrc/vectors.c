@@ -64,8 +64,9 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
         break;
     case SPANFX_TR_SETUP_IN:
         l->file = "setup_in.hex"; l->unit = "setup";
-        l->desc = "per primitive: shading mode (0 flat, 1 Gouraud, 2 Phong), material, vertex positions";
+        l->desc = "per primitive: shading mode (0 flat, 1 Gouraud, 2 Phong), material, vertex count (3, or a convex polygon's), the first three vertex positions";
         field(l, "prim", 24, 0, "index"); field(l, "mode", 2, 0, "enum"); field(l, "material", 16, 0, "index");
+        field(l, "verts", 5, 0, "integer");
         field(l, "x0", wc, 1, qc); field(l, "y0", wc, 1, qc); field(l, "x1", wc, 1, qc); field(l, "y1", wc, 1, qc);
         field(l, "x2", wc, 1, qc); field(l, "y2", wc, 1, qc);
         break;
@@ -75,9 +76,38 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
         field(l, "prim", 24, 0, "index"); field(l, "ch", 8, 0, "index");
         field(l, "a0", attrw, 1, "code"); field(l, "a1", attrw, 1, "code"); field(l, "a2", attrw, 1, "code");
         break;
+    case SPANFX_TR_SETUP_VERTEX_IN:
+        l->file = "setup_vertex_in.hex"; l->unit = "setup";
+        l->desc = "per polygon vertex from the fourth on: its position";
+        field(l, "prim", 24, 0, "index"); field(l, "k", 5, 0, "index"); field(l, "x", wc, 1, qc); field(l, "y", wc, 1, qc);
+        break;
+    case SPANFX_TR_SETUP_ATTR_VERTEX_IN:
+        l->file = "setup_attr_vertex_in.hex"; l->unit = "setup";
+        l->desc = "per polygon channel and vertex from the fourth on: its boundary code (as setup_attr_in.hex)";
+        field(l, "prim", 24, 0, "index"); field(l, "ch", 8, 0, "index"); field(l, "k", 5, 0, "index");
+        field(l, "a", attrw, 1, "code");
+        break;
+    case SPANFX_TR_POLY_EDGE:
+        l->file = "poly_edge.hex"; l->unit = "setup";
+        l->desc = "per edge of a polygon's left (0) and right (1) chain, top to bottom: the scanline rows it covers [row_top, row_end)";
+        field(l, "prim", 24, 0, "index"); field(l, "side", 1, 0, "flag"); field(l, "index", 5, 0, "index");
+        field(l, "row_top", ci + 2, 1, "row"); field(l, "row_end", ci + 2, 1, "row");
+        break;
+    case SPANFX_TR_POLY_EDGE_ATTR:
+        l->file = "poly_edge_attr.hex"; l->unit = "setup";
+        l->desc = "per polygon edge and channel: the attribute at its top vertex and its step per scanline, in the channel's accumulator format";
+        field(l, "prim", 24, 0, "index"); field(l, "side", 1, 0, "flag"); field(l, "index", 5, 0, "index");
+        field(l, "ch", 8, 0, "index"); field(l, "fa", wmax, 1, qreg); field(l, "gy", wmax, 1, qreg);
+        break;
+    case SPANFX_TR_POLY_SPAN:
+        l->file = "poly_span.hex"; l->unit = "edge_walk";
+        l->desc = "per polygon span and channel: the left and right edge values at the scanline and the span gradient (one division per span)";
+        field(l, "prim", 24, 0, "index"); field(l, "row", 16, 0, "row"); field(l, "ch", 8, 0, "index");
+        field(l, "fl", wmax, 1, qreg); field(l, "fr", wmax, 1, qreg); field(l, "g", wmax, 1, qreg);
+        break;
     case SPANFX_TR_SETUP_OUT:
         l->file = "setup_out.hex"; l->unit = "setup";
-        l->desc = "per primitive: valid (non-zero area), long edge on the left, scanline rows: top, middle, end (exclusive)";
+        l->desc = "per primitive: valid (non-zero area), long edge on the left, scanline rows: top, middle, end (exclusive); a polygon: valid, 0, top, top, end";
         field(l, "prim", 24, 0, "index"); field(l, "valid", 1, 0, "flag"); field(l, "long_left", 1, 0, "flag");
         field(l, "row_top", ci + 2, 1, "row"); field(l, "row_mid", ci + 2, 1, "row"); field(l, "row_end", ci + 2, 1, "row");
         break;
@@ -95,7 +125,7 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
         break;
     case SPANFX_TR_EDGE_ATTR:
         l->file = "edge_walk_attr.hex"; l->unit = "edge_walk";
-        l->desc = "per walked scanline and channel: the left edge's start value at i_left";
+        l->desc = "per walked scanline and channel: the start value at i_left (a triangle's left edge value; a polygon's span start, on scanlines with a span)";
         field(l, "prim", 24, 0, "index"); field(l, "row", 16, 0, "row"); field(l, "ch", 8, 0, "index");
         field(l, "value", wmax, 1, qreg);
         break;
@@ -290,13 +320,6 @@ int spanfx_vectors_write(const spanfx_design *d, const spanfx_stream *s, const c
         snprintf(err, errlen, "out of memory for a %dx%d frame", d->width, d->height);
         goto done;
     }
-    for (int64_t p = 0; p < s->n_prims; p++)
-        if (s->prim_offsets[p + 1] - s->prim_offsets[p] != 3) {
-            snprintf(err, errlen, "primitive %lld has %lld vertices; the vector format carries triangles "
-                     "(split polygons, keep_polygons = false)", (long long)p,
-                     (long long)(s->prim_offsets[p + 1] - s->prim_offsets[p]));
-            goto done;
-        }
     if (spanfx_engine_run(d, s, rgb, ids, &c, &tr, err, errlen) != 0) goto done;
     if (tr.failed) {
         snprintf(err, errlen, "out of memory for the trace");

@@ -222,6 +222,9 @@ typedef struct raster_ctx {
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
 } raster_ctx;
 
+static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
+                           int ncol);
+
 /* Channels used by the span: the interpolated ones, or the constant colours of a flat
  * primitive. */
 static int span_channels(const raster_ctx *x, const spanfx_setup_out *o)
@@ -489,6 +492,27 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     return cyc;
 }
 
+/* Setup's output records of polygon `prim`: its rows, then each edge of the two chains with
+ * its rows and, per channel, its value at the top vertex and step per scanline. */
+static void trace_poly_setup(spanfx_trace *tr, int64_t prim, int ok, const spanfx_poly_out *po)
+{
+    int64_t out[6] = {prim, ok, 0, ok ? po->row_top : 0, ok ? po->row_top : 0, ok ? po->row_end : 0};
+    spanfx_trace_emit(tr, SPANFX_TR_SETUP_OUT, out);
+    if (!ok) return;
+    for (int side = 0; side < 2; side++) {
+        const spanfx_poly_chain *ch = side ? &po->right : &po->left;
+        for (int k = 0; k < ch->n; k++) {
+            const spanfx_poly_edge *e = &ch->edge[k];
+            int64_t r[5] = {prim, side, k, e->row_top, e->row_end};
+            spanfx_trace_emit(tr, SPANFX_TR_POLY_EDGE, r);
+            for (int c = 0; c < po->nch; c++) {
+                int64_t a[6] = {prim, side, k, c, e->fa[c], e->gy[c]};
+                spanfx_trace_emit(tr, SPANFX_TR_POLY_EDGE_ATTR, a);
+            }
+        }
+    }
+}
+
 /* A convex polygon by the scanline method (polygon.h). Returns its raster cycles; *setup gets
  * its setup cycles. */
 static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int nv, const int64_t *attr, int nch,
@@ -501,7 +525,9 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
     const uint64_t recip = (uint64_t)spanfx_recip_cycles(&x->su->recip);
     /* vertex sort and edge dividers as for triangles; per edge one reciprocal and nch products */
     *setup = spanfx_cycles_setup(d, &x->su->recip, 0) + (interp ? (uint64_t)nv * (recip + (uint64_t)nch) : 0);
-    if (!spanfx_poly_setup(x->su, nv, px, py, attr, nch, zch, flat, &po, c)) {
+    const int ok = spanfx_poly_setup(x->su, nv, px, py, attr, nch, zch, flat, &po, c);
+    if (x->tr) trace_poly_setup(x->tr, x->prim, ok, &po);
+    if (!ok) {
         SPANFX_COUNT(c->prims_degenerate, 1);
         return 0;
     }
@@ -529,13 +555,26 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
             spanfx_poly_edge_values(x->su, re, po.nch, j, fr, c);
         }
         uint64_t sc = 0;
+        if (x->tr) {
+            int64_t r[4] = {x->prim, j, lw.i, rw.i};
+            spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
+        }
         if (lw.i < rw.i) {
-            if (!interp) {
+            int spanning = 1;
+            if (!interp)
                 for (int k = 0; k < 3; k++) start[k] = po.c0[k];
-                sc = span(x, &view, j, lw.i, rw.i, start, prim);
-            } else if (spanfx_poly_span(x->su, po.nch, le, &lw, fl, re, &rw, fr, view.gx, start, c)) {
-                sc = span(x, &view, j, lw.i, rw.i, start, prim);
-            }
+            else
+                spanning = spanfx_poly_span(x->su, po.nch, le, &lw, fl, re, &rw, fr, view.gx, start, c);
+            if (x->tr && spanning)
+                for (int ch = 0; ch < span_channels(x, &view); ch++) {
+                    int64_t e[4] = {x->prim, j, ch, start[ch]};
+                    spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
+                    if (interp) {
+                        int64_t g[6] = {x->prim, j, ch, fl[ch], fr[ch], view.gx[ch]};
+                        spanfx_trace_emit(x->tr, SPANFX_TR_POLY_SPAN, g);
+                    }
+                }
+            if (spanning) sc = span(x, &view, j, lw.i, rw.i, start, prim);
         }
         cyc += sc > walk ? sc : walk;
         SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
@@ -633,24 +672,41 @@ static void trace_frame(spanfx_trace *tr, const spanfx_stream *s)
         }
 }
 
-/* Setup's input and output records of primitive p. */
-static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
-                        int ncol, int ok, const spanfx_setup_out *o)
+/* Setup's input records of primitive p: its vertices and their attribute codes (nch channels
+ * of attr, or the ncol flat colours). */
+static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch, int ncol)
 {
     const int64_t v = s->prim_offsets[p];
+    const int nv = (int)(s->prim_offsets[p + 1] - v);
     const int mode = s->prim_shading[p];
-    int64_t in[9] = {p, mode, mode == SPANFX_SHADE_PHONG ? s->prim_material[p] : 0, 0, 0, 0, 0, 0, 0};
+    int64_t in[10] = {p, mode, mode == SPANFX_SHADE_PHONG ? s->prim_material[p] : 0, nv, 0, 0, 0, 0, 0, 0};
     for (int k = 0; k < 3; k++) {
-        in[3 + 2 * k] = s->xq[v + k];
-        in[4 + 2 * k] = s->yq[v + k];
+        in[4 + 2 * k] = s->xq[v + k];
+        in[5 + 2 * k] = s->yq[v + k];
     }
     spanfx_trace_emit(tr, SPANFX_TR_SETUP_IN, in);
+    for (int k = 3; k < nv; k++) {
+        int64_t r[4] = {p, k, s->xq[v + k], s->yq[v + k]};
+        spanfx_trace_emit(tr, SPANFX_TR_SETUP_VERTEX_IN, r);
+    }
     const int n = attr ? nch : ncol;
     for (int ch = 0; ch < n; ch++) {
         int64_t a[5] = {p, ch, 0, 0, 0};
         for (int k = 0; k < 3; k++) a[2 + k] = attr ? attr[k * nch + ch] : s->flat_q[p * 3 + ch];
         spanfx_trace_emit(tr, SPANFX_TR_SETUP_ATTR_IN, a);
+        for (int k = 3; k < nv; k++) {
+            int64_t r[4] = {p, ch, k, attr ? attr[k * nch + ch] : s->flat_q[p * 3 + ch]};
+            spanfx_trace_emit(tr, SPANFX_TR_SETUP_ATTR_VERTEX_IN, r);
+        }
     }
+}
+
+/* Setup's input and output records of a triangle p. */
+static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
+                        int ncol, int ok, const spanfx_setup_out *o)
+{
+    trace_setup_in(tr, s, p, attr, nch, ncol);
+    const int n = attr ? nch : ncol;
     int64_t out[6] = {p, ok, ok ? o->long_is_left : 0, ok ? o->row_top : 0, ok ? o->row_mid : 0, ok ? o->row_end : 0};
     spanfx_trace_emit(tr, SPANFX_TR_SETUP_OUT, out);
     if (!ok) return;
@@ -765,6 +821,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             x.ph = &ph;
         }
         if (nv > 3) {
+            if (tr) trace_setup_in(tr, s, p, attr, nch, x.ncol);
             uint64_t setup = 0, raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3,
                                                  (int32_t)p, &setup);
             SPANFX_COUNT(c->busy[SPANFX_UNIT_SETUP], setup);

@@ -16,10 +16,15 @@
 typedef enum spanfx_trace_kind {
     SPANFX_TR_LIGHT = 0,     /* light, interp, Lx, Ly, Lz, Hx, Hy, Hz: frame constants */
     SPANFX_TR_MATERIAL,      /* material, light, shininess, ambient r g b, diffuse r g b, specular r g b */
-    SPANFX_TR_SETUP_IN,      /* prim, mode, material, x0, y0, x1, y1, x2, y2 */
-    SPANFX_TR_SETUP_ATTR_IN, /* prim, ch, a0, a1, a2: boundary codes of the three vertices */
+    SPANFX_TR_SETUP_IN,      /* prim, mode, material, verts, x0, y0, x1, y1, x2, y2: the first three vertices */
+    SPANFX_TR_SETUP_VERTEX_IN, /* prim, k, x, y: a polygon's vertices from the fourth on */
+    SPANFX_TR_SETUP_ATTR_IN, /* prim, ch, a0, a1, a2: boundary codes of the first three vertices */
+    SPANFX_TR_SETUP_ATTR_VERTEX_IN, /* prim, ch, k, a: a polygon's codes from the fourth vertex on */
     SPANFX_TR_SETUP_OUT,     /* prim, valid, long_is_left, row_top, row_mid, row_end */
-    SPANFX_TR_SETUP_ATTR_OUT,/* prim, ch, c0, gx, gy */
+    SPANFX_TR_SETUP_ATTR_OUT,/* prim, ch, c0, gx, gy: a triangle's plane */
+    SPANFX_TR_POLY_EDGE,     /* prim, side (0 left, 1 right), index, row_top, row_end: a polygon's edge chains */
+    SPANFX_TR_POLY_EDGE_ATTR,/* prim, side, index, ch, fa, gy: an edge's value at its top and step per scanline */
+    SPANFX_TR_POLY_SPAN,     /* prim, row, ch, fl, fr, g: edge values and the span gradient (a division per span) */
     SPANFX_TR_EDGE,          /* prim, row, i_left, i_right: span ends before clipping */
     SPANFX_TR_EDGE_ATTR,     /* prim, row, ch, value: left-edge start value at i_left */
     SPANFX_TR_SPAN_IN,       /* prim, row, x0, count, ch, w, start, step: span DDA input after clipping */

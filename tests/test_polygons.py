@@ -1,6 +1,8 @@
 """Convex polygons through the harness: quads kept as quads are filled by the scanline
 (bilinear) method and match the reference's same definition."""
 
+import hashlib
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -51,10 +53,28 @@ def test_quad_kept_as_polygon_matches_reference(tmp_path, shading):
     assert e["max_abs_lsb"] <= (2 if shading == "phong" else 1)
 
 
-def test_vectors_refuse_polygons(tmp_path):
+def test_vectors_carry_polygons(tmp_path):
+    # a kept quad's vectors: its four vertices, its edge chains and a division per span, replayed
     p = tmp_path / "q.toml"
-    p.write_text(SCENE.format(rot=0, shading="gouraud"))
+    p.write_text(SCENE.format(rot=30, shading="phong"))
     r = subprocess.run([sys.executable, "-m", "pyharness", "vectors", str(p), "--out", str(tmp_path / "v")],
                        capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 2 and "carries triangles" in r.stderr
-    assert not (tmp_path / "v").exists()
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "v" / "manifest.json").read_text())
+    f = m["files"]
+    assert f["setup_vertex_in.hex"]["records"] == m["scene"]["primitives"]  # one fourth vertex each
+    assert f["poly_edge.hex"]["records"] >= 4 * m["scene"]["primitives"]
+    assert f["poly_span.hex"]["records"] > 0 and f["setup_attr_out.hex"]["records"] == 0
+    sim = ROOT / "build" / "spanfx-sim"
+    r = subprocess.run([str(sim), str(tmp_path / "v")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    # one span gradient changed: the replay names the polygon unit boundary
+    lines = (tmp_path / "v" / "poly_span.hex").read_text().splitlines()
+    k = len(lines) // 2
+    lines[k] = lines[k][:-1] + ("1" if lines[k][-1] == "0" else "0")
+    text = "\n".join(lines) + "\n"
+    (tmp_path / "v" / "poly_span.hex").write_text(text)
+    m["files"]["poly_span.hex"]["sha256"] = hashlib.sha256(text.encode()).hexdigest()
+    (tmp_path / "v" / "manifest.json").write_text(json.dumps(m))
+    r = subprocess.run([str(sim), str(tmp_path / "v")], capture_output=True, text=True)
+    assert r.returncode == 1 and "MISMATCH poly_span.hex (unit edge_walk)" in r.stdout, r.stdout + r.stderr

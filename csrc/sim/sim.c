@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../../rtl_model/polygon.h"
 #include "../../rtl_model/trace.h"
 #include "../spanfx.h"
 #include "../vectors.h"
@@ -298,14 +299,56 @@ static int chip_from_json(const json *jc, const char *mpath, sim_chip *chip, cha
     return 0;
 }
 
+/* Puts boundary code a of channel ch of vertex k of primitive p where the stream keeps it; the
+ * channel's meaning follows the primitive's mode and the chip. r: the record's line - 1. */
+static int put_attr(sim_stream *t, const sim_chip *chip, int64_t K, int64_t p, int64_t ch, int k, int64_t a,
+                    const char *file, size_t r, char *err, size_t errlen)
+{
+    const int ncol = chip->color_channels;
+    int64_t n_interp = 0;
+    for (int64_t l = 0; l < K; l++) n_interp += t->interp[l] != 0;
+    /* z rides last: after the colour channels, or after the normal and light vectors */
+    const int64_t zch = t->shading[p] == SPANFX_SHADE_PHONG ? 3 + 6 * n_interp : ncol;
+    const int64_t v = t->offsets[p] + k;
+    if (chip->depth && ch == zch) {
+        t->zq[v] = a;
+    } else if (t->shading[p] != SPANFX_SHADE_PHONG && ch >= ncol) {
+        msgf(err, errlen, "%s: line %zu: channel %lld of a %s primitive; this chip has %d colour channel%s%s", file, r + 1, (long long)ch, t->shading[p] == SPANFX_SHADE_FLAT ? "flat" : "Gouraud", ncol, ncol == 1 ? "" : "s", chip->depth ? " and z" : "");
+        return -1;
+    } else if (t->shading[p] == SPANFX_SHADE_FLAT) {
+        /* a grey chip's one channel stands for all three */
+        for (int c = (int)ch; c < (ncol == 1 ? 3 : (int)ch + 1); c++) t->flat_q[p * 3 + c] = a;
+    } else if (t->shading[p] == SPANFX_SHADE_GOURAUD) {
+        for (int c = (int)ch; c < (ncol == 1 ? 3 : (int)ch + 1); c++) t->color_q[v * 3 + c] = a;
+    } else if (ch < 3) {
+        t->normal_q[v * 3 + ch] = a;
+    } else {
+        /* channels 3 + 6 i ..: L then H of the i-th interpolated light */
+        int64_t i = (ch - 3) / 6, c = (ch - 3) % 6, light = -1;
+        for (int64_t l = 0, seen = 0; l < K; l++)
+            if (t->interp[l] && seen++ == i) light = l;
+        if (light < 0) { msgf(err, errlen, "%s: line %zu: channel %lld; expected a channel of an interpolated light of lights.hex", file, r + 1, (long long)ch); return -1; }
+        int64_t *dst = c < 3 ? t->vlight : t->vhalf;
+        dst[(v * K + light) * 3 + c % 3] = a;
+    }
+    return 0;
+}
+
 static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char *err, size_t errlen)
 {
     const vfile *lights = &files[SPANFX_TR_LIGHT], *mats = &files[SPANFX_TR_MATERIAL];
     const vfile *sin = &files[SPANFX_TR_SETUP_IN], *sattr = &files[SPANFX_TR_SETUP_ATTR_IN];
-    const int64_t P = (int64_t)sin->n, V = 3 * P, K = (int64_t)lights->n;
+    const vfile *svert = &files[SPANFX_TR_SETUP_VERTEX_IN], *savert = &files[SPANFX_TR_SETUP_ATTR_VERTEX_IN];
+    const int64_t P = (int64_t)sin->n, K = (int64_t)lights->n;
     const int64_t M = (int64_t)mats->n / (K > 0 ? K : 1);
     int64_t f[SPANFX_VF_MAX_FIELDS];
     memset(t, 0, sizeof *t);
+    int64_t V = 0;
+    for (int64_t p = 0; p < P; p++) {
+        unpack(sin, (size_t)p, f);
+        if (f[3] < 3 || f[3] > SPANFX_POLY_MAX_VERTS) { msgf(err, errlen, "setup_in.hex: line %lld: primitive %lld has %lld vertices; expected 3 to %d", (long long)p + 1, (long long)f[0], (long long)f[3], SPANFX_POLY_MAX_VERTS); return -1; }
+        V += f[3];
+    }
     t->offsets = calloc((size_t)P + 1, sizeof(int64_t));
     t->xq = calloc((size_t)V + 1, sizeof(int64_t));
     t->yq = calloc((size_t)V + 1, sizeof(int64_t));
@@ -356,44 +399,34 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
     for (int64_t p = 0; p < P; p++) {
         unpack(sin, (size_t)p, f);
         if (f[0] != p) { msgf(err, errlen, "setup_in.hex: line %lld: primitive %lld; expected primitive %lld (one record per primitive, in order)", (long long)p + 1, (long long)f[0], (long long)p); return -1; }
-        t->offsets[p + 1] = 3 * (p + 1);
+        t->offsets[p + 1] = t->offsets[p] + f[3];
         t->shading[p] = (uint8_t)f[1];
         t->material[p] = (int32_t)f[2];
-        for (int k = 0; k < 3; k++) { t->xq[3 * p + k] = f[3 + 2 * k]; t->yq[3 * p + k] = f[4 + 2 * k]; }
+        for (int k = 0; k < 3; k++) { t->xq[t->offsets[p] + k] = f[4 + 2 * k]; t->yq[t->offsets[p] + k] = f[5 + 2 * k]; }
     }
-    int64_t n_interp = 0;
-    for (int64_t l = 0; l < K; l++) n_interp += t->interp[l] != 0;
-    const int ncol = chip->color_channels;
+    /* a polygon's vertices from the fourth on: every one exactly once */
+    size_t want = 0;
+    for (int64_t p = 0; p < P; p++) want += (size_t)(t->offsets[p + 1] - t->offsets[p] - 3);
+    if (svert->n != want) { msgf(err, errlen, "setup_vertex_in.hex: %zu records; setup_in.hex's vertex counts need %zu (one per polygon vertex from the fourth on)", svert->n, want); return -1; }
+    for (size_t r = 0; r < svert->n; r++) {
+        unpack(svert, r, f);
+        const int64_t p = f[0], k = f[1];
+        if (p < 0 || p >= P || k < 3 || k >= t->offsets[p + 1] - t->offsets[p]) { msgf(err, errlen, "setup_vertex_in.hex: line %zu: primitive %lld vertex %lld; expected a polygon of setup_in.hex and one of its vertices from the fourth on", r + 1, (long long)p, (long long)k); return -1; }
+        t->xq[t->offsets[p] + k] = f[2];
+        t->yq[t->offsets[p] + k] = f[3];
+    }
     for (size_t r = 0; r < sattr->n; r++) {
         unpack(sattr, r, f);
         const int64_t p = f[0], ch = f[1];
         if (p < 0 || p >= P) { msgf(err, errlen, "setup_attr_in.hex: line %zu: primitive %lld; expected a primitive below %lld (the records of setup_in.hex)", r + 1, (long long)p, (long long)P); return -1; }
-        /* z rides last: after the colour channels, or after the normal and light vectors */
-        const int64_t zch = t->shading[p] == SPANFX_SHADE_PHONG ? 3 + 6 * n_interp : ncol;
-        for (int k = 0; k < 3; k++) {
-            const int64_t v = 3 * p + k, a = f[2 + k];
-            if (chip->depth && ch == zch) {
-                t->zq[v] = a;
-            } else if (t->shading[p] != SPANFX_SHADE_PHONG && ch >= ncol) {
-                msgf(err, errlen, "setup_attr_in.hex: line %zu: channel %lld of a %s primitive; this chip has %d colour channel%s%s", r + 1, (long long)ch, t->shading[p] == SPANFX_SHADE_FLAT ? "flat" : "Gouraud", ncol, ncol == 1 ? "" : "s", chip->depth ? " and z" : "");
-                return -1;
-            } else if (t->shading[p] == SPANFX_SHADE_FLAT) {
-                /* a grey chip's one channel stands for all three */
-                for (int c = (int)ch; c < (ncol == 1 ? 3 : (int)ch + 1); c++) t->flat_q[p * 3 + c] = a;
-            } else if (t->shading[p] == SPANFX_SHADE_GOURAUD) {
-                for (int c = (int)ch; c < (ncol == 1 ? 3 : (int)ch + 1); c++) t->color_q[v * 3 + c] = a;
-            } else if (ch < 3) {
-                t->normal_q[v * 3 + ch] = a;
-            } else {
-                /* channels 3 + 6 i ..: L then H of the i-th interpolated light */
-                int64_t i = (ch - 3) / 6, c = (ch - 3) % 6, light = -1;
-                for (int64_t l = 0, seen = 0; l < K; l++)
-                    if (t->interp[l] && seen++ == i) light = l;
-                if (light < 0) { msgf(err, errlen, "setup_attr_in.hex: line %zu: channel %lld; expected a channel of an interpolated light of lights.hex", r + 1, (long long)ch); return -1; }
-                int64_t *dst = c < 3 ? t->vlight : t->vhalf;
-                dst[(v * K + light) * 3 + c % 3] = a;
-            }
-        }
+        for (int k = 0; k < 3; k++)
+            if (put_attr(t, chip, K, p, ch, k, f[2 + k], "setup_attr_in.hex", r, err, errlen) != 0) return -1;
+    }
+    for (size_t r = 0; r < savert->n; r++) {
+        unpack(savert, r, f);
+        const int64_t p = f[0], ch = f[1], k = f[2];
+        if (p < 0 || p >= P || k < 3 || k >= t->offsets[p + 1] - t->offsets[p]) { msgf(err, errlen, "setup_attr_vertex_in.hex: line %zu: primitive %lld vertex %lld; expected a polygon of setup_in.hex and one of its vertices from the fourth on", r + 1, (long long)p, (long long)k); return -1; }
+        if (put_attr(t, chip, K, p, ch, (int)k, f[3], "setup_attr_vertex_in.hex", r, err, errlen) != 0) return -1;
     }
     spanfx_stream *s = &t->s;
     s->n_prims = P;

@@ -29,7 +29,7 @@ import numpy as np
 
 from . import design as design_mod
 from . import images, metrics
-from .render import Frame, render
+from .render import Frame, render, shading_error_of
 from .stream import atomic_write
 
 STAGES = ("input", "interp", "normalise", "power", "shader", "output")
@@ -70,7 +70,7 @@ def variant(d: dict, exact: tuple[str, ...]) -> dict:
 
 
 def errors(f: Frame) -> dict:
-    m = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"])
+    m = shading_error_of(f)
     _, code = metrics.reference_codes(f.ref_rgb, f.design["out_bits"])
     both = (f.model_id >= 0) & (f.ref_id >= 0)
     a = np.abs(f.model_rgb[both].astype(np.float64) - code[both])

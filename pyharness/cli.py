@@ -77,7 +77,8 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
         ("exact / within 1 LSB", f"{100 * m['exact_fraction']:.3f} % / {100 * m['within_1lsb_fraction']:.3f} %"),
         ("PSNR vs exact", psnr),
         ("coverage mismatch", f"{m['coverage_mismatch_pixels']} pixels"),
-        *([("depth near-ties", f"{m['primitive_mismatch_pixels']} pixels, max {m['visibility_max_abs_lsb']} LSB")]
+        *([("depth near-ties" if m["cycles_by_unit"]["depth"] else "primitive mismatch",
+            f"{m['primitive_mismatch_pixels']} pixels, max {m['visibility_max_abs_lsb']} LSB")]
           if m.get("primitive_mismatch_pixels") else []),
         *([("chip", chip_line(m))] if "datapaths" in m else []),
         *([("Gouraud vs Phong reference", f"max {m['gouraud_vs_phong_reference']['max_abs_lsb']} LSB, "

@@ -640,8 +640,8 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
     height = int(scene.height if height is None else height)
     if width <= 0 or height <= 0:
         raise ValueError(f"screen_primitives: width and height must be positive, got {width}x{height}")
-    if guard is None:
-        guard = guard_band({"width": width, "height": height})
+    if guard is None:  # the default design's, at the largest frame it takes
+        guard = guard_band({"width": min(width, 8192), "height": min(height, 8192)})
     cam = scene.camera
     view = look_at(cam.position, cam.target, cam.up)
     proj = projection_matrix(cam, width / height)

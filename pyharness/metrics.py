@@ -1,11 +1,12 @@
 """Error and cost figures of a rendered frame (the keys of metrics.json, docs/metrics.md).
 
-Shading error is measured in output LSB on pixel channels where the model and the reference
-drew the same primitive. Pixels covered by only one of them are counted apart
-(coverage_mismatch_pixels), and so are pixels where both drew but a different primitive won the
-depth test (primitive_mismatch_pixels: two surfaces within the z-buffer's precision of each
-other; visibility_max_abs_lsb is the largest error there), since those measure the depth unit's
-precision, not the shading.
+Shading error is measured in output LSB on pixel channels covered by both the model and the
+reference; pixels covered by only one of them are counted apart (coverage_mismatch_pixels).
+Pixels where both drew but a different primitive won (primitive_mismatch_pixels, their largest
+error visibility_max_abs_lsb) are kept out of the shading figures too when the chip has a depth
+unit: there they are two surfaces within the z-buffer's precision of each other, which measures
+the depth unit, not the shading. Without one the two draw in the same order, so such a pixel
+is an error like any other and stays in.
 The LSB figures compare the model's code with the correctly rounded reference code
 round_half_even(clamp(ref, 0, 1) * (2^n - 1)); PSNR and the *_vs_exact figures compare with the
 unrounded value clamp(ref, 0, 1) * (2^n - 1).
@@ -27,11 +28,11 @@ def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.
     return exact, np.rint(exact)  # rint rounds half to even
 
 
-def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> dict:
+def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int, depth_unit: bool = False) -> dict:
     covered_m, covered_r = model_id >= 0, ref_id >= 0
     drawn = covered_m & covered_r
-    both = drawn & (model_id == ref_id)
-    other = drawn & ~both
+    other = drawn & (model_id != ref_id)
+    both = drawn & ~other if depth_unit else drawn
     exact, code = reference_codes(ref_rgb, out_bits)
     m = model_rgb[both].astype(np.float64)
     err = m - code[both]

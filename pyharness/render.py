@@ -103,8 +103,14 @@ def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:
     return run_model(ds, alt, W, H, "model (Gouraud comparison)")[0]
 
 
+def shading_error_of(f: Frame) -> dict:
+    """The frame's shading error (metrics.shading_error), told whether the chip had a depth unit."""
+    return metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"],
+                                 depth_unit=f.counters["busy"]["depth"] > 0)
+
+
 def frame_metrics(f: Frame) -> dict:
-    m = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"])
+    m = shading_error_of(f)
     m.update(metrics.cost_figures(f.counters, f.design))
     m.update(metrics.area_figures(design_mod.to_struct(f.design), f.stream))
     m["sim_seconds"] = {k: round(v, 6) for k, v in f.seconds.items()}

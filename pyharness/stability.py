@@ -316,7 +316,7 @@ def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
         if case.exclude is not None:
             measured_ids[case.exclude(ids.shape)] = -1
         ref_ids = np.where(measured_ids >= 0, rids, -1) if case.exclude is not None else rids
-        e = metrics.shading_error(rgb, measured_ids, ref, ref_ids, d["out_bits"])
+        e = metrics.shading_error(rgb, measured_ids, ref, ref_ids, d["out_bits"], depth_unit=counters["busy"]["depth"] > 0)
         events = _events(counters)
         row.update(max_abs_lsb=e["max_abs_lsb"], rms_lsb=round(e["rms_lsb"], 4),
                    coverage_mismatch_pixels=e["coverage_mismatch_pixels"], events=events,
@@ -325,7 +325,9 @@ def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
         if case.tiling:
             region = case.tiling_region(W, H)
             holes = int((region & (ids < 0)).sum())
-            double = int(counters["pixels_shaded"] - (ids >= 0).sum())
+            # every fragment counts, written or rejected by a depth unit (a double hit is an
+            # overlap, so depth_test = auto builds one)
+            double = int(counters["pixels_shaded"] + counters["depth_failed"] - (ids >= 0).sum())
         row.update(holes=holes, double_hits=double)
         unexpected = [k for k in events if k not in case.expect_events and k not in BENIGN]
         flags = {k: v for k, v in events.items() if k not in BENIGN}

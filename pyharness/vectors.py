@@ -28,7 +28,7 @@ from .render import resolve_design
 from .scene import load_scene
 from .stream import quantise
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 DEFAULT_SEED = 1
 GOLDEN_DIR = Path(__file__).resolve().parent.parent / "vectors"
 GOLDEN_LIST = GOLDEN_DIR / "golden.toml"

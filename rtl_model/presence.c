@@ -2,6 +2,7 @@
 #include "presence.h"
 
 #include <stdlib.h>
+#include <string.h>
 
 #include "edgewalk.h"
 #include "polygon.h"
@@ -51,6 +52,7 @@ int spanfx_stream_overlaps(const spanfx_design *d, const spanfx_stream *s)
     spanfx_setup_unit su;
     spanfx_setup_init(&su, d, fx_sq(d->dda_int_bits, d->dda_frac_bits), d->color_frac_bits);
     spanfx_counters scratch;
+    memset(&scratch, 0, sizeof scratch);
     int hit = 0;
     for (int64_t p = 0; p < s->n_prims && !hit; p++) {
         const int64_t v = s->prim_offsets[p];

@@ -45,7 +45,7 @@ def test_depth_makes_the_image_independent_of_stream_order():
 def test_depth_matches_the_reference():
     for func in ("less", "greater"):
         _, (rgb, ids, ref, rids, c, _, _) = run(crossing([0, 1]), {"depth_test": "on", "depth_func": func})
-        m = metrics.shading_error(rgb, ids, ref, rids, 8)
+        m = metrics.shading_error(rgb, ids, ref, rids, 8, depth_unit=True)
         assert m["coverage_mismatch_pixels"] == 0
         # only pixels where the two z planes are within one depth LSB may pick another winner
         assert m["primitive_mismatch_pixels"] <= 2
@@ -111,3 +111,29 @@ def polygons(W, H, shapes):
     return dataclasses.replace(p, prim_offsets=np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
                                x=xy[:, 0], y=xy[:, 1], z=np.zeros(V), color=np.full((V, 3), 0.5),
                                normal=np.tile([0.0, 0.0, 1.0], (V, 1)))
+
+
+def test_mismatched_primitives_count_as_error_without_a_depth_unit():
+    # the same two ids maps: without a depth unit a pixel drawn by another primitive is an error of
+    # the shading figures; with one it is a depth near-tie, counted apart
+    ids = np.zeros((4, 4), np.int32)
+    rids = ids.copy()
+    rids[0, 0] = 1
+    rgb = np.zeros((4, 4, 3), np.uint16)
+    ref = np.zeros((4, 4, 3))
+    ref[0, 0] = 1.0
+    plain = metrics.shading_error(rgb, ids, ref, rids, 8)
+    depth = metrics.shading_error(rgb, ids, ref, rids, 8, depth_unit=True)
+    assert plain["max_abs_lsb"] == 255 and plain["channels_measured"] == 48
+    assert depth["max_abs_lsb"] == 0 and depth["channels_measured"] == 45
+    assert plain["primitive_mismatch_pixels"] == depth["primitive_mismatch_pixels"] == 1
+    assert plain["visibility_max_abs_lsb"] == depth["visibility_max_abs_lsb"] == 255
+
+
+def test_tiling_double_hits_are_seen_through_the_depth_unit():
+    # two triangles overlapping: auto builds the depth unit, and the stability tiling count still
+    # sees the second fragment (written or rejected)
+    _, (rgb, ids, ref, rids, c, _, _) = run(stability.prims(64, 64, [[[2, 2], [40, 2], [2, 40]],
+                                                                      [[10, 10], [50, 10], [10, 50]]], 1), {})
+    assert c["busy"]["depth"] > 0
+    assert c["pixels_shaded"] + c["depth_failed"] - int((ids >= 0).sum()) > 100

@@ -40,7 +40,7 @@ from pyharness.mesh import (
     vertex_normals,
     weld_map,
 )
-from pyharness.render import render
+from pyharness.render import render, shading_error_of
 from pyharness.scene import Camera, Light, Material, Object, Scene, SceneError, load_scene
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -656,7 +656,7 @@ def test_new_scene_builds_inside_the_frame(name):
 @pytest.mark.parametrize("name", NEW_SCENES)
 def test_new_scene_renders_within_2_lsb(name):
     f = render(name)
-    e = metrics.shading_error(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, 8)
+    e = shading_error_of(f)
     assert e["coverage_mismatch_pixels"] == 0
     assert e["pixels_covered"] > 0.1 * f.scene.width * f.scene.height
     if name == "sphere_grid":
@@ -707,7 +707,7 @@ def test_overlap_painters_order_agrees_with_the_depth_unit():
     # each object (one material each) keeps a good part of the frame
     mat = a.stream.prim_material[a.model_id[covered]]
     assert np.bincount(mat, minlength=3).min() > 5000
-    e = metrics.shading_error(b.model_rgb, b.model_id, b.ref_rgb, b.ref_id, 8)
+    e = shading_error_of(b)
     assert e["coverage_mismatch_pixels"] == 0 and e["max_abs_lsb"] <= 2
 
 

@@ -53,7 +53,7 @@ def test_spanfx_sim_replays_golden_set(d):
 def test_manifest_describes_every_file():
     d = SETS[0]
     m = json.loads((d / "manifest.json").read_text())
-    assert m["format_version"] == 1 and m["seed"] == 1 and m["generator"].startswith("spanfx ")
+    assert m["format_version"] == 2 and m["seed"] == 1 and m["generator"].startswith("spanfx ")
     for name, f in m["files"].items():
         data = (d / name).read_bytes()
         assert f["records"] == data.count(b"\n")

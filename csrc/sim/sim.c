@@ -22,7 +22,7 @@
 #include "json.h"
 #include "sha256.h"
 
-#define FORMAT_VERSION 1
+#define FORMAT_VERSION 2 /* 2: the chip, depth and polygon files, auto fields */
 
 static const char *const USAGE =
     "usage: spanfx-sim [--quiet] DIR\n"
@@ -141,10 +141,13 @@ static int design_from_json(const json *jd, const char *mpath, spanfx_design *d,
                 return -1;
             }
             value = hit;
+        } else if (kind == SPANFX_FIELD_AUTO && v->type == JSON_NUMBER && v->number == 0) {
+            msgf(err, errlen, "%s: design.%s = 0: expected \"auto\" or a number in [%g, %g]", mpath, key, lo, hi);
+            return -1;
         } else if (v->type == JSON_BOOL || v->type == JSON_NUMBER) {
             value = v->number;
         } else if (kind == SPANFX_FIELD_AUTO && v->type == JSON_STRING && strcmp(v->string, "auto") == 0) {
-            value = 0;
+            value = 0; /* the C field's code for "auto" */
         } else {
             msgf(err, errlen, "%s: design.%s: expected %s", mpath, key,
                  kind == SPANFX_FIELD_AUTO ? "a number or \"auto\"" : "a number or a boolean");
@@ -569,11 +572,11 @@ int main(int argc, char **argv)
     const char *bad = NULL;
     char vbuf[64];
     if (man->type != JSON_OBJECT) bad = "the manifest is not a JSON object; expected an object with format_version, design and files";
-    else if (!ver) bad = "\"format_version\" is missing; expected 1";
+    else if (!ver) bad = "\"format_version\" is missing; expected 2";
     else if (ver->type != JSON_NUMBER || ver->number != FORMAT_VERSION) {
         if (ver->type == JSON_NUMBER) snprintf(vbuf, sizeof vbuf, "%g", ver->number);
         else snprintf(vbuf, sizeof vbuf, "not a number");
-        msgf(err, sizeof err, "\"format_version\" is %s; expected 1 (this model reads format 1)", vbuf);
+        msgf(err, sizeof err, "\"format_version\" is %s; expected 2 (this model reads format 2)", vbuf);
         bad = err;
     } else if (!files || files->type != JSON_OBJECT)
         bad = files ? "\"files\" is not an object; expected an object with an entry per vector file"

@@ -1,7 +1,9 @@
 # spanfx: the one entry point. `make demo` and `make test` do all the set-up themselves.
 CC      ?= cc
 PYTHON  ?= python3
-OPT     ?= -O2
+# Loops aligned to 32 bytes: the span loops are a few instructions long, and where one happens to
+# cross a fetch boundary it runs up to a quarter slower, which would swamp comparisons of builds.
+OPT     ?= -O3 -falign-loops=32
 WARN     = -std=c11 -Wall -Wextra -Wshadow -Wconversion -Werror
 CFLAGS  ?=
 ALL_CFLAGS = $(WARN) $(OPT) -fPIC $(CFLAGS)
@@ -29,6 +31,12 @@ build/libspanfx.so: $(LIB_SRC) $(HEADERS)
 build/libspanfx_nocount.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -shared -o $@ $(LIB_SRC) -lm
+
+# The model built for this machine's instruction set: the benchmark's figure of what vector
+# instructions give (the images are the same under any flags: tests/test_bitexact.py).
+build/libspanfx_native.so: $(LIB_SRC) $(HEADERS)
+	@mkdir -p build
+	$(CC) $(WARN) -O3 -falign-loops=32 -march=native -fPIC $(CFLAGS) -shared -o $@ $(LIB_SRC) -lm
 
 build/spanfx-sim: $(SIM_SRC) $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
@@ -89,7 +97,7 @@ vectors: venv lib
 	$(VENV)/bin/spanfx vectors --golden
 
 # Throughput, scaling, the fixed-point Python peer and a 1,000-row sweep: bench/results.{json,md}.
-bench: venv lib build/libspanfx_nocount.so
+bench: venv lib build/libspanfx_nocount.so build/libspanfx_native.so
 	$(VPY) bench/bench.py
 
 demo: venv lib

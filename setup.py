@@ -27,7 +27,7 @@ if not os.environ.get("SPANFX_SKIP_NATIVE"):
         Extension(
             "pyharness.libspanfx",
             sources=sorted(glob("rtl_model/*.c")) + sorted(glob("csrc/*.c")),
-            extra_compile_args=["-std=c11", "-O2"],
+            extra_compile_args=["-std=c11", "-O3", "-falign-loops=32"],
             libraries=["m"],
         )
     )

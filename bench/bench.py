@@ -52,7 +52,7 @@ def machine() -> dict:
     cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "compiler": cc[0] if cc else "cc",
-            "flags": "-std=c11 -O2 -fPIC (Makefile)", "library": str(native.library_path()), "git_revision": rev}
+            "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile)", "library": str(native.library_path()), "git_revision": rev}
 
 
 def full_screen(W: int, H: int, shading: int) -> ScreenPrims:
@@ -116,39 +116,44 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
     return out
 
 
-def nocount_lib():
-    """build/libspanfx_nocount.so: the model with its counters compiled out (rtl_model/counters.h)."""
-    path = ROOT / "build" / "libspanfx_nocount.so"
+def build_lib(name: str):
+    """A variant of the model library from the Makefile: libspanfx_nocount.so (counters compiled
+    out, rtl_model/counters.h) or libspanfx_native.so (-march=native)."""
+    path = ROOT / "build" / name
     if not path.is_file():
-        subprocess.run(["make", "-s", "build/libspanfx_nocount.so"], cwd=ROOT, check=True)
+        subprocess.run(["make", "-s", f"build/{name}"], cwd=ROOT, check=True)
     L = ctypes.CDLL(str(path))
     L.spanfx_render.restype = ctypes.c_int
     L.spanfx_render.argtypes = native.lib().spanfx_render.argtypes
     return L
 
 
-def counters_cost(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1) -> dict:
-    """The model with and without counters on the same stream, calls interleaved (alternating
-    which goes first) so that both see the same machine; the cost is the relative difference of
-    the medians."""
+def counters_cost(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1, other: str = "libspanfx_nocount.so") -> dict:
+    """The model with and without counters (or against another build, `other`) on the same
+    stream, calls interleaved (alternating which goes first) so that both see the same machine;
+    the cost is the relative difference of the medians."""
     W, H = prims.width, prims.height
     d = design_mod.resolve(overrides, {"width": W, "height": H})
     ds = design_mod.to_struct(d)
     s = quantise(d, prims, ds)
     view = s.c_view()
-    libs = {"with": native.lib(), "without": nocount_lib()}
-    out = {k: (np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32)) for k in libs}
+    libs = {"with": native.lib(), "without": build_lib(other)}
+    # one pair of output arrays for both, so that both write the same pages (a memory-bound span
+    # loop otherwise measures where each array happens to sit); each build's last image is kept
+    rgb, ids = np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32)
+    last = {}
     raw, err = native.new_counters(), native.errbuf()
     tm = {k: [] for k in libs}
     for r in range(reps):
         for k in (("with", "without") if r % 2 == 0 else ("without", "with")):  # ABBA: no order bias
-            L, (rgb, ids) = libs[k], out[k]
+            L = libs[k]
             t0 = time.perf_counter()
             native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)),
                          err, f"model {k} counters")
             tm[k].append(time.perf_counter() - t0)
-    if not (np.array_equal(out["with"][0], out["without"][0]) and np.array_equal(out["with"][1], out["without"][1])):
-        raise RuntimeError("the model without counters drew a different image")
+            last[k] = (rgb.copy(), ids.copy())
+    if not (np.array_equal(last["with"][0], last["without"][0]) and np.array_equal(last["with"][1], last["without"][1])):
+        raise RuntimeError(f"the model of {other} drew a different image")
     med = {k: float(np.median(v)) for k, v in tm.items()}
     px = W * H
     return {"with_mpix_s": px / med["with"] / 1e6, "without_mpix_s": px / med["without"] / 1e6,
@@ -254,6 +259,12 @@ def main() -> int:
         "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}),
         "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"}),
     }
+    say("built for this machine (-march=native)")
+    res["native"] = {
+        "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}, other="libspanfx_native.so"),
+        "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"},
+                                                        other="libspanfx_native.so"),
+    }
     say("fxpmath peer")
     try:
         res["peer"] = peer_fxpmath(16 if QUICK else 64)
@@ -294,6 +305,13 @@ def markdown(r: dict) -> str:
     for name, c in r["counters"].items():
         lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % |")
     lines.append("")
+    if "native" in r:
+        lines += ["The same model built with `-O3 -march=native` (`build/libspanfx_native.so`; the same images, "
+                  "`tests/test_bitexact.py`), interleaved with the default build:", "",
+                  "| case | default build Mpix/s | -march=native Mpix/s |", "|---|---|---|"]
+        for name, c in r["native"].items():
+            lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |")
+        lines.append("")
     by = {c["case"]: c for c in r["cases"]}
     g, ph = by["full-screen pair 1920x1080, Gouraud"], by["full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut"]
     cost = max(c["cost_percent"] for c in r["counters"].values())

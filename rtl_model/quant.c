@@ -49,8 +49,12 @@ static void quant_span_linear(const spanfx_quant_unit *q, int64_t c, int64_t g, 
     (void)ob;
     /* [a, b): the pixels without clamp; before a the code is `first`, from b on `last` */
     int64_t a, b;
-    uint16_t first, last;
-    if (G > 0) {
+    uint16_t first = 0, last = 0;
+    const int64_t tend = t0 + (n - 1) * G; /* monotone: both ends inside means no clamp at all */
+    if (t0 >= lo && t0 < hi && tend >= lo && tend < hi) {
+        a = 0;
+        b = n;
+    } else if (G > 0) {
         a = t0 >= lo ? 0 : fx_div_ceil(lo - t0, G);
         b = t0 >= hi ? 0 : fx_div_ceil(hi - t0, G);
         first = 0;

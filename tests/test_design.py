@@ -57,3 +57,21 @@ def test_every_field_is_documented():
     doc = (Path(__file__).resolve().parent.parent / "docs" / "design.md").read_text()
     for name in design.fields():
         assert f"`{name}`" in doc, f"docs/design.md does not describe design field {name}"
+
+
+def test_field_table_of_the_docs_matches_the_model():
+    # each row of docs/design.md's table: kind, default and meaning as the C field table has them
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "design.md").read_text()
+    d = design.default()
+    for name, f in design.fields().items():
+        m = re.search(r"^\| `%s` \| (\w+) \| ([^|]+) \| ([^|]+) \| ([^|]+) \|$" % name, doc, re.M)
+        assert m, f"docs/design.md has no table row for {name}"
+        kind, _, default, meaning = (x.strip() for x in m.groups())
+        v = d[name]
+        shown = ("true" if v else "false") if isinstance(v, bool) else (f'"{v}"' if f.kind == "auto" and v == "auto"
+                                                                      else str(v))
+        assert (kind, meaning) == (f.kind, f.doc), name
+        assert default.strip('"') == shown.strip('"'), (name, default, shown)

@@ -22,8 +22,6 @@ from pathlib import Path
 # single-threaded C calls measured here; nothing below uses BLAS.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import ctypes  # noqa: E402
-
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -122,10 +120,7 @@ def build_lib(name: str):
     path = ROOT / "build" / name
     if not path.is_file():
         subprocess.run(["make", "-s", f"build/{name}"], cwd=ROOT, check=True)
-    L = ctypes.CDLL(str(path))
-    L.spanfx_render.restype = ctypes.c_int
-    L.spanfx_render.argtypes = native.lib().spanfx_render.argtypes
-    return L
+    return native.load(path)
 
 
 def counters_cost(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1, other: str = "libspanfx_nocount.so") -> dict:

@@ -121,29 +121,22 @@ def datapaths(design_struct, stream) -> dict:
     """The widths the chip takes from the scene (rtl_model/presence.h), each with its reason."""
     import ctypes
 
+    from . import design as design_mod
     from . import native
 
-    L = native.lib()
     out = (ctypes.c_int * 5)()
-    L.spanfx_chip_summary(design_struct, stream.c_view(), out)
+    native.lib().spanfx_chip_summary(design_struct, stream.c_view(), out)
     bits, ncol, grey, depth, overlap = list(out)
-    val = ctypes.c_double()
-    err = native.errbuf()
-    vals = {}
-    for name in ("coord_int_bits", "width", "height", "force_rgb", "depth_test"):
-        native.check(L.spanfx_design_get(design_struct, name.encode(), ctypes.byref(val), err, len(err)), err,
-                     "design")
-        vals[name] = int(val.value)
-    W, H = vals["width"], vals["height"]
-    pos_why = (f"auto: the least with {W}x{H} <= 2^(bits-1), a guard band of one screen"
-               if vals["coord_int_bits"] == 0 else "set by the design")
+    d = design_mod.from_struct(design_struct)
+    pos_why = (f"auto: the least with {d['width']}x{d['height']} <= 2^(bits-1), a guard band of one screen"
+               if d["coord_int_bits"] == "auto" else "set by the design")
     if ncol == 1:
         col_why = "grey stream: every colour it carries has r = g = b"
     elif grey:
         col_why = "grey stream, three channels forced (force_rgb)"
     else:
         col_why = "the stream carries colours with r, g, b apart"
-    mode = ("off", "on", "auto")[vals["depth_test"]]
+    mode = d["depth_test"]
     return {
         "position_bits": {"bits": bits, "why": pos_why},
         "color_channels": {"channels": ncol, "why": col_why},

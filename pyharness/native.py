@@ -83,7 +83,14 @@ FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT, FMT_DEPTH = 0, 1, 2, 3, 4
 
 @lru_cache(maxsize=1)
 def lib() -> ctypes.CDLL:
-    L = ctypes.CDLL(str(library_path()))
+    return load(library_path())
+
+
+def load(path: str | Path) -> ctypes.CDLL:
+    """A build of the library at `path` with every signature declared and its ABI checked: lib()
+    for the package's own, or a variant the Makefile builds (build/libspanfx_nocount.so without
+    counters, build/libspanfx_native.so for this CPU), which take the same arguments."""
+    L = ctypes.CDLL(str(path))
     p, i, i64, d, sz = ctypes.c_void_p, ctypes.c_int, ctypes.c_int64, ctypes.c_double, ctypes.c_size_t
     cp = ctypes.c_char_p
     sigs = {

@@ -7,6 +7,7 @@
 
 #include "area.h"
 #include "cycles.h"
+#include "depth.h"
 #include "edgewalk.h"
 #include "normalise.h"
 #include "polygon.h"
@@ -216,8 +217,7 @@ typedef struct raster_ctx {
     int64_t row;                       /* scanline being drawn */
     int64_t x0;                        /* first pixel of the current chunk */
     int64_t *norm_in, *norm_out;       /* reserved normaliser records of the current chunk */
-    int32_t *zbuf;                     /* depth unit: the z-buffer, codes 0..2^24 and the clear values
-                                        * -1 and 2^depth_bits (NULL without one) */
+    const spanfx_depth_unit *depth;    /* the depth unit, or NULL without one */
     int zch;                           /* depth channel of the current primitive, or -1 */
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
 } raster_ctx;
@@ -300,45 +300,32 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     }
 }
 
-/* The depth unit (design depth_test). Input: the fragment's z accumulator (the primitive's last
- * channel, in the primitive's accumulator format). Output: z rounded to nearest even to the
- * z-buffer format uQ0.depth_bits (saturating, counted in sat[depth]), compared with the buffer
- * by depth_func; a passing fragment writes its colour codes, its primitive and its z. The buffer
- * is cleared beyond every code, so the first fragment passes a less or greater test. Error: z
- * carries the boundary rounding 2^-(depth_bits+1), the interpolation error of its channel and the
- * buffer rounding, so two surfaces within about one buffer LSB of each other may resolve
- * differently from the reference's exact z (tests/test_depth.py bounds those pixels). Returns
- * the number written. */
+/* The depth unit's test of m fragments of row j from column i0 (depth.h), then the writes of
+ * those that pass: colour codes, primitive, and their records. Returns the number written. */
 static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j, int64_t i0, const uint16_t *codes,
                            int32_t prim)
 {
-    const spanfx_design *d = x->d;
-    const int64_t W = d->width;
-    const fx_fmt zf = fx_uq(0, spanfx_depth_bits(d));
-    const int shift = x->reg.frac_bits - spanfx_depth_bits(d), func = d->depth_func;
-    int32_t *zb = x->zbuf + j * W + i0;
+    const int64_t W = x->d->width;
+    int64_t zc[SPAN_CHUNK], old[SPAN_CHUNK];
+    uint8_t pass[SPAN_CHUNK];
+    const int64_t written = spanfx_depth_run(x->depth, z, x->reg.frac_bits, m, j, i0, zc, old, pass,
+                                             &x->c->sat[SPANFX_UNIT_DEPTH]);
     uint16_t *out = x->rgb + (j * W + i0) * 3;
     int32_t *ids = x->prim_id + j * W + i0;
-    uint64_t written = 0;
     for (int64_t k = 0; k < m; k++) {
-        const int64_t zc = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, &x->c->sat[SPANFX_UNIT_DEPTH]);
-        const int64_t old = zb[k];
-        const int pass = func == 0 ? zc < old : func == 1 ? zc <= old : func == 2 ? zc > old : func == 3 ? zc >= old : 1;
-        if (x->tr) {
-            int64_t r[6] = {x->prim, j, i0 + k, zc, old, pass};
-            spanfx_trace_emit(x->tr, SPANFX_TR_DEPTH, r);
-        }
-        if (!pass) continue;
-        zb[k] = (int32_t)zc;
+        if (!pass[k]) continue;
         ids[k] = prim;
         for (int ch = 0; ch < 3; ch++) out[k * 3 + ch] = codes[k * 3 + ch];
-        if (x->tr) {
-            int64_t r[6] = {x->prim, j, i0 + k, codes[k * 3], codes[k * 3 + 1], codes[k * 3 + 2]};
-            spanfx_trace_emit(x->tr, SPANFX_TR_PIXEL, r);
-        }
-        written++;
     }
-    return written;
+    if (x->tr)
+        for (int64_t k = 0; k < m; k++) {
+            int64_t r[6] = {x->prim, j, i0 + k, zc[k], old[k], pass[k]};
+            spanfx_trace_emit(x->tr, SPANFX_TR_DEPTH, r);
+            if (!pass[k]) continue;
+            int64_t q[6] = {x->prim, j, i0 + k, codes[k * 3], codes[k * 3 + 1], codes[k * 3 + 2]};
+            spanfx_trace_emit(x->tr, SPANFX_TR_PIXEL, q);
+        }
+    return (uint64_t)written;
 }
 
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
@@ -367,7 +354,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     /* span DDA records: channel-major over the whole span, as its input records */
     if (x->tr) tspan = spanfx_trace_reserve(x->tr, SPANFX_TR_SPAN, (size_t)(n * nv));
     x->row = j;
-    const int depth = x->zbuf != NULL;
+    const int depth = x->depth != NULL;
     uint64_t written = 0;
     if (!x->ph && !x->tr && !depth) {
         /* Gouraud and flat without records: adder and quantiser fused, no buffer */
@@ -382,8 +369,8 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
          * closed form; the adder outputs are wanted only for z, the Phong units and records */
         const int fused = !x->ph && !x->tr;
         for (int ch = 0; ch < nv; ch++) {
-            int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
             if (fused && ch != x->zch) continue;
+            int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
             spanfx_span_run(s0, o->gx[ch], m, x->reg, vals[ch]);
             if (tspan)
                 for (int64_t k = 0; k < m; k++) {
@@ -750,22 +737,21 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
-    x.zbuf = NULL;
+    spanfx_depth_unit du = {NULL, 0, 0, 0};
+    x.depth = NULL;
     if (pr.depth) {
-        x.zbuf = malloc((size_t)npix * sizeof *x.zbuf);
-        if (!x.zbuf) {
+        if (spanfx_depth_init(&du, d) != 0) {
             snprintf(err, errlen, "engine: out of memory for a %dx%d depth buffer", d->width, d->height);
             return -1;
         }
-        /* cleared beyond every code: the first fragment always passes a less or greater test */
-        const int32_t clear = d->depth_func == 2 || d->depth_func == 3 ? -1 : INT32_C(1) << spanfx_depth_bits(d);
-        for (int64_t k = 0; k < npix; k++) x.zbuf[k] = clear;
+        x.depth = &du;
     }
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     if (any_phong && phong_begin(&ph, d, s, x.ncol, &mats) != 0) {
         free(ph.power);
         free(mats);
+        spanfx_depth_free(&du);
         snprintf(err, errlen, "engine: out of memory for %lld materials", (long long)s->n_materials);
         return -1;
     }
@@ -860,6 +846,6 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));
     free(ph.power);
     free(mats);
-    free(x.zbuf);
+    spanfx_depth_free(&du);
     return 0;
 }

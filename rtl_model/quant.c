@@ -41,12 +41,11 @@ void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, u
 static void quant_span_linear(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, uint16_t *out, int stride,
                               uint64_t *sat)
 {
-    const int f = q->frac_bits, ob = q->out_bits;
-    const int64_t max = q->max_code, half = INT64_C(1) << (f - 1), scale = max;
-    const int64_t t0 = c * scale, G = g * scale;
+    const int f = q->frac_bits;
+    const int64_t max = q->max_code, half = INT64_C(1) << (f - 1);
+    const int64_t t0 = c * max, G = g * max;
     const int64_t lo = q->rnd == FX_TRUNC ? 0 : -half;
     const int64_t hi = (int64_t)((uint64_t)(max + 1) << f) - (q->rnd == FX_TRUNC ? 0 : half);
-    (void)ob;
     /* [a, b): the pixels without clamp; before a the code is `first`, from b on `last` */
     int64_t a, b;
     uint16_t first = 0, last = 0;
@@ -103,9 +102,9 @@ void spanfx_quant_span(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t
     const int64_t max = q->max_code, half = INT64_C(1) << (f - 1);
     if (n <= 0) return;
     /* c is a register value, so the span stays inside the register iff its last value does */
-    const int64_t cs = fx_wrap(c, reg), end = cs + (n - 1) * fx_wrap(g, reg);
+    const int64_t cs = fx_wrap(c, reg), gs = fx_wrap(g, reg), end = cs + (n - 1) * gs;
     if (end >= fx_min(reg) && end <= fx_max(reg)) {
-        quant_span_linear(q, cs, fx_wrap(g, reg), n, out, stride, sat);
+        quant_span_linear(q, cs, gs, n, out, stride, sat);
         return;
     }
     uint64_t acc = (uint64_t)c & mask, step = (uint64_t)g & mask, events = 0;

@@ -33,9 +33,11 @@ static inline void spanfx_quant_init(spanfx_quant_unit *q, int frac_bits, int ou
 }
 
 /* Quantises the span DDA's sequence c + k g (mod 2^w of reg), k = 0..n-1, straight to codes:
- * the adder and the quantiser fused, for spans that need no per-pixel record. Bit-identical to
- * spanfx_span_run followed by spanfx_quant_run (tests/c/test_dda.c checks it); one loop per
- * rounding mode so the loop has no branch but the clamp. */
+ * the adder and the quantiser fused, for spans that need no per-pixel record. A span that never
+ * wraps goes by the closed form (quant.c: its clamped ends found by division, a shift per pixel
+ * between), one that wraps by the sequential adder, one loop per rounding mode. Bit-identical,
+ * codes and saturation count, to spanfx_span_run followed by spanfx_quant_run
+ * (tests/c/test_dda.c checks both kinds of span). */
 void spanfx_quant_span(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, fx_fmt reg, uint16_t *out,
                        int stride, uint64_t *sat);
 

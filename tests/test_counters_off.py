@@ -1,7 +1,6 @@
 """The library built without counters (-DSPANFX_NO_COUNTERS, rtl_model/counters.h) draws the
 same images: counting is observation only. make bench measures what it costs."""
 
-import ctypes
 import subprocess
 from pathlib import Path
 
@@ -20,10 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def nocount():
     subprocess.run(["make", "-s", "build/libspanfx_nocount.so"], cwd=ROOT, check=True)
-    L = ctypes.CDLL(str(ROOT / "build" / "libspanfx_nocount.so"))
-    L.spanfx_render.restype = ctypes.c_int
-    L.spanfx_render.argtypes = native.lib().spanfx_render.argtypes
-    return L
+    return native.load(ROOT / "build" / "libspanfx_nocount.so")
 
 
 def render_with(L, ds, stream, W, H):

@@ -272,6 +272,7 @@ typedef struct sim_stream {
     int64_t *offsets, *xq, *yq, *color_q, *flat_q, *normal_q, *amb, *dif, *spe, *light_q, *half_q, *vlight, *vhalf, *zq;
     uint8_t *shading, *interp;
     int32_t *material, *shin;
+    int64_t n_interp;  /* lights whose L and H are interpolated (their channels follow the normal's) */
 } sim_stream;
 
 static void sim_stream_free(sim_stream *t)
@@ -308,10 +309,8 @@ static int put_attr(sim_stream *t, const sim_chip *chip, int64_t K, int64_t p, i
                     const char *file, size_t r, char *err, size_t errlen)
 {
     const int ncol = chip->color_channels;
-    int64_t n_interp = 0;
-    for (int64_t l = 0; l < K; l++) n_interp += t->interp[l] != 0;
     /* z rides last: after the colour channels, or after the normal and light vectors */
-    const int64_t zch = t->shading[p] == SPANFX_SHADE_PHONG ? 3 + 6 * n_interp : ncol;
+    const int64_t zch = t->shading[p] == SPANFX_SHADE_PHONG ? 3 + 6 * t->n_interp : ncol;
     const int64_t v = t->offsets[p] + k;
     if (chip->depth && ch == zch) {
         t->zq[v] = a;
@@ -334,6 +333,17 @@ static int put_attr(sim_stream *t, const sim_chip *chip, int64_t K, int64_t p, i
         int64_t *dst = c < 3 ? t->vlight : t->vhalf;
         dst[(v * K + light) * 3 + c % 3] = a;
     }
+    return 0;
+}
+
+/* 1 when vertex k of primitive p (a record on line r + 1 of `file`) is a polygon's vertex from
+ * the fourth on, the ones setup_in.hex leaves to the vertex files; else 0 with a message. */
+static int poly_vertex(const sim_stream *t, int64_t P, int64_t p, int64_t k, const char *file, size_t r, char *err,
+                       size_t errlen)
+{
+    if (p >= 0 && p < P && k >= 3 && k < t->offsets[p + 1] - t->offsets[p]) return 1;
+    msgf(err, errlen, "%s: line %zu: primitive %lld vertex %lld; expected a polygon of setup_in.hex and one of its "
+         "vertices from the fourth on", file, r + 1, (long long)p, (long long)k);
     return 0;
 }
 
@@ -380,6 +390,7 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
         unpack(lights, (size_t)k, f);
         if (f[0] != k) { msgf(err, errlen, "lights.hex: line %lld: light %lld; expected light %lld (one record per light, in order)", (long long)k + 1, (long long)f[0], (long long)k); return -1; }
         t->interp[k] = (uint8_t)f[1];
+        t->n_interp += t->interp[k] != 0;
         for (int i = 0; i < 3; i++) { t->light_q[k * 3 + i] = f[2 + i]; t->half_q[k * 3 + i] = f[5 + i]; }
     }
     if ((int64_t)mats->n != M * (K > 0 ? K : 1)) {
@@ -414,7 +425,7 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
     for (size_t r = 0; r < svert->n; r++) {
         unpack(svert, r, f);
         const int64_t p = f[0], k = f[1];
-        if (p < 0 || p >= P || k < 3 || k >= t->offsets[p + 1] - t->offsets[p]) { msgf(err, errlen, "setup_vertex_in.hex: line %zu: primitive %lld vertex %lld; expected a polygon of setup_in.hex and one of its vertices from the fourth on", r + 1, (long long)p, (long long)k); return -1; }
+        if (!poly_vertex(t, P, p, k, "setup_vertex_in.hex", r, err, errlen)) return -1;
         t->xq[t->offsets[p] + k] = f[2];
         t->yq[t->offsets[p] + k] = f[3];
     }
@@ -428,7 +439,7 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
     for (size_t r = 0; r < savert->n; r++) {
         unpack(savert, r, f);
         const int64_t p = f[0], ch = f[1], k = f[2];
-        if (p < 0 || p >= P || k < 3 || k >= t->offsets[p + 1] - t->offsets[p]) { msgf(err, errlen, "setup_attr_vertex_in.hex: line %zu: primitive %lld vertex %lld; expected a polygon of setup_in.hex and one of its vertices from the fourth on", r + 1, (long long)p, (long long)k); return -1; }
+        if (!poly_vertex(t, P, p, k, "setup_attr_vertex_in.hex", r, err, errlen)) return -1;
         if (put_attr(t, chip, K, p, ch, (int)k, f[3], "setup_attr_vertex_in.hex", r, err, errlen) != 0) return -1;
     }
     spanfx_stream *s = &t->s;

@@ -8,6 +8,20 @@
 
 static int64_t vals[5000];
 
+/* Codes of the fused span (spanfx_quant_span) that differ from the adder's values (left in vals)
+ * quantised one by one, written with `stride`; the saturation counts of both into *s1, *s2. */
+static int fused_vs_split(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, fx_fmt r, int stride,
+                          uint64_t *s1, uint64_t *s2)
+{
+    static uint16_t fused[15000], split[15000];
+    spanfx_quant_span(q, c, g, n, r, fused, stride, s1);
+    spanfx_span_run(c, g, n, r, vals);
+    spanfx_quant_run(q, vals, n, split, stride, s2);
+    int bad = 0;
+    for (int64_t k = 0; k < n; k++) bad += fused[k * stride] != split[k * stride];
+    return bad;
+}
+
 int main(void)
 {
     for (int trial = 0; trial < 3000; trial++) {
@@ -45,8 +59,9 @@ int main(void)
     CHECK(spanfx_span_wraps(120, 3, 5, r8) == 2, "hand wrap count");
     CHECK(spanfx_span_wraps(-120, -3, 5, r8) == 2, "hand wrap count negative");
     /* The fused adder + quantiser equals the adder followed by the quantiser, bit for bit, with
-     * the same saturation count, in every rounding mode and at several widths. */
-    static uint16_t fused[15000], split[15000];
+     * the same saturation count, in every rounding mode and at several widths; many of these
+     * spans wrap (a quarter), and those take the sequential loop rather than the closed form. */
+    int wrapping = 0;
     for (int trial = 0; trial < 600; trial++) {
         int ib = 1 + (int)(check_rand() % 8), fb = 4 + (int)(check_rand() % 29);
         fx_fmt r = fx_sq(ib, fb);
@@ -57,14 +72,12 @@ int main(void)
         static const int obs[4] = {8, 10, 12, 16};
         spanfx_quant_init(&q, fb, obs[trial % 4], (fx_round)(trial % 3));
         uint64_t s1 = 0, s2 = 0;
-        spanfx_quant_span(&q, c, g, n, r, fused, 1, &s1);
-        spanfx_span_run(c, g, n, r, vals);
-        spanfx_quant_run(&q, vals, n, split, 1, &s2);
-        int bad = 0;
-        for (int64_t k = 0; k < n; k++) bad += fused[k] != split[k];
+        const int bad = fused_vs_split(&q, c, g, n, r, 1, &s1, &s2);
+        wrapping += spanfx_span_wraps(c, g, n, r) > 0;
         CHECK(bad == 0 && s1 == s2, "fused span: %d codes differ, saturations %llu vs %llu (mode %d)", bad,
               (unsigned long long)s1, (unsigned long long)s2, trial % 3);
     }
+    CHECK(wrapping > 100, "%d of 600 random spans wrap", wrapping);
     /* The same on spans that never wrap (the quantiser's closed form, quant.c), aimed at its edges:
      * values from below 0 to above 1 so that both clamps and the linear middle occur, rising,
      * falling and flat, narrow fractions so that rounding ties are frequent, spans from 1 pixel. */
@@ -83,12 +96,9 @@ int main(void)
         static const int obs[4] = {8, 10, 12, 16};
         spanfx_quant_init(&q, fb, obs[trial % 4], (fx_round)(trial % 3));
         uint64_t s1 = 0, s2 = 0;
-        spanfx_quant_span(&q, c, g, n, r, fused, 3, &s1);
-        spanfx_span_run(c, g, n, r, vals);
-        spanfx_quant_run(&q, vals, n, split, 3, &s2);
-        int bad = 0, lo = 0, hi = 0;
+        const int bad = fused_vs_split(&q, c, g, n, r, 3, &s1, &s2);
+        int lo = 0, hi = 0;
         for (int64_t k = 0; k < n; k++) {
-            bad += fused[k * 3] != split[k * 3];
             lo |= vals[k] < 0;
             hi |= vals[k] > one;
             const int64_t t = vals[k] * q.max_code;

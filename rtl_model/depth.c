@@ -1,0 +1,57 @@
+/* depth.c: the depth unit (contract in depth.h). */
+#include "depth.h"
+
+#include <stdlib.h>
+
+#include "fixed.h"
+
+int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d)
+{
+    const int64_t npix = (int64_t)d->width * d->height;
+    u->width = d->width;
+    u->bits = spanfx_depth_bits(d);
+    u->func = d->depth_func;
+    u->zbuf = malloc((size_t)npix * sizeof *u->zbuf);
+    if (!u->zbuf) return -1;
+    const int32_t clear = u->func == 2 || u->func == 3 ? -1 : INT32_C(1) << u->bits;
+    for (int64_t k = 0; k < npix; k++) u->zbuf[k] = clear;
+    return 0;
+}
+
+void spanfx_depth_free(spanfx_depth_unit *u)
+{
+    free(u->zbuf);
+    u->zbuf = NULL;
+}
+
+/* The loop of one compare function; each caller below passes a constant. */
+FX_ALWAYS_INLINE int64_t depth_loop(const spanfx_depth_unit *u, int func, const int64_t *z, int reg_frac, int64_t m,
+                                    int32_t *zb, int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat)
+{
+    const fx_fmt zf = fx_uq(0, u->bits);
+    const int shift = reg_frac - u->bits;
+    int64_t passed = 0;
+    for (int64_t k = 0; k < m; k++) {
+        const int64_t c = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, sat), o = zb[k];
+        const int p = func == 0 ? c < o : func == 1 ? c <= o : func == 2 ? c > o : func == 3 ? c >= o : 1;
+        zc[k] = c;
+        old[k] = o;
+        pass[k] = (uint8_t)p;
+        zb[k] = p ? (int32_t)c : zb[k];
+        passed += p;
+    }
+    return passed;
+}
+
+int64_t spanfx_depth_run(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j, int64_t i0,
+                         int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat)
+{
+    int32_t *zb = u->zbuf + j * u->width + i0;
+    switch (u->func) {
+    case 0: return depth_loop(u, 0, z, reg_frac, m, zb, zc, old, pass, sat);
+    case 1: return depth_loop(u, 1, z, reg_frac, m, zb, zc, old, pass, sat);
+    case 2: return depth_loop(u, 2, z, reg_frac, m, zb, zc, old, pass, sat);
+    case 3: return depth_loop(u, 3, z, reg_frac, m, zb, zc, old, pass, sat);
+    default: return depth_loop(u, 4, z, reg_frac, m, zb, zc, old, pass, sat);
+    }
+}

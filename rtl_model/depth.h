@@ -1,0 +1,46 @@
+/* depth.h: the depth unit: z-buffer visibility (present when presence.h says so).
+ *
+ * Input: per fragment its z accumulator, the primitive's last attribute channel, in the
+ * primitive's accumulator format (reg_frac fraction bits: dda_frac_bits, or normal_dda_frac_bits
+ * on Phong primitives). Output: z rounded to nearest even to the buffer format
+ * uQ0.(spanfx_depth_bits), saturating (counted in sat[depth]), compared with the buffer by
+ * depth_func (less, lequal, greater, gequal, always); a passing fragment's code replaces the
+ * buffer's. The buffer is cleared beyond every code (2^depth_bits for less and lequal, -1 for
+ * greater and gequal), so the first fragment on a pixel passes. The engine writes the passing
+ * fragments' colours and primitive. The z-buffer memory, like the framebuffer, is outside the
+ * chip (area.h counts the unit's adders, registers and comparator only).
+ *
+ * Error: z carries the boundary rounding 2^-(depth_bits+1), the interpolation error of its
+ * channel and the buffer rounding, so two surfaces within about one buffer LSB of each other may
+ * resolve differently from the reference's exact z: those pixels are counted apart from the
+ * shading error (primitive_mismatch_pixels; tests/test_depth.py bounds them and checks the image
+ * is independent of stream order and equal to the reference's visibility elsewhere).
+ *
+ * Cycles: one fragment per clock per lane, SPANFX_DEPTH_DEPTH pipeline stages (cycles.h).
+ */
+#ifndef SPANFX_DEPTH_H
+#define SPANFX_DEPTH_H
+
+#include <stdint.h>
+
+#include "design.h"
+
+typedef struct spanfx_depth_unit {
+    int32_t *zbuf;     /* width x height codes 0..2^24, or the clear values; owned */
+    int64_t width;
+    int bits;          /* spanfx_depth_bits */
+    int func;          /* depth_func */
+} spanfx_depth_unit;
+
+/* Allocates and clears the buffer for the design's frame. 0, or -1 when memory runs out. */
+int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d);
+
+void spanfx_depth_free(spanfx_depth_unit *u);
+
+/* Tests the m fragments of row j from column i0 with z accumulators z (reg_frac fraction bits):
+ * zc[k] gets each z code, old[k] the buffer's code before, pass[k] the outcome; the buffer keeps
+ * the passing codes. Returns the number that passed; saturations add to *sat. */
+int64_t spanfx_depth_run(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j, int64_t i0,
+                         int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat);
+
+#endif

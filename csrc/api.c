@@ -169,9 +169,10 @@ int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64
     memset(&c, 0, sizeof c);
     /* The unit works on channel arrays; the API takes rows, so transpose in chunks. */
     enum { CHUNK = 256 };
-    int64_t a[3][CHUNK], b[3][CHUNK];
+    int64_t a[3][CHUNK];
+    int32_t b[3][CHUNK];
     const int64_t *const ap[3] = {a[0], a[1], a[2]};
-    int64_t *const bp[3] = {b[0], b[1], b[2]};
+    int32_t *const bp[3] = {b[0], b[1], b[2]};
     for (int64_t k0 = 0; k0 < n; k0 += CHUNK) {
         int64_t m = n - k0 < CHUNK ? n - k0 : CHUNK;
         for (int64_t k = 0; k < m; k++)

@@ -43,9 +43,10 @@ void spanfx_unit_eval(spanfx_unit_ctx *u, int which, int64_t *r)
     case SPANFX_VF_NORM_VEC: {
         spanfx_counters c;
         memset(&c, 0, sizeof c);
-        int64_t in[3] = {r[0], r[1], r[2]}, out[3];
+        int64_t in[3] = {r[0], r[1], r[2]};
+        int32_t out[3];
         const int64_t *const ip[3] = {&in[0], &in[1], &in[2]};
-        int64_t *const op[3] = {&out[0], &out[1], &out[2]};
+        int32_t *const op[3] = {&out[0], &out[1], &out[2]};
         spanfx_norm_run(&u->norm, ip, 1, op, &c);
         r[3] = out[0];
         r[4] = out[1];

@@ -243,12 +243,13 @@ static void grey_to_rgb(uint16_t *rgb, int64_t n)
 static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, uint16_t *row)
 {
     phong_ctx *ph = x->ph;
-    int64_t unit[SPANFX_MAX_CHANNELS][SPAN_CHUNK], col[3][SPAN_CHUNK];
+    int32_t unit[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
+    int64_t col[3][SPAN_CHUNK];
     int64_t *const c3[3] = {col[0], col[1], col[2]};
     const int nvec = ph->nch / 3;
     for (int v = 0; v < ph->nch; v += 3) {
         const int64_t *const in3[3] = {vals[v], vals[v + 1], vals[v + 2]};
-        int64_t *const out3[3] = {unit[v], unit[v + 1], unit[v + 2]};
+        int32_t *const out3[3] = {unit[v], unit[v + 1], unit[v + 2]};
         spanfx_norm_run(&ph->norm, in3, m, out3, x->c);
         if (x->tr) {
             /* pixel-major, vectors in order within a pixel */
@@ -284,7 +285,7 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
         }
         if (ph->interp[k]) base += 6;
     }
-    const int64_t *const n3[3] = {unit[0], unit[1], unit[2]};
+    const int32_t *const n3[3] = {unit[0], unit[1], unit[2]};
     spanfx_shader_run(&ph->shader, ph->pw, ph->mat, n3, ph->n_interp ? &lv : NULL, m, c3, x->c);
     for (int ch = 0; ch < x->ncol; ch++)
         spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);

@@ -89,7 +89,8 @@ static inline int64_t fx_mul_wrap(int64_t a, int64_t k, fx_fmt f)
 
 /* floor(v / 2^n) for any v and 0 <= n <= 63: the arithmetic shift, defined for negatives.
  * Without a branch on the sign (signs of normal components alternate unpredictably): a
- * negative v is complemented, shifted and complemented back. */
+ * negative v is complemented, shifted and complemented back. Only logical shifts, so a vector
+ * loop can shift each lane by its own n (vector units lack arithmetic 64-bit lane shifts). */
 static inline int64_t fx_floor_shr(int64_t v, int n)
 {
     const uint64_t u = (uint64_t)v, m = UINT64_C(0) - (u >> 63);
@@ -103,7 +104,9 @@ static inline int64_t fx_floor_shr(int64_t v, int n)
 static inline int64_t fx_shr(int64_t v, int n, fx_round mode)
 {
     if (n <= 0) return v;
-    const uint64_t u = (uint64_t)v, half = UINT64_C(1) << (n - 1);
+    /* 2^(n-1) built from a 32-bit power of two: gcc vectorises a loop whose lanes shift by
+     * their own n only so, not a 64-bit constant shifted by a lane's count */
+    const uint64_t u = (uint64_t)v, half = (uint64_t)(UINT32_C(1) << ((n - 1) & 31)) << ((n - 1) & 32);
     if (mode == FX_TRUNC) return fx_floor_shr(v, n);
     if (mode == FX_HALF_UP) return fx_floor_shr(fx_u2s(u + half), n);
     return fx_floor_shr(fx_u2s(u + half - 1u + ((u >> n) & 1u)), n);
@@ -183,6 +186,17 @@ static inline int fx_bitlen(uint64_t x)
 #define FX_ALWAYS_INLINE static inline __attribute__((always_inline))
 #else
 #define FX_ALWAYS_INLINE static inline
+#endif
+
+/* The per-pixel stage loops of the Phong path (normaliser, shader, quantiser, span DDA) are
+ * written so that a compiler vectorises them; SPANFX_VECTORISED builds each such entry point
+ * once per x86-64 level (baseline, v3 = AVX2, v4 = AVX-512) and picks one when the library is
+ * loaded. Integer code only, so every version computes the same codes (tests/test_bitexact.py
+ * compares builds for each level). -DSPANFX_PORTABLE builds the one version the flags give. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE)
+#define SPANFX_VECTORISED __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#else
+#define SPANFX_VECTORISED
 #endif
 
 #endif

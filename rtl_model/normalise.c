@@ -59,123 +59,159 @@ int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u)
     return (int64_t)u->lut_entries * (u->fr + 1);
 }
 
-/* S scaled from fs to fr fraction bits (truncating). */
-static int64_t s_at(const spanfx_norm_unit *u, uint64_t S)
-{
-    return u->fr >= u->fs ? (int64_t)(S << (u->fr - u->fs)) : (int64_t)(S >> (u->fs - u->fr));
-}
+/* The stages below run a block of pixels at a time, each stage a loop over the block whose
+ * shifts and table indices are per lane and whose counts are sums, so that a compiler turns it
+ * into vector code (SPANFX_VECTORISED); the values a stage keeps fit in 32 bits and its
+ * products in 64 (normalise.h gives the formats), so the vector multiplies are 32 x 32 -> 64. */
+enum { NB = 64 };
 
-/* The 1/sqrt stage of `method` (a constant where the per-pixel loops call it, so the switch
- * folds away and the stage stays in registers). */
-FX_ALWAYS_INLINE void rsqrt(const spanfx_norm_unit *u, int method, uint64_t S, uint64_t *mant, int *e)
+/* 1/sqrt of a block of squared lengths S (uQ2.fs codes, S > 0): mantissas R in uQ1.fr and
+ * q with r = R 2^-fr 2^(fs/2 - q); the series methods have q = fs/2. */
+FX_ALWAYS_INLINE void rsqrt_block(const spanfx_norm_unit *u, int method, const int32_t *S, int m, int32_t *R,
+                                  int32_t *q)
 {
-    const int fr = u->fr;
+    const int fr = u->fr, fs = u->fs, k = u->k;
     const int64_t one = INT64_C(1) << fr;
-    int64_t r;
-    *e = 0;
+    /* S at fr fraction bits (truncating) */
+#define S_AT(s) (fr >= fs ? (int64_t)(s) << (fr - fs) : (int64_t)(s) >> (fs - fr))
     switch (method) {
     case SPANFX_NORM_NONE:
-        *mant = (uint64_t)one;
+        for (int p = 0; p < m; p++) R[p] = (int32_t)one, q[p] = fs / 2;
         return;
     case SPANFX_NORM_TAYLOR1:
-        r = fx_floor_shr(3 * one - s_at(u, S), 1);
-        *mant = r < 0 ? 0 : (uint64_t)r;
+        for (int p = 0; p < m; p++) {
+            const int64_t r = fx_floor_shr(3 * one - S_AT(S[p]), 1);
+            R[p] = (int32_t)(r < 0 ? 0 : r);
+            q[p] = fs / 2;
+        }
         return;
-    case SPANFX_NORM_TAYLOR2: {
-        int64_t x = s_at(u, S) - one;
-        r = one - fx_floor_shr(x, 1) + fx_floor_shr(3 * x * x, fr + 3);
-        *mant = r < 0 ? 0 : (uint64_t)r;
+    case SPANFX_NORM_TAYLOR2:
+        for (int p = 0; p < m; p++) {
+            const int64_t x = S_AT(S[p]) - one;
+            const int64_t r = one - fx_floor_shr(x, 1) + fx_floor_shr(3 * x * x, fr + 3);
+            R[p] = (int32_t)(r < 0 ? 0 : r);
+            q[p] = fs / 2;
+        }
         return;
-    }
     default: break;
     }
-    /* Even normalisation: S = m 2^(2q) with m in [1/4, 1); 1/sqrt(s) = 1/sqrt(m) 2^(fs/2 - q). */
-    const int k = u->k, t = fx_bitlen(S), q = (t + 1) / 2, sh = 2 * q - k;
-    uint64_t top = sh >= 0 ? S >> sh : S << -sh;
-    int j = (int)top - (1 << (k - 2));
-    *e = u->fs / 2 - q;
+#undef S_AT
+    /* Even normalisation: S = m 4^q with m in [1/4, 1), q = ceil(bitlen(S) / 2); the table is
+     * indexed by the top k bits of m, top = S 2^k / 4^q, in [2^(k-2), 2^k). */
+    int32_t j[NB];
+    for (int p = 0; p < m; p++) q[p] = (fx_bitlen((uint32_t)S[p]) + 1) / 2;
+    for (int p = 0; p < m; p++) j[p] = (int32_t)(((uint64_t)S[p] << k) >> (2 * q[p])) - (1 << (k - 2));
     if (method == SPANFX_NORM_LUT) {
-        *mant = u->lut[j];
+        for (int p = 0; p < m; p++) R[p] = (int32_t)u->lut[j[p]];
         return;
     }
     if (method == SPANFX_NORM_LUT_LERP) {
-        int64_t a = u->lut[j], b = u->lut[j + 1];
-        int64_t frac = sh > 0 ? (int64_t)(S & ((UINT64_C(1) << sh) - 1u)) : 0;
-        *mant = (uint64_t)(a + (sh > 0 ? fx_floor_shr((b - a) * frac, sh) : 0));
+        /* the bits of m below the index, sh of them (none when 2q <= k) */
+        for (int p = 0; p < m; p++) {
+            const int sh = 2 * q[p] - k > 0 ? 2 * q[p] - k : 0;
+            const int64_t a = u->lut[j[p]], b = u->lut[j[p] + 1];
+            const int64_t frac = (int64_t)((uint32_t)S[p] & ((UINT32_C(1) << sh) - 1u));
+            R[p] = (int32_t)(a + fx_floor_shr((b - a) * frac, sh));
+        }
         return;
     }
-    /* lut_nr: m as uQ0.g, y <- y (3 - m y^2) / 2 with truncated products. */
+    /* lut_nr: m as uQ0.g, y <- y (3 - m y^2) / 2 with truncated products */
     const int g = fr + 2;
-    const int64_t M = (int64_t)(2 * q <= g ? S << (g - 2 * q) : S >> (2 * q - g));
-    int64_t y = u->lut[j];
-    for (int it = 0; it < u->iterations; it++) {
-        int64_t y2 = (y * y) >> fr;
-        int64_t my2 = (M * y2) >> g;
-        int64_t tt = 3 * one - my2;
-        if (tt < 0) tt = 0;
-        y = (y * tt) >> (fr + 1);
+    int32_t M[NB];
+    for (int p = 0; p < m; p++) {
+        M[p] = (int32_t)(((uint64_t)S[p] << g) >> (2 * q[p]));
+        R[p] = (int32_t)u->lut[j[p]];
     }
-    *mant = (uint64_t)y;
+    for (int it = 0; it < u->iterations; it++)
+        for (int p = 0; p < m; p++) {
+            const int64_t y = R[p], y2 = (y * y) >> fr, my2 = ((int64_t)M[p] * y2) >> g;
+            const int64_t tt = 3 * one - my2;
+            R[p] = (int32_t)((y * (tt < 0 ? 0 : tt)) >> (fr + 1));
+        }
 }
 
 void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e)
 {
-    rsqrt(u, u->method, S, mant, e);
+    const int32_t s = (int32_t)S;
+    int32_t R, q;
+    switch (u->method) {
+    case SPANFX_NORM_NONE: rsqrt_block(u, SPANFX_NORM_NONE, &s, 1, &R, &q); break;
+    case SPANFX_NORM_TAYLOR1: rsqrt_block(u, SPANFX_NORM_TAYLOR1, &s, 1, &R, &q); break;
+    case SPANFX_NORM_TAYLOR2: rsqrt_block(u, SPANFX_NORM_TAYLOR2, &s, 1, &R, &q); break;
+    case SPANFX_NORM_LUT: rsqrt_block(u, SPANFX_NORM_LUT, &s, 1, &R, &q); break;
+    case SPANFX_NORM_LUT_LERP: rsqrt_block(u, SPANFX_NORM_LUT_LERP, &s, 1, &R, &q); break;
+    default: rsqrt_block(u, SPANFX_NORM_LUT_NR, &s, 1, &R, &q); break;
+    }
+    *mant = (uint64_t)R;
+    *e = u->fs / 2 - q;
 }
 
 /* The per-pixel loop of one method and rounding mode; each caller below passes constants. */
 FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round rnd, const int64_t *const in[3],
-                                int64_t n, int64_t *const out[3], spanfx_counters *c)
+                                int64_t n, int32_t *const out[3], spanfx_counters *c)
 {
-    const fx_fmt nin = fx_sq(1, u->fn), nout = fx_sq(1, u->fu), sfmt = fx_uq(2, u->fs);
-    uint64_t *sat = &c->sat[SPANFX_UNIT_NORMALISE];
-    /* A block at a time, stage by stage: N.N of every pixel, then 1/sqrt of every pixel, then
-     * the scaling; each stage's pixels are independent, so the long multiply chain of the
-     * Newton step of one pixel overlaps the next pixel's instead of stalling on it. */
-    enum { NB = 64 };
-    int64_t v[3][NB], S[NB];
-    uint64_t R[NB];
-    int e[NB];
+    const int64_t vhi = fx_max(fx_sq(1, u->fn)), vlo = -vhi - 1, shi = fx_max(fx_uq(2, u->fs));
+    const int64_t ohi = fx_max(fx_sq(1, u->fu)), olo = -ohi - 1;
+    const int sq_shift = 2 * u->fn - u->fs;
+    /* N_i R 2^(e - fr) at fu fraction bits is N_i R shifted right by base + q; where that can
+     * be negative (narrow N, wide N'), the product is first scaled up by 2^up, exactly (then
+     * fn + fr <= 28, so it stays below 2^44), so that no lane shifts left. */
+    const int base = u->fn + u->fr - u->fu - u->fs / 2, qmin = method >= SPANFX_NORM_LUT ? 1 : u->fs / 2;
+    const int up = base + qmin >= 0 ? 0 : -(base + qmin);
+    const int64_t scale = INT64_C(1) << up;
+    uint64_t sat = 0, degenerate = 0;
+    int32_t v[3][NB], S[NB], Sr[NB], R[NB], q[NB];
     for (int64_t p0 = 0; p0 < n; p0 += NB) {
-        const int64_t m = n - p0 < NB ? n - p0 : NB;
-        for (int64_t p = 0; p < m; p++) {
-            uint64_t sum = 0;
-            for (int i = 0; i < 3; i++) {
-                v[i][p] = fx_narrow(in[i][p0 + p], 0, nin, FX_TRUNC, FX_SAT, sat);
-                sum += (uint64_t)(v[i][p] * v[i][p]);
+        const int m = (int)(n - p0 < NB ? n - p0 : NB);
+        /* the input registers saturate to sQ1.fn; N.N truncates to uQ2.fs and saturates */
+        for (int i = 0; i < 3; i++)
+            for (int p = 0; p < m; p++) {
+                const int64_t a = in[i][p0 + p];
+                SPANFX_COUNT(sat, (uint64_t)((a > vhi) | (a < vlo)));
+                v[i][p] = (int32_t)(a > vhi ? vhi : a < vlo ? vlo : a);
             }
-            S[p] = fx_narrow((int64_t)(sum >> (2 * u->fn - u->fs)), 0, sfmt, FX_TRUNC, FX_SAT, sat);
+        for (int p = 0; p < m; p++) {
+            const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
+            const int64_t s = (int64_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift);
+            SPANFX_COUNT(sat, (uint64_t)(s > shi));
+            S[p] = (int32_t)(s > shi ? shi : s);
+            /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and
+             * the result is replaced by zero below */
+            Sr[p] = S[p] ? S[p] : 1;
+            SPANFX_COUNT(degenerate, (uint64_t)(S[p] == 0));
         }
         if (method == SPANFX_NORM_EXACT) {
-            for (int64_t p = 0; p < m; p++) {
-                if (S[p] == 0) continue;
-                const double len = sqrt((double)(v[0][p] * v[0][p] + v[1][p] * v[1][p] + v[2][p] * v[2][p]));
+            for (int p = 0; p < m; p++) {
+                if (S[p] == 0) {
+                    for (int i = 0; i < 3; i++) out[i][p0 + p] = 0;
+                    continue;
+                }
+                const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
+                const double len = sqrt((double)(x * x + y * y + z * z));
                 for (int i = 0; i < 3; i++) {
-                    int64_t q = round_even(ldexp((double)v[i][p] / len, u->fu));
-                    out[i][p0 + p] = fx_narrow(q, 0, nout, FX_TRUNC, FX_SAT, sat);
+                    const int64_t t = round_even(ldexp((double)v[i][p] / len, u->fu));
+                    SPANFX_COUNT(sat, (uint64_t)((t > ohi) | (t < olo)));
+                    out[i][p0 + p] = (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
                 }
             }
-        } else {
-            /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and the
-             * result is replaced by zero below */
-            for (int64_t p = 0; p < m; p++) rsqrt(u, method, S[p] ? (uint64_t)S[p] : 1u, &R[p], &e[p]);
-            for (int64_t p = 0; p < m; p++) {
-                if (S[p] == 0) continue;
-                const int shift = u->fn + u->fr - u->fu - e[p];
-                for (int i = 0; i < 3; i++)
-                    out[i][p0 + p] = fx_narrow(v[i][p] * (int64_t)R[p], shift, nout, rnd, FX_SAT, sat);
+            continue;
+        }
+        rsqrt_block(u, method, Sr, m, R, q);
+        for (int i = 0; i < 3; i++) {
+            int32_t *o = out[i] + p0;
+            for (int p = 0; p < m; p++) {
+                const int64_t t = fx_shr((int64_t)v[i][p] * R[p] * scale, base + q[p] + up, rnd);
+                SPANFX_COUNT(sat, (uint64_t)(((t > ohi) | (t < olo)) & (S[p] != 0)));
+                o[p] = S[p] == 0 ? 0 : (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
             }
         }
-        for (int64_t p = 0; p < m; p++)
-            if (S[p] == 0) {
-                SPANFX_COUNT(c->norm_degenerate, 1);
-                for (int i = 0; i < 3; i++) out[i][p0 + p] = 0;
-            }
     }
+    SPANFX_COUNT(c->sat[SPANFX_UNIT_NORMALISE], sat);
+    SPANFX_COUNT(c->norm_degenerate, degenerate);
 }
 
 FX_ALWAYS_INLINE void norm_method(const spanfx_norm_unit *u, int method, const int64_t *const in[3], int64_t n,
-                                  int64_t *const out[3], spanfx_counters *c)
+                                  int32_t *const out[3], spanfx_counters *c)
 {
     switch (u->rnd) {
     case FX_TRUNC: norm_loop(u, method, FX_TRUNC, in, n, out, c); break;
@@ -184,8 +220,8 @@ FX_ALWAYS_INLINE void norm_method(const spanfx_norm_unit *u, int method, const i
     }
 }
 
-void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n, int64_t *const out[3],
-                     spanfx_counters *c)
+SPANFX_VECTORISED void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n,
+                                       int32_t *const out[3], spanfx_counters *c)
 {
     switch (u->method) {
     case SPANFX_NORM_EXACT: norm_method(u, SPANFX_NORM_EXACT, in, n, out, c); break;

@@ -89,8 +89,9 @@ void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d);
 void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, int *e);
 
 /* Normalises n normals given as three channel arrays (register values, fn fraction bits)
- * into out (three channel arrays, sQ1.fu). Counts saturation and degenerate inputs in c. */
-void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n, int64_t *const out[3],
+ * into out (three channel arrays, sQ1.fu: at most 18 bits). Counts saturation and degenerate
+ * inputs in c. */
+void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int64_t n, int32_t *const out[3],
                      spanfx_counters *c);
 
 /* Cycles per pixel (initiation interval); 0 for `none`. */

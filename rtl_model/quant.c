@@ -1,16 +1,20 @@
 /* quant.c: output quantiser (contract in quant.h). */
 #include "quant.h"
 
-void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
-                      int stride, uint64_t *sat)
+SPANFX_VECTORISED void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
+                                        int stride, uint64_t *sat)
 {
+    const int ob = q->out_bits, f = q->frac_bits;
+    const fx_round rnd = q->rnd;
+    const int64_t max = q->max_code;
     uint64_t events = 0;
     for (int64_t k = 0; k < n; k++) {
-        int64_t t = fx_u2s((uint64_t)v[k] << q->out_bits) - v[k];
-        int64_t code = fx_shr(t, q->frac_bits, q->rnd);
-        SPANFX_COUNT(events, (uint64_t)(code < 0) + (uint64_t)(code > q->max_code));
-        code = code < 0 ? 0 : (code > q->max_code ? q->max_code : code);
-        out[k * stride] = (uint16_t)code;
+        const int64_t t = fx_u2s((uint64_t)v[k] << ob) - v[k];
+        const int64_t code = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
+                             : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
+                                                 : fx_shr(t, f, FX_HALF_EVEN);
+        SPANFX_COUNT(events, (uint64_t)(code < 0) + (uint64_t)(code > max));
+        out[k * stride] = (uint16_t)(code < 0 ? 0 : (code > max ? max : code));
     }
     SPANFX_COUNT(*sat, events);
 }

@@ -20,119 +20,129 @@ void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lig
 }
 
 /* max(0, v) for v with `frac` fraction bits, narrowed to uQ1.pf with rounding `rnd` (a
- * constant where the block loops call it), saturating at 1; *over is set when it saturated. */
+ * constant where the block loops call it), saturating at 1; *over is set when it saturated.
+ * With fewer fraction bits than pf (narrow unit vectors, a wide power input) v is scaled up,
+ * exactly. */
 FX_ALWAYS_INLINE int64_t clamp01(const spanfx_shader_unit *u, fx_round rnd, int64_t v, int frac, int *over)
 {
     const int64_t one = INT64_C(1) << u->pf;
-    const int64_t x = v <= 0 ? 0 : fx_shr(v, frac - u->pf, rnd);
+    const int64_t x = v <= 0 ? 0 : frac >= u->pf ? fx_shr(v, frac - u->pf, rnd) : v * (INT64_C(1) << (u->pf - frac));
     *over = x > one;
     return x > one ? one : x;
 }
 
 /* Pixels are shaded a block at a time, stage by stage over the block (structure of arrays):
  * the dot products of a light, its clamps, the power unit, then the colour sums, each a loop
- * without a per-pixel branch on the design; the same codes and saturation counts as shading a
- * pixel at a time (tests/c/test_phong.c, the golden vectors). */
+ * without a per-pixel branch on the design, that a compiler vectorises (SPANFX_VECTORISED;
+ * vectors are sQ1.fu and colours uQ2.cf, at most 18 bits, so every product is 32 x 32 -> 64);
+ * the same codes and saturation counts as shading a pixel at a time (tests/c/test_phong.c,
+ * the golden vectors). */
 #define SHADE_BLOCK 64
 
-FX_ALWAYS_INLINE void power_block(const spanfx_power_unit *pw, int method, const int64_t *x, int64_t m, int64_t *y)
+FX_ALWAYS_INLINE void power_block(const spanfx_power_unit *pw, int method, const int32_t *x, int m, int32_t *y)
 {
     switch (method) {
     case SPANFX_POW_LUT: {
         const int f = pw->f, k = pw->k;
-        const int64_t half = INT64_C(1) << (f - k - 1);
-        for (int64_t p = 0; p < m; p++) y[p] = pw->table[(x[p] + half) >> (f - k)];
+        const int32_t half = INT32_C(1) << (f - k - 1);
+        for (int p = 0; p < m; p++) y[p] = (int32_t)pw->table[(x[p] + half) >> (f - k)];
         break;
     }
     default:
-        for (int64_t p = 0; p < m; p++) y[p] = spanfx_power_eval(pw, x[p]);
+        for (int p = 0; p < m; p++) y[p] = (int32_t)spanfx_power_eval(pw, x[p]);
         break;
     }
 }
 
+/* N'.V for V a frame constant or per-pixel vectors (V[0] non-null), exact. */
+FX_ALWAYS_INLINE void dot_block(const int32_t *nx, const int32_t *ny, const int32_t *nz, const int32_t *const V[3],
+                                const int64_t c[3], int m, int64_t *out)
+{
+    if (V[0]) {
+        const int32_t *vx = V[0], *vy = V[1], *vz = V[2];
+        for (int p = 0; p < m; p++)
+            out[p] = (int64_t)nx[p] * vx[p] + (int64_t)ny[p] * vy[p] + (int64_t)nz[p] * vz[p];
+    } else {
+        const int32_t cx = (int32_t)c[0], cy = (int32_t)c[1], cz = (int32_t)c[2];
+        for (int p = 0; p < m; p++) out[p] = (int64_t)nx[p] * cx + (int64_t)ny[p] * cy + (int64_t)nz[p] * cz;
+    }
+}
+
 FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw,
-                                  const spanfx_material_regs *mat, const int64_t *const nrm[3],
-                                  const spanfx_light_vectors *lights, int64_t p0, int64_t m, int64_t *const out[3],
+                                  const spanfx_material_regs *mat, const int32_t *const nrm[3],
+                                  const spanfx_light_vectors *lights, int64_t p0, int m, int64_t *const out[3],
                                   uint64_t *sat)
 {
     const int fu = u->fu, nch = u->channels;
-    const int64_t *nx = nrm[0] + p0, *ny = nrm[1] + p0, *nz = nrm[2] + p0;
-    int64_t acc[3][SHADE_BLOCK], nl[SHADE_BLOCK], d[SHADE_BLOCK], x[SHADE_BLOCK], y[SHADE_BLOCK];
+    const int32_t *nx = nrm[0] + p0, *ny = nrm[1] + p0, *nz = nrm[2] + p0;
+    int64_t acc[3][SHADE_BLOCK], nl[SHADE_BLOCK], dot[SHADE_BLOCK];
+    int32_t d[SHADE_BLOCK], x[SHADE_BLOCK], y[SHADE_BLOCK];
     uint64_t events = 0;
     for (int ch = 0; ch < nch; ch++) {
         const int64_t a = mat->ambient[ch] * (INT64_C(1) << u->pf);
-        for (int64_t p = 0; p < m; p++) acc[ch][p] = a;
+        for (int p = 0; p < m; p++) acc[ch][p] = a;
     }
     for (int k = 0; k < u->n_lights; k++) {
         const int interp = lights && lights->lv[k][0];
-        if (interp) {
-            const int64_t *lx = lights->lv[k][0] + p0, *ly = lights->lv[k][1] + p0, *lz = lights->lv[k][2] + p0;
-            for (int64_t p = 0; p < m; p++) nl[p] = nx[p] * lx[p] + ny[p] * ly[p] + nz[p] * lz[p];
-        } else {
-            const int64_t lx = u->L[k][0], ly = u->L[k][1], lz = u->L[k][2];
-            for (int64_t p = 0; p < m; p++) nl[p] = nx[p] * lx + ny[p] * ly + nz[p] * lz;
-        }
-        for (int64_t p = 0; p < m; p++) {
+        const int32_t *const L[3] = {interp ? lights->lv[k][0] + p0 : NULL, interp ? lights->lv[k][1] + p0 : NULL,
+                                     interp ? lights->lv[k][2] + p0 : NULL};
+        dot_block(nx, ny, nz, L, u->L[k], m, nl);
+        for (int p = 0; p < m; p++) {
             int over;
-            d[p] = clamp01(u, rnd, nl[p], 2 * fu, &over);
+            d[p] = (int32_t)clamp01(u, rnd, nl[p], 2 * fu, &over);
             SPANFX_COUNT(events, (uint64_t)over);
         }
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
             if (u->phong) {
-                const int64_t *lz = interp ? lights->lv[k][2] + p0 : NULL;
                 const int64_t one3 = INT64_C(1) << (2 * fu);
-                for (int64_t p = 0; p < m; p++) {
-                    const int64_t rv = 2 * nl[p] * nz[p] - (lz ? lz[p] : u->L[k][2]) * one3;
-                    int over;
-                    x[p] = clamp01(u, rnd, rv, 3 * fu, &over);
-                    SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
-                }
-            } else if (interp) {
-                const int64_t *hx = lights->hv[k][0] + p0, *hy = lights->hv[k][1] + p0, *hz = lights->hv[k][2] + p0;
-                for (int64_t p = 0; p < m; p++) {
-                    int over;
-                    x[p] = clamp01(u, rnd, nx[p] * hx[p] + ny[p] * hy[p] + nz[p] * hz[p], 2 * fu, &over);
-                    SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
-                }
+                if (interp)
+                    for (int p = 0; p < m; p++) dot[p] = 2 * nl[p] * nz[p] - L[2][p] * one3;
+                else
+                    for (int p = 0; p < m; p++) dot[p] = 2 * nl[p] * nz[p] - u->L[k][2] * one3;
             } else {
-                const int64_t hx = u->H[k][0], hy = u->H[k][1], hz = u->H[k][2];
-                for (int64_t p = 0; p < m; p++) {
-                    int over;
-                    x[p] = clamp01(u, rnd, nx[p] * hx + ny[p] * hy + nz[p] * hz, 2 * fu, &over);
-                    SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
-                }
+                const int32_t *const H[3] = {interp ? lights->hv[k][0] + p0 : NULL,
+                                             interp ? lights->hv[k][1] + p0 : NULL,
+                                             interp ? lights->hv[k][2] + p0 : NULL};
+                dot_block(nx, ny, nz, H, u->H[k], m, dot);
+            }
+            const int frac = u->phong ? 3 * fu : 2 * fu;
+            for (int p = 0; p < m; p++) {
+                int over;
+                x[p] = (int32_t)clamp01(u, rnd, dot[p], frac, &over);
+                SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
             }
             power_block(pw, pw->method, x, m, y);
-            for (int64_t p = 0; p < m; p++) y[p] = nl[p] > 0 ? y[p] : 0;
+            for (int p = 0; p < m; p++) y[p] = nl[p] > 0 ? y[p] : 0;
         }
         for (int ch = 0; ch < nch; ch++) {
-            const int64_t dc = mat->diffuse[k][ch], sc = mat->specular[k][ch];
+            const int32_t dc = (int32_t)mat->diffuse[k][ch], sc = (int32_t)mat->specular[k][ch];
             int64_t *a = acc[ch];
             if (mat->has_specular)
-                for (int64_t p = 0; p < m; p++) a[p] += dc * d[p] + sc * y[p];
+                for (int p = 0; p < m; p++) a[p] += (int64_t)dc * d[p] + (int64_t)sc * y[p];
             else
-                for (int64_t p = 0; p < m; p++) a[p] += dc * d[p];
+                for (int p = 0; p < m; p++) a[p] += (int64_t)dc * d[p];
         }
     }
     const fx_fmt ofmt = fx_sq(2, u->fo);
     const int shift = u->cf + u->pf - u->fo;
     for (int ch = 0; ch < nch; ch++)
-        for (int64_t p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, &events);
+        for (int p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, &events);
     SPANFX_COUNT(*sat, events);
 }
 
 FX_ALWAYS_INLINE void shade_all(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw,
-                                const spanfx_material_regs *m, const int64_t *const nrm[3],
+                                const spanfx_material_regs *m, const int32_t *const nrm[3],
                                 const spanfx_light_vectors *lights, int64_t n, int64_t *const out[3], uint64_t *sat)
 {
     for (int64_t p0 = 0; p0 < n; p0 += SHADE_BLOCK)
-        shade_block(u, rnd, pw, m, nrm, lights, p0, n - p0 < SHADE_BLOCK ? n - p0 : SHADE_BLOCK, out, sat);
+        shade_block(u, rnd, pw, m, nrm, lights, p0, (int)(n - p0 < SHADE_BLOCK ? n - p0 : SHADE_BLOCK), out, sat);
 }
 
-void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
-                       const int64_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
-                       int64_t *const out[3], spanfx_counters *c)
+SPANFX_VECTORISED void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
+                                         const spanfx_material_regs *m, const int32_t *const nrm[3],
+                                         const spanfx_light_vectors *lights, int64_t n, int64_t *const out[3],
+                                         spanfx_counters *c)
 {
     uint64_t *sat = &c->sat[SPANFX_UNIT_SHADER];
     switch (u->rnd) {

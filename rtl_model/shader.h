@@ -58,15 +58,15 @@ void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lig
 /* Per-pixel light vectors of a span: for light k, lv[k][i] and hv[k][i] are the channel arrays
  * of L and H (sQ1.fu), or lv[k][0] is NULL when light k uses the frame constants. */
 typedef struct spanfx_light_vectors {
-    const int64_t *lv[SPANFX_MAX_LIGHTS][3];
-    const int64_t *hv[SPANFX_MAX_LIGHTS][3];
+    const int32_t *lv[SPANFX_MAX_LIGHTS][3];
+    const int32_t *hv[SPANFX_MAX_LIGHTS][3];
 } spanfx_light_vectors;
 
 /* Shades n pixels: N' in three channel arrays, out colour in u->channels channel arrays
  * (sQ2.fo; a grey chip computes out[0] only). lights may be NULL when every light is a frame
  * constant. */
 void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
-                       const int64_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
+                       const int32_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
                        int64_t *const out[3], spanfx_counters *c);
 
 #endif

@@ -1,16 +1,16 @@
 /* spandda.c: span DDA (contract in spandda.h). */
 #include "spandda.h"
 
-void spanfx_span_run(int64_t c, int64_t g, int64_t n, fx_fmt reg, int64_t *out)
+SPANFX_VECTORISED void spanfx_span_run(int64_t c, int64_t g, int64_t n, fx_fmt reg, int64_t *out)
 {
     const int w = fx_width(reg);
     const uint64_t mask = (UINT64_C(1) << w) - 1u, sign = UINT64_C(1) << (w - 1);
-    uint64_t acc = (uint64_t)c & mask, step = (uint64_t)g & mask;
-    for (int64_t k = 0; k < n; k++) {
-        /* Sign extension by xor-subtract keeps the loop branch-free. */
-        out[k] = fx_u2s(((acc ^ sign) - sign));
-        acc = (acc + step) & mask;
-    }
+    /* The sum runs mod 2^64 and is reduced mod 2^w at the output (2^w divides 2^64, so the
+     * value is the adder's): a plain induction, which vectorises; sign extension by
+     * xor-subtract keeps the loop branch-free. */
+    uint64_t acc = (uint64_t)c;
+    const uint64_t step = (uint64_t)g;
+    for (int64_t k = 0; k < n; k++, acc += step) out[k] = fx_u2s(((acc & mask) ^ sign) - sign);
 }
 
 /* Pixels k in [0, n) with c + k g > hi, for g > 0 and c <= hi. */

@@ -115,9 +115,10 @@ static void vectors(void)
     d.norm_nr_iterations = 2;
     spanfx_norm_init(&nr, &d);
     enum { N = 4000 };
-    static int64_t in[3][N], oe[3][N], on[3][N];
+    static int64_t in[3][N];
+    static int32_t oe[3][N], on[3][N];
     const int64_t *const ip[3] = {in[0], in[1], in[2]};
-    int64_t *const pe[3] = {oe[0], oe[1], oe[2]}, *const pn[3] = {on[0], on[1], on[2]};
+    int32_t *const pe[3] = {oe[0], oe[1], oe[2]}, *const pn[3] = {on[0], on[1], on[2]};
     for (int p = 0; p < N; p++) {
         double v[3], len = 0.0, t = 0.3 + 0.7 * (double)(check_rand() % 1000) / 1000.0;
         for (int i = 0; i < 3; i++) {

@@ -48,6 +48,17 @@ FX_ALWAYS_INLINE void power_block(const spanfx_power_unit *pw, int method, const
         for (int p = 0; p < m; p++) y[p] = (int32_t)pw->table[(x[p] + half) >> (f - k)];
         break;
     }
+    case SPANFX_POW_LUT_LERP: {
+        /* as spanfx_power_eval; x = 1 (the last entry) interpolates toward itself */
+        const int sh = pw->f - pw->k;
+        const int32_t last = INT32_C(1) << pw->k, mask = (INT32_C(1) << sh) - 1;
+        for (int p = 0; p < m; p++) {
+            const int32_t i = x[p] >> sh, frac = x[p] & mask;
+            const int64_t a = pw->table[i], b = pw->table[i < last ? i + 1 : i];
+            y[p] = (int32_t)(a + (((b - a) * frac) >> sh));
+        }
+        break;
+    }
     default:
         for (int p = 0; p < m; p++) y[p] = (int32_t)spanfx_power_eval(pw, x[p]);
         break;

@@ -158,7 +158,6 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
      * fn + fr <= 28, so it stays below 2^44), so that no lane shifts left. */
     const int base = u->fn + u->fr - u->fu - u->fs / 2, qmin = method >= SPANFX_NORM_LUT ? 1 : u->fs / 2;
     const int up = base + qmin >= 0 ? 0 : -(base + qmin);
-    const int64_t scale = INT64_C(1) << up;
     uint64_t sat = 0, degenerate = 0;
     int32_t v[3][NB], S[NB], Sr[NB], R[NB], q[NB];
     for (int64_t p0 = 0; p0 < n; p0 += NB) {
@@ -197,12 +196,14 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             continue;
         }
         rsqrt_block(u, method, Sr, m, R, q);
+        /* a degenerate pixel's zero vector: a zero factor (nothing to saturate) */
+        for (int p = 0; p < m; p++) R[p] = S[p] == 0 ? 0 : R[p];
         for (int i = 0; i < 3; i++) {
             int32_t *o = out[i] + p0;
             for (int p = 0; p < m; p++) {
-                const int64_t t = fx_shr((int64_t)v[i][p] * R[p] * scale, base + q[p] + up, rnd);
-                SPANFX_COUNT(sat, (uint64_t)(((t > ohi) | (t < olo)) & (S[p] != 0)));
-                o[p] = S[p] == 0 ? 0 : (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
+                const int64_t t = fx_shr(fx_u2s((uint64_t)((int64_t)v[i][p] * R[p]) << up), base + q[p] + up, rnd);
+                SPANFX_COUNT(sat, (uint64_t)((t > ohi) | (t < olo)));
+                o[p] = (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
             }
         }
     }

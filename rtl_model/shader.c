@@ -49,13 +49,19 @@ FX_ALWAYS_INLINE void power_block(const spanfx_power_unit *pw, int method, const
         break;
     }
     case SPANFX_POW_LUT_LERP: {
-        /* as spanfx_power_eval; x = 1 (the last entry) interpolates toward itself */
+        /* as spanfx_power_eval (the table rises, so b >= a); x = 1, the last entry,
+         * interpolates toward itself */
         const int sh = pw->f - pw->k;
-        const int32_t last = INT32_C(1) << pw->k, mask = (INT32_C(1) << sh) - 1;
+        const uint32_t last = UINT32_C(1) << pw->k, mask = (UINT32_C(1) << sh) - 1u;
+        int32_t i[SHADE_BLOCK], i1[SHADE_BLOCK];
         for (int p = 0; p < m; p++) {
-            const int32_t i = x[p] >> sh, frac = x[p] & mask;
-            const int64_t a = pw->table[i], b = pw->table[i < last ? i + 1 : i];
-            y[p] = (int32_t)(a + (((b - a) * frac) >> sh));
+            i[p] = x[p] >> sh;
+            i1[p] = (uint32_t)i[p] < last ? i[p] + 1 : i[p];
+        }
+        for (int p = 0; p < m; p++) {
+            const uint32_t a = pw->table[i[p]], b = pw->table[i1[p]];
+            /* b - a <= 2^f and frac < 2^(f-k): the product fits 32 bits */
+            y[p] = (int32_t)(a + (((b - a) * ((uint32_t)x[p] & mask)) >> sh));
         }
         break;
     }
@@ -135,10 +141,28 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
                 for (int p = 0; p < m; p++) a[p] += (int64_t)dc * d[p];
         }
     }
+    /* the sum to sQ2.fo: fx_narrow, as two loops on the sign of the shift */
     const fx_fmt ofmt = fx_sq(2, u->fo);
+    const int64_t hi = fx_max(ofmt), lo = fx_min(ofmt);
     const int shift = u->cf + u->pf - u->fo;
-    for (int ch = 0; ch < nch; ch++)
-        for (int p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, &events);
+    for (int ch = 0; ch < nch; ch++) {
+        int64_t *o = out[ch] + p0;
+        if (shift >= 0) {
+            for (int p = 0; p < m; p++) {
+                const int64_t t = fx_shr(acc[ch][p], shift, rnd);
+                SPANFX_COUNT(events, (uint64_t)((t > hi) | (t < lo)));
+                o[p] = t > hi ? hi : t < lo ? lo : t;
+            }
+        } else {
+            const int up = -shift;
+            const int64_t top = fx_floor_shr(hi, up), bottom = -fx_floor_shr(-lo, up);
+            for (int p = 0; p < m; p++) {
+                const int64_t a = acc[ch][p];
+                SPANFX_COUNT(events, (uint64_t)((a > top) | (a < bottom)));
+                o[p] = a > top ? hi : a < bottom ? lo : fx_u2s((uint64_t)a << up);
+            }
+        }
+    }
     SPANFX_COUNT(*sat, events);
 }
 

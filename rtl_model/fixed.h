@@ -100,16 +100,27 @@ static inline int64_t fx_floor_shr(int64_t v, int n)
 /* Right shift by n (0..62) with a rounding mode. Precondition |v| < 2^62, so the half-LSB
  * addition cannot overflow. Inline: it sits in the per-pixel paths. Each mode is one floor
  * shift of a biased value: half_up adds half an LSB; half_even adds half an LSB less one plus
- * bit n of v (the parity of floor(v / 2^n)), which sends a tie up exactly when the floor is odd. */
+ * bit n of v (the parity of floor(v / 2^n)), which sends a tie up exactly when the floor is odd.
+ * fx_round_bias gives a mode's constant part for n >= 1 and fx_shr_biased applies it, so that
+ * a loop whose pixels share n computes the bias once per pixel for several values. */
+static inline uint64_t fx_round_bias(int n, fx_round mode)
+{
+    /* 2^(n-1) built from a 32-bit power of two: gcc vectorises a loop whose lanes shift by
+     * their own n only so, not a 64-bit constant shifted by a lane's count */
+    const uint64_t half = (uint64_t)(UINT32_C(1) << ((n - 1) & 31)) << ((n - 1) & 32);
+    return mode == FX_TRUNC ? 0 : mode == FX_HALF_UP ? half : half - 1u;
+}
+
+static inline int64_t fx_shr_biased(int64_t v, int n, uint64_t bias, fx_round mode)
+{
+    const uint64_t u = (uint64_t)v;
+    return fx_floor_shr(fx_u2s(u + bias + (mode == FX_HALF_EVEN ? (u >> n) & 1u : 0u)), n);
+}
+
 static inline int64_t fx_shr(int64_t v, int n, fx_round mode)
 {
     if (n <= 0) return v;
-    /* 2^(n-1) built from a 32-bit power of two: gcc vectorises a loop whose lanes shift by
-     * their own n only so, not a 64-bit constant shifted by a lane's count */
-    const uint64_t u = (uint64_t)v, half = (uint64_t)(UINT32_C(1) << ((n - 1) & 31)) << ((n - 1) & 32);
-    if (mode == FX_TRUNC) return fx_floor_shr(v, n);
-    if (mode == FX_HALF_UP) return fx_floor_shr(fx_u2s(u + half), n);
-    return fx_floor_shr(fx_u2s(u + half - 1u + ((u >> n) & 1u)), n);
+    return fx_shr_biased(v, n, fx_round_bias(n, mode), mode);
 }
 
 /* floor(a / b) and ceil(a / b) for b > 0, on the real number line (C's / truncates). */

@@ -196,12 +196,21 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             continue;
         }
         rsqrt_block(u, method, Sr, m, R, q);
-        /* a degenerate pixel's zero vector: a zero factor (nothing to saturate) */
-        for (int p = 0; p < m; p++) R[p] = S[p] == 0 ? 0 : R[p];
+        /* per pixel, for its three components: the factor scaled by 2^up (then fr + up <= 19,
+         * so it stays a 32-bit value), zero for a degenerate pixel (a zero vector, nothing to
+         * saturate); the shift and the rounding bias */
+        int32_t sh[NB];
+        uint64_t bias[NB];
+        for (int p = 0; p < m; p++) {
+            R[p] = S[p] == 0 ? 0 : (int32_t)((uint32_t)R[p] << up);
+            sh[p] = base + q[p] + up;
+            bias[p] = fx_round_bias(sh[p], rnd);
+        }
         for (int i = 0; i < 3; i++) {
             int32_t *o = out[i] + p0;
             for (int p = 0; p < m; p++) {
-                const int64_t t = fx_shr(fx_u2s((uint64_t)((int64_t)v[i][p] * R[p]) << up), base + q[p] + up, rnd);
+                const int64_t t = sh[p] == 0 ? (int64_t)v[i][p] * R[p]
+                                             : fx_shr_biased((int64_t)v[i][p] * R[p], sh[p], bias[p], rnd);
                 SPANFX_COUNT(sat, (uint64_t)((t > ohi) | (t < olo)));
                 o[p] = (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
             }

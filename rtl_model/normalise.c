@@ -63,7 +63,7 @@ int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u)
  * shifts and table indices are per lane and whose counts are sums, so that a compiler turns it
  * into vector code (SPANFX_VECTORISED); the values a stage keeps fit in 32 bits and its
  * products in 64 (normalise.h gives the formats), so the vector multiplies are 32 x 32 -> 64. */
-enum { NB = 64 };
+enum { NB = 256 };
 
 /* 1/sqrt of a block of squared lengths S (uQ2.fs codes, S > 0): mantissas R in uQ1.fr and
  * q with r = R 2^-fr 2^(fs/2 - q); the series methods have q = fs/2. */

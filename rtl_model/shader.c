@@ -37,7 +37,7 @@ FX_ALWAYS_INLINE int64_t clamp01(const spanfx_shader_unit *u, fx_round rnd, int6
  * vectors are sQ1.fu and colours uQ2.cf, at most 18 bits, so every product is 32 x 32 -> 64);
  * the same codes and saturation counts as shading a pixel at a time (tests/c/test_phong.c,
  * the golden vectors). */
-#define SHADE_BLOCK 64
+#define SHADE_BLOCK 256
 
 FX_ALWAYS_INLINE void power_block(const spanfx_power_unit *pw, int method, const int32_t *x, int m, int32_t *y)
 {

@@ -50,7 +50,7 @@ def machine() -> dict:
     cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "compiler": cc[0] if cc else "cc",
-            "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile)", "library": str(native.library_path()), "git_revision": rev}
+            "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile); the stage loops built per x86-64 level, picked at load (SPANFX_VECTORISED)", "library": str(native.library_path()), "git_revision": rev}
 
 
 def full_screen(W: int, H: int, shading: int) -> ScreenPrims:

@@ -101,6 +101,22 @@ static void edge_columns(const ref_edge *e, int64_t py, int64_t h, int64_t *lo, 
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
+/* Gouraud pixels of a row without a depth test, columns lo .. lo + n - 1: each value depends
+ * on its column alone, so the row is a loop without branches that vectorises. Edge values are
+ * integers below 2^53 (doubled subpixel coordinates squared), exact in double, so ev0 - t step
+ * is the integer a pixel-at-a-time walk reaches and the weights and sums are the same doubles;
+ * without contraction (ISO C mode), a vector multiply and add round as the scalar ones. */
+SPANFX_VECTORISED static void gouraud_row(const double ev0[3], const double step[3], const double av[3][3],
+                                          double inv_area, int64_t n, double *out, int32_t *ids, int32_t p)
+{
+    for (int64_t t = 0; t < n; t++) {
+        const double w0 = (ev0[0] - (double)t * step[0]) * inv_area, w1 = (ev0[1] - (double)t * step[1]) * inv_area,
+                     w2 = (ev0[2] - (double)t * step[2]) * inv_area;
+        for (int ch = 0; ch < 3; ch++) out[t * 3 + ch] = 0.0 + w0 * av[0][ch] + w1 * av[1][ch] + w2 * av[2][ch];
+        ids[t] = p;
+    }
+}
+
 /* The depth test on exact z (design depth_func) against a double z-buffer, which it updates;
  * without a depth unit (zb NULL) every fragment passes. */
 static int depth_pass(const spanfx_design *d, double z, double *zb)
@@ -277,6 +293,16 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
             for (int k = 0; k < 3; k++) edge_columns(&e[k], py, h, &lo, &hi);
             int64_t ev[3];
             for (int k = 0; k < 3; k++) ev[k] = edge_eval(&e[k], (2 * lo + 1) * h, py);
+            if (mode == SPANFX_SHADE_GOURAUD && !zbuf) {
+                if (hi >= lo) {
+                    const double ev0[3] = {(double)ev[0], (double)ev[1], (double)ev[2]};
+                    const double step[3] = {(double)(2 * h * e[0].dy), (double)(2 * h * e[1].dy),
+                                            (double)(2 * h * e[2].dy)};
+                    gouraud_row(ev0, step, av, inv_area, hi - lo + 1, rgb + (j * W + lo) * 3, prim_id + j * W + lo,
+                                (int32_t)p);
+                }
+                continue;
+            }
             for (int64_t i = lo; i <= hi; i++) {
                 if (i > lo)
                     for (int k = 0; k < 3; k++) ev[k] -= 2 * h * e[k].dy; /* E at the next centre */

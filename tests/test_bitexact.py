@@ -42,6 +42,7 @@ PROBE = (
     "for scene, design, w, hh in {cases!r}:\n"
     "    f = r.render(scene, design, width=w, height=hh)\n"
     "    h.update(f.model_rgb.tobytes() + f.model_id.tobytes() + repr(sorted(f.counters.items())).encode())\n"
+    "    h.update(f.ref_rgb.tobytes() + f.ref_id.tobytes())\n"
     "print(h.hexdigest())\n"
 )
 
@@ -88,3 +89,17 @@ def test_same_frames_from_every_build(tmp_path):
     for name, lib in libs.items():
         assert digest(lib) == want, name
 
+
+
+def test_reference_rows_equal_pixel_walk():
+    """Without a depth test the reference shades a Gouraud row in one vector loop; with one it
+    walks pixel by pixel. On scenes whose primitives never overlap the two must give the same
+    doubles, bit for bit."""
+    sys.path.insert(0, str(ROOT))
+    from pyharness import render
+
+    for scene in ("sphere", "mach_bands", "rotated_quad"):
+        a = render.render(scene, {"depth_test": "off"}, width=160, height=120)
+        b = render.render(scene, {"depth_test": "on"}, width=160, height=120)
+        assert a.ref_rgb.tobytes() == b.ref_rgb.tobytes(), scene
+        assert a.ref_id.tobytes() == b.ref_id.tobytes(), scene

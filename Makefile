@@ -38,6 +38,12 @@ build/libspanfx_native.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(WARN) -O3 -falign-loops=32 -march=native -fPIC $(CFLAGS) -shared -o $@ $(LIB_SRC) -lm
 
+# The model with only the baseline version of the stage loops (-DSPANFX_PORTABLE, no per-level
+# versions): the benchmark's figure of what the vector versions give.
+build/libspanfx_portable.so: $(LIB_SRC) $(HEADERS)
+	@mkdir -p build
+	$(CC) $(ALL_CFLAGS) -DSPANFX_PORTABLE -shared -o $@ $(LIB_SRC) -lm
+
 build/spanfx-sim: $(SIM_SRC) $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_SRC) -lm
@@ -97,7 +103,7 @@ vectors: venv lib
 	$(VENV)/bin/spanfx vectors --golden
 
 # Throughput, scaling, the fixed-point Python peer and a 1,000-row sweep: bench/results.{json,md}.
-bench: venv lib build/libspanfx_nocount.so build/libspanfx_native.so
+bench: venv lib build/libspanfx_nocount.so build/libspanfx_native.so build/libspanfx_portable.so
 	$(VPY) bench/bench.py
 
 demo: venv lib

@@ -50,7 +50,9 @@ def machine() -> dict:
     cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
     rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "compiler": cc[0] if cc else "cc",
-            "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile); the stage loops built per x86-64 level, picked at load (SPANFX_VECTORISED)", "library": str(native.library_path()), "git_revision": rev}
+            "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile); the stage loops built per x86-64 level, "
+                     "picked at load (SPANFX_VECTORISED)",
+            "library": str(native.library_path()), "git_revision": rev}
 
 
 def full_screen(W: int, H: int, shading: int) -> ScreenPrims:
@@ -116,7 +118,8 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
 
 def build_lib(name: str):
     """A variant of the model library from the Makefile: libspanfx_nocount.so (counters compiled
-    out, rtl_model/counters.h) or libspanfx_native.so (-march=native)."""
+    out, rtl_model/counters.h), libspanfx_native.so (-march=native) or libspanfx_portable.so (the baseline
+    version of the stage loops only)."""
     path = ROOT / "build" / name
     if not path.is_file():
         subprocess.run(["make", "-s", f"build/{name}"], cwd=ROOT, check=True)
@@ -260,6 +263,12 @@ def main() -> int:
         "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"},
                                                         other="libspanfx_native.so"),
     }
+    say("baseline build (no per-level versions)")
+    res["portable"] = {
+        "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}, other="libspanfx_portable.so"),
+        "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"},
+                                                        other="libspanfx_portable.so"),
+    }
     say("fxpmath peer")
     try:
         res["peer"] = peer_fxpmath(16 if QUICK else 64)
@@ -305,6 +314,14 @@ def markdown(r: dict) -> str:
                   "`tests/test_bitexact.py`), interleaved with the default build:", "",
                   "| case | default build Mpix/s | -march=native Mpix/s |", "|---|---|---|"]
         for name, c in r["native"].items():
+            lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |")
+        lines.append("")
+    if "portable" in r:
+        lines += ["The default build against one built with the baseline x86-64 version of the stage loops only "
+                  "(`build/libspanfx_portable.so`, `-DSPANFX_PORTABLE`), interleaved: what the vector versions "
+                  "picked at load give:", "",
+                  "| case | default build Mpix/s | baseline only Mpix/s |", "|---|---|---|"]
+        for name, c in r["portable"].items():
             lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |")
         lines.append("")
     by = {c["case"]: c for c in r["cases"]}

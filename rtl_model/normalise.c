@@ -165,15 +165,15 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
         /* the input registers saturate to sQ1.fn; N.N truncates to uQ2.fs and saturates */
         for (int i = 0; i < 3; i++)
             for (int p = 0; p < m; p++) {
-                const int64_t a = in[i][p0 + p];
-                SPANFX_COUNT(sat, (uint64_t)((a > vhi) | (a < vlo)));
-                v[i][p] = (int32_t)(a > vhi ? vhi : a < vlo ? vlo : a);
+                const int64_t a = in[i][p0 + p], r = a > vhi ? vhi : a < vlo ? vlo : a;
+                SPANFX_COUNT(sat, (uint64_t)(r != a));
+                v[i][p] = (int32_t)r;
             }
         for (int p = 0; p < m; p++) {
             const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
             const int64_t s = (int64_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift);
-            SPANFX_COUNT(sat, (uint64_t)(s > shi));
             S[p] = (int32_t)(s > shi ? shi : s);
+            SPANFX_COUNT(sat, (uint64_t)(S[p] != s));
             /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and
              * the result is replaced by zero below */
             Sr[p] = S[p] ? S[p] : 1;
@@ -211,8 +211,9 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             for (int p = 0; p < m; p++) {
                 const int64_t t = sh[p] == 0 ? (int64_t)v[i][p] * R[p]
                                              : fx_shr_biased((int64_t)v[i][p] * R[p], sh[p], bias[p], rnd);
-                SPANFX_COUNT(sat, (uint64_t)((t > ohi) | (t < olo)));
-                o[p] = (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
+                const int64_t r = t > ohi ? ohi : t < olo ? olo : t;
+                SPANFX_COUNT(sat, (uint64_t)(r != t));
+                o[p] = (int32_t)r;
             }
         }
     }

@@ -13,8 +13,9 @@ SPANFX_VECTORISED void spanfx_quant_run(const spanfx_quant_unit *q, const int64_
         const int64_t code = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
                              : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
                                                  : fx_shr(t, f, FX_HALF_EVEN);
-        SPANFX_COUNT(events, (uint64_t)(code < 0) + (uint64_t)(code > max));
-        out[k * stride] = (uint16_t)(code < 0 ? 0 : (code > max ? max : code));
+        const int64_t c = code < 0 ? 0 : (code > max ? max : code);
+        SPANFX_COUNT(events, (uint64_t)(c != code));
+        out[k * stride] = (uint16_t)c;
     }
     SPANFX_COUNT(*sat, events);
 }

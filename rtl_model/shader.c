@@ -149,9 +149,9 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         int64_t *o = out[ch] + p0;
         if (shift >= 0) {
             for (int p = 0; p < m; p++) {
-                const int64_t t = fx_shr(acc[ch][p], shift, rnd);
-                SPANFX_COUNT(events, (uint64_t)((t > hi) | (t < lo)));
-                o[p] = t > hi ? hi : t < lo ? lo : t;
+                const int64_t t = fx_shr(acc[ch][p], shift, rnd), c = t > hi ? hi : t < lo ? lo : t;
+                SPANFX_COUNT(events, (uint64_t)(c != t));
+                o[p] = c;
             }
         } else {
             const int up = -shift;

@@ -310,7 +310,8 @@ def markdown(r: dict) -> str:
         lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % |")
     lines.append("")
     if "native" in r:
-        lines += ["The same model built with `-O3 -march=native -DSPANFX_PORTABLE` (`build/libspanfx_native.so`: one version of the stage loops, for this processor; the same images, "
+        lines += ["The same model built with `-O3 -march=native -DSPANFX_PORTABLE` (`build/libspanfx_native.so`: "
+                  "one version of the stage loops, for this processor; the same images, "
                   "`tests/test_bitexact.py`), interleaved with the default build:", "",
                   "| case | default build Mpix/s | -march=native Mpix/s |", "|---|---|---|"]
         for name, c in r["native"].items():

@@ -23,20 +23,33 @@ static void unit3(const double v[3], double out[3])
     for (int i = 0; i < 3; i++) out[i] = len > 0.0 ? v[i] / len : 0.0;
 }
 
+/* x^n for the integer shininess n (1..2048) by binary powering, low bit first: within
+ * 2 log2(n) ulp of x^n, far below any output LSB, and a sequence of multiplies that a block of
+ * pixels repeats in vector code (phong_row) exactly. */
+static double ipow(double x, int n)
+{
+    double acc = 1.0, b = x;
+    for (int e = n; e > 0; e >>= 1) {
+        if (e & 1) acc *= b;
+        b *= b;
+    }
+    return acc;
+}
+
 /* Phong shading of a unit normal n (shader.h, in double, exact power); pl, ph: per-pixel unit
  * L and H of each light (n_lights x 3). */
 static void phong_shade(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, int64_t m,
                         const double n[3], const double *pl, const double *ph, double out[3])
 {
     const int64_t nl = s->n_lights;
-    const double shin = (double)s->mat_shininess[m];
+    const int shin = s->mat_shininess[m];
     for (int ch = 0; ch < 3; ch++) out[ch] = f->mat_ambient[m * 3 + ch];
     for (int64_t k = 0; k < nl; k++) {
         const double *L = pl + k * 3, *H = ph + k * 3;
         double ndl = n[0] * L[0] + n[1] * L[1] + n[2] * L[2];
         if (ndl <= 0.0) continue;
         double x = d->shade_model == 1 ? 2.0 * ndl * n[2] - L[2] : n[0] * H[0] + n[1] * H[1] + n[2] * H[2];
-        double spec = x > 0.0 ? pow(x, shin) : 0.0;
+        double spec = x > 0.0 ? ipow(x, shin) : 0.0;
         for (int ch = 0; ch < 3; ch++)
             out[ch] += f->mat_diffuse[(m * nl + k) * 3 + ch] * ndl + f->mat_specular[(m * nl + k) * 3 + ch] * spec;
     }
@@ -115,6 +128,83 @@ SPANFX_VECTORISED static void gouraud_row(const double ev0[3], const double step
         for (int ch = 0; ch < 3; ch++) out[t * 3 + ch] = 0.0 + w0 * av[0][ch] + w1 * av[1][ch] + w2 * av[2][ch];
         ids[t] = p;
     }
+}
+
+/* Phong pixels of a row without a depth test, every light a frame constant: the pixel walk's
+ * interpolation, unit3 and phong_shade, a block of columns at a time, stage by stage, with
+ * selects for its branches (a skipped light adds +0.0 to a non-negative sum, which leaves it
+ * unchanged): the same doubles, in vector code. */
+typedef struct ref_material {
+    double ambient[3], diffuse[SPANFX_MAX_LIGHTS][3], specular[SPANFX_MAX_LIGHTS][3];
+    double L[SPANFX_MAX_LIGHTS][3], H[SPANFX_MAX_LIGHTS][3];
+    int n_lights, shininess, phong;
+} ref_material;
+
+SPANFX_VECTORISED static void phong_row(const double ev0[3], const double step[3], const double av[3][3],
+                                        double inv_area, int64_t n, const ref_material *rm, double *out,
+                                        int32_t *ids, int32_t p)
+{
+    enum { B = 256 };
+    double un[3][B], acc[3][B], ndl[B], pw[B], b[B];
+    for (int64_t t0 = 0; t0 < n; t0 += B) {
+        const int m = (int)(n - t0 < B ? n - t0 : B);
+        for (int t = 0; t < m; t++) {
+            const double tt = (double)(t0 + t);
+            const double w0 = (ev0[0] - tt * step[0]) * inv_area, w1 = (ev0[1] - tt * step[1]) * inv_area,
+                         w2 = (ev0[2] - tt * step[2]) * inv_area;
+            double v[3];
+            for (int i = 0; i < 3; i++) v[i] = 0.0 + w0 * av[0][i] + w1 * av[1][i] + w2 * av[2][i];
+            const double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            for (int i = 0; i < 3; i++) un[i][t] = len > 0.0 ? v[i] / len : 0.0;
+        }
+        for (int ch = 0; ch < 3; ch++)
+            for (int t = 0; t < m; t++) acc[ch][t] = rm->ambient[ch];
+        for (int k = 0; k < rm->n_lights; k++) {
+            const double *L = rm->L[k], *H = rm->H[k];
+            for (int t = 0; t < m; t++) {
+                ndl[t] = un[0][t] * L[0] + un[1][t] * L[1] + un[2][t] * L[2];
+                const double x = rm->phong ? 2.0 * ndl[t] * un[2][t] - L[2]
+                                           : un[0][t] * H[0] + un[1][t] * H[1] + un[2][t] * H[2];
+                b[t] = x > 0.0 ? x : 0.0; /* 0^n = 0: the power of a pixel facing away */
+                pw[t] = 1.0;
+            }
+            for (int e = rm->shininess; e > 0; e >>= 1) {
+                if (e & 1)
+                    for (int t = 0; t < m; t++) pw[t] *= b[t];
+                for (int t = 0; t < m; t++) b[t] *= b[t];
+            }
+            for (int ch = 0; ch < 3; ch++) {
+                const double dc = rm->diffuse[k][ch], sc = rm->specular[k][ch];
+                for (int t = 0; t < m; t++) acc[ch][t] += ndl[t] > 0.0 ? dc * ndl[t] + sc * pw[t] : 0.0;
+            }
+        }
+        for (int t = 0; t < m; t++) {
+            for (int ch = 0; ch < 3; ch++) out[(t0 + t) * 3 + ch] = acc[ch][t];
+            ids[t0 + t] = p;
+        }
+    }
+}
+
+/* The constants of material m for phong_row; 0 when a light is interpolated per pixel. */
+static int ref_material_of(const spanfx_stream *s, const spanfx_stream_float *f, const spanfx_design *d, int64_t m,
+                           ref_material *rm)
+{
+    const int64_t nl = s->n_lights;
+    if (nl > SPANFX_MAX_LIGHTS) return 0;
+    for (int64_t k = 0; k < nl; k++)
+        if (s->light_interp[k]) return 0;
+    rm->n_lights = (int)nl;
+    rm->shininess = s->mat_shininess[m];
+    rm->phong = d->shade_model == 1;
+    for (int ch = 0; ch < 3; ch++) rm->ambient[ch] = f->mat_ambient[m * 3 + ch];
+    for (int64_t k = 0; k < nl; k++)
+        for (int i = 0; i < 3; i++) {
+            rm->diffuse[k][i] = f->mat_diffuse[(m * nl + k) * 3 + i];
+            rm->specular[k][i] = f->mat_specular[(m * nl + k) * 3 + i];
+            rm->L[k][i] = f->light[k * 3 + i];
+            rm->H[k][i] = f->half[k * 3 + i];
+        }
+    return 1;
 }
 
 /* The depth test on exact z (design depth_func) against a double z-buffer, which it updates;
@@ -287,19 +377,26 @@ int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanf
         const double *attr = mode == SPANFX_SHADE_GOURAUD ? f->color : f->normal;
         for (int k = 0; k < 3; k++)
             for (int ch = 0; ch < 3; ch++) av[k][ch] = mode == SPANFX_SHADE_FLAT ? 0.0 : attr[v[k] * 3 + ch];
+        /* a Phong triangle whose lights are all frame constants shades whole rows (phong_row) */
+        ref_material rm;
+        const int rm_ok = mode == SPANFX_SHADE_PHONG && ref_material_of(s, f, d, s->prim_material[p], &rm);
         for (int64_t j = j0; j <= j1; j++) {
             const int64_t py = (2 * j + 1) * h;
             int64_t lo = i0, hi = i1;
             for (int k = 0; k < 3; k++) edge_columns(&e[k], py, h, &lo, &hi);
             int64_t ev[3];
             for (int k = 0; k < 3; k++) ev[k] = edge_eval(&e[k], (2 * lo + 1) * h, py);
-            if (mode == SPANFX_SHADE_GOURAUD && !zbuf) {
+            if ((mode == SPANFX_SHADE_GOURAUD || (mode == SPANFX_SHADE_PHONG && rm_ok)) && !zbuf) {
                 if (hi >= lo) {
                     const double ev0[3] = {(double)ev[0], (double)ev[1], (double)ev[2]};
                     const double step[3] = {(double)(2 * h * e[0].dy), (double)(2 * h * e[1].dy),
                                             (double)(2 * h * e[2].dy)};
-                    gouraud_row(ev0, step, av, inv_area, hi - lo + 1, rgb + (j * W + lo) * 3, prim_id + j * W + lo,
-                                (int32_t)p);
+                    if (mode == SPANFX_SHADE_GOURAUD)
+                        gouraud_row(ev0, step, av, inv_area, hi - lo + 1, rgb + (j * W + lo) * 3,
+                                    prim_id + j * W + lo, (int32_t)p);
+                    else
+                        phong_row(ev0, step, av, inv_area, hi - lo + 1, &rm, rgb + (j * W + lo) * 3,
+                                  prim_id + j * W + lo, (int32_t)p);
                 }
                 continue;
             }

@@ -92,14 +92,15 @@ def test_same_frames_from_every_build(tmp_path):
 
 
 def test_reference_rows_equal_pixel_walk():
-    """Without a depth test the reference shades a Gouraud row in one vector loop; with one it
-    walks pixel by pixel. On scenes whose primitives never overlap the two must give the same
-    doubles, bit for bit."""
+    """Without a depth test the reference shades a Gouraud row, or a Phong row lit by frame
+    constants, in vector loops; with one it walks pixel by pixel. On scenes whose primitives
+    never overlap the two must give the same doubles, bit for bit."""
     sys.path.insert(0, str(ROOT))
     from pyharness import render
 
-    for scene in ("sphere", "mach_bands", "rotated_quad"):
+    for scene in ("sphere", "mach_bands", "rotated_quad", "highlight", "sphere_grid"):
         a = render.render(scene, {"depth_test": "off"}, width=160, height=120)
         b = render.render(scene, {"depth_test": "on"}, width=160, height=120)
         assert a.ref_rgb.tobytes() == b.ref_rgb.tobytes(), scene
         assert a.ref_id.tobytes() == b.ref_id.tobytes(), scene
+        assert (a.ref_id >= 0).any(), scene

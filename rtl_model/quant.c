@@ -8,14 +8,24 @@ SPANFX_VECTORISED void spanfx_quant_run(const spanfx_quant_unit *q, const int64_
     const fx_round rnd = q->rnd;
     const int64_t max = q->max_code;
     uint64_t events = 0;
-    for (int64_t k = 0; k < n; k++) {
-        const int64_t t = fx_u2s((uint64_t)v[k] << ob) - v[k];
-        const int64_t code = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
-                             : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
-                                                 : fx_shr(t, f, FX_HALF_EVEN);
-        const int64_t c = code < 0 ? 0 : (code > max ? max : code);
-        SPANFX_COUNT(events, (uint64_t)(c != code));
-        out[k * stride] = (uint16_t)c;
+    /* codes a block at a time into a contiguous buffer (a vector loop), then stored with the
+     * stride (interleaved RGB), which a vector loop would not do */
+    enum { QB = 256 };
+    uint16_t code[QB];
+    for (int64_t k0 = 0; k0 < n; k0 += QB) {
+        const int m = (int)(n - k0 < QB ? n - k0 : QB);
+        const int64_t *vb = v + k0;
+        for (int k = 0; k < m; k++) {
+            const int64_t t = fx_u2s((uint64_t)vb[k] << ob) - vb[k];
+            const int64_t c = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
+                              : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
+                                                  : fx_shr(t, f, FX_HALF_EVEN);
+            const int64_t r = c < 0 ? 0 : (c > max ? max : c);
+            SPANFX_COUNT(events, (uint64_t)(r != c));
+            code[k] = (uint16_t)r;
+        }
+        uint16_t *o = out + k0 * stride;
+        for (int k = 0; k < m; k++) o[k * stride] = code[k];
     }
     SPANFX_COUNT(*sat, events);
 }

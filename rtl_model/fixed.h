@@ -88,13 +88,18 @@ static inline int64_t fx_mul_wrap(int64_t a, int64_t k, fx_fmt f)
 }
 
 /* floor(v / 2^n) for any v and 0 <= n <= 63: the arithmetic shift, defined for negatives.
- * Without a branch on the sign (signs of normal components alternate unpredictably): a
- * negative v is complemented, shifted and complemented back. Only logical shifts, so a vector
- * loop can shift each lane by its own n (vector units lack arithmetic 64-bit lane shifts). */
+ * C leaves >> of a negative value to the implementation; GCC and Clang define it as the
+ * arithmetic shift (sign extension), so with them it is one instruction, per lane in vector
+ * code too. Elsewhere, without a branch on the sign (signs of normal components alternate
+ * unpredictably): a negative v is complemented, shifted and complemented back. */
 static inline int64_t fx_floor_shr(int64_t v, int n)
 {
+#if defined(__GNUC__) || defined(__clang__)
+    return v >> n;
+#else
     const uint64_t u = (uint64_t)v, m = UINT64_C(0) - (u >> 63);
     return fx_u2s(((u ^ m) >> n) ^ m);
+#endif
 }
 
 /* Right shift by n (0..62) with a rounding mode. Precondition |v| < 2^62, so the half-LSB

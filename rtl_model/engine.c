@@ -287,9 +287,8 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     }
     const int32_t *const n3[3] = {unit[0], unit[1], unit[2]};
     spanfx_shader_run(&ph->shader, ph->pw, ph->mat, n3, ph->n_interp ? &lv : NULL, m, c3, x->c);
-    for (int ch = 0; ch < x->ncol; ch++)
-        spanfx_quant_run(&ph->q, col[ch], m, row + ch, 3, &x->c->sat[SPANFX_UNIT_OUTPUT]);
-    if (x->ncol == 1) grey_to_rgb(row, m);
+    const int64_t *const cq[3] = {col[0], col[1], col[2]};
+    spanfx_quant_rgb(&ph->q, cq, x->ncol, m, row, &x->c->sat[SPANFX_UNIT_OUTPUT]);
     if (x->tr) {
         const int g = x->ncol > 1, b2 = 2 * g; /* a grey shader's one colour, as the output bus carries it */
         for (int64_t p = 0; p < m; p++) {
@@ -394,9 +393,8 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
             }
             if (x->ncol == 1) grey_to_rgb(dst, m);
         } else {
-            for (int ch = 0; ch < x->ncol; ch++)
-                spanfx_quant_run(&x->q, vals[ch], m, dst + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
-            if (x->ncol == 1) grey_to_rgb(dst, m);
+            const int64_t *const vq[3] = {vals[0], vals[1], vals[2]};
+            spanfx_quant_rgb(&x->q, vq, x->ncol, m, dst, &c->sat[SPANFX_UNIT_OUTPUT]);
         }
         if (depth) written += depth_test(x, vals[x->zch], m, j, a + k0, chunk, prim);
     }

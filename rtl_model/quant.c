@@ -1,31 +1,57 @@
 /* quant.c: output quantiser (contract in quant.h). */
 #include "quant.h"
 
-SPANFX_VECTORISED void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
-                                        int stride, uint64_t *sat)
+/* The codes of m <= QB register values into code[], counting clamps: a vector loop. */
+enum { QB = 256 };
+
+FX_ALWAYS_INLINE uint64_t quant_block(const spanfx_quant_unit *q, const int64_t *v, int m, uint16_t *code)
 {
     const int ob = q->out_bits, f = q->frac_bits;
     const fx_round rnd = q->rnd;
     const int64_t max = q->max_code;
     uint64_t events = 0;
-    /* codes a block at a time into a contiguous buffer (a vector loop), then stored with the
-     * stride (interleaved RGB), which a vector loop would not do */
-    enum { QB = 256 };
+    for (int k = 0; k < m; k++) {
+        const int64_t t = fx_u2s((uint64_t)v[k] << ob) - v[k];
+        const int64_t c = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
+                          : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
+                                              : fx_shr(t, f, FX_HALF_EVEN);
+        const int64_t r = c < 0 ? 0 : (c > max ? max : c);
+        SPANFX_COUNT(events, (uint64_t)(r != c));
+        code[k] = (uint16_t)r;
+    }
+    return events;
+}
+
+SPANFX_VECTORISED void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
+                                        int stride, uint64_t *sat)
+{
+    /* codes a block at a time into a buffer, then stored with the stride */
     uint16_t code[QB];
+    uint64_t events = 0;
     for (int64_t k0 = 0; k0 < n; k0 += QB) {
         const int m = (int)(n - k0 < QB ? n - k0 : QB);
-        const int64_t *vb = v + k0;
-        for (int k = 0; k < m; k++) {
-            const int64_t t = fx_u2s((uint64_t)vb[k] << ob) - vb[k];
-            const int64_t c = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
-                              : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
-                                                  : fx_shr(t, f, FX_HALF_EVEN);
-            const int64_t r = c < 0 ? 0 : (c > max ? max : c);
-            SPANFX_COUNT(events, (uint64_t)(r != c));
-            code[k] = (uint16_t)r;
-        }
+        events += quant_block(q, v + k0, m, code);
         uint16_t *o = out + k0 * stride;
         for (int k = 0; k < m; k++) o[k * stride] = code[k];
+    }
+    SPANFX_COUNT(*sat, events);
+}
+
+SPANFX_VECTORISED void spanfx_quant_rgb(const spanfx_quant_unit *q, const int64_t *const v[3], int channels,
+                                        int64_t n, uint16_t *rgb, uint64_t *sat)
+{
+    uint16_t code[3][QB];
+    const uint16_t *c1 = code[channels > 1 ? 1 : 0], *c2 = code[channels > 1 ? 2 : 0];
+    uint64_t events = 0;
+    for (int64_t k0 = 0; k0 < n; k0 += QB) {
+        const int m = (int)(n - k0 < QB ? n - k0 : QB);
+        for (int ch = 0; ch < channels; ch++) events += quant_block(q, v[ch] + k0, m, code[ch]);
+        uint16_t *o = rgb + k0 * 3;
+        for (int k = 0; k < m; k++) {
+            o[3 * k] = code[0][k];
+            o[3 * k + 1] = c1[k];
+            o[3 * k + 2] = c2[k];
+        }
     }
     SPANFX_COUNT(*sat, events);
 }

@@ -45,4 +45,10 @@ void spanfx_quant_span(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t
 void spanfx_quant_run(const spanfx_quant_unit *q, const int64_t *v, int64_t n, uint16_t *out,
                       int stride, uint64_t *sat);
 
+/* Quantises n pixels of `channels` (3, or 1 for a grey chip, whose one code is driven onto all
+ * three) channel arrays into interleaved RGB codes: spanfx_quant_run per channel, then the
+ * copies, in one pass. */
+void spanfx_quant_rgb(const spanfx_quant_unit *q, const int64_t *const v[3], int channels, int64_t n,
+                      uint16_t *rgb, uint64_t *sat);
+
 #endif

@@ -335,6 +335,22 @@ static void dda_and_quant(void)
             bad += codes[k * stride] != (uint16_t)code;
         }
         bad += sat != want_sat;
+        /* interleaved RGB of three channels, or one driven onto all three */
+        static int64_t v3[3][N];
+        static uint16_t rgb[3 * N], one[N];
+        const int channels = trial % 2 ? 3 : 1;
+        for (int ch = 0; ch < 3; ch++)
+            for (int k = 0; k < n; k++) v3[ch][k] = vals[(k + 7 * ch) % n];
+        const int64_t *const vp[3] = {v3[0], v3[1], v3[2]};
+        uint64_t sat3 = 0, sat1 = 0;
+        spanfx_quant_rgb(&q, vp, channels, n, rgb, &sat3);
+        for (int ch = 0; ch < channels; ch++) {
+            spanfx_quant_run(&q, v3[ch], n, one, 1, &sat1);
+            for (int k = 0; k < n; k++)
+                for (int c3 = 0; c3 < 3; c3++)
+                    if (channels == 3 ? c3 == ch : 1) bad += rgb[3 * k + c3] != one[k];
+        }
+        bad += sat3 != sat1;
     }
     CHECK(bad == 0, "span DDA and quantiser blocks = pixel (%d mismatches)", bad);
 }

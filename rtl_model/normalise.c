@@ -154,10 +154,10 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
     const int64_t ohi = fx_max(fx_sq(1, u->fu)), olo = -ohi - 1;
     const int sq_shift = 2 * u->fn - u->fs;
     /* N_i R 2^(e - fr) at fu fraction bits is N_i R shifted right by base + q; where that can
-     * be negative (narrow N, wide N'), the product is first scaled up by 2^up, exactly (then
-     * fn + fr <= 28, so it stays below 2^44), so that no lane shifts left. */
+     * be below one (narrow N, wide N'), the factor is first scaled up by 2^up, exactly, so
+     * that every lane shifts right by at least one (no left shift, no unshifted lane). */
     const int base = u->fn + u->fr - u->fu - u->fs / 2, qmin = method >= SPANFX_NORM_LUT ? 1 : u->fs / 2;
-    const int up = base + qmin >= 0 ? 0 : -(base + qmin);
+    const int up = base + qmin >= 1 ? 0 : 1 - (base + qmin);
     uint64_t sat = 0, degenerate = 0;
     int32_t v[3][NB], S[NB], Sr[NB], R[NB], q[NB];
     for (int64_t p0 = 0; p0 < n; p0 += NB) {
@@ -196,9 +196,9 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             continue;
         }
         rsqrt_block(u, method, Sr, m, R, q);
-        /* per pixel, for its three components: the factor scaled by 2^up (then fr + up <= 19,
-         * so it stays a 32-bit value), zero for a degenerate pixel (a zero vector, nothing to
-         * saturate); the shift and the rounding bias */
+        /* per pixel, for its three components: the factor scaled by 2^up (then fr + up <= 20,
+         * so it stays below 2^23 and the product below 2^52), zero for a degenerate pixel (a
+         * zero vector, nothing to saturate); the shift and the rounding bias */
         int32_t sh[NB];
         uint64_t bias[NB];
         for (int p = 0; p < m; p++) {
@@ -209,8 +209,7 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
         for (int i = 0; i < 3; i++) {
             int32_t *o = out[i] + p0;
             for (int p = 0; p < m; p++) {
-                const int64_t t = sh[p] == 0 ? (int64_t)v[i][p] * R[p]
-                                             : fx_shr_biased((int64_t)v[i][p] * R[p], sh[p], bias[p], rnd);
+                const int64_t t = fx_shr_biased((int64_t)v[i][p] * R[p], sh[p], bias[p], rnd);
                 const int64_t r = t > ohi ? ohi : t < olo ? olo : t;
                 SPANFX_COUNT(sat, (uint64_t)(r != t));
                 o[p] = (int32_t)r;

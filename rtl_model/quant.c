@@ -9,14 +9,14 @@ FX_ALWAYS_INLINE uint64_t quant_block(const spanfx_quant_unit *q, const int64_t 
     const int ob = q->out_bits, f = q->frac_bits;
     const fx_round rnd = q->rnd;
     const int64_t max = q->max_code;
-    uint64_t events = 0;
+    uint32_t events = 0;
     for (int k = 0; k < m; k++) {
         const int64_t t = fx_u2s((uint64_t)v[k] << ob) - v[k];
         const int64_t c = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
                           : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
                                               : fx_shr(t, f, FX_HALF_EVEN);
         const int64_t r = c < 0 ? 0 : (c > max ? max : c);
-        SPANFX_COUNT(events, (uint64_t)(r != c));
+        SPANFX_COUNT(events, (uint32_t)(r != c));
         code[k] = (uint16_t)r;
     }
     return events;

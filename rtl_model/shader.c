@@ -94,7 +94,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
     const int32_t *nx = nrm[0] + p0, *ny = nrm[1] + p0, *nz = nrm[2] + p0;
     int64_t acc[3][SHADE_BLOCK], nl[SHADE_BLOCK], dot[SHADE_BLOCK];
     int32_t d[SHADE_BLOCK], x[SHADE_BLOCK], y[SHADE_BLOCK];
-    uint64_t events = 0;
+    uint32_t events = 0; /* a block's count in 32 bits: vector lanes of 32-bit values add it as they are */
     for (int ch = 0; ch < nch; ch++) {
         const int64_t a = mat->ambient[ch] * (INT64_C(1) << u->pf);
         for (int p = 0; p < m; p++) acc[ch][p] = a;
@@ -107,7 +107,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         for (int p = 0; p < m; p++) {
             int over;
             d[p] = (int32_t)clamp01(u, rnd, nl[p], 2 * fu, &over);
-            SPANFX_COUNT(events, (uint64_t)over);
+            SPANFX_COUNT(events, (uint32_t)over);
         }
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
@@ -127,7 +127,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
             for (int p = 0; p < m; p++) {
                 int over;
                 x[p] = (int32_t)clamp01(u, rnd, dot[p], frac, &over);
-                SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
+                SPANFX_COUNT(events, (uint32_t)(over & (nl[p] > 0)));
             }
             power_block(pw, pw->method, x, m, y);
             for (int p = 0; p < m; p++) y[p] = nl[p] > 0 ? y[p] : 0;
@@ -150,7 +150,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         if (shift >= 0) {
             for (int p = 0; p < m; p++) {
                 const int64_t t = fx_shr(acc[ch][p], shift, rnd), c = t > hi ? hi : t < lo ? lo : t;
-                SPANFX_COUNT(events, (uint64_t)(c != t));
+                SPANFX_COUNT(events, (uint32_t)(c != t));
                 o[p] = c;
             }
         } else {
@@ -158,7 +158,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
             const int64_t top = fx_floor_shr(hi, up), bottom = -fx_floor_shr(-lo, up);
             for (int p = 0; p < m; p++) {
                 const int64_t a = acc[ch][p];
-                SPANFX_COUNT(events, (uint64_t)((a > top) | (a < bottom)));
+                SPANFX_COUNT(events, (uint32_t)((a > top) | (a < bottom)));
                 o[p] = a > top ? hi : a < bottom ? lo : fx_u2s((uint64_t)a << up);
             }
         }

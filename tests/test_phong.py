@@ -202,3 +202,13 @@ def test_too_many_lights(tmp_path):
                  + "[[lights]]\n" * 5 + '[[objects]]\nshape = "quad"\n')
     with pytest.raises(SceneError, match="at most 4"):
         load_scene(p)
+
+
+def test_power_input_wider_than_dot_products():
+    """With unit vectors at 6 fraction bits, N.L has 12; a power input of 16 bits takes it scaled
+    up (shader.h), so the frame is as close to the reference as with a 12-bit power input (the
+    value used unscaled would be 16 times too small: mean error 70 LSB)."""
+    m = {pf: frame_metrics(render("teapot_phong", {"unit_frac_bits": 6, "power_frac_bits": pf}, width=160, height=90))
+         for pf in (12, 16)}
+    assert m[16]["mean_abs_lsb"] <= m[12]["mean_abs_lsb"] + 0.1
+    assert m[16]["max_abs_lsb"] <= m[12]["max_abs_lsb"] + 2

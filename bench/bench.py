@@ -309,21 +309,19 @@ def markdown(r: dict) -> str:
     for name, c in r["counters"].items():
         lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % |")
     lines.append("")
-    if "native" in r:
-        lines += ["The same model built with `-O3 -march=native -DSPANFX_PORTABLE` (`build/libspanfx_native.so`: "
-                  "one version of the stage loops, for this processor; the same images, "
-                  "`tests/test_bitexact.py`), interleaved with the default build:", "",
-                  "| case | default build Mpix/s | -march=native Mpix/s |", "|---|---|---|"]
-        for name, c in r["native"].items():
-            lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |")
-        lines.append("")
-    if "portable" in r:
-        lines += ["The default build against one built with the baseline x86-64 version of the stage loops only "
-                  "(`build/libspanfx_portable.so`, `-DSPANFX_PORTABLE`), interleaved: what the vector versions "
-                  "picked at load give:", "",
-                  "| case | default build Mpix/s | baseline only Mpix/s |", "|---|---|---|"]
-        for name, c in r["portable"].items():
-            lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |")
+    builds = {
+        "native": ("The same model built with `-O3 -march=native -DSPANFX_PORTABLE` (`build/libspanfx_native.so`: "
+                   "one version of the stage loops, for this processor; the same images, `tests/test_bitexact.py`), "
+                   "interleaved with the default build:", "-march=native"),
+        "portable": ("The default build against one built with the baseline x86-64 version of the stage loops only "
+                     "(`build/libspanfx_portable.so`, `-DSPANFX_PORTABLE`), interleaved: what the vector versions "
+                     "picked at load give:", "baseline only"),
+    }
+    for key, (text, other) in builds.items():
+        if key not in r:
+            continue
+        lines += [text, "", f"| case | default build Mpix/s | {other} Mpix/s |", "|---|---|---|"]
+        lines += [f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |" for name, c in r[key].items()]
         lines.append("")
     by = {c["case"]: c for c in r["cases"]}
     g, ph = by["full-screen pair 1920x1080, Gouraud"], by["full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut"]

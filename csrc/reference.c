@@ -114,18 +114,25 @@ static void edge_columns(const ref_edge *e, int64_t py, int64_t h, int64_t *lo, 
 static int64_t min3(int64_t a, int64_t b, int64_t c) { return a < b ? (a < c ? a : c) : (b < c ? b : c); }
 static int64_t max3(int64_t a, int64_t b, int64_t c) { return a > b ? (a > c ? a : c) : (b > c ? b : c); }
 
-/* Gouraud pixels of a row without a depth test, columns lo .. lo + n - 1: each value depends
- * on its column alone, so the row is a loop without branches that vectorises. Edge values are
+/* Gouraud pixels of a row without a depth test, columns lo .. lo + n - 1 (row_value: the
+ * attribute at column lo + t): each value depends on its column alone, so the row is a loop
+ * without branches that vectorises. Edge values are
  * integers below 2^53 (doubled subpixel coordinates squared), exact in double, so ev0 - t step
  * is the integer a pixel-at-a-time walk reaches and the weights and sums are the same doubles;
  * without contraction (ISO C mode), a vector multiply and add round as the scalar ones. */
+FX_ALWAYS_INLINE void row_value(const double ev0[3], const double step[3], const double av[3][3], double inv_area,
+                                double t, double v[3])
+{
+    const double w0 = (ev0[0] - t * step[0]) * inv_area, w1 = (ev0[1] - t * step[1]) * inv_area,
+                 w2 = (ev0[2] - t * step[2]) * inv_area;
+    for (int i = 0; i < 3; i++) v[i] = 0.0 + w0 * av[0][i] + w1 * av[1][i] + w2 * av[2][i];
+}
+
 SPANFX_VECTORISED static void gouraud_row(const double ev0[3], const double step[3], const double av[3][3],
                                           double inv_area, int64_t n, double *out, int32_t *ids, int32_t p)
 {
     for (int64_t t = 0; t < n; t++) {
-        const double w0 = (ev0[0] - (double)t * step[0]) * inv_area, w1 = (ev0[1] - (double)t * step[1]) * inv_area,
-                     w2 = (ev0[2] - (double)t * step[2]) * inv_area;
-        for (int ch = 0; ch < 3; ch++) out[t * 3 + ch] = 0.0 + w0 * av[0][ch] + w1 * av[1][ch] + w2 * av[2][ch];
+        row_value(ev0, step, av, inv_area, (double)t, out + t * 3);
         ids[t] = p;
     }
 }
@@ -149,11 +156,8 @@ SPANFX_VECTORISED static void phong_row(const double ev0[3], const double step[3
     for (int64_t t0 = 0; t0 < n; t0 += B) {
         const int m = (int)(n - t0 < B ? n - t0 : B);
         for (int t = 0; t < m; t++) {
-            const double tt = (double)(t0 + t);
-            const double w0 = (ev0[0] - tt * step[0]) * inv_area, w1 = (ev0[1] - tt * step[1]) * inv_area,
-                         w2 = (ev0[2] - tt * step[2]) * inv_area;
             double v[3];
-            for (int i = 0; i < 3; i++) v[i] = 0.0 + w0 * av[0][i] + w1 * av[1][i] + w2 * av[2][i];
+            row_value(ev0, step, av, inv_area, (double)(t0 + t), v);
             const double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
             for (int i = 0; i < 3; i++) un[i][t] = len > 0.0 ? v[i] / len : 0.0;
         }

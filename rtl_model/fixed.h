@@ -7,9 +7,11 @@
  *   model (widths are at most 62 bits, checked when a design point is validated).
  *
  *   Arithmetic that may wrap is done on uint64_t and masked back to the register width, so
- *   signed overflow never happens in C. Right shifts of negative values go through fx_shr,
- *   never through >> on a signed operand. Every narrowing goes through fx_narrow, which takes
- *   a rounding mode and an overflow mode and counts the event.
+ *   signed overflow never happens in C. Right shifts of negative values go through
+ *   fx_floor_shr and fx_shr (>> on a signed operand only inside fx_floor_shr, where the
+ *   compiler defines it). Every narrowing goes through fx_narrow (or, in the normaliser, its
+ *   two halves fx_round_bias and fx_shr_biased), which takes a rounding mode and an overflow
+ *   mode and counts the event.
  *
  * Rounding modes (applied to the two's complement value, i.e. on the real number line):
  *   FX_TRUNC      floor (drop bits), the cheapest: no adder.
@@ -149,28 +151,18 @@ static inline int64_t fx_div_ceil(int64_t a, int64_t b)
  * per-pixel paths. */
 static inline int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, fx_ovf ovf, uint64_t *events)
 {
-    int64_t lo = fx_min(out), hi = fx_max(out);
-    int64_t r;
-    if (shift >= 0) {
-        r = fx_shr(v, shift, rnd);
-    } else {
-        int k = -shift;
-        /* A left shift is exact; it overflows the format iff v is outside [lo, hi] / 2^k. */
-        if (v > fx_floor_shr(hi, k) || v < -fx_floor_shr(-lo, k)) {
-            if (events) SPANFX_COUNT(*events, 1);
-            if (ovf == FX_SAT) return v > 0 ? hi : lo;
-            return fx_wrap_bits((uint64_t)v << k, fx_width(out), out.is_signed);
-        }
-        return fx_u2s((uint64_t)v << k);
-    }
-    if (r > hi || r < lo) {
-        if (events) SPANFX_COUNT(*events, 1);
-        if (ovf == FX_SAT) return r > hi ? hi : lo;
-        return fx_wrap(r, out);
-    }
-    return r;
+    const int64_t lo = fx_min(out), hi = fx_max(out);
+    /* Every case as selects, without an early return, so that a loop calling it with the
+     * same shift and modes vectorises. A left shift is exact; it overflows the format iff v is
+     * outside [lo, hi] / 2^k, and then saturates toward v's sign. */
+    const int k = shift < 0 ? -shift : 0;
+    const int64_t r = shift >= 0 ? fx_shr(v, shift, rnd) : fx_u2s((uint64_t)v << k);
+    const int over = shift >= 0 ? (r > hi) | (r < lo) : (v > fx_floor_shr(hi, k)) | (v < -fx_floor_shr(-lo, k));
+    if (events) SPANFX_COUNT(*events, (uint64_t)over);
+    const int top = shift >= 0 ? r > hi : v > 0;
+    const int64_t fitted = ovf == FX_SAT ? (top ? hi : lo) : fx_wrap(r, out);
+    return over ? fitted : r;
 }
-
 
 /* 64x64 -> 128-bit unsigned product, for the sign-magnitude divider paths of setup. */
 typedef struct fx_u128 {
@@ -204,11 +196,12 @@ static inline int fx_bitlen(uint64_t x)
 #define FX_ALWAYS_INLINE static inline
 #endif
 
-/* The per-pixel stage loops of the Phong path (normaliser, shader, quantiser, span DDA) are
- * written so that a compiler vectorises them; SPANFX_VECTORISED builds each such entry point
+/* The per-pixel stage loops (span DDA, normaliser, shader, quantiser, the reference's rows)
+ * are written so that a compiler vectorises them; SPANFX_VECTORISED builds each such entry point
  * once per x86-64 level (baseline, v3 = AVX2, v4 = AVX-512) and picks one when the library is
- * loaded. Integer code only, so every version computes the same codes (tests/test_bitexact.py
- * compares builds for each level). -DSPANFX_PORTABLE builds the one version the flags give. */
+ * loaded. Integer code (and, in the reference, IEEE operations without contraction), so every
+ * version computes the same values (tests/test_bitexact.py compares builds for each level;
+ * tests/c/test_blocks.c the block loops with a pixel-at-a-time reading of each contract). -DSPANFX_PORTABLE builds the one version the flags give. */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE)
 #define SPANFX_VECTORISED __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #else

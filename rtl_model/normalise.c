@@ -61,8 +61,11 @@ int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u)
 
 /* The stages below run a block of pixels at a time, each stage a loop over the block whose
  * shifts and table indices are per lane and whose counts are sums, so that a compiler turns it
- * into vector code (SPANFX_VECTORISED); the values a stage keeps fit in 32 bits and its
- * products in 64 (normalise.h gives the formats), so the vector multiplies are 32 x 32 -> 64. */
+ * into vector code (SPANFX_VECTORISED). The values a stage keeps fit in 32 bits: N_i in
+ * sQ1.fn (at most 30 bits), S in uQ2.fs (26), M below 2^(fr+2) (2^26), the mantissa and the
+ * Newton iterate below 2^(fr+3) (2^27: a seed below 2^(fr+1), each step at most 3/2 of the
+ * last), N'_i in sQ1.fu (18); their products stay below 2^58, so the vector multiplies are
+ * 32 x 32 -> 64. */
 enum { NB = 256 };
 
 /* 1/sqrt of a block of squared lengths S (uQ2.fs codes, S > 0): mantissas R in uQ1.fr and
@@ -150,8 +153,8 @@ void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, in
 FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round rnd, const int64_t *const in[3],
                                 int64_t n, int32_t *const out[3], spanfx_counters *c)
 {
-    const int64_t vhi = fx_max(fx_sq(1, u->fn)), vlo = -vhi - 1, shi = fx_max(fx_uq(2, u->fs));
-    const int64_t ohi = fx_max(fx_sq(1, u->fu)), olo = -ohi - 1;
+    const fx_fmt nin = fx_sq(1, u->fn), nout = fx_sq(1, u->fu), sfmt = fx_uq(2, u->fs);
+    const int64_t ohi = fx_max(nout), olo = fx_min(nout);
     const int sq_shift = 2 * u->fn - u->fs;
     /* N_i R 2^(e - fr) at fu fraction bits is N_i R shifted right by base + q; where that can
      * be below one (narrow N, wide N'), the factor is first scaled up by 2^up, exactly, so
@@ -164,16 +167,11 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
         const int m = (int)(n - p0 < NB ? n - p0 : NB);
         /* the input registers saturate to sQ1.fn; N.N truncates to uQ2.fs and saturates */
         for (int i = 0; i < 3; i++)
-            for (int p = 0; p < m; p++) {
-                const int64_t a = in[i][p0 + p], r = a > vhi ? vhi : a < vlo ? vlo : a;
-                SPANFX_COUNT(sat, (uint64_t)(r != a));
-                v[i][p] = (int32_t)r;
-            }
+            for (int p = 0; p < m; p++) v[i][p] = (int32_t)fx_narrow(in[i][p0 + p], 0, nin, FX_TRUNC, FX_SAT, &sat);
         for (int p = 0; p < m; p++) {
             const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
-            const int64_t s = (int64_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift);
-            S[p] = (int32_t)(s > shi ? shi : s);
-            SPANFX_COUNT(sat, (uint64_t)(S[p] != s));
+            S[p] = (int32_t)fx_narrow((int64_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift), 0, sfmt, FX_TRUNC,
+                                      FX_SAT, &sat);
             /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and
              * the result is replaced by zero below */
             Sr[p] = S[p] ? S[p] : 1;
@@ -187,11 +185,9 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
                 }
                 const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
                 const double len = sqrt((double)(x * x + y * y + z * z));
-                for (int i = 0; i < 3; i++) {
-                    const int64_t t = round_even(ldexp((double)v[i][p] / len, u->fu));
-                    SPANFX_COUNT(sat, (uint64_t)((t > ohi) | (t < olo)));
-                    out[i][p0 + p] = (int32_t)(t > ohi ? ohi : t < olo ? olo : t);
-                }
+                for (int i = 0; i < 3; i++)
+                    out[i][p0 + p] = (int32_t)fx_narrow(round_even(ldexp((double)v[i][p] / len, u->fu)), 0, nout,
+                                                        FX_TRUNC, FX_SAT, &sat);
             }
             continue;
         }
@@ -206,6 +202,8 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             sh[p] = base + q[p] + up;
             bias[p] = fx_round_bias(sh[p], rnd);
         }
+        /* fx_narrow's shift and clamp, with the pixel's bias computed once for its three
+         * components */
         for (int i = 0; i < 3; i++) {
             int32_t *o = out[i] + p0;
             for (int p = 0; p < m; p++) {

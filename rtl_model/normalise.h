@@ -15,7 +15,9 @@
  * normals up to 90 degrees apart). tests/c/test_normalise.c walks every code of s at f_s = 8, 12,
  * 16 with f_r = 8, 12, 16, 20 and k = 4, 6, 8 and enforces each bound below, its direction, and
  * monotonicity (r non-increasing in s for s <= 3/2, the reach of interpolated unit normals);
- * `test_normalise -v` prints the measured figures.
+ * `test_normalise -v` prints the measured figures. tests/c/test_blocks.c checks the block
+ * loops of spanfx_norm_run against this contract read a pixel at a time (every method and
+ * rounding mode, random formats, saturating, short and degenerate inputs).
  *   exact     N'_i = round(N_i / sqrt(N.N)) in double (IEEE sqrt and divide, so the same on
  *             every compiler): within 0.5 LSB of sQ1.f_u, the unit's own reference. r is not
  *             formed.

@@ -6,19 +6,11 @@ enum { QB = 256 };
 
 FX_ALWAYS_INLINE uint64_t quant_block(const spanfx_quant_unit *q, const int64_t *v, int m, uint16_t *code)
 {
-    const int ob = q->out_bits, f = q->frac_bits;
-    const fx_round rnd = q->rnd;
-    const int64_t max = q->max_code;
-    uint32_t events = 0;
-    for (int k = 0; k < m; k++) {
-        const int64_t t = fx_u2s((uint64_t)v[k] << ob) - v[k];
-        const int64_t c = rnd == FX_TRUNC ? fx_shr(t, f, FX_TRUNC)
-                          : rnd == FX_HALF_UP ? fx_shr(t, f, FX_HALF_UP)
-                                              : fx_shr(t, f, FX_HALF_EVEN);
-        const int64_t r = c < 0 ? 0 : (c > max ? max : c);
-        SPANFX_COUNT(events, (uint32_t)(r != c));
-        code[k] = (uint16_t)r;
-    }
+    const int ob = q->out_bits;
+    const fx_fmt cf = fx_uq(0, ob); /* codes 0 .. 2^n - 1 */
+    uint64_t events = 0;
+    for (int k = 0; k < m; k++)
+        code[k] = (uint16_t)fx_narrow(fx_u2s((uint64_t)v[k] << ob) - v[k], q->frac_bits, cf, q->rnd, FX_SAT, &events);
     return events;
 }
 

@@ -8,7 +8,8 @@
  * model with exact attributes bit-identical to the correctly rounded reference.
  * Bound of the product: |v| < 2^(di+f) <= 2^40, times 2^16: < 2^56.
  *
- * Tests: tests/c/test_fixed.c (codes at dyadic values, ties, saturation counts).
+ * Tests: tests/c/test_fixed.c (codes at dyadic values, ties, saturation counts);
+ * tests/c/test_blocks.c (the block loops and the RGB interleaving against code by code).
  */
 #ifndef SPANFX_QUANT_H
 #define SPANFX_QUANT_H

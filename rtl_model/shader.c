@@ -35,7 +35,7 @@ FX_ALWAYS_INLINE int64_t clamp01(const spanfx_shader_unit *u, fx_round rnd, int6
  * the dot products of a light, its clamps, the power unit, then the colour sums, each a loop
  * without a per-pixel branch on the design, that a compiler vectorises (SPANFX_VECTORISED;
  * vectors are sQ1.fu and colours uQ2.cf, at most 18 bits, so every product is 32 x 32 -> 64);
- * the same codes and saturation counts as shading a pixel at a time (tests/c/test_phong.c,
+ * the same codes and saturation counts as shading a pixel at a time (tests/c/test_blocks.c,
  * the golden vectors). */
 #define SHADE_BLOCK 256
 
@@ -94,7 +94,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
     const int32_t *nx = nrm[0] + p0, *ny = nrm[1] + p0, *nz = nrm[2] + p0;
     int64_t acc[3][SHADE_BLOCK], nl[SHADE_BLOCK], dot[SHADE_BLOCK];
     int32_t d[SHADE_BLOCK], x[SHADE_BLOCK], y[SHADE_BLOCK];
-    uint32_t events = 0; /* a block's count in 32 bits: vector lanes of 32-bit values add it as they are */
+    uint64_t events = 0;
     for (int ch = 0; ch < nch; ch++) {
         const int64_t a = mat->ambient[ch] * (INT64_C(1) << u->pf);
         for (int p = 0; p < m; p++) acc[ch][p] = a;
@@ -107,7 +107,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         for (int p = 0; p < m; p++) {
             int over;
             d[p] = (int32_t)clamp01(u, rnd, nl[p], 2 * fu, &over);
-            SPANFX_COUNT(events, (uint32_t)over);
+            SPANFX_COUNT(events, (uint64_t)over);
         }
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
@@ -127,7 +127,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
             for (int p = 0; p < m; p++) {
                 int over;
                 x[p] = (int32_t)clamp01(u, rnd, dot[p], frac, &over);
-                SPANFX_COUNT(events, (uint32_t)(over & (nl[p] > 0)));
+                SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
             }
             power_block(pw, pw->method, x, m, y);
             for (int p = 0; p < m; p++) y[p] = nl[p] > 0 ? y[p] : 0;
@@ -141,28 +141,11 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
                 for (int p = 0; p < m; p++) a[p] += (int64_t)dc * d[p];
         }
     }
-    /* the sum to sQ2.fo: fx_narrow, as two loops on the sign of the shift */
+    /* the sum to sQ2.fo */
     const fx_fmt ofmt = fx_sq(2, u->fo);
-    const int64_t hi = fx_max(ofmt), lo = fx_min(ofmt);
     const int shift = u->cf + u->pf - u->fo;
-    for (int ch = 0; ch < nch; ch++) {
-        int64_t *o = out[ch] + p0;
-        if (shift >= 0) {
-            for (int p = 0; p < m; p++) {
-                const int64_t t = fx_shr(acc[ch][p], shift, rnd), c = t > hi ? hi : t < lo ? lo : t;
-                SPANFX_COUNT(events, (uint32_t)(c != t));
-                o[p] = c;
-            }
-        } else {
-            const int up = -shift;
-            const int64_t top = fx_floor_shr(hi, up), bottom = -fx_floor_shr(-lo, up);
-            for (int p = 0; p < m; p++) {
-                const int64_t a = acc[ch][p];
-                SPANFX_COUNT(events, (uint32_t)((a > top) | (a < bottom)));
-                o[p] = a > top ? hi : a < bottom ? lo : fx_u2s((uint64_t)a << up);
-            }
-        }
-    }
+    for (int ch = 0; ch < nch; ch++)
+        for (int p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, &events);
     SPANFX_COUNT(*sat, events);
 }
 

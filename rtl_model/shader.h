@@ -19,7 +19,8 @@
  * Error: the dot products carry the normal's error (|dN'| |L|), plus half an LSB of pf per
  * narrowing; the colour sum adds half an LSB of shade_frac_bits. With exact normaliser and power
  * units and wide formats the Phong path matches the reference within the output quantisation
- * (tests/test_phong.py states and checks the bound).
+ * (tests/test_phong.py states and checks the bound). tests/c/test_blocks.c checks the block
+ * loops against this contract read a pixel at a time, over random designs.
  *
  * Cycles: the dot products of all lights run in parallel: one pixel per clock.
  */

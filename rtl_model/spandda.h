@@ -11,7 +11,8 @@
  * error (setup.h, edgewalk.h); the adders themselves are exact.
  *
  * Tests: tests/c/test_dda.c (sequential adder against the closed form at many widths, wrap
- * counting against a brute-force count).
+ * counting against a brute-force count); tests/c/test_blocks.c (spanfx_span_run, whose sum
+ * runs mod 2^64 and is reduced at the output, against the register adder step by step).
  */
 #ifndef SPANFX_SPANDDA_H
 #define SPANFX_SPANDDA_H

@@ -10,6 +10,10 @@ ALL_CFLAGS = $(WARN) $(OPT) -fPIC $(CFLAGS)
 VENV     = .venv
 VPY      = $(VENV)/bin/python
 
+# Compiles run on every core (the objects and programs are independent); the tests still run
+# one program at a time.
+MAKEFLAGS += -j$(shell nproc 2>/dev/null || echo 2)
+
 MODEL_SRC = $(wildcard rtl_model/*.c)
 LIB_SRC   = $(MODEL_SRC) $(wildcard csrc/*.c)
 SIM_SRC   = $(wildcard csrc/sim/*.c)
@@ -22,9 +26,17 @@ all: lib
 
 lib: build/libspanfx.so build/spanfx-sim
 
-build/libspanfx.so: $(LIB_SRC) $(HEADERS)
-	@mkdir -p build
-	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_SRC) -lm
+# The model is compiled once, a file at a time (each stage loop in three versions, see
+# SPANFX_VECTORISED in rtl_model/fixed.h, which makes compiling slow); the library, the vector
+# replayer and the C tests link the same objects.
+LIB_OBJ = $(patsubst %.c,build/obj/%.o,$(LIB_SRC))
+
+build/obj/%.o: %.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -c -o $@ $<
+
+build/libspanfx.so: $(LIB_OBJ)
+	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_OBJ) -lm
 
 # The same library with the counters compiled out (rtl_model/counters.h), for the benchmark's
 # cost-of-counting figure and the test that it draws the same images.
@@ -45,13 +57,11 @@ build/libspanfx_portable.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -DSPANFX_PORTABLE -shared -o $@ $(LIB_SRC) -lm
 
-build/spanfx-sim: $(SIM_SRC) $(LIB_SRC) $(HEADERS)
-	@mkdir -p build
-	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_SRC) -lm
+build/spanfx-sim: $(SIM_SRC) $(LIB_OBJ) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_OBJ) -lm
 
-build/test_%: tests/c/test_%.c $(LIB_SRC) $(HEADERS) $(wildcard tests/c/*.h)
-	@mkdir -p build
-	$(CC) $(ALL_CFLAGS) -o $@ $< $(LIB_SRC) -lm
+build/test_%: tests/c/test_%.c $(LIB_OBJ) $(HEADERS) $(wildcard tests/c/*.h)
+	$(CC) $(ALL_CFLAGS) -o $@ $< $(LIB_OBJ) -lm
 
 ctest: $(C_TESTS)
 	@for t in $(C_TESTS); do ./$$t || exit 1; done

@@ -126,10 +126,11 @@ def build_lib(name: str):
     return native.load(path)
 
 
-def counters_cost(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1, other: str = "libspanfx_nocount.so") -> dict:
+def compare_builds(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1,
+                   other: str = "libspanfx_nocount.so") -> dict:
     """The model with and without counters (or against another build, `other`) on the same
-    stream, calls interleaved (alternating which goes first) so that both see the same machine;
-    the cost is the relative difference of the medians."""
+    stream in this process, calls interleaved (alternating which goes first) so that both see
+    the same machine; the cost is the relative difference of the medians."""
     W, H = prims.width, prims.height
     d = design_mod.resolve(overrides, {"width": W, "height": H})
     ds = design_mod.to_struct(d)
@@ -156,6 +157,27 @@ def counters_cost(prims: ScreenPrims, overrides: dict, reps: int = 2 * REPS + 1,
     px = W * H
     return {"with_mpix_s": px / med["with"] / 1e6, "without_mpix_s": px / med["without"] / 1e6,
             "cost_percent": 100.0 * (med["with"] - med["without"]) / med["without"]}
+
+
+# The cases compare_builds runs, by name, so that a fresh process can be told which
+COMPARED = {"Gouraud": (1, {}), "Phong lut_nr, Blinn, power lut": (2, {"power_method": "lut"})}
+
+
+def counters_cost(case: str, other: str = "libspanfx_nocount.so", processes: int = 3 if QUICK else 7) -> dict:
+    """compare_builds in several fresh processes, and the median of their figures. Each process
+    loads the two libraries at other addresses, and on this VM that alone moves one build
+    against the other by several per cent from process to process (the spread is reported),
+    while runs within a process agree; one process would report its draw of the layout."""
+    runs = []
+    for _ in range(processes):
+        out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--compare", case, other],
+                             cwd=ROOT, check=True, capture_output=True, text=True).stdout
+        runs.append(json.loads(out.strip().splitlines()[-1]))
+    costs = [r["cost_percent"] for r in runs]
+    return {"with_mpix_s": float(np.median([r["with_mpix_s"] for r in runs])),
+            "without_mpix_s": float(np.median([r["without_mpix_s"] for r in runs])),
+            "cost_percent": float(np.median(costs)), "cost_min_percent": min(costs),
+            "cost_max_percent": max(costs), "processes": processes}
 
 
 def scene_prims(name: str, W: int, H: int) -> ScreenPrims:
@@ -253,22 +275,11 @@ def main() -> int:
     res["scaling"]["triangles"] = {"triangles": [t["primitives"] for t in tr], "model_s": [t["model_s"] for t in tr],
                                    "exponent": fit_exponent([t["primitives"] for t in tr], [t["model_s"] for t in tr])}
     say("cost of the counters")
-    res["counters"] = {
-        "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}),
-        "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"}),
-    }
+    res["counters"] = {case: counters_cost(case) for case in COMPARED}
     say("built for this machine (-march=native)")
-    res["native"] = {
-        "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}, other="libspanfx_native.so"),
-        "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"},
-                                                        other="libspanfx_native.so"),
-    }
+    res["native"] = {case: counters_cost(case, "libspanfx_native.so") for case in COMPARED}
     say("baseline build (no per-level versions)")
-    res["portable"] = {
-        "Gouraud": counters_cost(full_screen(1920, 1080, 1), {}, other="libspanfx_portable.so"),
-        "Phong lut_nr, Blinn, power lut": counters_cost(full_screen(1920, 1080, 2), {"power_method": "lut"},
-                                                        other="libspanfx_portable.so"),
-    }
+    res["portable"] = {case: counters_cost(case, "libspanfx_portable.so") for case in COMPARED}
     say("fxpmath peer")
     try:
         res["peer"] = peer_fxpmath(16 if QUICK else 64)
@@ -304,10 +315,13 @@ def markdown(r: dict) -> str:
               "| model s | " + " | ".join(f"{t:.4f}" for t in st["model_s"]) + " |", "",
               f"Time against triangle count at fixed covered area: exponent {st['exponent']:.3f}.", ""]
     lines += ["## Counters", "", "Full-screen pair at 1920x1080, the model with its counters and built without them "
-              "(`build/libspanfx_nocount.so`, `-DSPANFX_NO_COUNTERS`), calls interleaved, medians:", "",
-              "| case | with counters Mpix/s | without Mpix/s | cost |", "|---|---|---|---|"]
+              "(`build/libspanfx_nocount.so`, `-DSPANFX_NO_COUNTERS`), calls interleaved within each of several "
+              "fresh processes; medians over the processes, and the range of the cost among them:", "",
+              "| case | with counters Mpix/s | without Mpix/s | cost (median) | cost, range over processes |",
+              "|---|---|---|---|---|"]
     for name, c in r["counters"].items():
-        lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % |")
+        lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % | "
+                     f"{c['cost_min_percent']:+.1f} to {c['cost_max_percent']:+.1f} % ({c['processes']} processes) |")
     lines.append("")
     builds = {
         "native": ("The same model built with `-O3 -march=native -DSPANFX_PORTABLE` (`build/libspanfx_native.so`: "
@@ -354,4 +368,8 @@ def markdown(r: dict) -> str:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--compare":  # one process of counters_cost
+        shading, overrides = COMPARED[sys.argv[2]]
+        print(json.dumps(compare_builds(full_screen(1920, 1080, shading), overrides, other=sys.argv[3])))
+        sys.exit(0)
     sys.exit(main())

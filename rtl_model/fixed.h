@@ -11,7 +11,10 @@
  *   fx_floor_shr and fx_shr (>> on a signed operand only inside fx_floor_shr, where the
  *   compiler defines it). Every narrowing goes through fx_narrow (or, in the normaliser, its
  *   two halves fx_round_bias and fx_shr_biased), which takes a rounding mode and an overflow
- *   mode and counts the event.
+ *   mode and counts the event. A block loop may narrow without counting and count its block
+ *   afterwards (fx_narrow_block): the values that fit a format form an interval, so a block
+ *   whose extremes fit has no event, and only another block is counted value by value; the
+ *   counts are the same as one per value (tests/c/test_blocks.c).
  *
  * Rounding modes (applied to the two's complement value, i.e. on the real number line):
  *   FX_TRUNC      floor (drop bits), the cheapest: no adder.
@@ -29,9 +32,19 @@
 #ifndef SPANFX_FIXED_H
 #define SPANFX_FIXED_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "counters.h"
+
+/* Per-pixel helpers a loop specialises on a constant argument: inlined whatever the compiler's
+ * size heuristics, so the constant folds its branches away, and
+ * compiled for the vector level of the loop that calls them (SPANFX_VECTORISED). */
+#if defined(__GNUC__) || defined(__clang__)
+#define FX_ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define FX_ALWAYS_INLINE static inline
+#endif
 
 typedef enum fx_round { FX_TRUNC = 0, FX_HALF_UP = 1, FX_HALF_EVEN = 2 } fx_round;
 typedef enum fx_ovf { FX_WRAP = 0, FX_SAT = 1 } fx_ovf;
@@ -164,6 +177,29 @@ static inline int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, 
     return over ? fitted : r;
 }
 
+/* fx_narrow over a block, v[0..m) into r[0..m): the same values and the same count. The
+ * values that fit a format form an interval and every rounding mode is monotone, so the loop
+ * keeps only the block's extremes beside the narrowing (a vector minimum and maximum, where a
+ * count per value would cost a compare and a widening add each), and a block whose extremes
+ * fit has no event; any other block is counted again value by value. */
+FX_ALWAYS_INLINE void fx_narrow_block(const int64_t *v, int64_t m, int shift, fx_fmt out, fx_round rnd, fx_ovf ovf,
+                                      int64_t *r, uint64_t *events)
+{
+    int64_t lo = INT64_MAX, hi = INT64_MIN;
+    for (int64_t k = 0; k < m; k++) {
+        r[k] = fx_narrow(v[k], shift, out, rnd, ovf, NULL);
+        lo = v[k] < lo ? v[k] : lo;
+        hi = v[k] > hi ? v[k] : hi;
+    }
+    if (!events || m <= 0) return;
+    uint64_t ends = 0, n = 0;
+    (void)fx_narrow(lo, shift, out, rnd, ovf, &ends);
+    (void)fx_narrow(hi, shift, out, rnd, ovf, &ends);
+    if (ends == 0) return;
+    for (int64_t k = 0; k < m; k++) (void)fx_narrow(v[k], shift, out, rnd, ovf, &n);
+    SPANFX_COUNT(*events, n);
+}
+
 /* 64x64 -> 128-bit unsigned product, for the sign-magnitude divider paths of setup. */
 typedef struct fx_u128 {
     uint64_t hi, lo;
@@ -187,14 +223,6 @@ static inline int fx_bitlen(uint64_t x)
     return n;
 #endif
 }
-
-/* Per-pixel helpers a loop specialises on a constant argument: inlined whatever the compiler's
- * size heuristics, so the constant folds its branches away. */
-#if defined(__GNUC__) || defined(__clang__)
-#define FX_ALWAYS_INLINE static inline __attribute__((always_inline))
-#else
-#define FX_ALWAYS_INLINE static inline
-#endif
 
 /* The per-pixel stage loops (span DDA, normaliser, shader, quantiser, the reference's rows)
  * are written so that a compiler vectorises them; SPANFX_VECTORISED builds each such entry point

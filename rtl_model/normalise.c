@@ -149,12 +149,18 @@ void spanfx_norm_rsqrt(const spanfx_norm_unit *u, uint64_t S, uint64_t *mant, in
     *e = u->fs / 2 - q;
 }
 
+/* N_i R / 2^sh at fu fraction bits with the pixel's rounding bias, before the output clamp */
+FX_ALWAYS_INLINE int64_t scaled(int32_t v, int32_t R, int32_t sh, uint64_t bias, fx_round rnd)
+{
+    return fx_shr_biased((int64_t)v * R, sh, bias, rnd);
+}
+
 /* The per-pixel loop of one method and rounding mode; each caller below passes constants. */
 FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round rnd, const int64_t *const in[3],
                                 int64_t n, int32_t *const out[3], spanfx_counters *c)
 {
     const fx_fmt nin = fx_sq(1, u->fn), nout = fx_sq(1, u->fu), sfmt = fx_uq(2, u->fs);
-    const int64_t ohi = fx_max(nout), olo = fx_min(nout);
+    const int64_t ohi = fx_max(nout), olo = fx_min(nout), ilo = fx_min(nin), ihi = fx_max(nin), shi = fx_max(sfmt);
     const int sq_shift = 2 * u->fn - u->fs;
     /* N_i R 2^(e - fr) at fu fraction bits is N_i R shifted right by base + q; where that can
      * be below one (narrow N, wide N'), the factor is first scaled up by 2^up, exactly, so
@@ -165,18 +171,51 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
     int32_t v[3][NB], S[NB], Sr[NB], R[NB], q[NB];
     for (int64_t p0 = 0; p0 < n; p0 += NB) {
         const int m = (int)(n - p0 < NB ? n - p0 : NB);
-        /* the input registers saturate to sQ1.fn; N.N truncates to uQ2.fs and saturates */
-        for (int i = 0; i < 3; i++)
-            for (int p = 0; p < m; p++) v[i][p] = (int32_t)fx_narrow(in[i][p0 + p], 0, nin, FX_TRUNC, FX_SAT, &sat);
-        for (int p = 0; p < m; p++) {
-            const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
-            S[p] = (int32_t)fx_narrow((int64_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift), 0, sfmt, FX_TRUNC,
-                                      FX_SAT, &sat);
-            /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and
-             * the result is replaced by zero below */
-            Sr[p] = S[p] ? S[p] : 1;
-            SPANFX_COUNT(degenerate, (uint64_t)(S[p] == 0));
+        /* The input registers saturate to sQ1.fn and N.N truncates to uQ2.fs and saturates.
+         * A block is first bounded (a minimum and maximum per component): one that stays
+         * inside both formats, as interpolated unit vectors do, needs neither clamp nor count;
+         * the others take the clamping loops. The codes are the same either way. */
+        int inside = 1;
+        int64_t nn_bound = 0;
+        for (int i = 0; i < 3; i++) {
+            int64_t lo = INT64_MAX, hi = INT64_MIN;
+            for (int p = 0; p < m; p++) {
+                lo = in[i][p0 + p] < lo ? in[i][p0 + p] : lo;
+                hi = in[i][p0 + p] > hi ? in[i][p0 + p] : hi;
+            }
+            inside &= lo >= ilo && hi <= ihi;
+            const int64_t a = inside ? (-lo > hi ? -lo : hi) : 0; /* below 2^29 when inside */
+            nn_bound += a * a;
         }
+        if (inside) {
+            for (int i = 0; i < 3; i++)
+                for (int p = 0; p < m; p++) v[i][p] = (int32_t)in[i][p0 + p];
+        } else {
+            for (int i = 0; i < 3; i++)
+                for (int p = 0; p < m; p++)
+                    v[i][p] = (int32_t)fx_narrow(in[i][p0 + p], 0, nin, FX_TRUNC, FX_SAT, &sat);
+        }
+        if (inside && (nn_bound >> sq_shift) <= shi) {
+            for (int p = 0; p < m; p++) {
+                const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
+                S[p] = (int32_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift);
+            }
+        } else {
+            for (int p = 0; p < m; p++) {
+                const int64_t x = v[0][p], y = v[1][p], z = v[2][p];
+                S[p] = (int32_t)fx_narrow((int64_t)((uint64_t)(x * x + y * y + z * z) >> sq_shift), 0, sfmt,
+                                          FX_TRUNC, FX_SAT, &sat);
+            }
+        }
+        /* N.N below one LSB (opposite normals) has no inverse root: the stage sees 1 and the
+         * result is replaced by zero below; such pixels are counted where the block has one */
+        int32_t smin = INT32_MAX;
+        for (int p = 0; p < m; p++) {
+            Sr[p] = S[p] ? S[p] : 1;
+            smin = S[p] < smin ? S[p] : smin;
+        }
+        if (smin == 0)
+            for (int p = 0; p < m; p++) SPANFX_COUNT(degenerate, (uint64_t)(S[p] == 0));
         if (method == SPANFX_NORM_EXACT) {
             for (int p = 0; p < m; p++) {
                 if (S[p] == 0) {
@@ -203,16 +242,24 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             bias[p] = fx_round_bias(sh[p], rnd);
         }
         /* fx_narrow's shift and clamp, with the pixel's bias computed once for its three
-         * components */
+         * components. Saturation is rare (an approximation that overshoots by half): the loop
+         * only notes whether a block had any, and such a block is counted again exactly. */
+        uint64_t clamped = 0;
         for (int i = 0; i < 3; i++) {
             int32_t *o = out[i] + p0;
             for (int p = 0; p < m; p++) {
-                const int64_t t = fx_shr_biased((int64_t)v[i][p] * R[p], sh[p], bias[p], rnd);
+                const int64_t t = scaled(v[i][p], R[p], sh[p], bias[p], rnd);
                 const int64_t r = t > ohi ? ohi : t < olo ? olo : t;
-                SPANFX_COUNT(sat, (uint64_t)(r != t));
+                clamped |= (uint64_t)(r ^ t);
                 o[p] = (int32_t)r;
             }
         }
+        if (clamped)
+            for (int i = 0; i < 3; i++)
+                for (int p = 0; p < m; p++) {
+                    const int64_t t = scaled(v[i][p], R[p], sh[p], bias[p], rnd);
+                    SPANFX_COUNT(sat, (uint64_t)(t > ohi || t < olo));
+                }
     }
     SPANFX_COUNT(c->sat[SPANFX_UNIT_NORMALISE], sat);
     SPANFX_COUNT(c->norm_degenerate, degenerate);

@@ -1,16 +1,32 @@
 /* quant.c: output quantiser (contract in quant.h). */
 #include "quant.h"
 
-/* The codes of m <= QB register values into code[], counting clamps: a vector loop. */
+/* The codes of m <= QB register values into code[], returning the number clamped: a vector
+ * loop. */
 enum { QB = 256 };
+
+/* v (2^n - 1), the value the code narrows; increasing in v, as the narrowing is */
+FX_ALWAYS_INLINE int64_t quant_scaled(int ob, int64_t v)
+{
+    return fx_u2s((uint64_t)v << ob) - v;
+}
 
 FX_ALWAYS_INLINE uint64_t quant_block(const spanfx_quant_unit *q, const int64_t *v, int m, uint16_t *code)
 {
-    const int ob = q->out_bits;
+    const int ob = q->out_bits, fb = q->frac_bits;
     const fx_fmt cf = fx_uq(0, ob); /* codes 0 .. 2^n - 1 */
+    for (int k = 0; k < m; k++) code[k] = (uint16_t)fx_narrow(quant_scaled(ob, v[k]), fb, cf, q->rnd, FX_SAT, NULL);
+    /* a clamped value gives code 0 or 2^n - 1: only a block with such a code is counted value
+     * by value (a minimum and maximum over 16-bit codes, where a count per value would widen
+     * each compare to a 64-bit add) */
+    uint16_t cmin = UINT16_MAX, cmax = 0;
+    for (int k = 0; k < m; k++) {
+        cmin = code[k] < cmin ? code[k] : cmin;
+        cmax = code[k] > cmax ? code[k] : cmax;
+    }
     uint64_t events = 0;
-    for (int k = 0; k < m; k++)
-        code[k] = (uint16_t)fx_narrow(fx_u2s((uint64_t)v[k] << ob) - v[k], q->frac_bits, cf, q->rnd, FX_SAT, &events);
+    if (m > 0 && (cmin == 0 || cmax == fx_max(cf)))
+        for (int k = 0; k < m; k++) (void)fx_narrow(quant_scaled(ob, v[k]), fb, cf, q->rnd, FX_SAT, &events);
     return events;
 }
 

@@ -19,16 +19,40 @@ void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lig
         }
 }
 
-/* max(0, v) for v with `frac` fraction bits, narrowed to uQ1.pf with rounding `rnd` (a
- * constant where the block loops call it), saturating at 1; *over is set when it saturated.
- * With fewer fraction bits than pf (narrow unit vectors, a wide power input) v is scaled up,
- * exactly. */
-FX_ALWAYS_INLINE int64_t clamp01(const spanfx_shader_unit *u, fx_round rnd, int64_t v, int frac, int *over)
+/* max(0, v) for v with `frac` fraction bits, at pf fraction bits with rounding `rnd` (a
+ * constant where the block loops call it), before the saturation at 1. With fewer fraction
+ * bits than pf (narrow unit vectors, a wide power input) v is scaled up, exactly. */
+FX_ALWAYS_INLINE int64_t positive_part(const spanfx_shader_unit *u, fx_round rnd, int64_t v, int frac)
+{
+    return v <= 0 ? 0 : frac >= u->pf ? fx_shr(v, frac - u->pf, rnd) : v * (INT64_C(1) << (u->pf - frac));
+}
+
+/* The narrowing of a block of dot products to uQ1.pf (max(0, v), saturating at 1) into y;
+ * returns the block's largest value before saturation, so that the caller counts the
+ * saturated pixels only in a block that has one. */
+FX_ALWAYS_INLINE int64_t clamp01_block(const spanfx_shader_unit *u, fx_round rnd, const int64_t *v, int frac, int m,
+                                       int32_t *y)
 {
     const int64_t one = INT64_C(1) << u->pf;
-    const int64_t x = v <= 0 ? 0 : frac >= u->pf ? fx_shr(v, frac - u->pf, rnd) : v * (INT64_C(1) << (u->pf - frac));
-    *over = x > one;
-    return x > one ? one : x;
+    int64_t top = 0;
+    for (int p = 0; p < m; p++) {
+        const int64_t x = positive_part(u, rnd, v[p], frac);
+        y[p] = (int32_t)(x > one ? one : x);
+        top = x > top ? x : top;
+    }
+    return top;
+}
+
+/* The pixels of a block whose clamp to uQ1.pf saturated, among those with N.L > 0 (`lit`, or
+ * all of them without) */
+FX_ALWAYS_INLINE uint64_t clamp01_events(const spanfx_shader_unit *u, fx_round rnd, const int64_t *v, int frac, int m,
+                                         const int64_t *lit)
+{
+    const int64_t one = INT64_C(1) << u->pf;
+    uint64_t events = 0;
+    for (int p = 0; p < m; p++)
+        events += (uint64_t)((positive_part(u, rnd, v[p], frac) > one) & (!lit || lit[p] > 0));
+    return events;
 }
 
 /* Pixels are shaded a block at a time, stage by stage over the block (structure of arrays):
@@ -104,11 +128,11 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         const int32_t *const L[3] = {interp ? lights->lv[k][0] + p0 : NULL, interp ? lights->lv[k][1] + p0 : NULL,
                                      interp ? lights->lv[k][2] + p0 : NULL};
         dot_block(nx, ny, nz, L, u->L[k], m, nl);
-        for (int p = 0; p < m; p++) {
-            int over;
-            d[p] = (int32_t)clamp01(u, rnd, nl[p], 2 * fu, &over);
-            SPANFX_COUNT(events, (uint64_t)over);
-        }
+        /* saturation at 1 is rare (unit vectors a little long): each clamp notes its block's
+         * largest value and the block is counted pixel by pixel only when that saturated */
+        const int64_t one = INT64_C(1) << u->pf;
+        if (clamp01_block(u, rnd, nl, 2 * fu, m, d) > one)
+            SPANFX_COUNT(events, clamp01_events(u, rnd, nl, 2 * fu, m, NULL));
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
             if (u->phong) {
@@ -124,11 +148,8 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
                 dot_block(nx, ny, nz, H, u->H[k], m, dot);
             }
             const int frac = u->phong ? 3 * fu : 2 * fu;
-            for (int p = 0; p < m; p++) {
-                int over;
-                x[p] = (int32_t)clamp01(u, rnd, dot[p], frac, &over);
-                SPANFX_COUNT(events, (uint64_t)(over & (nl[p] > 0)));
-            }
+            if (clamp01_block(u, rnd, dot, frac, m, x) > one)
+                SPANFX_COUNT(events, clamp01_events(u, rnd, dot, frac, m, nl));
             power_block(pw, pw->method, x, m, y);
             for (int p = 0; p < m; p++) y[p] = nl[p] > 0 ? y[p] : 0;
         }
@@ -144,8 +165,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
     /* the sum to sQ2.fo */
     const fx_fmt ofmt = fx_sq(2, u->fo);
     const int shift = u->cf + u->pf - u->fo;
-    for (int ch = 0; ch < nch; ch++)
-        for (int p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, &events);
+    for (int ch = 0; ch < nch; ch++) fx_narrow_block(acc[ch], m, shift, ofmt, rnd, FX_SAT, out[ch] + p0, &events);
     SPANFX_COUNT(*sat, events);
 }
 

@@ -144,8 +144,20 @@ static void normaliser(void)
         spanfx_norm_unit u;
         spanfx_norm_init(&u, &d);
         const int n = pick(1, N);
+        /* the kinds of every pixel mixed; all unit-ish (blocks inside the input and N.N
+         * formats, which skip the clamps); unit-ish with one pixel of any kind (a rare event in
+         * an otherwise clean block); long but inside sQ1.fn (N.N saturates alone) */
+        const int profile = trial / 7 % 4;
+        const int64_t one = INT64_C(1) << u.fn;
         for (int p = 0; p < n; p++)
+            for (int i = 0; i < 3; i++)
+                in[i][p] = profile == 0   ? random_component(u.fn, u.fs)
+                           : profile == 3 ? (int64_t)(check_rand() % (unsigned long long)(4 * one)) - 2 * one
+                                          : (int64_t)(check_rand() % (unsigned long long)(2 * one + 1)) - one;
+        if (profile == 2) {
+            const int p = pick(0, n - 1);
             for (int i = 0; i < 3; i++) in[i][p] = random_component(u.fn, u.fs);
+        }
         const int64_t *const ip[3] = {in[0], in[1], in[2]};
         int32_t *const op[3] = {out[0], out[1], out[2]};
         spanfx_counters c;
@@ -268,10 +280,13 @@ static void shader(void)
                 vec.hv[k][i] = per_pixel ? lv[k][3 + i] : NULL;
             }
         }
+        /* every other trial, vectors of at most unit length: dot products that never reach 1,
+         * so blocks the clamps pass without counting */
+        const int halve = trial % 2;
         for (int p = 0; p < n; p++) {
-            for (int i = 0; i < 3; i++) nv[i][p] = (int32_t)random_unit(fu);
+            for (int i = 0; i < 3; i++) nv[i][p] = (int32_t)(random_unit(fu) / (1 + halve));
             for (int k = 0; k < nl; k++)
-                for (int i = 0; i < 6; i++) lv[k][i][p] = (int32_t)random_unit(fu);
+                for (int i = 0; i < 6; i++) lv[k][i][p] = (int32_t)(random_unit(fu) / (1 + halve));
         }
         const int32_t *const np[3] = {nv[0], nv[1], nv[2]};
         int64_t *const op[3] = {out[0], out[1], out[2]};

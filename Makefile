@@ -90,13 +90,25 @@ tools:
 # The C tests, every golden vector set and the stability catalogue under AddressSanitizer and
 # UndefinedBehaviorSanitizer; any report stops the run.
 SAN_FLAGS = -std=c11 -Wall -Wextra -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
-sanitize: venv
-	@mkdir -p build/san
-	@for t in tests/c/test_*.c; do \
-	  n=$$(basename $$t .c); $(CC) $(SAN_FLAGS) -o build/san/$$n $$t $(LIB_SRC) -lm && ./build/san/$$n || exit 1; done
-	$(CC) $(SAN_FLAGS) -o build/san/spanfx-sim $(SIM_SRC) $(LIB_SRC) -lm
+SAN_OBJ   = $(patsubst %.c,build/san/obj/%.o,$(LIB_SRC))
+SAN_TESTS = $(patsubst tests/c/%.c,build/san/%,$(wildcard tests/c/test_*.c))
+
+build/san/obj/%.o: %.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_FLAGS) -fPIC -c -o $@ $<
+
+build/san/test_%: tests/c/test_%.c $(SAN_OBJ) $(HEADERS) $(wildcard tests/c/*.h)
+	$(CC) $(SAN_FLAGS) -o $@ $< $(SAN_OBJ) -lm
+
+build/san/spanfx-sim: $(SIM_SRC) $(SAN_OBJ) $(HEADERS)
+	$(CC) $(SAN_FLAGS) -o $@ $(SIM_SRC) $(SAN_OBJ) -lm
+
+build/san/libspanfx.so: $(SAN_OBJ)
+	$(CC) $(SAN_FLAGS) -shared -o $@ $(SAN_OBJ) -lm
+
+sanitize: venv $(SAN_TESTS) build/san/spanfx-sim build/san/libspanfx.so
+	@for t in $(SAN_TESTS); do ./$$t || exit 1; done
 	@for d in vectors/*/; do ./build/san/spanfx-sim $$d || exit 1; done
-	$(CC) $(SAN_FLAGS) -fPIC -shared -o build/san/libspanfx.so $(LIB_SRC) -lm
 	SPANFX_LIB=build/san/libspanfx.so LD_PRELOAD=$$($(CC) -print-file-name=libasan.so) \
 	  ASAN_OPTIONS=detect_leaks=0 $(VPY) -m pyharness stability --out build/san/stability
 

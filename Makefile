@@ -44,12 +44,13 @@ build/libspanfx_nocount.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -shared -o $@ $(LIB_SRC) -lm
 
-# The model built for this machine's instruction set alone (one version of the stage loops,
-# compiled and tuned for it): the benchmark's comparison with the per-level versions of the
-# default build (the images are the same under any flags: tests/test_bitexact.py).
+# The model as `make CFLAGS=-march=native` builds it (one version of the stage loops, compiled
+# and tuned for this machine: SPANFX_VECTORISED in rtl_model/fixed.h): the benchmark's comparison
+# with the per-level versions of the default build (the images are the same under any flags:
+# tests/test_bitexact.py).
 build/libspanfx_native.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
-	$(CC) $(WARN) -O3 -falign-loops=32 -march=native -DSPANFX_PORTABLE -fPIC $(CFLAGS) -shared -o $@ $(LIB_SRC) -lm
+	$(CC) $(WARN) -O3 -falign-loops=32 -march=native -fPIC $(CFLAGS) -shared -o $@ $(LIB_SRC) -lm
 
 # The model with only the baseline version of the stage loops (-DSPANFX_PORTABLE, no per-level
 # versions): the benchmark's figure of what the vector versions give.

@@ -324,7 +324,7 @@ def markdown(r: dict) -> str:
                      f"{c['cost_min_percent']:+.1f} to {c['cost_max_percent']:+.1f} % ({c['processes']} processes) |")
     lines.append("")
     builds = {
-        "native": ("The same model built with `-O3 -march=native -DSPANFX_PORTABLE` (`build/libspanfx_native.so`: "
+        "native": ("The same model built with `-O3 -march=native` (`build/libspanfx_native.so`: "
                    "one version of the stage loops, for this processor; the same images, `tests/test_bitexact.py`), "
                    "interleaved with the default build:", "-march=native"),
         "portable": ("The default build against one built with the baseline x86-64 version of the stage loops only "

@@ -230,7 +230,12 @@ static inline int fx_bitlen(uint64_t x)
  * loaded. Integer code (and, in the reference, IEEE operations without contraction), so every
  * version computes the same values (tests/test_bitexact.py compares builds for each level;
  * tests/c/test_blocks.c the block loops with a pixel-at-a-time reading of each contract). -DSPANFX_PORTABLE builds the one version the flags give. */
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE)
+/* Only a build for the baseline is versioned: flags that already choose an instruction set
+ * (-march=native, -mavx2: __AVX__ defined) get the one version they ask for, because helpers
+ * compiled for such flags cannot be inlined into a clone of another level, and the clones would
+ * call them out of line (2.6 times slower on Phong). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE) && \
+    !defined(__AVX__)
 #define SPANFX_VECTORISED __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #else
 #define SPANFX_VECTORISED

@@ -12,9 +12,10 @@
  *   compiler defines it). Every narrowing goes through fx_narrow (or, in the normaliser, its
  *   two halves fx_round_bias and fx_shr_biased), which takes a rounding mode and an overflow
  *   mode and counts the event. A block loop may narrow without counting and count its block
- *   afterwards (fx_narrow_block): the values that fit a format form an interval, so a block
- *   whose extremes fit has no event, and only another block is counted value by value; the
- *   counts are the same as one per value (tests/c/test_blocks.c).
+ *   afterwards (fx_narrow_events, from bounds of the block): the values that fit a format form an
+ *   interval, so a block whose bounds fit has no event, and only another block is counted
+ *   value by value; the counts are the same as one per value (tests/c/test_fixed.c,
+ *   tests/c/test_blocks.c).
  *
  * Rounding modes (applied to the two's complement value, i.e. on the real number line):
  *   FX_TRUNC      floor (drop bits), the cheapest: no adder.
@@ -177,27 +178,19 @@ static inline int64_t fx_narrow(int64_t v, int shift, fx_fmt out, fx_round rnd, 
     return over ? fitted : r;
 }
 
-/* fx_narrow over a block, v[0..m) into r[0..m): the same values and the same count. The
- * values that fit a format form an interval and every rounding mode is monotone, so the loop
- * keeps only the block's extremes beside the narrowing (a vector minimum and maximum, where a
- * count per value would cost a compare and a widening add each), and a block whose extremes
- * fit has no event; any other block is counted again value by value. */
-FX_ALWAYS_INLINE void fx_narrow_block(const int64_t *v, int64_t m, int shift, fx_fmt out, fx_round rnd, fx_ovf ovf,
-                                      int64_t *r, uint64_t *events)
+/* The events fx_narrow counts over v[0..m), for bounds lo <= v[k] <= hi the caller knows.
+ * The values that fit a format form an interval, and every rounding mode is monotone, so when
+ * both bounds fit no value has an event; only otherwise are the values counted one by one. */
+FX_ALWAYS_INLINE uint64_t fx_narrow_events(const int64_t *v, int64_t m, int64_t lo, int64_t hi, int shift, fx_fmt out,
+                                           fx_round rnd, fx_ovf ovf)
 {
-    int64_t lo = INT64_MAX, hi = INT64_MIN;
-    for (int64_t k = 0; k < m; k++) {
-        r[k] = fx_narrow(v[k], shift, out, rnd, ovf, NULL);
-        lo = v[k] < lo ? v[k] : lo;
-        hi = v[k] > hi ? v[k] : hi;
-    }
-    if (!events || m <= 0) return;
     uint64_t ends = 0, n = 0;
+    if (m <= 0) return 0;
     (void)fx_narrow(lo, shift, out, rnd, ovf, &ends);
     (void)fx_narrow(hi, shift, out, rnd, ovf, &ends);
-    if (ends == 0) return;
+    if (ends == 0) return 0;
     for (int64_t k = 0; k < m; k++) (void)fx_narrow(v[k], shift, out, rnd, ovf, &n);
-    SPANFX_COUNT(*events, n);
+    return n;
 }
 
 /* 64x64 -> 128-bit unsigned product, for the sign-magnitude divider paths of setup. */

@@ -55,6 +55,13 @@ FX_ALWAYS_INLINE uint64_t clamp01_events(const spanfx_shader_unit *u, fx_round r
     return events;
 }
 
+/* c v for every v in [vlo, vhi], added to the interval [*lo, *hi] */
+FX_ALWAYS_INLINE void add_term(int64_t c, int64_t vlo, int64_t vhi, int64_t *lo, int64_t *hi)
+{
+    *lo += c >= 0 ? c * vlo : c * vhi;
+    *hi += c >= 0 ? c * vhi : c * vlo;
+}
+
 /* Pixels are shaded a block at a time, stage by stage over the block (structure of arrays):
  * the dot products of a light, its clamps, the power unit, then the colour sums, each a loop
  * without a per-pixel branch on the design, that a compiler vectorises (SPANFX_VECTORISED;
@@ -119,9 +126,13 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
     int64_t acc[3][SHADE_BLOCK], nl[SHADE_BLOCK], dot[SHADE_BLOCK];
     int32_t d[SHADE_BLOCK], x[SHADE_BLOCK], y[SHADE_BLOCK];
     uint64_t events = 0;
+    /* bounds of each channel's sum over the block, from the terms' bounds: the colour's
+     * narrowing is counted value by value only where they do not fit (fx_narrow_events) */
+    int64_t lo[3], hi[3];
     for (int ch = 0; ch < nch; ch++) {
         const int64_t a = mat->ambient[ch] * (INT64_C(1) << u->pf);
         for (int p = 0; p < m; p++) acc[ch][p] = a;
+        lo[ch] = hi[ch] = a;
     }
     for (int k = 0; k < u->n_lights; k++) {
         const int interp = lights && lights->lv[k][0];
@@ -131,8 +142,9 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         /* saturation at 1 is rare (unit vectors a little long): each clamp notes its block's
          * largest value and the block is counted pixel by pixel only when that saturated */
         const int64_t one = INT64_C(1) << u->pf;
-        if (clamp01_block(u, rnd, nl, 2 * fu, m, d) > one)
-            SPANFX_COUNT(events, clamp01_events(u, rnd, nl, 2 * fu, m, NULL));
+        const int64_t dtop = clamp01_block(u, rnd, nl, 2 * fu, m, d), dmax = dtop < one ? dtop : one;
+        if (dtop > one) SPANFX_COUNT(events, clamp01_events(u, rnd, nl, 2 * fu, m, NULL));
+        int32_t ymin = 0, ymax = 0; /* the power unit's outputs lie within, with 0 */
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
             if (u->phong) {
@@ -151,10 +163,16 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
             if (clamp01_block(u, rnd, dot, frac, m, x) > one)
                 SPANFX_COUNT(events, clamp01_events(u, rnd, dot, frac, m, nl));
             power_block(pw, pw->method, x, m, y);
-            for (int p = 0; p < m; p++) y[p] = nl[p] > 0 ? y[p] : 0;
+            for (int p = 0; p < m; p++) {
+                y[p] = nl[p] > 0 ? y[p] : 0;
+                ymin = y[p] < ymin ? y[p] : ymin;
+                ymax = y[p] > ymax ? y[p] : ymax;
+            }
         }
         for (int ch = 0; ch < nch; ch++) {
             const int32_t dc = (int32_t)mat->diffuse[k][ch], sc = (int32_t)mat->specular[k][ch];
+            add_term(dc, 0, dmax, &lo[ch], &hi[ch]);
+            if (mat->has_specular) add_term(sc, ymin, ymax, &lo[ch], &hi[ch]);
             int64_t *a = acc[ch];
             if (mat->has_specular)
                 for (int p = 0; p < m; p++) a[p] += (int64_t)dc * d[p] + (int64_t)sc * y[p];
@@ -165,7 +183,10 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
     /* the sum to sQ2.fo */
     const fx_fmt ofmt = fx_sq(2, u->fo);
     const int shift = u->cf + u->pf - u->fo;
-    for (int ch = 0; ch < nch; ch++) fx_narrow_block(acc[ch], m, shift, ofmt, rnd, FX_SAT, out[ch] + p0, &events);
+    for (int ch = 0; ch < nch; ch++) {
+        for (int p = 0; p < m; p++) out[ch][p0 + p] = fx_narrow(acc[ch][p], shift, ofmt, rnd, FX_SAT, NULL);
+        SPANFX_COUNT(events, fx_narrow_events(acc[ch], m, lo[ch], hi[ch], shift, ofmt, rnd, FX_SAT));
+    }
     SPANFX_COUNT(*sat, events);
 }
 

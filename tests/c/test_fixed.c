@@ -155,12 +155,13 @@ static void test_quant(void)
     CHECK(out[0] == 65535, "16-bit one");
 }
 
-/* fx_narrow_block against fx_narrow value by value: random formats, shifts either way, every
- * mode, blocks that fit, that have one value outside or many, and empty ones */
-static void test_narrow_block(void)
+/* fx_narrow_events against fx_narrow value by value: random formats, shifts either way, every
+ * mode, blocks that fit, that have one value outside or many, and empty ones; the bounds are the
+ * block's extremes or wider */
+static void test_narrow_events(void)
 {
     enum { M = 300 };
-    static int64_t v[M], r[M];
+    static int64_t v[M];
     int bad = 0, blocks_with_events = 0;
     for (int trial = 0; trial < 4000; trial++) {
         const int is_signed = (int)(check_rand() % 2), frac = (int)(check_rand() % 20);
@@ -171,22 +172,30 @@ static void test_narrow_block(void)
         const fx_ovf ovf = (fx_ovf)(check_rand() % 2);
         const int m = (int)(check_rand() % (M + 1));
         /* values within the format's range at the input scale, or a few times beyond */
-        const int64_t span = (fx_max(f) - fx_min(f) + 1) * (shift >= 0 ? INT64_C(1) << shift : 1) >> (shift < 0 ? -shift : 0);
-        const int64_t lo = shift >= 0 ? fx_min(f) * (INT64_C(1) << shift) : fx_min(f) / (INT64_C(1) << -shift);
+        const int64_t scale = INT64_C(1) << (shift >= 0 ? shift : 0), down = INT64_C(1) << (shift < 0 ? -shift : 0);
+        const int64_t span = (fx_max(f) - fx_min(f) + 1) * scale / down, lo0 = fx_min(f) * scale / down;
+        const int64_t w = span > 1 ? span - 1 : 1;
         const int kind = trial % 3;
+        int64_t lo = INT64_MAX, hi = INT64_MIN;
         for (int k = 0; k < m; k++) {
-            const int64_t w = span > 1 ? span - 1 : 1;
-            v[k] = lo + (int64_t)(check_rand() % (unsigned long long)w);
+            v[k] = lo0 + (int64_t)(check_rand() % (unsigned long long)w);
             if (kind == 2) v[k] += (int64_t)(check_rand() % (unsigned long long)(3 * w)) - w;
         }
         if (kind == 1 && m > 0) v[check_rand() % (unsigned long long)m] += (check_rand() % 2 ? 3 : -3) * (span + 1);
-        uint64_t ev_block = 5, ev_values = 5;
-        fx_narrow_block(v, m, shift, f, rnd, ovf, r, &ev_block);
-        for (int k = 0; k < m; k++) bad += r[k] != fx_narrow(v[k], shift, f, rnd, ovf, &ev_values);
-        bad += ev_block != ev_values;
-        blocks_with_events += ev_values > 5;
+        for (int k = 0; k < m; k++) {
+            lo = v[k] < lo ? v[k] : lo;
+            hi = v[k] > hi ? v[k] : hi;
+        }
+        if (trial % 2 && m > 0) { /* wider bounds than the extremes */
+            lo -= (int64_t)(check_rand() % (unsigned long long)w);
+            hi += (int64_t)(check_rand() % (unsigned long long)w);
+        }
+        uint64_t ev = 0;
+        for (int k = 0; k < m; k++) (void)fx_narrow(v[k], shift, f, rnd, ovf, &ev);
+        bad += fx_narrow_events(v, m, lo, hi, shift, f, rnd, ovf) != ev;
+        blocks_with_events += ev > 0;
     }
-    CHECK(bad == 0, "fx_narrow_block = fx_narrow per value (%d mismatches)", bad);
+    CHECK(bad == 0, "fx_narrow_events = fx_narrow per value (%d mismatches)", bad);
     CHECK(blocks_with_events > 1000, "blocks with events (%d)", blocks_with_events);
 }
 
@@ -195,7 +204,7 @@ int main(void)
     test_shr_dyadic();
     test_floor_shr_negative();
     test_narrow();
-    test_narrow_block();
+    test_narrow_events();
     test_wrap_ops();
     test_mul128();
     test_quant();

@@ -5,7 +5,7 @@
  * loop. */
 enum { QB = 256 };
 
-/* v (2^n - 1), the value the code narrows; increasing in v, as the narrowing is */
+/* v (2^n - 1), the value a code narrows */
 FX_ALWAYS_INLINE int64_t quant_scaled(int ob, int64_t v)
 {
     return fx_u2s((uint64_t)v << ob) - v;

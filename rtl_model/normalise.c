@@ -242,9 +242,9 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
             bias[p] = fx_round_bias(sh[p], rnd);
         }
         /* fx_narrow's shift and clamp, with the pixel's bias computed once for its three
-         * components. Saturation is rare (sQ1.fu holds up to 2: it needs a factor of twice
-         * 1/|N| or more, which only `none` and the series give, far from unit length): the loop
-         * only notes whether a block had any, and such a block is counted again exactly. */
+         * components. Saturation is rare (sQ1.fu holds up to 2, so it takes a factor of about
+         * twice 1/|N|, as `none` and the series give far from unit length): the loop only
+         * notes whether a block had any, and such a block is counted again exactly. */
         uint64_t clamped = 0;
         for (int i = 0; i < 3; i++) {
             int32_t *o = out[i] + p0;

@@ -1,0 +1,35 @@
+"""The benchmark's comparison of builds runs and reports what bench/results.md relies on: one
+fresh process per figure (bench.py --compare, which also checks that both builds drew the same
+image), and the median with its range over processes. Figures only, no speed is asserted (make bench measures)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "bench"))
+
+import bench  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def nocount():
+    subprocess.run(["make", "-s", "build/libspanfx_nocount.so"], cwd=ROOT, check=True)
+
+
+def test_one_process_compares_two_builds():
+    out = subprocess.run([sys.executable, str(ROOT / "bench" / "bench.py"), "--compare", "Phong lut_nr, Blinn, power lut",
+                          "libspanfx_nocount.so"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    assert set(r) == {"with_mpix_s", "without_mpix_s", "cost_percent"}
+    assert r["with_mpix_s"] > 0 and r["without_mpix_s"] > 0
+    assert r["cost_percent"] == pytest.approx(100 * (r["without_mpix_s"] / r["with_mpix_s"] - 1), rel=1e-9)
+
+
+def test_cost_is_the_median_over_processes():
+    c = bench.counters_cost("Gouraud", processes=2)
+    assert c["processes"] == 2
+    assert c["cost_min_percent"] <= c["cost_percent"] <= c["cost_max_percent"]

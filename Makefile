@@ -38,11 +38,16 @@ build/obj/%.o: %.c $(HEADERS)
 build/libspanfx.so: $(LIB_OBJ)
 	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_OBJ) -lm
 
-# The same library with the counters compiled out (rtl_model/counters.h), for the benchmark's
-# cost-of-counting figure and the test that it draws the same images.
-build/libspanfx_nocount.so: $(LIB_SRC) $(HEADERS)
-	@mkdir -p build
-	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -shared -o $@ $(LIB_SRC) -lm
+# The same model with the counters compiled out (rtl_model/counters.h), for the benchmark's
+# cost-of-counting figures and the test that it draws the same images.
+NOCOUNT_OBJ = $(patsubst %.c,build/obj_nocount/%.o,$(LIB_SRC))
+
+build/obj_nocount/%.o: %.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -c -o $@ $<
+
+build/libspanfx_nocount.so: $(NOCOUNT_OBJ)
+	$(CC) $(ALL_CFLAGS) -shared -o $@ $(NOCOUNT_OBJ) -lm
 
 # The model as `make CFLAGS=-march=native` builds it (one version of the stage loops, compiled
 # and tuned for this machine: SPANFX_VECTORISED in rtl_model/fixed.h): the benchmark's comparison
@@ -57,6 +62,13 @@ build/libspanfx_native.so: $(LIB_SRC) $(HEADERS)
 build/libspanfx_portable.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
 	$(CC) $(ALL_CFLAGS) -DSPANFX_PORTABLE -shared -o $@ $(LIB_SRC) -lm
+
+# The Phong stage units alone, with counters and without, for the benchmark (bench/stages.c).
+build/bench_stages: bench/stages.c $(LIB_OBJ) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -Irtl_model -o $@ $< $(LIB_OBJ) -lm
+
+build/bench_stages_nocount: bench/stages.c $(NOCOUNT_OBJ) $(HEADERS)
+	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -Irtl_model -o $@ $< $(NOCOUNT_OBJ) -lm
 
 build/spanfx-sim: $(SIM_SRC) $(LIB_OBJ) $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_OBJ) -lm
@@ -127,7 +139,8 @@ vectors: venv lib
 	$(VENV)/bin/spanfx vectors --golden
 
 # Throughput, scaling, the fixed-point Python peer and a 1,000-row sweep: bench/results.{json,md}.
-bench: venv lib build/libspanfx_nocount.so build/libspanfx_native.so build/libspanfx_portable.so
+bench: venv lib build/libspanfx_nocount.so build/libspanfx_native.so build/libspanfx_portable.so build/bench_stages \
+       build/bench_stages_nocount
 	$(VPY) bench/bench.py
 
 demo: venv lib

@@ -177,7 +177,22 @@ def counters_cost(case: str, other: str = "libspanfx_nocount.so", processes: int
     return {"with_mpix_s": float(np.median([r["with_mpix_s"] for r in runs])),
             "without_mpix_s": float(np.median([r["without_mpix_s"] for r in runs])),
             "cost_percent": float(np.median(costs)), "cost_min_percent": min(costs),
-            "cost_max_percent": max(costs), "processes": processes}
+            "cost_max_percent": max(costs), "processes": processes, "process_costs_percent": costs}
+
+
+def stage_costs(rounds: int = 3) -> dict:
+    """The Phong stage units alone (bench/stages.c), built with counters and without, run in
+    alternation; the best of the rounds per unit, in ns per pixel."""
+    runs = {"with": [], "without": []}
+    for _ in range(rounds):
+        for key, prog in (("with", "bench_stages"), ("without", "bench_stages_nocount")):
+            if not (ROOT / "build" / prog).is_file():
+                subprocess.run(["make", "-s", f"build/{prog}"], cwd=ROOT, check=True)
+            out = subprocess.run([str(ROOT / "build" / prog)], check=True, capture_output=True, text=True).stdout
+            runs[key].append(json.loads(out))
+    units = runs["with"][0].keys()
+    return {u: {"with_ns": min(r[u] for r in runs["with"]), "without_ns": min(r[u] for r in runs["without"])}
+            for u in units}
 
 
 def scene_prims(name: str, W: int, H: int) -> ScreenPrims:
@@ -276,6 +291,8 @@ def main() -> int:
                                    "exponent": fit_exponent([t["primitives"] for t in tr], [t["model_s"] for t in tr])}
     say("cost of the counters")
     res["counters"] = {case: counters_cost(case) for case in COMPARED}
+    say("the stage units alone")
+    res["stages"] = stage_costs()
     say("built for this machine (-march=native)")
     res["native"] = {case: counters_cost(case, "libspanfx_native.so") for case in COMPARED}
     say("baseline build (no per-level versions)")
@@ -323,6 +340,13 @@ def markdown(r: dict) -> str:
         lines.append(f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} | {c['cost_percent']:+.1f} % | "
                      f"{c['cost_min_percent']:+.1f} to {c['cost_max_percent']:+.1f} % ({c['processes']} processes) |")
     lines.append("")
+    if "stages" in r:
+        lines += ["The Phong stage units alone (`build/bench_stages`, `bench/stages.c`: a 1920-pixel row of the default "
+                  "design in cache, best of several runs), with counters and without:", "",
+                  "| unit | with counters ns/pixel | without ns/pixel | cost |", "|---|---|---|---|"]
+        lines += [f"| {u} | {c['with_ns']:.3f} | {c['without_ns']:.3f} | "
+                  f"{100 * (c['with_ns'] - c['without_ns']) / c['without_ns']:+.1f} % |" for u, c in r["stages"].items()]
+        lines.append("")
     builds = {
         "native": ("The same model built with `-O3 -march=native` (`build/libspanfx_native.so`: "
                    "one version of the stage loops, for this processor; the same images, `tests/test_bitexact.py`), "

@@ -12,9 +12,9 @@
  *   compiler defines it). Every narrowing goes through fx_narrow (or, in the normaliser, its
  *   two halves fx_round_bias and fx_shr_biased), which takes a rounding mode and an overflow
  *   mode and counts the event. A block loop may narrow without counting and count its block
- *   afterwards (fx_narrow_events, from bounds of the block): the values that fit a format form an
- *   interval, so a block whose bounds fit has no event, and only another block is counted
- *   value by value; the counts are the same as one per value (tests/c/test_fixed.c,
+ *   afterwards from bounds of the block (fx_narrow_events): the values that fit a format form
+ *   an interval, so a block whose bounds fit has no event, and only another block is counted
+ *   value by value; the counts are those of one per value (tests/c/test_fixed.c,
  *   tests/c/test_blocks.c).
  *
  * Rounding modes (applied to the two's complement value, i.e. on the real number line):
@@ -39,8 +39,8 @@
 #include "counters.h"
 
 /* Per-pixel helpers a loop specialises on a constant argument: inlined whatever the compiler's
- * size heuristics, so the constant folds its branches away, and
- * compiled for the vector level of the loop that calls them (SPANFX_VECTORISED). */
+ * size heuristics, so that the constant folds their branches away and they are compiled for
+ * the vector level of the loop that calls them (SPANFX_VECTORISED). */
 #if defined(__GNUC__) || defined(__clang__)
 #define FX_ALWAYS_INLINE static inline __attribute__((always_inline))
 #else
@@ -222,11 +222,11 @@ static inline int fx_bitlen(uint64_t x)
  * once per x86-64 level (baseline, v3 = AVX2, v4 = AVX-512) and picks one when the library is
  * loaded. Integer code (and, in the reference, IEEE operations without contraction), so every
  * version computes the same values (tests/test_bitexact.py compares builds for each level;
- * tests/c/test_blocks.c the block loops with a pixel-at-a-time reading of each contract). -DSPANFX_PORTABLE builds the one version the flags give. */
-/* Only a build for the baseline is versioned: flags that already choose an instruction set
- * (-march=native, -mavx2: __AVX__ defined) get the one version they ask for, because helpers
- * compiled for such flags cannot be inlined into a clone of another level, and the clones would
- * call them out of line (2.6 times slower on Phong). */
+ * tests/c/test_blocks.c the block loops with a pixel-at-a-time reading of each contract).
+ * -DSPANFX_PORTABLE builds the one version the flags give. So do flags that already choose an
+ * instruction set (-march=native, -mavx2: __AVX__ defined): helpers compiled for such flags
+ * cannot be inlined into a clone of another level, and the clones would call them out of line
+ * (2.6 times slower on Phong). */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE) && \
     !defined(__AVX__)
 #define SPANFX_VECTORISED __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))

@@ -1,8 +1,6 @@
 /* quant.c: output quantiser (contract in quant.h). */
 #include "quant.h"
 
-/* The codes of m <= QB register values into code[], returning the number clamped: a vector
- * loop. */
 enum { QB = 256 };
 
 /* v (2^n - 1), the value a code narrows */
@@ -11,6 +9,8 @@ FX_ALWAYS_INLINE int64_t quant_scaled(int ob, int64_t v)
     return fx_u2s((uint64_t)v << ob) - v;
 }
 
+/* The codes of m <= QB register values into code[], returning the number clamped: a vector
+ * loop. */
 FX_ALWAYS_INLINE uint64_t quant_block(const spanfx_quant_unit *q, const int64_t *v, int m, uint16_t *code)
 {
     const int ob = q->out_bits, fb = q->frac_bits;

@@ -122,6 +122,7 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
                                   uint64_t *sat)
 {
     const int fu = u->fu, nch = u->channels;
+    const int64_t one = INT64_C(1) << u->pf;
     const int32_t *nx = nrm[0] + p0, *ny = nrm[1] + p0, *nz = nrm[2] + p0;
     int64_t acc[3][SHADE_BLOCK], nl[SHADE_BLOCK], dot[SHADE_BLOCK];
     int32_t d[SHADE_BLOCK], x[SHADE_BLOCK], y[SHADE_BLOCK];
@@ -141,10 +142,9 @@ FX_ALWAYS_INLINE void shade_block(const spanfx_shader_unit *u, fx_round rnd, con
         dot_block(nx, ny, nz, L, u->L[k], m, nl);
         /* saturation at 1 is rare (unit vectors a little long): each clamp notes its block's
          * largest value and the block is counted pixel by pixel only when that saturated */
-        const int64_t one = INT64_C(1) << u->pf;
         const int64_t dtop = clamp01_block(u, rnd, nl, 2 * fu, m, d), dmax = dtop < one ? dtop : one;
         if (dtop > one) SPANFX_COUNT(events, clamp01_events(u, rnd, nl, 2 * fu, m, NULL));
-        int32_t ymin = 0, ymax = 0; /* the power unit's outputs lie within, with 0 */
+        int32_t ymin = 0, ymax = 0; /* the range of the block's specular factors, and 0 */
         if (mat->has_specular) {
             /* the light's specular term counts only where it lights the pixel (N.L > 0) */
             if (u->phong) {

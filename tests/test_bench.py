@@ -1,12 +1,14 @@
 """The benchmark's comparison of builds runs and reports what bench/results.md relies on: one
 fresh process per figure (bench.py --compare, which also checks that both builds drew the same
-image), and the median with its range over processes. Figures only, no speed is asserted (make bench measures)."""
+image), the median with its range over processes, and the stage units with and without counters
+(bench/stages.c). Figures only, no speed is asserted (make bench measures)."""
 
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -16,8 +18,9 @@ import bench  # noqa: E402
 
 
 @pytest.fixture(scope="module", autouse=True)
-def nocount():
-    subprocess.run(["make", "-s", "build/libspanfx_nocount.so"], cwd=ROOT, check=True)
+def builds():
+    subprocess.run(["make", "-s", "build/libspanfx_nocount.so", "build/bench_stages", "build/bench_stages_nocount"],
+                   cwd=ROOT, check=True)
 
 
 def test_one_process_compares_two_builds():
@@ -30,6 +33,14 @@ def test_one_process_compares_two_builds():
 
 
 def test_cost_is_the_median_over_processes():
-    c = bench.counters_cost("Gouraud", processes=2)
-    assert c["processes"] == 2
-    assert c["cost_min_percent"] <= c["cost_percent"] <= c["cost_max_percent"]
+    c = bench.counters_cost("Gouraud", processes=3)
+    costs = c["process_costs_percent"]
+    assert c["processes"] == len(costs) == 3
+    assert c["cost_percent"] == float(np.median(costs))
+    assert (c["cost_min_percent"], c["cost_max_percent"]) == (min(costs), max(costs))
+
+
+def test_stage_units_with_and_without_counters():
+    s = bench.stage_costs(rounds=1)
+    assert set(s) == {"normaliser", "shader", "quantiser"}
+    assert all(c["with_ns"] > 0 and c["without_ns"] > 0 for c in s.values())

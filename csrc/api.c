@@ -156,7 +156,13 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen)
 {
-    return spanfx_engine_run(d, s, rgb, prim_id, c, NULL, err, errlen);
+    return spanfx_engine_run(d, s, rgb, prim_id, c, NULL, NULL, err, errlen);
+}
+
+int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                         spanfx_counters *c, uint16_t *prim_events, char *err, size_t errlen)
+{
+    return spanfx_engine_run(d, s, rgb, prim_id, c, NULL, prim_events, err, errlen);
 }
 
 int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64_t *out, uint64_t *degenerate,

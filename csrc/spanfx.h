@@ -66,6 +66,9 @@ typedef struct spanfx_stream_float {
 /* The bit-accurate model (rtl_model/engine.h). */
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen);
+/* The same, with each primitive's events (n_prims masks, caller-owned; SPANFX_EV_* in engine.h). */
+int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                         spanfx_counters *c, uint16_t *prim_events, char *err, size_t errlen);
 
 /* Area estimate (rtl_model/area.h) of the chip this stream needs under design d: total GE, and
  * GE per unit into by_unit (SPANFX_UNIT_COUNT entries). omitted (SPANFX_UNIT_COUNT entries)
@@ -89,14 +92,31 @@ int spanfx_normaliser_cost(const spanfx_design *d, int *cycles_pipelined, int *c
 int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t *x, int64_t *y, char *err,
                  size_t errlen);
 
-/* The double-precision reference: the same quantised positions (coverage by exact edge
- * functions at pixel centres, top-left rule) and the float values of f, evaluated exactly at
- * each pixel centre: flat colour; Gouraud colour by barycentric interpolation; Phong by
- * barycentric interpolation of the normal (and of L and H for interpolated lights), exact
- * normalisation (a zero normal gets the ambient term only) and the shading model of shader.h
- * with the exact power. rgb: width x height x 3
- * doubles, unclamped, 0 where nothing is drawn; prim_id as in spanfx_render. */
+/* The double-precision reference (csrc/reference.c), sharing with the model only the stream: the
+ * same quantised positions (coverage by exact edge functions at pixel centres, top-left rule)
+ * and the float values of f, evaluated exactly at each pixel centre: flat colour; Gouraud colour
+ * by barycentric interpolation (convex polygons: the scanline method); Phong by the same
+ * interpolation of the normal (and of L and H for interpolated lights), exact normalisation (a
+ * zero normal gets the ambient term only) and the shading model of shader.h with the exact
+ * power. Visibility by exact z when depth_test is on, or auto and two primitives cover a common
+ * pixel centre (its own coverage test), else stream order. rgb: width x height x 3 doubles,
+ * unclamped, 0 where nothing is drawn; prim_id as in spanfx_render. */
 int spanfx_reference(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
                      int32_t *prim_id, char *err, size_t errlen);
+
+/* What the reference tells beside its image: the exact shading inputs of each Phong pixel, from
+ * which the harness evaluates the design's error bound at that pixel (pyharness/bounds.py), and
+ * how it resolved visibility. shade: NULL, or width x height x (1 + 4 n_lights) floats
+ * (caller-owned, overwritten; zero where no Phong pixel is drawn): |N| of the interpolated normal
+ * before normalisation, then per light N.L, x (N.H, or R.V for shade_model phong), and the
+ * lengths of the interpolated L and H before normalisation (1 for a frame-constant light).
+ * depth: set to 1 when visibility was resolved by exact depth, 0 for stream order. */
+typedef struct spanfx_reference_aux {
+    float *shade;
+    int depth;
+} spanfx_reference_info;
+
+int spanfx_reference_aux(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
+                         int32_t *prim_id, spanfx_reference_info *aux, char *err, size_t errlen);
 
 #endif

@@ -320,7 +320,7 @@ int spanfx_vectors_write(const spanfx_design *d, const spanfx_stream *s, const c
         snprintf(err, errlen, "out of memory for a %dx%d frame", d->width, d->height);
         goto done;
     }
-    if (spanfx_engine_run(d, s, rgb, ids, &c, &tr, err, errlen) != 0) goto done;
+    if (spanfx_engine_run(d, s, rgb, ids, &c, &tr, NULL, err, errlen) != 0) goto done;
     if (tr.failed) {
         snprintf(err, errlen, "out of memory for the trace");
         goto done;

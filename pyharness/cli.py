@@ -65,6 +65,23 @@ def chip_line(m: dict) -> str:
     return "; ".join(parts)
 
 
+def silent_line(m: dict) -> str:
+    """The no-silent-error check in a line: pixels above the design's bound with no event of their
+    primitive to explain them (pyharness/bounds.py), and what the bound left out."""
+    b = m["bound"]
+    extra = []
+    if b["excused_pixels"]:
+        extra.append(f"{b['excused_pixels']:,} pixels of {b['excused_primitives']} primitives with events left out")
+    if b["gate_pixels"]:
+        extra.append(f"{b['gate_pixels']:,} at the N.L = 0 gate")
+    if b["pixels_unbounded"]:
+        extra.append(f"{b['pixels_unbounded']:,} without a bound")
+    head = f"{m['silent_error_pixels']}" + (" (SILENT ERROR: above the bound, no event explains it)"
+                                            if m["silent_error_pixels"] else "")
+    return head + (f"; bound max {b['max_lsb']:g} LSB" if b["max_lsb"] is not None else "") + (
+        "; " + ", ".join(extra) if extra else "")
+
+
 def summary_rows(m: dict) -> list[tuple[str, str]]:
     psnr = "inf (bit-exact)" if m["psnr_db"] is None else f"{m['psnr_db']:.2f} dB"
     sat = sum(m["saturation_events"].values())
@@ -85,6 +102,7 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
                                           f"rms {m['gouraud_vs_phong_reference']['rms_lsb']:.3f} LSB")]
           if "gouraud_vs_phong_reference" in m else []),
         ("saturation / wrap events", f"{sat} / {wrap}"),
+        *([("silent error pixels", silent_line(m))] if "silent_error_pixels" in m else []),
         ("cycles", f"{m['cycles_total']:,}"),
         ("frame time", f"{m['frame_time_ms']:.3f} ms at {m['clock_mhz']:g} MHz"),
         ("model / reference time", f"{m['sim_seconds']['model']:.3f} s / {m['sim_seconds']['reference']:.3f} s"),
@@ -106,6 +124,9 @@ def cmd_render(args) -> int:
     print(f"spanfx render: wrote fixed.png, reference.exr, error.png, metrics.json, stream.npz to {out}/ "
           f"in {time.perf_counter() - t0:.2f} s")
     print(_table(summary_rows(m)))
+    for e in m.get("silent_errors", []):
+        print(f"  silent: pixel ({e['x']}, {e['y']}) primitive {e['primitive']} channel {e['channel']}: model "
+              f"{e['model_code']}, reference {e['reference']:.6f} ({e['error_lsb']} LSB, bound {e['bound_lsb']:g})")
     return 0
 
 

@@ -77,6 +77,12 @@ class StreamFloat(ctypes.Structure):
                  "vlight", "vhalf", "z")]
 
 
+class ReferenceInfo(ctypes.Structure):
+    """Mirror of spanfx_reference_info (csrc/spanfx.h)."""
+
+    _fields_ = [("shade", ctypes.c_void_p), ("depth", ctypes.c_int)]
+
+
 # boundary formats of spanfx_quantize
 FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT, FMT_DEPTH = 0, 1, 2, 3, 4
 
@@ -113,6 +119,9 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_quantize": (i, [p, i, i64, i, p, p, p, cp, p, sz]),
         "spanfx_render": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
         "spanfx_reference": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p, p, sz]),
+        "spanfx_reference_aux": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p,
+                                     ctypes.POINTER(ReferenceInfo), p, sz]),
+        "spanfx_render_events": (i, [p, ctypes.POINTER(Stream), p, p, p, p, p, sz]),
         "spanfx_normalise": (i, [p, i64, p, p, p, p, sz]),
         "spanfx_normaliser_cost": (i, [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i64), p, sz]),
         "spanfx_power": (i, [p, i, i64, p, p, p, sz]),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import json
 import time
 from dataclasses import dataclass
@@ -9,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import bounds as bounds_mod
 from . import design as design_mod
 from . import images, metrics, native
 from .geometry import guard_band, screen_primitives
@@ -29,6 +31,9 @@ class Frame:
     seconds: dict
     geometry_stats: dict
     gouraud_rgb: np.ndarray | None = None  # Phong scenes: the same primitives Gouraud-shaded by the model
+    prim_events: np.ndarray | None = None  # (P,) uint16 event masks of the model (rtl_model/engine.h)
+    shade_aux: np.ndarray | None = None    # (H, W, 1 + 4 K) float32: the reference's Phong shading inputs
+    ref_depth: bool | None = None          # the reference resolved visibility by exact depth
 
 
 def resolve_design(scene: Scene, overrides: dict | None = None, width: int | None = None,
@@ -54,45 +59,79 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     stream = quantise(d, prims, ds)
     t1 = time.perf_counter()
     say(f"model: {stream.n_prims} primitives")
-    rgb, ids, ref, ref_ids, counters, t_model, t_ref = model_and_reference(ds, stream, W, H)
+    r = run_both(ds, stream, W, H)
     gouraud = None
     if np.any(stream.prim_shading == 2):
         say("model, Gouraud-shaded for comparison")
         gouraud = gouraud_instead(ds, stream, W, H)
-    return Frame(scene, d, stream, rgb, ids, ref, ref_ids, counters,
-                 {"geometry": t1 - t0, "model": t_model, "reference": t_ref}, dict(prims.stats), gouraud)
+    return Frame(scene, d, stream, r.rgb, r.ids, r.ref, r.ref_ids, r.counters,
+                 {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref}, dict(prims.stats), gouraud,
+                 r.prim_events, r.shade_aux, r.ref_depth)
 
 
-def run_model(ds, stream: EngineStream, W: int, H: int, what: str = "model"):
-    """The model alone on a stream: (codes, primitive ids, raw counters)."""
+def run_model(ds, stream: EngineStream, W: int, H: int, what: str = "model", events: bool = False):
+    """The model alone on a stream: (codes, primitive ids, raw counters), and with `events` each
+    primitive's event mask (rtl_model/engine.h) as a fourth item."""
     L = native.lib()
     rgb = np.empty((H, W, 3), np.uint16)
     ids = np.empty((H, W), np.int32)
     raw = native.new_counters()
     err = native.errbuf()
-    native.check(L.spanfx_render(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
-                                 len(err)), err, what)
-    return rgb, ids, raw
+    if not events:
+        native.check(L.spanfx_render(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
+                                     len(err)), err, what)
+        return rgb, ids, raw
+    ev = np.zeros(max(stream.n_prims, 1), np.uint16)
+    native.check(L.spanfx_render_events(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw),
+                                        native.ptr(ev), err, len(err)), err, what)
+    return rgb, ids, raw, ev[:stream.n_prims]
+
+
+@dataclass
+class Run:
+    """The model and the reference on one stream."""
+
+    rgb: np.ndarray
+    ids: np.ndarray
+    ref: np.ndarray
+    ref_ids: np.ndarray
+    counters: dict
+    t_model: float
+    t_ref: float
+    prim_events: np.ndarray
+    shade_aux: np.ndarray | None
+    ref_depth: bool
+
+
+def run_both(ds, stream: EngineStream, W: int, H: int) -> Run:
+    """Runs the model (with its per-primitive events) and the reference (with the shading inputs
+    of Phong pixels, which the per-pixel bound reads) on a stream."""
+    L = native.lib()
+    view = stream.c_view()
+    err = native.errbuf()
+    t0 = time.perf_counter()
+    rgb, ids, raw, ev = run_model(ds, stream, W, H, events=True)
+    t1 = time.perf_counter()
+    ref = np.empty((H, W, 3), np.float64)
+    ref_ids = np.empty((H, W), np.int32)
+    fview = stream.c_float_view()
+    aux = None
+    if np.any(stream.prim_shading == 2):
+        aux = np.empty((H, W, 1 + 4 * stream.arrays["light_dir"].shape[0]), np.float32)
+    info = native.ReferenceInfo(native.ptr(aux) if aux is not None else None, 0)
+    native.check(L.spanfx_reference_aux(ds, view, fview, native.ptr(ref), native.ptr(ref_ids), ctypes.byref(info),
+                                        err, len(err)), err, "reference")
+    t2 = time.perf_counter()
+    counters = native.counters_to_dict(raw)
+    counters["sat"]["input"] += stream.input_saturations
+    return Run(rgb, ids, ref, ref_ids, counters, t1 - t0, t2 - t1, ev, aux, bool(info.depth))
 
 
 def model_and_reference(ds, stream: EngineStream, W: int, H: int):
     """Runs the model and the reference on a stream: (model codes, model ids, reference,
     reference ids, counters, model seconds, reference seconds)."""
-    L = native.lib()
-    view = stream.c_view()
-    err = native.errbuf()
-    t0 = time.perf_counter()
-    rgb, ids, raw = run_model(ds, stream, W, H)
-    t1 = time.perf_counter()
-    ref = np.empty((H, W, 3), np.float64)
-    ref_ids = np.empty((H, W), np.int32)
-    fview = stream.c_float_view()
-    native.check(L.spanfx_reference(ds, view, fview, native.ptr(ref), native.ptr(ref_ids), err, len(err)), err,
-                 "reference")
-    t2 = time.perf_counter()
-    counters = native.counters_to_dict(raw)
-    counters["sat"]["input"] += stream.input_saturations
-    return rgb, ids, ref, ref_ids, counters, t1 - t0, t2 - t1
+    r = run_both(ds, stream, W, H)
+    return r.rgb, r.ids, r.ref, r.ref_ids, r.counters, r.t_model, r.t_ref
 
 
 def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:
@@ -109,8 +148,15 @@ def shading_error_of(f: Frame) -> dict:
                                  depth_unit=f.counters["busy"]["depth"] > 0)
 
 
+def frame_bounds(f: Frame) -> bounds_mod.FrameBounds:
+    """The design's bound at every pixel of the frame (pyharness/bounds.py)."""
+    return bounds_mod.frame_bounds(f.design, f.stream, f.model_id, f.ref_id, f.prim_events, f.shade_aux)
+
+
 def frame_metrics(f: Frame) -> dict:
     m = shading_error_of(f)
+    m.update(bounds_mod.check(f, frame_bounds(f)))
+    m["reference_visibility"] = "depth" if f.ref_depth else "stream order"
     m.update(metrics.cost_figures(f.counters, f.design))
     m.update(metrics.area_figures(design_mod.to_struct(f.design), f.stream))
     m["sim_seconds"] = {k: round(v, 6) for k, v in f.seconds.items()}

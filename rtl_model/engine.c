@@ -702,8 +702,18 @@ static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, con
     }
 }
 
-int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
-                      int32_t *prim_id, spanfx_counters *c, spanfx_trace *tr, char *err, size_t errlen)
+/* The events between two snapshots of the counters, as a prim_events mask (engine.h). */
+static uint16_t events_since(const spanfx_counters *before, const spanfx_counters *now)
+{
+    unsigned m = 0;
+    for (int u = 0; u < SPANFX_UNIT_COUNT; u++)
+        if (now->sat[u] != before->sat[u] || now->wrap[u] != before->wrap[u]) m |= 1u << u;
+    if (now->norm_degenerate != before->norm_degenerate) m |= SPANFX_EV_DEGENERATE;
+    return (uint16_t)m;
+}
+
+int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                      spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, char *err, size_t errlen)
 {
     memset(c, 0, sizeof *c);
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
@@ -759,7 +769,12 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
     spanfx_cycles_begin(&acc, d);
     c->prims_in = (uint64_t)s->n_prims;
 
+    spanfx_counters before = *c;
     for (int64_t p = 0; p < s->n_prims; p++) {
+        if (prim_events) {
+            if (p > 0) prim_events[p - 1] = events_since(&before, c);
+            before = *c;
+        }
         const int64_t v = s->prim_offsets[p];
         const int nv = (int)(s->prim_offsets[p + 1] - v);
         const int mode = s->prim_shading[p];
@@ -842,6 +857,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
         if (c->spans > spans_before) SPANFX_COUNT(c->prims_drawn, 1);
         spanfx_cycles_add(&acc, setup, raster);
     }
+    if (prim_events && s->n_prims > 0) prim_events[s->n_prims - 1] = events_since(&before, c);
     c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));
     free(ph.power);
     free(mats);

@@ -59,12 +59,20 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
 int spanfx_stream_check_depth(const spanfx_design *d, const spanfx_stream *s, const struct spanfx_presence *p,
                               char *err, size_t errlen);
 
+/* Per-primitive events (spanfx_engine_run's prim_events): bit u (a spanfx_unit) is set when unit u
+ * saturated or wrapped a value while drawing the primitive, SPANFX_EV_DEGENERATE when the
+ * normaliser met N.N below one LSB on one of its pixels. They tie an error to the primitive that
+ * caused it: the harness's no-silent-error check (pyharness/bounds.py) excuses a pixel above the
+ * design's bound only by an event of its own primitive. */
+enum { SPANFX_EV_DEGENERATE = 1 << SPANFX_UNIT_COUNT };
+
 /* Renders the stream. rgb: width x height x 3 codes, row-major from the top row; prim_id:
  * width x height, the primitive that wrote each pixel or -1. Both caller-owned, overwritten.
  * c is zeroed and filled. tr: NULL, or a trace (caller-owned, initialised) that receives every
- * unit-boundary record (trace.h). Returns 0, or -1 with a message in err for a bad design or
- * stream (nothing is drawn then). */
-int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
-                      int32_t *prim_id, spanfx_counters *c, spanfx_trace *tr, char *err, size_t errlen);
+ * unit-boundary record (trace.h). prim_events: NULL, or n_prims masks (caller-owned,
+ * overwritten) of the events of each primitive (above). Returns 0, or -1 with a message in err
+ * for a bad design or stream (nothing is drawn then). */
+int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                      spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, char *err, size_t errlen);
 
 #endif

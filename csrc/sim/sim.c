@@ -641,7 +641,7 @@ int main(int argc, char **argv)
         spanfx_trace_init(&tr);
         spanfx_counters c;
         if (!rgb || !ids) rc = fail2("out of memory for the frame");
-        else if (spanfx_engine_run(&d, &st.s, rgb, ids, &c, &tr, err, sizeof err) != 0) rc = fail2(err);
+        else if (spanfx_engine_run(&d, &st.s, rgb, ids, &c, &tr, NULL, err, sizeof err) != 0) rc = fail2(err);
         else if (tr.failed) rc = fail2("out of memory for the trace");
         for (int k = 0; k < SPANFX_TR_KINDS && rc == 0; k++)
             rc = compare_trace(&vf[k], &tr.list[k], spanfx_trace_fields(k));

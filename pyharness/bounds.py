@@ -1,0 +1,427 @@
+"""The design's a-priori error bound at every pixel, and the no-silent-error check.
+
+Every unit header in rtl_model/ states its formats, its rounding and its error bound. This module
+composes those statements, pixel by pixel, into the largest error the design can make at that
+pixel, from the design point, the stream (quantised positions and codes) and the exact shading
+inputs the reference reports for each Phong pixel (csrc/spanfx.h, spanfx_reference_info). It
+reads nothing the model computes, so a model that breaks its own contract shows up as a pixel
+above its bound.
+
+A pixel whose error exceeds its bound must be explained by a counted event of its own primitive
+(engine.h, SPANFX_EV_*): an input value outside its boundary format, a gradient or start value
+that setup saturated, an adder that wrapped, a normal shorter than the normaliser resolves.
+Those are the events whose true value lies outside a register's range, so that the clamped or
+wrapped value may be anywhere. The other counted clamps (the normaliser's registers, the
+shader's dot products and sum, the output) move a value toward a range that holds the true one,
+which can only shrink the error, so they explain nothing and the bound must hold through them.
+Anything else above its bound is a silent error: a bug in the model or in a contract.
+
+The bound, per stage (the budget's stages), with q the rounding error of a narrowing (half an
+LSB rounding to nearest, one LSB truncating):
+  input      boundary codes of colours, normals, light vectors and material colours
+  interp     plane gradients through the reciprocal (relative error rel) and rounded to the
+             accumulator (q_g); the start value's prestep (q_g); the exact modular DDA adds
+             nothing, so a triangle's pixel at (px, py) is off by dgx |px - x0| + dgy |py - y0|
+             + q_g from the plane of its codes (setup.h, edgewalk.h); polygons by the scanline
+             terms of polygon.h (edge steps, the per-span reciprocal, the edge offsets)
+  normalise  the method's relative error at the pixel's |N| (normalise.h), the truncation of
+             N.N, the rounding of N'
+  power      the method's error at the pixel's x (power.h), and the slope of x^n times x's error
+  shader     the narrowings of N.L and x to the power input, and of the colour sum (shader.h)
+  output     the quantiser's rounding (quant.h), and the rounded reference's half LSB
+The unit normal's error composes the normal's absolute error dN (input and interp) at the
+pixel's interpolated length |N| as dN / (|N| - dN) (scaling to a ball of radius min(|N|,
+|N_model|) is non-expansive), then the normaliser's relative error. N.L's error is
+eN + eL + eN eL for unit-vector errors eN, eL; x's likewise (Blinn), or 2 (dd (1 + eN) + eN) +
+eL (Phong's R.V). The specular term is gated by N.L > 0: where the reference's N.L lies within
+N.L's error of zero the gate may fall either way, and the bound takes the whole specular term
+(such pixels are `gate_pixels`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import design as design_mod
+
+# bits of the per-primitive event mask (rtl_model/engine.h): units by index, then degenerate
+UNITS = ("input", "setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output")
+EV_DEGENERATE = 1 << len(UNITS)
+EV_INPUT = 1 << UNITS.index("input")
+# the events whose true value lies outside the register: they may explain any error of their primitive
+EXPLAINING = EV_INPUT | (1 << UNITS.index("setup")) | (1 << UNITS.index("recip")) | (
+    1 << UNITS.index("span_dda")) | EV_DEGENERATE
+POLY_XF = 16  # rtl_model/polygon.h SPANFX_POLY_XF: fraction bits of edge offsets (doubled units)
+SILENT_LISTED = 8  # how many silent pixels metrics.json lists
+
+
+def event_names(mask: int) -> list[str]:
+    out = [u for k, u in enumerate(UNITS) if mask & (1 << k)]
+    if mask & EV_DEGENERATE:
+        out.append("degenerate_normal")
+    return out
+
+
+def q_round(bits: int, mode: str) -> float:
+    """The largest error of narrowing to `bits` fraction bits with rounding `mode`."""
+    return 2.0 ** -bits if mode == "trunc" else 2.0 ** -(bits + 1)
+
+
+def recip_rel(d: dict) -> float:
+    """Relative error of the reciprocal unit's 1/a (recip.h; the mantissa is at least 2^(rf-1))."""
+    rf = d["recip_frac_bits"]
+    if d["recip_method"] == "exact":
+        return 2.0 ** -rf
+    e = 2.0 ** -(d["recip_seed_bits"] + 1) + 2.0 ** -rf
+    for _ in range(d["recip_iterations"]):
+        e = e * e + 3 * 2.0 ** -rf
+    return 2 * (e + 2.0 ** -rf)
+
+
+def input_events(d: dict, stream) -> np.ndarray:
+    """(P,) primitives with a boundary value outside its format (the host quantiser saturated it):
+    vertex colours of Gouraud, the flat colour of flat, and the material colours of Phong
+    primitives."""
+    a = stream.arrays
+    cmax = (2.0 ** (d["color_int_bits"] + d["color_frac_bits"]) - 1) / 2.0 ** d["color_frac_bits"]
+    out_of = lambda v: (v < 0) | (v > cmax)
+    offs = a["prim_offsets"]
+    P = offs.size - 1
+    shading = a["prim_shading"]
+    bad = np.zeros(P, bool)
+    if P == 0:
+        return bad
+    vbad = out_of(a["color"]).any(axis=1).astype(np.int64)
+    per_prim = np.add.reduceat(vbad, offs[:-1]) > 0 if vbad.size else np.zeros(P, bool)
+    bad |= (shading == 1) & per_prim
+    bad |= (shading == 0) & out_of(a["flat_color"]).any(axis=1)
+    M = a["mat_ambient"].shape[0]
+    if M:
+        mbad = out_of(a["mat_ambient"]).any(axis=1)
+        mbad |= out_of(a["mat_diffuse"].reshape(M, -1)).any(axis=1) | out_of(a["mat_specular"].reshape(M, -1)).any(axis=1)
+        bad |= (shading == 2) & mbad[np.clip(a["prim_material"], 0, M - 1)]
+    return bad
+
+
+@dataclass
+class _Interp:
+    """Per primitive and channel, the DDA's error terms: a pixel's error is
+    c + ax |px - x0| + ay |py - y0| (triangles; polygons have ax = ay = 0)."""
+
+    c: np.ndarray   # (P, C)
+    ax: np.ndarray  # (P, C)
+    ay: np.ndarray  # (P, C)
+    x0: np.ndarray  # (P,) plane origin, pixels
+    y0: np.ndarray  # (P,)
+
+
+def _interp_terms(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int, dda_int: int) -> _Interp:
+    """The interpolation error of channels `codes` (V, C) at boundary fraction bits `frac` in
+    accumulators with `dda_frac` fraction bits, in channel units (code / 2^frac)."""
+    a = stream.arrays
+    offs = a["prim_offsets"]
+    P = offs.size - 1
+    sizes = np.diff(offs)
+    sp = d["subpixel_bits"]
+    x = a["xq"].astype(np.float64) / 2.0 ** sp
+    y = a["yq"].astype(np.float64) / 2.0 ** sp
+    v = codes.astype(np.float64) / 2.0 ** frac
+    C = v.shape[1]
+    rel = recip_rel(d)
+    qg = q_round(dda_frac, d["grad_round"])
+    q_start = qg
+    c = np.zeros((P, C))
+    ax = np.zeros((P, C))
+    ay = np.zeros((P, C))
+    first = offs[:-1]
+    x0, y0 = x[first] if P else np.zeros(0), y[first] if P else np.zeros(0)
+    tri = np.nonzero(sizes == 3)[0]
+    if tri.size:
+        i0 = offs[tri]
+        px = np.stack([x[i0], x[i0 + 1], x[i0 + 2]], axis=1)
+        py = np.stack([y[i0], y[i0 + 1], y[i0 + 2]], axis=1)
+        pv = np.stack([v[i0], v[i0 + 1], v[i0 + 2]], axis=1)  # (T, 3, C)
+        dx1, dy1 = px[:, 1] - px[:, 0], py[:, 1] - py[:, 0]
+        dx2, dy2 = px[:, 2] - px[:, 0], py[:, 2] - py[:, 0]
+        area = dx1 * dy2 - dx2 * dy1
+        safe = np.where(area == 0, 1.0, area)[:, None]
+        dv1, dv2 = pv[:, 1] - pv[:, 0], pv[:, 2] - pv[:, 0]
+        gx = np.abs((dv1 * dy2[:, None] - dv2 * dy1[:, None]) / safe)
+        gy = np.abs((dv2 * dx1[:, None] - dv1 * dx2[:, None]) / safe)
+        ax[tri] = gx * rel + qg
+        ay[tri] = gy * rel + qg
+        c[tri] = q_start
+        if not d["prestep"]:
+            # start values from whole-pixel offsets: the plane shifted by up to half a pixel
+            c[tri] += 0.5 * (gx + gy) + ax[tri] + ay[tri]
+    poly = np.nonzero(sizes > 3)[0]
+    if poly.size:
+        # edges k -> k+1 of every polygon
+        nxt = np.arange(1, offs[-1] + 1)
+        nxt[offs[1:] - 1] = offs[:-1]
+        vowner = np.repeat(np.arange(P), sizes)
+        sel = np.nonzero(sizes[vowner] > 3)[0]
+        slot = np.full(P, -1)
+        slot[poly] = np.arange(poly.size)
+        owner = slot[vowner[sel]]
+        dyp = np.abs(y[nxt[sel]] - y[sel])
+        dv = np.abs(v[nxt[sel]] - v[sel])  # (E, C)
+        e_edge = dv * rel + qg * dyp[:, None] + q_start
+        if not d["prestep"]:
+            e_edge += 0.5 * dv / np.maximum(dyp, 2.0 ** -sp)[:, None]
+        emax = np.zeros((poly.size, C))
+        np.maximum.at(emax, owner, e_edge)
+        vmax = np.full((poly.size, C), -np.inf)
+        vmin = np.full((poly.size, C), np.inf)
+        np.maximum.at(vmax, owner, v[sel])
+        np.minimum.at(vmin, owner, v[sel])
+        xs = x[sel]
+        wmax = np.full(poly.size, -np.inf)
+        wmin = np.full(poly.size, np.inf)
+        np.maximum.at(wmax, owner, xs)
+        np.minimum.at(wmin, owner, xs)
+        width = wmax - wmin
+        # the span: fL and fR carry the edges' errors (a convex combination across the span);
+        # the per-span gradient its reciprocal's error over |fR - fL| and its rounding per
+        # pixel; the edge offsets (SPANFX_POLY_XF bits of doubled units) times the register's
+        # largest gradient, three times (the start's offset and the width's two)
+        d_off = 2.0 ** -(POLY_XF + 1) / 2.0 ** (sp + 1)
+        span = (vmax - vmin + 2 * emax) * rel + qg * (width[:, None] + 1) + q_start + 3 * 2.0 ** dda_int * d_off
+        c[poly] = emax + span
+    return _Interp(c, ax, ay, x0, y0)
+
+
+def _interp_at(t: _Interp, prim: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """(M, C) error of the channels at pixel centres (px, py) of primitives prim."""
+    return (t.c[prim] + t.ax[prim] * np.abs(px - t.x0[prim])[:, None]
+            + t.ay[prim] * np.abs(py - t.y0[prim])[:, None])
+
+
+def _norm_rel(d: dict, s_lo: np.ndarray, s_hi: np.ndarray) -> np.ndarray:
+    """Relative error of the normaliser's factor for a squared length anywhere in [s_lo, s_hi]
+    (normalise.h), the truncation of N.N to norm_sq_frac_bits included; inf where the interval
+    reaches below what the method resolves."""
+    m, fr, k, fs = d["norm_method"], d["norm_frac_bits"], d["norm_lut_bits"], d["norm_sq_frac_bits"]
+    if m == "exact":  # N.N exact from the registers, a correctly rounded divide
+        return np.zeros_like(s_lo)
+    lsb = 2.0 ** -fr
+    t = 2.0 ** -fs
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if m in ("none", "taylor1", "taylor2"):
+            def g(s):
+                r = {"none": np.ones_like(s), "taylor1": (3 - s) / 2,
+                     "taylor2": 1 - (s - 1) / 2 + 3 * (s - 1) ** 2 / 8}[m]
+                return np.abs(r * np.sqrt(s) - 1)
+            # |g| is largest at an end of the interval (it grows away from s = 1 on each side);
+            # the series take N.N truncated, up to t below the interval
+            lo = s_lo - t
+            slop = {"none": 0, "taylor1": 2, "taylor2": 4}[m] * lsb
+            return np.where(lo > 0, np.maximum(g(np.maximum(lo, 0.0)), g(s_hi)) + slop * np.sqrt(s_hi), np.inf)
+        if m == "lut":
+            table = 2.0 ** (1 - k) + 0.5 * lsb
+        elif m == "lut_lerp":
+            table = 3 * 2.0 ** (-2 * k) + 1.5 * lsb
+        else:
+            e = 2.0 ** -k + 0.5 * lsb
+            for _ in range(d["norm_nr_iterations"]):
+                e = 1.5 * e * e + lsb
+            table = 2 * e + lsb
+        # the table's bound holds against 1/sqrt of the truncated N.N, at most t below s
+        trunc = np.where(s_lo > t, np.sqrt(s_lo / (s_lo - t)) - 1, np.inf)
+        return (1 + table) * (1 + trunc) - 1
+
+
+def _unit_error(d: dict, length: np.ndarray, dn: np.ndarray) -> np.ndarray:
+    """Error of the normaliser's unit vector against the exact one, for an interpolated vector of
+    length `length` with absolute error dn (vector norm)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = length - dn
+        direction = np.where(lo > 0, dn / lo, np.inf)
+        rel = _norm_rel(d, np.where(lo > 0, lo * lo, 0.0), (length + dn) ** 2)
+        rnd = math.sqrt(3) * q_round(d["unit_frac_bits"], d["norm_round"])
+        return direction + rel + rnd
+
+
+def power_error(d: dict, n: int, x_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(method error, slope) of the power unit at inputs up to x_hi (power.h), in value: the
+    output is within err + slope |dx| of x^n for an input off by dx."""
+    f, k, m = d["power_frac_bits"], d["power_lut_bits"], d["power_method"]
+    lsb = 2.0 ** -f
+    x_hi = np.clip(x_hi, 0.0, 1.0)
+    slope = n * x_hi ** (n - 1)
+    if m == "exact":
+        err = np.full_like(x_hi, 0.5 * lsb + 2.0 ** -40)
+    elif m == "lut":
+        h = 2.0 ** -(k + 1)
+        err = np.minimum(1.0, n * np.minimum(1.0, x_hi + h) ** (n - 1) * h) + 0.5 * lsb
+    elif m == "lut_lerp":
+        w = 2.0 ** -k
+        chord = n * (n - 1) / 8 * w * w * np.minimum(1.0, x_hi + w) ** max(n - 2, 0) if n > 1 else 0.0 * x_hi
+        err = np.minimum(1.0, chord) + 1.5 * lsb
+    elif m == "squaring":
+        err = np.full_like(x_hi, min(n, 2 ** (f // 2)) * lsb)
+    else:  # schlick: its own curve, x / (n - n x + x), against x^n
+        s = lambda t: t / (n - n * t + t)
+        err = np.abs(s(x_hi) - x_hi ** n) + 0.5 * lsb
+        slope = n / (n - (n - 1) * x_hi) ** 2
+    return err, slope
+
+
+@dataclass
+class FrameBounds:
+    """The bound of every measured pixel and what explains the pixels above it."""
+
+    bound: np.ndarray        # (H, W, 3) LSB; nan where not measured, inf where the design has none
+    measured: np.ndarray     # (H, W) both drew the same primitive
+    excused: np.ndarray      # (H, W) measured, and its primitive had an explaining event
+    gate: np.ndarray         # (H, W) Phong pixels whose specular gate lies within N.L's error
+    prim_excused: np.ndarray  # (P,) primitives with an explaining event
+    prim_events: np.ndarray  # (P,) event masks (engine's, with input saturation added)
+
+
+def frame_bounds(d: dict, stream, model_id: np.ndarray, ref_id: np.ndarray, prim_events: np.ndarray,
+                 shade_aux: np.ndarray | None) -> FrameBounds:
+    """Per-pixel bound of design d on this stream (docstring of this module)."""
+    a = stream.arrays
+    H, W = model_id.shape
+    S = float(2 ** d["out_bits"] - 1)
+    ev = prim_events.astype(np.int64) | np.where(input_events(d, stream), EV_INPUT, 0)
+    prim_excused = (ev & EXPLAINING) != 0
+    measured = (model_id >= 0) & (model_id == ref_id)
+    bound = np.full((H, W, 3), np.nan)
+    gate = np.zeros((H, W), bool)
+    ys, xs = np.nonzero(measured)
+    prim = model_id[ys, xs]
+    px, py = xs + 0.5, ys + 0.5
+    shading = a["prim_shading"][prim]
+    out_err = 1.0 if d["out_round"] == "trunc" else 0.5
+    tail = out_err + 0.5  # the output's rounding and the rounded reference's
+    col = np.zeros((prim.size, 3))
+    q_col = q_round(d["color_frac_bits"], d["color_round"])
+    # flat: the flat colour's code; depth interpolates it with zero gradients, exactly
+    col[shading == 0] = q_col
+    g = shading == 1
+    if g.any():
+        t = _interp_terms(d, stream, a["color_q"], d["color_frac_bits"], d["dda_frac_bits"], d["dda_int_bits"])
+        col[g] = q_col + _interp_at(t, prim[g], px[g], py[g])
+    ph = shading == 2
+    if ph.any():
+        e, gpix = _phong(d, stream, prim[ph], px[ph], py[ph], shade_aux[ys[ph], xs[ph]] if shade_aux is not None
+                         else None)
+        col[ph] = e
+        gate[ys[ph][gpix], xs[ph][gpix]] = True
+    bound[ys, xs] = col * S + tail
+    excused = measured & prim_excused[np.maximum(model_id, 0)] if prim_excused.size else np.zeros_like(measured)
+    return FrameBounds(bound, measured, excused, gate, prim_excused, ev)
+
+
+def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) colour error in value of Phong pixels, and which have an uncertain gate."""
+    a = stream.arrays
+    M = prim.size
+    K = a["light_dir"].shape[0]
+    nf, fu, pf, fo = d["normal_frac_bits"], d["unit_frac_bits"], d["power_frac_bits"], d["shade_frac_bits"]
+    q_n = q_round(nf, d["color_round"])
+    q_col = q_round(d["color_frac_bits"], d["color_round"])
+    q_pf = q_round(pf, d["shade_round"]) if 2 * fu > pf else 0.0
+    q_o = q_round(fo, d["shade_round"])
+    vec = lambda e3: np.sqrt(np.sum(e3 * e3, axis=1))
+    t = _interp_terms(d, stream, a["normal_q"], nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"])
+    dN = vec(q_n + _interp_at(t, prim, px, py))
+    nlen = aux[:, 0].astype(np.float64)
+    eN = _unit_error(d, nlen, dN)
+    interp = a["light_interp"].astype(bool)
+    q_unit = math.sqrt(3) * q_round(fu, d["color_round"])
+    mat = a["prim_material"][prim]
+    shin = a["mat_shininess"]
+    err = np.zeros((M, 3)) + q_col + q_o
+    gate_any = np.zeros(M, bool)
+    V = a["normal_q"].shape[0]
+    for k in range(K):
+        dk = aux[:, 1 + 4 * k].astype(np.float64)
+        xk = aux[:, 2 + 4 * k].astype(np.float64)
+        if interp[k]:
+            lq = np.ascontiguousarray(a["vlight_q"].reshape(V, K, 3)[:, k])
+            hq = np.ascontiguousarray(a["vhalf_q"].reshape(V, K, 3)[:, k])
+            tl = _interp_terms(d, stream, lq, nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"])
+            th = _interp_terms(d, stream, hq, nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"])
+            eL = _unit_error(d, aux[:, 3 + 4 * k].astype(np.float64), vec(q_n + _interp_at(tl, prim, px, py)))
+            eH = _unit_error(d, aux[:, 4 + 4 * k].astype(np.float64), vec(q_n + _interp_at(th, prim, px, py)))
+        else:
+            eL = eH = np.full(M, q_unit)
+        dd_raw = eN + eL + eN * eL
+        dd = dd_raw + q_pf
+        if d["shade_model"] == "phong":
+            dx = 2 * (dd_raw * (1 + eN) + eN) + eL + q_pf
+        else:
+            dx = eN + eH + eN * eH + q_pf
+        x_eff = np.maximum(xk, 0.0)
+        x_hi = np.minimum(1.0, x_eff + dx)
+        y_ref = np.where(dk > 0, x_eff ** shin[mat], 0.0) if M else np.zeros(0)
+        y_err = np.zeros(M)
+        y_max = np.zeros(M)
+        for m in np.unique(mat):
+            sel = mat == m
+            pe, slope = power_error(d, int(shin[m]), x_hi[sel])
+            y_err[sel] = pe + slope * dx[sel]
+            y_max[sel] = np.minimum(1.0, x_hi[sel] ** int(shin[m]) + pe)
+        # the gate N.L > 0 compares the exact product of N' and L: uncertain within its error
+        # (and the float32 of the reference's N.L)
+        uncertain = np.abs(dk) <= dd_raw + 1e-6
+        off = (dk < 0) & ~uncertain
+        gate_any |= uncertain & (np.asarray(a["mat_specular"])[mat, k].max(axis=1) > 0)
+        dif = a["mat_diffuse"][mat, k]   # (M, 3) float
+        spe = a["mat_specular"][mat, k]
+        d_pos = np.maximum(dk, 0.0)
+        e_dif = dif * dd[:, None] + q_col * (d_pos + dd)[:, None]
+        e_spe = spe * np.where(uncertain, np.maximum(y_err, y_max), y_err)[:, None] + q_col * (y_ref + y_err)[:, None]
+        err += np.where(off[:, None], 0.0, e_dif + e_spe)
+    return err, gate_any
+
+
+def check(f, fb: FrameBounds) -> dict:
+    """The no-silent-error figures of a frame (docs/metrics.md): pixels above their bound that
+    no event of their primitive explains, the first of them, and what the bound left out."""
+    from . import metrics
+
+    bits = f.design["out_bits"]
+    _, code = metrics.reference_codes(f.ref_rgb, bits)
+    err = np.abs(f.model_rgb.astype(np.float64) - code)
+    over = fb.measured[:, :, None] & (err > fb.bound + 1e-9)
+    silent = over & ~fb.excused[:, :, None]
+    pix = silent.any(axis=2)
+    ys, xs = np.nonzero(pix)
+    listed = []
+    for y, x in zip(ys[:SILENT_LISTED], xs[:SILENT_LISTED]):
+        ch = int(np.argmax(np.where(silent[y, x], err[y, x] - fb.bound[y, x], -np.inf)))
+        listed.append({"x": int(x), "y": int(y), "primitive": int(f.model_id[y, x]), "channel": "rgb"[ch],
+                       "model_code": int(f.model_rgb[y, x, ch]), "reference": float(f.ref_rgb[y, x, ch]),
+                       "error_lsb": int(err[y, x, ch]), "bound_lsb": round(float(fb.bound[y, x, ch]), 3)})
+    finite = fb.measured[:, :, None] & np.isfinite(fb.bound)
+    inside = fb.measured & ~fb.excused
+    b_in = np.where(inside[:, :, None] & np.isfinite(fb.bound), fb.bound, -np.inf)
+    unbounded = fb.measured & ~np.isfinite(fb.bound).all(axis=2)
+    names = {}
+    for p in np.nonzero(fb.prim_excused)[0]:
+        for n in event_names(int(fb.prim_events[p] & EXPLAINING)):
+            names[n] = names.get(n, 0) + 1
+    return {
+        "silent_error_pixels": int(pix.sum()),
+        "silent_errors": listed,
+        "bound": {
+            "max_lsb": round(float(b_in.max()), 3) if np.isfinite(b_in.max()) else None,
+            "max_lsb_outside_gate": (round(float(np.where((inside & ~fb.gate)[:, :, None], b_in, -np.inf).max()), 3)
+                                     if (inside & ~fb.gate).any() else None),
+            "pixels_checked": int(inside.sum()),
+            "pixels_unbounded": int((unbounded & ~fb.excused).sum()),
+            "gate_pixels": int((fb.gate & inside).sum()),
+            "excused_pixels": int(fb.excused.sum()),
+            "excused_primitives": int(fb.prim_excused.sum()),
+            "excused_by": names,
+            "above_bound_excused_pixels": int((over.any(axis=2) & fb.excused).sum()),
+            "finite_channels": int(finite.sum()),
+        },
+    }

@@ -9,6 +9,7 @@
 
 #include "../rtl_model/area.h"
 #include "../rtl_model/normalise.h"
+#include "../rtl_model/polygon.h"
 #include "../rtl_model/power.h"
 
 const char *spanfx_version(void) { return SPANFX_VERSION; }
@@ -163,6 +164,15 @@ int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_
                          spanfx_counters *c, uint16_t *prim_events, char *err, size_t errlen)
 {
     return spanfx_engine_run(d, s, rgb, prim_id, c, NULL, prim_events, err, errlen);
+}
+
+void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const int64_t *xq, const int64_t *yq,
+                            uint8_t *convex)
+{
+    for (int64_t p = 0; p < n_prims; p++) {
+        const int64_t v = prim_offsets[p], n = prim_offsets[p + 1] - v;
+        convex[p] = (uint8_t)(n <= 3 || (n <= SPANFX_POLY_MAX_VERTS && spanfx_polygon_convex(xq + v, yq + v, (int)n)));
+    }
 }
 
 int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64_t *out, uint64_t *degenerate,

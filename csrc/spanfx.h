@@ -63,6 +63,12 @@ typedef struct spanfx_stream_float {
     const double *z;            /* n_verts: window depth in [0, 1] */
 } spanfx_stream_float;
 
+/* Per primitive of a stream's positions (n_prims + 1 offsets, vertex codes): 1 when the engine
+ * takes it as it is (a triangle, or a convex polygon of at most 16 vertices by
+ * spanfx_polygon_convex, rtl_model/engine.h), 0 when the host must triangulate it. */
+void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const int64_t *xq, const int64_t *yq,
+                            uint8_t *convex);
+
 /* The bit-accurate model (rtl_model/engine.h). */
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen);

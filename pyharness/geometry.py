@@ -46,6 +46,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from . import polygons
 from .mesh import Mesh, crease_normals, fan_triangulate, vertex_normals
 from .scene import SceneError, object_mesh
 
@@ -440,13 +441,12 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     cull_back = ~cull_near & ~(front_area > 0)
     alive = ~cull_near & ~cull_back
     out_far = _prim_any(beyond_far[corner_v], p_offs)
-    out_guard = _prim_any((np.abs(sx) >= guard) | (np.abs(sy) >= guard), p_offs, corner_v)
     minx = np.minimum.reduceat(cx, p_offs[:-1]) if nprim else np.zeros(0)
     maxx = np.maximum.reduceat(cx, p_offs[:-1]) if nprim else np.zeros(0)
     miny = np.minimum.reduceat(cy, p_offs[:-1]) if nprim else np.zeros(0)
     maxy = np.maximum.reduceat(cy, p_offs[:-1]) if nprim else np.zeros(0)
     off_screen = (maxx <= 0) | (minx >= width) | (maxy <= 0) | (miny >= height)
-    cull_out = alive & (out_far | out_guard | off_screen)
+    cull_out = alive & (out_far | off_screen)
     alive &= ~cull_out
     stats["culled_near"] += int(cull_near.sum())
     stats["culled_backface"] += int(cull_back.sum())
@@ -478,7 +478,7 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     else:
         fcol = np.zeros((0, 3))
         depth = np.zeros(0)
-    return {
+    part = {
         "sizes": k_sizes,
         "corner_x": sx[kv],
         "corner_y": sy[kv],
@@ -491,6 +491,62 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         "depth": depth,
         "shading": np.full(keep.size, SHADING_CODES[obj.shading], dtype=np.uint8),
     }
+    return _clip_guard(part, guard, obj.keep_polygons, stats)
+
+
+_CORNER_KEYS = ("corner_x", "corner_y", "corner_z", "corner_color", "corner_normal", "corner_vlight", "corner_vhalf")
+_PRIM_KEYS = ("flat_color", "depth", "shading")
+
+
+def _clip_guard(part: dict, guard: float, keep_polygons: bool, stats: dict) -> dict:
+    """Clips the primitives of `part` that reach the guard band (a vertex with |x| or |y| at or
+    beyond `guard`) to the band less a pixel, in screen space (pyharness/polygons.py: every
+    attribute interpolated with its screen position, so the pieces draw what the whole primitive
+    drew inside the band). The pieces stay in the primitive's place and share its flat colour
+    and depth key; a clipped polygon is fan-triangulated (convex: the band is convex) unless the
+    object keeps polygons and it has at most 16 vertices. `clipped_guard` counts the clipped
+    primitives, `guard_extra` the primitives their pieces added."""
+    sizes = part["sizes"].astype(np.int64)
+    offs = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    x, y = part["corner_x"], part["corner_y"]
+    far = (np.abs(x) >= guard) | (np.abs(y) >= guard)
+    hit = _prim_any(far, offs)
+    if not hit.any():
+        return part
+    g = guard - 1.0
+    corners: list[np.ndarray] = []   # per output primitive: weights over its source corners
+    src: list[int] = []
+    new_rows: dict[str, list] = {k: [] for k in _CORNER_KEYS}
+    clipped = added = dropped = 0
+    for p in range(sizes.size):
+        a, b = offs[p], offs[p + 1]
+        if not hit[p]:
+            for k in _CORNER_KEYS:
+                new_rows[k].append(part[k][a:b])
+            src.append(p)
+            continue
+        w = polygons.clip_box(x[a:b], y[a:b], g)
+        if w.shape[0] < 3:
+            dropped += 1
+            continue
+        clipped += 1
+        m = w.shape[0]
+        pieces = [np.arange(m)] if keep_polygons and m <= 16 else [np.array([0, k, k + 1]) for k in range(1, m - 1)]
+        added += len(pieces) - 1
+        for pc in pieces:
+            for k in _CORNER_KEYS:
+                v = part[k][a:b]
+                new_rows[k].append(np.tensordot(w[pc], v, axes=(1, 0)))
+            src.append(p)
+    stats["clipped_guard"] = stats.get("clipped_guard", 0) + clipped
+    stats["guard_extra"] = stats.get("guard_extra", 0) + added
+    stats["culled_outside"] += dropped
+    out = {k: (np.concatenate(new_rows[k]) if new_rows[k] else part[k][:0]) for k in _CORNER_KEYS}
+    srci = np.array(src, dtype=np.int64)
+    out["sizes"] = np.array([len(r) for r in new_rows["corner_x"]], dtype=np.int64)
+    for k in _PRIM_KEYS:
+        out[k] = part[k][srci]
+    return out
 
 
 def _split_nonconvex(offs: np.ndarray, corners: np.ndarray, split: np.ndarray):
@@ -646,7 +702,7 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
     view = look_at(cam.position, cam.target, cam.up)
     proj = projection_matrix(cam, width / height)
     stats = {"faces_in": 0, "culled_backface": 0, "culled_near": 0, "clipped_near": 0, "clip_extra": 0,
-             "culled_outside": 0, "prims_out": 0}
+             "culled_outside": 0, "clipped_guard": 0, "guard_extra": 0, "prims_out": 0}
     parts = [
         _object_prims(i, obj, object_mesh(obj), view, proj, scene, width, height, float(guard), stats)
         for i, obj in enumerate(scene.objects)

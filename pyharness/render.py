@@ -65,7 +65,8 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
         say("model, Gouraud-shaded for comparison")
         gouraud = gouraud_instead(ds, stream, W, H)
     return Frame(scene, d, stream, r.rgb, r.ids, r.ref, r.ref_ids, r.counters,
-                 {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref}, dict(prims.stats), gouraud,
+                 {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref},
+                 dict(prims.stats, polygons_split=stream.polygons_split), gouraud,
                  r.prim_events, r.shade_aux, r.ref_depth)
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import design as design_mod
-from . import native
+from . import native, polygons
 from .geometry import ScreenPrims
 
 STREAM_FORMAT_VERSION = 2
@@ -48,6 +48,7 @@ class EngineStream:
     arrays: dict                       # every array of docs/stream.md, C-contiguous
     formats: dict = field(default_factory=dict)
     input_saturations: int = 0
+    polygons_split: int = 0            # kept polygons triangulated because their codes are not convex
 
     def __getattr__(self, name):
         try:
@@ -86,8 +87,69 @@ class EngineStream:
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
 
+def _positions(design_struct, prims: ScreenPrims) -> tuple[np.ndarray, np.ndarray]:
+    L = native.lib()
+    err = native.errbuf()
+    out = []
+    sat = np.zeros(1, np.uint64)
+    for src in ("x", "y"):
+        v = np.ascontiguousarray(np.asarray(getattr(prims, src), dtype=np.float64).reshape(-1))
+        q = np.empty(v.shape, np.int64)
+        native.check(L.spanfx_quantize(design_struct, native.FMT_POSITION, v.size, 1, native.ptr(v), native.ptr(q),
+                                       native.ptr(sat), src.encode(), err, len(err)), err, "engine boundary")
+        out.append(q)
+    return out[0], out[1]
+
+
+def triangulate_nonconvex(design_struct, prims: ScreenPrims) -> tuple[ScreenPrims, int]:
+    """The primitives with every polygon the engine would refuse on its position codes
+    (spanfx_polygons_convex: not convex there, or more than 16 vertices) replaced, in its
+    place, by the triangles of its ear clipping on those codes (pyharness/polygons.py).
+    Convexity is decided once, on the positions the engine sees: a polygon convex in float can
+    turn after rounding, and its fan need not stay inside it. Returns the primitives and how
+    many polygons were split."""
+    offs = np.ascontiguousarray(prims.prim_offsets, np.int64)
+    P = offs.size - 1
+    if P == 0 or not np.any(np.diff(offs) > 3):
+        return prims, 0
+    xq, yq = _positions(design_struct, prims)
+    ok = np.empty(P, np.uint8)
+    native.lib().spanfx_polygons_convex(P, native.ptr(offs), native.ptr(xq), native.ptr(yq), native.ptr(ok))
+    bad = np.nonzero(ok == 0)[0]
+    if bad.size == 0:
+        return prims, 0
+    src_prim, corners = [], []
+    for p in range(P):
+        a, b = int(offs[p]), int(offs[p + 1])
+        if ok[p]:
+            src_prim.append(p)
+            corners.append(np.arange(a, b))
+            continue
+        for t in polygons.ear_clip(xq[a:b], yq[a:b]):
+            src_prim.append(p)
+            corners.append(a + np.array(t))
+    sp = np.array(src_prim, np.int64)
+    cv = np.concatenate(corners).astype(np.int64)
+    new_offs = np.concatenate([[0], np.cumsum([c.size for c in corners])]).astype(np.int64)
+    V = int(offs[-1])
+    per_vertex = lambda a: np.asarray(a)[cv] if np.asarray(a).shape[:1] == (V,) else a
+    out = ScreenPrims(
+        width=prims.width, height=prims.height, prim_offsets=new_offs,
+        prim_shading=np.asarray(prims.prim_shading)[sp], x=per_vertex(prims.x), y=per_vertex(prims.y),
+        z=per_vertex(prims.z), color=per_vertex(prims.color), flat_color=np.asarray(prims.flat_color)[sp],
+        normal=per_vertex(prims.normal), stats=dict(prims.stats),
+        prim_material=np.asarray(prims.prim_material)[sp] if np.asarray(prims.prim_material).size == P
+        else prims.prim_material,
+        mat_ambient=prims.mat_ambient, mat_diffuse=prims.mat_diffuse, mat_specular=prims.mat_specular,
+        mat_shininess=prims.mat_shininess, light_dir=prims.light_dir, light_half=prims.light_half,
+        light_interp=prims.light_interp, vlight=per_vertex(prims.vlight), vhalf=per_vertex(prims.vhalf))
+    return out, int(bad.size)
+
+
 def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
-    """Quantises the float primitives to the design's boundary formats (C quantiser)."""
+    """Quantises the float primitives to the design's boundary formats (C quantiser), after
+    triangulating the polygons the engine would refuse on their codes (triangulate_nonconvex)."""
+    prims, split = triangulate_nonconvex(design_struct, prims)
     L = native.lib()
     P = int(prims.prim_offsets.size - 1)
     V = int(prims.x.size)
@@ -133,7 +195,7 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
         "position_round": design["pos_round"],
         "color_round": design["color_round"],
     }
-    return EngineStream(prims.width, prims.height, a, formats, int(sat[0]))
+    return EngineStream(prims.width, prims.height, a, formats, int(sat[0]), split)
 
 
 def atomic_write(path: str | Path, write) -> None:

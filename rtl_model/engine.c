@@ -94,8 +94,7 @@ static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err
     return 0;
 }
 
-/* Convex: every turn the same way (collinear vertices allowed) and one loop around. */
-static int convex(const int64_t *x, const int64_t *y, int n)
+int spanfx_polygon_convex(const int64_t *x, const int64_t *y, int n)
 {
     int sign = 0, ychanges = 0;
     int64_t last_dy = 0;
@@ -141,7 +140,7 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
                      (long long)p, (long long)n, SPANFX_POLY_MAX_VERTS);
             return -1;
         }
-        if (n > 3 && !convex(s->xq + s->prim_offsets[p], s->yq + s->prim_offsets[p], (int)n)) {
+        if (n > 3 && !spanfx_polygon_convex(s->xq + s->prim_offsets[p], s->yq + s->prim_offsets[p], (int)n)) {
             snprintf(err, errlen, "stream: primitive %lld (%lld vertices) is not a convex polygon", (long long)p,
                      (long long)n);
             return -1;

@@ -49,6 +49,11 @@ typedef struct spanfx_stream {
 struct spanfx_presence;
 uint64_t spanfx_pipeline_fill(const spanfx_design *d, const struct spanfx_presence *p);
 
+/* 1 when the polygon of n vertex codes (x, y) is convex as the polygon walker needs it: every
+ * turn the same way (collinear vertices allowed) and one loop around in y. The host decides
+ * with this, on the codes it sends, which kept polygons to triangulate (pyharness/stream.py). */
+int spanfx_polygon_convex(const int64_t *x, const int64_t *y, int n);
+
 /* Checks the stream against the design's formats. 0, or -1 with a message naming the
  * primitive or vertex, the array and the allowed range. Depth codes are checked by
  * spanfx_stream_check_depth, once the chip is known to have a depth unit. */

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pyharness.geometry import (
+    guard_band,
     ScreenPrims,
     look_at,
     model_matrix,
@@ -245,12 +246,17 @@ def test_near_and_outside_culling(tmp_path):
     st = sp.stats
     assert st["faces_in"] == 6
     assert st["culled_near"] == 2
-    assert st["culled_outside"] == 3
-    assert st["prims_out"] == 1
-    assert st["faces_in"] == st["culled_near"] + st["culled_backface"] + st["culled_outside"] + st["prims_out"]
-    # a larger guard band keeps the big one
+    assert st["culled_outside"] == 2
+    # the one that reaches past the band is clipped to it, not dropped
+    assert st["clipped_guard"] == 1 and st["guard_extra"] >= 1
+    assert st["prims_out"] == 2 + st["guard_extra"]
+    assert st["faces_in"] + st["guard_extra"] == (st["culled_near"] + st["culled_backface"] + st["culled_outside"]
+                                                  + st["prims_out"])
+    g = guard_band({"width": 200, "height": 100})
+    assert np.all(np.abs(sp.x) < g) and np.all(np.abs(sp.y) < g)
+    # a larger guard band takes the big one whole
     sp = screen_primitives(make_scene(objs, camera=cam), guard=1e9)
-    assert sp.stats["prims_out"] == 2
+    assert sp.stats["prims_out"] == 2 and sp.stats["clipped_guard"] == 0
 
 
 def test_shading_codes_colours_and_normals(tmp_path):

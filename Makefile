@@ -20,7 +20,7 @@ SIM_SRC   = $(wildcard csrc/sim/*.c)
 HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench
+.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak
 
 all: lib
 
@@ -133,6 +133,13 @@ fuzz: tools
 	clang -std=c11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
 	  -o build/fuzz_vectors tests/fuzz/fuzz_vectors.c csrc/sim/json.c $(LIB_SRC) -lm
 	./build/fuzz_vectors -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 build/fuzz-corpus tests/fuzz/corpus
+
+# The randomized corpus of frames against the no-silent-error invariant (pyharness/corpus.py), for
+# SOAK_SECONDS from seed SOAK_SEED: prints cases per second and every failing seed.
+SOAK_SECONDS ?= 600
+SOAK_SEED ?= 0
+soak: venv lib
+	$(VPY) -m pyharness.corpus --seconds $(SOAK_SECONDS) --seed $(SOAK_SEED)
 
 # Rewrite the committed golden vectors (vectors/golden.toml) after an intended model change.
 vectors: venv lib

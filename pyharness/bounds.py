@@ -313,9 +313,17 @@ def frame_bounds(d: dict, stream, model_id: np.ndarray, ref_id: np.ndarray, prim
                          else None)
         col[ph] = e
         gate[ys[ph][gpix], xs[ph][gpix]] = True
+    col = np.where(np.isnan(col), np.inf, col)
     bound[ys, xs] = col * S + tail
     excused = measured & prim_excused[np.maximum(model_id, 0)] if prim_excused.size else np.zeros_like(measured)
     return FrameBounds(bound, measured, excused, gate, prim_excused, ev)
+
+
+def _mul(c: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """c e for a coefficient c >= 0 and an error e that may be inf: a zero coefficient (a term
+    the material does not have) contributes nothing, whatever e."""
+    with np.errstate(invalid="ignore"):
+        return np.where(c == 0, 0.0, c * e)
 
 
 def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
@@ -340,6 +348,7 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
     err = np.zeros((M, 3)) + q_col + q_o
     gate_any = np.zeros(M, bool)
     V = a["normal_q"].shape[0]
+    has_spec = bool(np.any(np.asarray(a["mat_specular"]) != 0))
     for k in range(K):
         dk = aux[:, 1 + 4 * k].astype(np.float64)
         xk = aux[:, 2 + 4 * k].astype(np.float64)
@@ -376,8 +385,10 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
         dif = a["mat_diffuse"][mat, k]   # (M, 3) float
         spe = a["mat_specular"][mat, k]
         d_pos = np.maximum(dk, 0.0)
-        e_dif = dif * dd[:, None] + q_col * (d_pos + dd)[:, None]
-        e_spe = spe * np.where(uncertain, np.maximum(y_err, y_max), y_err)[:, None] + q_col * (y_ref + y_err)[:, None]
+        e_dif = _mul(dif, dd[:, None]) + q_col * (d_pos + dd)[:, None]
+        e_spe = _mul(spe, np.where(uncertain, np.maximum(y_err, y_max), y_err)[:, None])
+        if has_spec:
+            e_spe = e_spe + q_col * (y_ref + y_err)[:, None]
         err += np.where(off[:, None], 0.0, e_dif + e_spe)
     return err, gate_any
 

@@ -96,28 +96,40 @@ static int check_phong(const spanfx_design *d, const spanfx_stream *s, char *err
 
 int spanfx_polygon_convex(const int64_t *x, const int64_t *y, int n)
 {
+    /* the edges of non-zero length, in order: a repeated vertex turns nothing */
+    int64_t ex[SPANFX_POLY_MAX_VERTS], ey[SPANFX_POLY_MAX_VERTS];
+    int m = 0;
+    if (n > SPANFX_POLY_MAX_VERTS) return 0;
+    for (int k = 0; k < n; k++) {
+        const int64_t dx = x[(k + 1) % n] - x[k], dy = y[(k + 1) % n] - y[k];
+        if (dx != 0 || dy != 0) {
+            ex[m] = dx;
+            ey[m] = dy;
+            m++;
+        }
+    }
     int sign = 0, ychanges = 0;
     int64_t last_dy = 0;
-    for (int k = 0; k < n; k++) {
-        int a = k, b = (k + 1) % n, c = (k + 2) % n;
-        int64_t cr = (x[b] - x[a]) * (y[c] - y[b]) - (y[b] - y[a]) * (x[c] - x[b]);
-        int sg = cr > 0 ? 1 : cr < 0 ? -1 : 0;
+    for (int k = 0; k < m; k++) {
+        const int b = (k + 1) % m;
+        const int64_t cr = ex[k] * ey[b] - ey[k] * ex[b], dot = ex[k] * ex[b] + ey[k] * ey[b];
+        /* a straight line may go on, but not fold back on itself: its two directions would
+         * leave no interior between their half-planes */
+        if (cr == 0 && dot < 0) return 0;
+        const int sg = cr > 0 ? 1 : cr < 0 ? -1 : 0;
         if (sg && sign && sg != sign) return 0;
         if (sg) sign = sg;
-        int64_t dy = y[b] - y[a];
-        if (dy != 0) {
-            if (last_dy != 0 && (dy > 0) != (last_dy > 0)) ychanges++;
-            last_dy = dy;
+        if (ey[k] != 0) {
+            if (last_dy != 0 && (ey[k] > 0) != (last_dy > 0)) ychanges++;
+            last_dy = ey[k];
         }
     }
     /* close the loop: compare the last direction with the first */
-    for (int k = 0; k < n; k++) {
-        int64_t dy = y[(k + 1) % n] - y[k];
-        if (dy != 0) {
-            if ((dy > 0) != (last_dy > 0)) ychanges++;
+    for (int k = 0; k < m; k++)
+        if (ey[k] != 0) {
+            if ((ey[k] > 0) != (last_dy > 0)) ychanges++;
             break;
         }
-    }
     return ychanges <= 2;
 }
 

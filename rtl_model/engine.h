@@ -50,7 +50,8 @@ struct spanfx_presence;
 uint64_t spanfx_pipeline_fill(const spanfx_design *d, const struct spanfx_presence *p);
 
 /* 1 when the polygon of n vertex codes (x, y) is convex as the polygon walker needs it: every
- * turn the same way (collinear vertices allowed) and one loop around in y. The host decides
+ * turn between edges the same way (collinear vertices and repeated ones allowed, a line folding
+ * back on itself not) and one loop around in y. The host decides
  * with this, on the codes it sends, which kept polygons to triangulate (pyharness/stream.py). */
 int spanfx_polygon_convex(const int64_t *x, const int64_t *y, int n);
 

@@ -75,7 +75,11 @@ int64_t spanfx_poly_offset(const spanfx_setup_unit *u, const spanfx_poly_edge *p
     (void)u;
     int big;
     if (r <= 0) return 0;
-    return (int64_t)fx_shr_mag(fx_mul_u64((uint64_t)r, pe->rdy.mant), pe->rdy.shift - SPANFX_POLY_XF, FX_HALF_EVEN, &big);
+    /* r / dy at XF bits is r Y 2^(XF - shift); a narrow reciprocal of a short edge has
+     * shift < XF, and the product is then scaled up, exactly (it stays below U 2^XF) */
+    const int sh = pe->rdy.shift - SPANFX_POLY_XF;
+    if (sh < 0) return (int64_t)(((uint64_t)r * pe->rdy.mant) << -sh);
+    return (int64_t)fx_shr_mag(fx_mul_u64((uint64_t)r, pe->rdy.mant), sh, FX_HALF_EVEN, &big);
 }
 
 int spanfx_poly_span(const spanfx_setup_unit *u, int nch, const spanfx_poly_edge *le, const spanfx_walk_edge *lw,

@@ -27,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import bounds as bounds_mod
 from . import design as design_mod
 from . import images, metrics
-from .render import Frame, render, shading_error_of
+from .render import Frame, frame_bounds, render, shading_error_of
 from .stream import atomic_write
 
 STAGES = ("input", "interp", "normalise", "power", "shader", "output")
@@ -70,6 +71,10 @@ def variant(d: dict, exact: tuple[str, ...]) -> dict:
 
 
 def errors(f: Frame) -> dict:
+    """The frame's figures, with the design's per-pixel bound checked (pyharness/bounds.py): the
+    largest bound of a checked pixel (outside the N.L = 0 gate; None when it reaches full scale:
+    no bound), the gate's pixels and their largest bound, the pixels left out because their
+    primitive had an event, and the silent pixels (above their bound, no event)."""
     m = shading_error_of(f)
     _, code = metrics.reference_codes(f.ref_rgb, f.design["out_bits"])
     both = (f.model_id >= 0) & (f.ref_id >= 0)
@@ -78,147 +83,36 @@ def errors(f: Frame) -> dict:
     m["saturation_events"] = {k: v for k, v in f.counters["sat"].items() if v}
     m["norm_degenerate_pixels"] = f.counters["norm_degenerate"]
     m["cycles_total"] = f.counters["cycles_total"]
+    fb = frame_bounds(f)
+    c = bounds_mod.check(f, fb)
+    scale = float(2 ** f.design["out_bits"] - 1)
+    b = c["bound"]
+    smooth = b["max_lsb_outside_gate"]
+    m["bound_lsb"] = smooth if smooth is not None and smooth < scale else None
+    m["gate_pixels"] = b["gate_pixels"]
+    gate = fb.gate & fb.measured & ~fb.excused
+    gb = float(np.nanmax(np.where(gate[:, :, None], fb.bound, np.nan))) if gate.any() else None
+    m["gate_bound_lsb"] = None if gb is None or not np.isfinite(gb) or gb >= scale else round(gb, 3)
+    m["excused_pixels"] = b["excused_pixels"]
+    m["excused_by"] = b["excused_by"]
+    m["silent_pixels"] = c["silent_error_pixels"]
+    m["silent_errors"] = c["silent_errors"]
+    err = np.abs(f.model_rgb.astype(np.float64) - code).max(axis=2)
+    checked = fb.measured & ~fb.excused
+    m["checked_max_abs_lsb"] = int(err[checked].max(initial=0))
     return m
 
 
 FIGS = ("max_abs_lsb", "rms_lsb", "p999_abs_lsb", "mean_abs_lsb", "exact_fraction", "within_1lsb_fraction",
         "psnr_db")
+BOUND_FIGS = ("bound_lsb", "checked_max_abs_lsb", "gate_pixels", "gate_bound_lsb", "excused_pixels", "excused_by",
+              "silent_pixels")
 
 
 def summary(e: dict) -> dict:
-    return {k: e[k] for k in FIGS} | {"saturation_events": e["saturation_events"],
-                                      "norm_degenerate_pixels": e["norm_degenerate_pixels"],
-                                      "cycles_total": e["cycles_total"]}
-
-
-# ---------------------------------------------------------------------------------------------
-# analytic bounds, in output LSB, of each stage left approximate alone
-
-def _plane_gradients(pos: np.ndarray, val: np.ndarray):
-    """Exact per-triangle gradients of a linear attribute: pos (P, 3, 2) pixels, val (P, 3, C)."""
-    d1, d2 = pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0]
-    area = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
-    safe = np.where(area == 0, 1.0, area)
-    dv1, dv2 = val[:, 1] - val[:, 0], val[:, 2] - val[:, 0]
-    gx = (dv1 * d2[:, 1:2] - dv2 * d1[:, 1:2]) / safe[:, None]
-    gy = (dv2 * d1[:, 0:1] - dv1 * d2[:, 0:1]) / safe[:, None]
-    return np.abs(gx), np.abs(gy), area != 0
-
-
-def _recip_rel(d: dict) -> float:
-    if d["recip_method"] == "exact":
-        return 2.0 ** -d["recip_frac_bits"]
-    rf, k = d["recip_frac_bits"], d["recip_seed_bits"]
-    e = 2.0 ** -(k + 1) + 2.0 ** -rf
-    for _ in range(d["recip_iterations"]):
-        e = e * e + 3 * 2.0 ** -rf
-    return 2 * (e + 2.0 ** -rf)
-
-
-def _norm_rel(d: dict, min_len: float) -> float:
-    """Relative error of the normaliser's 1/sqrt (normalise.h), for |N| >= min_len."""
-    m, fr, k = d["norm_method"], d["norm_frac_bits"], d["norm_lut_bits"]
-    if m == "exact":
-        return 0.0
-    s_lo = min_len * min_len
-    if m in ("none", "taylor1", "taylor2"):
-        if s_lo < 0.5:
-            return math.inf
-        return {"none": 0.4143, "taylor1": 0.1643, "taylor2": 0.0705}[m] + 4 * 2.0 ** -fr
-    if m == "lut":
-        lsb = 2.0 ** (fr - k + 1) + 0.5
-    elif m == "lut_lerp":
-        lsb = 3 * 2.0 ** (fr - 2 * k) + 1.5
-    else:
-        e = 2.0 ** -k + 0.5 * 2.0 ** -fr
-        for _ in range(d["norm_nr_iterations"]):
-            e = 1.5 * e * e + 2.0 ** -fr
-        lsb = 2 * e * 2.0 ** fr + 1
-    # the squared length itself is truncated to f_s bits: relative 2^-f_s / s
-    return lsb * 2.0 ** -fr + 0.5 * 2.0 ** -d["norm_sq_frac_bits"] / max(s_lo, 1e-30)
-
-
-def power_abs(d: dict, n: float) -> float:
-    """Absolute error in value of x^n from the power unit, x exact to f bits (power.h)."""
-    f, k, m = d["power_frac_bits"], d["power_lut_bits"], d["power_method"]
-    if m == "exact":
-        v = 2.0 ** -(f + 1)
-    elif m == "lut":
-        v = min(1.0, n * 2.0 ** -(k + 1)) + 2.0 ** -(f + 1)
-    elif m == "lut_lerp":
-        v = min(1.0, n * (n - 1) / 8 * 2.0 ** (-2 * k)) + 1.5 * 2.0 ** -f
-    elif m == "squaring":
-        v = min(n, 2 ** (f // 2)) * 2.0 ** -f
-    else:
-        v = 0.21
-    return v
-
-
-def bounds(f: Frame) -> dict:
-    """Worst-case error in output LSB of each stage left approximate with all others exact,
-    from the design's formats and the scene's stream. +1 LSB covers the output rounding of the
-    model against the rounded reference."""
-    d, s = f.design, f.stream
-    scale = float(2 ** d["out_bits"] - 1)
-    P = s.n_prims
-    pos = np.stack([s.x, s.y], axis=1).reshape(P, 3, 2)
-    shading = s.prim_shading
-    out = {}
-    phong = shading == 2
-    gouraud = shading == 1
-    # colours of the shading model (Phong): diffuse sum and specular sum with its exponent
-    K = s.light_dir.shape[0]
-    dif = s.mat_diffuse.reshape(-1, K, 3).sum(axis=1).max() if K and s.mat_diffuse.size else 0.0
-    spe = s.mat_specular.reshape(-1, K, 3).sum(axis=1).max() if K and s.mat_specular.size else 0.0
-    n_max = float(s.mat_shininess.max()) if s.mat_shininess.size else 1.0
-    sens = dif + n_max * spe  # |d colour / d x| for x = N.L, N.H
-    # smallest interpolated normal length: the widest vertex-normal angle of any Phong triangle
-    min_len = 1.0
-    if phong.any():
-        nrm = s.normal.reshape(P, 3, 3)[phong]
-        cosines = np.minimum.reduce([np.einsum("ij,ij->i", nrm[:, a], nrm[:, b]) for a, b in ((0, 1), (1, 2), (0, 2))])
-        min_len = math.sqrt(max(0.0, (1 + float(cosines.min())) / 2))
-    ext = (pos.max(axis=1) - pos.min(axis=1))  # (P, 2) width, height in pixels
-    # input
-    cf, nf = d["color_frac_bits"], d["normal_frac_bits"]
-    q = 2.0 ** -(cf + (0 if d["color_round"] == "trunc" else 1))
-    qn = 2.0 ** -(nf + (0 if d["color_round"] == "trunc" else 1))
-    e_in = q * scale if (gouraud.any() or (shading == 0).any()) else 0.0
-    if phong.any():
-        unit_q = math.sqrt(3) * 2.0 ** -(d["unit_frac_bits"] + 1)  # frame-constant L and H
-        e_in = max(e_in, (sens * (math.sqrt(3) * qn / max(min_len, 1e-9) + unit_q) + q * (1 + 2 * K)) * scale)
-    out["input"] = e_in
-    # interp: start, edge steps and span steps each carry the gradient's error (setup.h, edgewalk.h)
-    e_int = 0.0
-    rel = _recip_rel(d)
-    for mask, attr, frac in ((gouraud, s.color, d["dda_frac_bits"]), (phong, s.normal, d["normal_dda_frac_bits"])):
-        if not mask.any():
-            continue
-        val = attr.reshape(P, 3, 3)[mask]
-        gx, gy, ok = _plane_gradients(pos[mask], val)
-        # a pixel r rows below its left edge's start and dx columns from it carries the start's
-        # rounding, r times gy's error and dx times gx's: r <= h + 1, |dx| <= w + 1
-        w, h = ext[mask, 0:1], ext[mask, 1:2]
-        q_g = 2.0 ** -(frac + (0 if d["grad_round"] == "trunc" else 1))
-        e = (gx * (w + 1) + gy * (h + 1)) * rel + (3 + w + h) * q_g
-        e = e[ok].max() if ok.any() else 0.0
-        if attr is s.normal:
-            e = sens * math.sqrt(3) * e / max(min_len, 1e-9)
-        if not d["prestep"]:
-            gmax = (gx + gy)[ok].max() if ok.any() else 0.0
-            e += gmax * 2.0 ** -d["subpixel_bits"] * (sens if attr is s.normal else 1.0)
-        e_int = max(e_int, e * scale)
-    out["interp"] = e_int
-    if phong.any():
-        fu = d["unit_frac_bits"]
-        unit_q = math.sqrt(3) * 2.0 ** -(fu + 1)
-        out["normalise"] = min(scale, (sens * (_norm_rel(d, min_len) + 2 * unit_q)) * scale)
-        out["power"] = min(scale, (spe * (power_abs(d, n_max) + min(1.0, n_max * 2.0 ** -(d["power_frac_bits"] + 1))))
-                           * scale)
-        pf = d["power_frac_bits"]
-        out["shader"] = ((dif + spe) * 2.0 ** -(pf + 1) * 2 + 2.0 ** -(d["shade_frac_bits"] + 1)) * scale
-    out["output"] = 1.0 if d["out_round"] == "trunc" else 0.5
-    return {k: round(min(v, scale) + 1.0, 3) for k, v in out.items()}
+    return {k: e[k] for k in FIGS + BOUND_FIGS} | {"saturation_events": e["saturation_events"],
+                                                   "norm_degenerate_pixels": e["norm_degenerate_pixels"],
+                                                   "cycles_total": e["cycles_total"]}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -476,17 +370,19 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
     say("all stages exact")
     runs["all_exact"] = summary(errors(render(scene, exact_all, W, H)))
     attribution = []
-    bnd = bounds(f)
     for s in stages:
         say(f"stage {s}")
         only_exact = errors(render(scene, variant(d, (s,)), W, H))
         alone = errors(render(scene, variant(d, tuple(x for x in stages if x != s)), W, H))
+        # the bound of the stage alone approximate: the design's per-pixel bound on that variant,
+        # where every other stage is exact, so it is this stage's (pyharness/bounds.py)
         row = {"stage": s, "exact_fields": exact_fields(s, d), "this_stage_exact": summary(only_exact),
-               "only_this_stage_approximate": summary(alone), "bound_lsb": bnd[s],
+               "only_this_stage_approximate": summary(alone), "bound_lsb": alone["bound_lsb"],
+               "gate_pixels": alone["gate_pixels"], "gate_bound_lsb": alone["gate_bound_lsb"],
+               "excused_pixels": alone["excused_pixels"],
                "contribution_rms_lsb": round(max(0.0, base["rms_lsb"] - only_exact["rms_lsb"]), 6)}
-        sat = {k: v for k, v in alone["saturation_events"].items() if k not in ("output",)}
-        row["bound_applies"] = not sat and not alone["norm_degenerate_pixels"]
-        row["above_bound"] = bool(row["bound_applies"] and alone["max_abs_lsb"] > bnd[s])
+        row["bound_applies"] = alone["bound_lsb"] is not None
+        row["above_bound"] = alone["silent_pixels"] > 0
         attribution.append(row)
     attribution.sort(key=lambda r: (-r["only_this_stage_approximate"]["rms_lsb"], -r["contribution_rms_lsb"]))
     for rank, r in enumerate(attribution, 1):
@@ -497,7 +393,8 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
         "stages": stages,
         "runs": runs,
         "attribution": attribution,
-        "bound_errors": [r["stage"] for r in attribution if r["above_bound"]],
+        "bound_errors": [r["stage"] for r in attribution if r["above_bound"]] + (
+            ["design"] if base["silent_pixels"] else []),
         "cost": {"cycles_total": f.counters["cycles_total"], "cycles_by_unit": metrics.cost_figures(f.counters, d)[
             "cycles_by_unit"], "frame_time_ms": f.counters["cycles_total"] / (d["clock_mhz"] * 1e3),
                  "clock_mhz": d["clock_mhz"], **metrics.area_figures(design_mod.to_struct(d), f.stream)},
@@ -564,10 +461,19 @@ def markdown(report: dict, pics: dict) -> str:
             "|---|---|---|---|---|---|"]
     for a in r["attribution"]:
         al, ex = a["only_this_stage_approximate"], a["this_stage_exact"]
-        flag = "ABOVE BOUND: model or bound error" if a["above_bound"] else ("bound void: saturation counted"
-                                                                             if not a["bound_applies"] else "")
+        notes = []
+        if a["above_bound"]:
+            notes.append(f"ABOVE BOUND at {al['silent_pixels']} pixels: model or bound error")
+        if a["excused_pixels"]:
+            notes.append(f"{a['excused_pixels']} pixels of primitives with events left out ("
+                         + ", ".join(al["excused_by"]) + ")")
+        if a["gate_pixels"]:
+            gb = a["gate_bound_lsb"]
+            notes.append(f"{a['gate_pixels']} pixels at the N.L = 0 gate, bound "
+                         + (f"{gb:g}" if gb is not None else "none"))
+        bound = "no bound" if a["bound_lsb"] is None else f"{a['bound_lsb']:g}"
         out.append(f"| {a['rank']} | {a['stage']} | {al['max_abs_lsb']} / {al['rms_lsb']:.4f} / {al['p999_abs_lsb']:.2f} | "
-                   f"{ex['max_abs_lsb']} / {ex['rms_lsb']:.4f} | {a['bound_lsb']:g} | {flag} |")
+                   f"{ex['max_abs_lsb']} / {ex['rms_lsb']:.4f} | {bound} | {'; '.join(notes)} |")
     if "budget" in r:
         b = r["budget"]
         out += ["", f"## Budget: `{b['budget']}`", "",

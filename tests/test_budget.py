@@ -36,10 +36,40 @@ def test_one_approximate_stage_carries_all_the_error():
                                    "teapot_phong"])
 def test_no_measurement_exceeds_its_bound(scene):
     report, _ = budget.build(scene, {}, width=160, height=120)
-    assert report["bound_errors"] == [], [(r["stage"], r["only_this_stage_approximate"]["max_abs_lsb"],
-                                           r["bound_lsb"]) for r in report["attribution"]]
-    assert all(r["bound_applies"] or r["only_this_stage_approximate"]["saturation_events"]
-               or r["only_this_stage_approximate"]["norm_degenerate_pixels"] for r in report["attribution"])
+    assert report["bound_errors"] == [], [(r["stage"], r["only_this_stage_approximate"]["silent_errors"])
+                                          for r in report["attribution"]]
+    for r in report["attribution"]:
+        al = r["only_this_stage_approximate"]
+        # a sliver's saturated gradient voids the bound of its own pixels only, not the frame's
+        assert r["bound_applies"], (r["stage"], al)
+        assert al["checked_max_abs_lsb"] <= r["bound_lsb"] or r["gate_pixels"]
+
+
+def test_teapot_phong_has_a_bound_for_every_stage_and_meets_each():
+    report, _ = budget.build("teapot_phong", {})
+    assert report["scene"]["width"] == 1280 and report["bound_errors"] == []
+    assert {r["stage"] for r in report["attribution"]} == set(budget.STAGES)
+    for r in report["attribution"]:
+        al = r["only_this_stage_approximate"]
+        assert r["bound_applies"] and r["bound_lsb"] < 255, r["stage"]
+        assert al["silent_pixels"] == 0 and al["checked_max_abs_lsb"] <= max(r["bound_lsb"], r["gate_bound_lsb"] or 0)
+
+
+# every stage coarse enough to make an error of its own, each within a bound that applies
+COARSE = {"color_frac_bits": 7, "normal_frac_bits": 8, "dda_frac_bits": 16, "normal_dda_frac_bits": 11,
+          "recip_method": "nr", "recip_iterations": 0, "recip_seed_bits": 6, "norm_method": "lut",
+          "norm_lut_bits": 8, "power_method": "lut", "power_lut_bits": 5, "power_frac_bits": 10, "shade_frac_bits": 8,
+          "shade_round": "trunc", "out_round": "trunc", "unit_frac_bits": 10}
+
+
+def test_every_stage_has_an_applicable_bound_and_an_error_of_its_own():
+    report, _ = budget.build("teapot_phong", COARSE, width=160, height=120)
+    exact_rms = report["runs"]["all_exact"]["rms_lsb"]
+    assert report["bound_errors"] == []
+    for r in report["attribution"]:
+        al = r["only_this_stage_approximate"]
+        assert al["rms_lsb"] > 5 * exact_rms, (r["stage"], al["rms_lsb"], exact_rms)
+        assert r["bound_applies"] and al["silent_pixels"] == 0, r["stage"]
 
 
 def test_budget_check_finds_measured_fixes():

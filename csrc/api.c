@@ -160,6 +160,20 @@ int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb,
     return spanfx_engine_run(d, s, rgb, prim_id, c, NULL, NULL, err, errlen);
 }
 
+int spanfx_render_traced(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                         spanfx_counters *c, char *err, size_t errlen)
+{
+    spanfx_trace tr;
+    spanfx_trace_init(&tr);
+    int rc = spanfx_engine_run(d, s, rgb, prim_id, c, &tr, NULL, err, errlen);
+    if (rc == 0 && tr.failed) {
+        snprintf(err, errlen, "out of memory for the trace");
+        rc = -1;
+    }
+    spanfx_trace_free(&tr);
+    return rc;
+}
+
 int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                          spanfx_counters *c, uint16_t *prim_events, char *err, size_t errlen)
 {

@@ -72,6 +72,10 @@ void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const 
 /* The bit-accurate model (rtl_model/engine.h). */
 int spanfx_render(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                   spanfx_counters *c, char *err, size_t errlen);
+/* The same with the unit-boundary trace on (its records dropped): the path golden vectors are
+ * written from, for the test that it draws what spanfx_render draws. */
+int spanfx_render_traced(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                         spanfx_counters *c, char *err, size_t errlen);
 /* The same, with each primitive's events (n_prims masks, caller-owned; SPANFX_EV_* in engine.h). */
 int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                          spanfx_counters *c, uint16_t *prim_events, char *err, size_t errlen);

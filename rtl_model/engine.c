@@ -367,8 +367,11 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     x->row = j;
     const int depth = x->depth != NULL;
     uint64_t written = 0;
-    if (!x->ph && !x->tr && !depth) {
-        /* Gouraud and flat without records: adder and quantiser fused, no buffer */
+    /* Gouraud and flat: the adder and the quantiser fused (the closed form of quant.h), with a
+     * trace or without: records observe the adder, they never choose the path that makes the
+     * codes, so golden vectors hold what every render draws */
+    const int fused = !x->ph;
+    if (fused && !depth) {
         for (int ch = 0; ch < x->ncol; ch++)
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         if (x->ncol == 1) grey_to_rgb(row, n);
@@ -376,11 +379,9 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     for (int64_t k0 = 0; k0 < ((x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
-        /* Gouraud and flat colours in front of the depth unit, without records, take the fused
-         * closed form; the adder outputs are wanted only for z, the Phong units and records */
-        const int fused = !x->ph && !x->tr;
+        /* the adder outputs: z, the Phong units' input, and the records */
         for (int ch = 0; ch < nv; ch++) {
-            if (fused && ch != x->zch) continue;
+            if (fused && ch != x->zch && !tspan) continue;
             int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
             spanfx_span_run(s0, o->gx[ch], m, x->reg, vals[ch]);
             if (tspan)
@@ -394,18 +395,14 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
                 }
         }
         uint16_t chunk[SPAN_CHUNK * 3];
-        uint16_t *dst = depth ? chunk : row + k0 * 3;
         if (x->ph) {
-            phong_chunk(x, vals, m, dst);
-        } else if (fused) {
+            phong_chunk(x, vals, m, depth ? chunk : row + k0 * 3);
+        } else if (depth) {
             for (int ch = 0; ch < x->ncol; ch++) {
                 int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
-                spanfx_quant_span(&x->q, s0, o->gx[ch], m, x->reg, dst + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
+                spanfx_quant_span(&x->q, s0, o->gx[ch], m, x->reg, chunk + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
             }
-            if (x->ncol == 1) grey_to_rgb(dst, m);
-        } else {
-            const int64_t *const vq[3] = {vals[0], vals[1], vals[2]};
-            spanfx_quant_rgb(&x->q, vq, x->ncol, m, dst, &c->sat[SPANFX_UNIT_OUTPUT]);
+            if (x->ncol == 1) grey_to_rgb(chunk, m);
         }
         if (depth) written += depth_test(x, vals[x->zch], m, j, a + k0, chunk, prim);
     }

@@ -9,9 +9,10 @@ above its bound.
 
 A pixel whose error exceeds its bound must be explained by a counted event of its own primitive
 (engine.h, SPANFX_EV_*): an input value outside its boundary format, a gradient or start value
-that setup saturated, an adder that wrapped, a normal shorter than the normaliser resolves.
+that setup saturated, an adder that wrapped.
 Those are the events whose true value lies outside a register's range, so that the clamped or
-wrapped value may be anywhere. The other counted clamps (the normaliser's registers, the
+wrapped value may be anywhere. A normal too short for the normaliser needs no excuse: where N.N
+can truncate to zero the bound has no finite value, and such pixels are counted apart. The other counted clamps (the normaliser's registers, the
 shader's dot products and sum, the output) move a value toward a range that holds the true one,
 which can only shrink the error, so they explain nothing and the bound must hold through them.
 Anything else above its bound is a silent error: a bug in the model or in a contract.
@@ -51,9 +52,10 @@ from . import design as design_mod
 UNITS = ("input", "setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output")
 EV_DEGENERATE = 1 << len(UNITS)
 EV_INPUT = 1 << UNITS.index("input")
-# the events whose true value lies outside the register: they may explain any error of their primitive
-EXPLAINING = EV_INPUT | (1 << UNITS.index("setup")) | (1 << UNITS.index("recip")) | (
-    1 << UNITS.index("span_dda")) | EV_DEGENERATE
+# the events whose true value lies outside the register: they may explain any error of their
+# primitive. A degenerate normal is not among them: it happens only where N.N truncates to zero,
+# and there the bound itself has no finite value (the pixels are counted as unbounded)
+EXPLAINING = EV_INPUT | (1 << UNITS.index("setup")) | (1 << UNITS.index("recip")) | (1 << UNITS.index("span_dda"))
 POLY_XF = 16  # rtl_model/polygon.h SPANFX_POLY_XF: fraction bits of edge offsets (doubled units)
 SILENT_LISTED = 8  # how many silent pixels metrics.json lists
 
@@ -205,10 +207,10 @@ def _norm_rel(d: dict, s_lo: np.ndarray, s_hi: np.ndarray) -> np.ndarray:
     (normalise.h), the truncation of N.N to norm_sq_frac_bits included; inf where the interval
     reaches below what the method resolves."""
     m, fr, k, fs = d["norm_method"], d["norm_frac_bits"], d["norm_lut_bits"], d["norm_sq_frac_bits"]
-    if m == "exact":  # N.N exact from the registers, a correctly rounded divide
-        return np.zeros_like(s_lo)
     lsb = 2.0 ** -fr
     t = 2.0 ** -fs
+    if m == "exact":  # a correctly rounded divide, but the zero vector where N.N truncates to 0
+        return np.where(s_lo >= t, 0.0, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
         if m in ("none", "taylor1", "taylor2"):
             def g(s):

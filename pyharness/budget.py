@@ -53,7 +53,7 @@ def exact_fields(stage: str, d: dict) -> dict:
     if stage == "shader":
         return {"shade_frac_bits": 20, "shade_round": "half_even"}
     if stage == "output":
-        return {"out_round": "half_even"}
+        return {"out_round": "half_up"}
     raise ValueError(stage)
 
 
@@ -232,8 +232,8 @@ def candidates(stage: str, d: dict) -> list[tuple[str, dict, float]]:
         if d["shade_frac_bits"] < 20:
             c.append((f"shade_frac_bits {d['shade_frac_bits']} -> 20", {"shade_frac_bits": 20},
                       3 * (20 - d["shade_frac_bits"])))
-    elif stage == "output" and d["out_round"] != "half_even":
-        c.append((f"out_round {d['out_round']} -> half_even", {"out_round": "half_even"}, 1))
+    elif stage == "output" and d["out_round"] != "half_up":
+        c.append((f"out_round {d['out_round']} -> half_up", {"out_round": "half_up"}, 1))
     return sorted(c, key=lambda t: t[2])
 
 

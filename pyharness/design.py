@@ -3,7 +3,7 @@
 The fields, their ranges and meanings come from the C library's field table (rtl_model/
 design.c), so there is one description of the design point. In Python a design point is a
 plain dict {field: value}: ints, bools, floats, and enum fields as their names (for example
-out_round = "half_even"); a field the model can derive (kind "auto", stored as 0 in C) is an
+out_round = "trunc"); a field the model can derive (kind "auto", stored as 0 in C) is an
 int or "auto". Plain dicts travel to sweep workers as they are.
 
 A design file is TOML with any subset of the fields at top level; unknown fields, wrong types
@@ -77,6 +77,10 @@ def _show(v) -> str:
 
 
 def _to_c(f: Field, v, where: str) -> float:
+    if f.name == "out_round" and v == "half_even":
+        raise DesignError(f'{where}: out_round = "half_even" draws the same codes as "half_up" at every output '
+                          f'width (codes are round(v (2^n - 1)); the only tie, v = 1/2, goes to the even code '
+                          f'2^(n-1) either way: docs/design.md); write "half_up"')
     if f.kind == "enum":
         if not isinstance(v, str) or v not in f.choices:
             raise DesignError(f"{where}: {f.name} = {_show(v)}; expected one of {', '.join(f.choices)}")
@@ -150,6 +154,22 @@ def coord_int_bits(design: dict) -> int:
     """The integer bits of screen positions of a design point, "auto" resolved by the model
     (rtl_model/design.h: the least the resolution allows)."""
     return int(native.lib().spanfx_coord_int_bits(to_struct(design)))
+
+
+def depth_bits(design: dict) -> int:
+    """The z-buffer bits of a design point, "auto" resolved by the model (rtl_model/design.h)."""
+    return int(native.lib().spanfx_depth_bits(to_struct(design)))
+
+
+def effective(design: dict, frame_known: bool = True) -> dict:
+    """A resolved design with its "auto" fields replaced by the values the model derives, so that
+    two spellings of one chip compare equal. coord_int_bits follows the frame, so it is derived
+    only when the design's width and height are the frame's (frame_known)."""
+    out = dict(design)
+    out["depth_bits"] = depth_bits(design)
+    if frame_known:
+        out["coord_int_bits"] = coord_int_bits(design)
+    return out
 
 
 def load_file(path: str | Path) -> dict:

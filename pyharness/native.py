@@ -113,6 +113,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_design_get": (i, [p, cp, ctypes.POINTER(d), p, sz]),
         "spanfx_design_validate": (i, [p, p, sz]),
         "spanfx_coord_int_bits": (i, [p]),
+        "spanfx_depth_bits": (i, [p]),
         "spanfx_counters_size": (sz, []),
         "spanfx_unit_count": (i, []),
         "spanfx_unit_name": (cp, [i]),

@@ -1,18 +1,22 @@
 """The stability catalogue: stiff and extreme cases, each with its expected behaviour written
 down, run against one or more design points (`spanfx stability`).
 
-Every case states a bound in output LSB on the pixels it measures and the events it expects.
+The bound of a case is the design's own: its per-pixel a-priori bound (pyharness/bounds.py,
+composed from the unit contracts), whatever the design; `bound_lsb` is its largest value over
+the pixels checked. Each case also writes down what it demands (`demand_lsb`, the error a sound
+design keeps there), and the events it expects.
 Verdicts:
-  within bound  error within the bound on the measured pixels, no saturation, wrap or
-                degenerate event (clamping at the output is the image's definition, not an event);
-  flagged       the model counted events (saturation, wrap, degenerate normals, rejected
-                primitives) that mark where it departs from the reference: within the bound,
-                or beyond it but never silently;
-  fails         the bound is broken with no event counted (a silent error), coverage has holes
-                or double hits or differs from the reference, an expected event or error did not
+  within bound  every pixel within the design's bound at that pixel;
+  flagged       pixels above their bound, each on a primitive with an event that explains it
+                (an input outside its format, a saturated gradient or start value, a wrapped
+                adder); events that clamp toward the true value (the normaliser's and the
+                shader's registers, the output) explain nothing and are only reported;
+  fails         a pixel above its bound that no event of its primitive explains (a silent
+                error, or an event whose error exceeds what it explains), coverage with holes or
+                double hits or unlike the reference's, an expected event or error that did not
                 come, or the case raised something else. The row says why.
-The bounds are those the default design meets; run a design with --design to see which stiff
-cases it breaks.
+A verdict within bound with an error above the case's demand is noted: the design states that
+error (its bound says so), the case shows it.
 A case never stops the catalogue: a failing case records its message and the next one runs.
 """
 
@@ -27,11 +31,12 @@ from typing import Callable
 
 import numpy as np
 
+from . import bounds as bounds_mod
 from . import design as design_mod
 from . import metrics, native
 from .geometry import ScreenPrims
 from .mesh import MeshError, load_obj
-from .render import model_and_reference
+from .render import Frame, run_both
 from .stream import atomic_write, quantise
 
 AMBIENT = np.array([[0.1, 0.1, 0.12]])
@@ -69,15 +74,15 @@ def _unit(v):
 class Case:
     name: str
     expected: str                   # the behaviour the case demands, written down
-    bound_lsb: float                # on the measured pixels
+    demand_lsb: float               # the error a sound design keeps on this case
     build: Callable[[dict], ScreenPrims]
     size: tuple[int, int] = (64, 64)
     expect_events: tuple[str, ...] = ()   # counters that may (and, if listed as required, must) fire
     require_events: bool = False
-    exclude: Callable[[np.ndarray], np.ndarray] | None = None  # mask of pixels left out of the error
     tiling: bool = False            # every pixel centre inside `tiling_region` drawn exactly once
     tiling_region: Callable[[int, int], np.ndarray] | None = None
     expect_error: str | None = None  # the case must be refused with this in the message
+    draws: bool = True              # the case covers pixels: one that draws nothing measures nothing
 
 
 # ---------------------------------------------------------------------------------------------
@@ -96,8 +101,8 @@ def _near_opposite(d):
 
 
 def _sliver(d):
-    # 4000 pixels long, 0.4 pixel wide: aspect 1:10^4
-    xy = [[[20, 10.0], [4020, 10.2], [20, 10.4]], [[20, 30.0], [4020, 30.4], [4020, 30.0]]]
+    # 4000 pixels long, 0.4 pixel wide: aspect 1:10^4, across the centres of rows 10 and 30
+    xy = [[[20, 10.3], [4020, 10.5], [20, 10.7]], [[20, 30.3], [4020, 30.7], [4020, 30.3]]]
     col = [[0.1, 0.2, 0.3], [0.9, 0.8, 0.7], [0.5, 0.1, 0.9]] * 2
     return prims(4096, 40, xy, 1, color=col)
 
@@ -125,7 +130,8 @@ def _full_screen(d):
 
 def _at_limits(d):
     lim = 2.0 ** design_mod.coord_int_bits(d) - 2.0 ** -d["subpixel_bits"]
-    xy = [[[-lim, -lim], [lim, -lim], [-lim, lim]]]
+    # every vertex at the format's edge, the screen inside (x + y >= 0)
+    xy = [[[lim, lim], [-lim, lim], [lim, -lim]]]
     return prims(64, 64, xy, 1, color=[[0.2, 0.4, 0.6], [0.6, 0.4, 0.2], [0.4, 0.6, 0.2]])
 
 
@@ -218,15 +224,16 @@ def _mesh_normals(d, tmp: Path) -> str:
 CASES: list[Case] = [
     Case("opposite_normals", "vertex normals +z and -z: the interpolated normal crosses zero on column 31; "
          "there the normaliser outputs the zero vector (ambient only) and counts it; elsewhere within the "
-         "normaliser's bound", 4.0, _opposite, expect_events=("norm_degenerate", "sat.shader"), require_events=True,
-         exclude=lambda shape: np.broadcast_to((np.arange(shape[1]) >= 29) & (np.arange(shape[1]) <= 33), shape)),
+         "normaliser's bound (the pixels beside the crossing are where the design's bound has no finite value)",
+         4.0, _opposite, expect_events=("norm_degenerate", "sat.shader"), require_events=True),
     Case("near_opposite_179", "normals 179 degrees apart: |N| drops to 0.0087 mid-span; N.N keeps few bits "
          "there, so table normalisers overshoot (normtable: up to 15 LSB of diffuse)", 16.0, _near_opposite),
     Case("sliver_1e4", "a 4000 x 0.4 pixel sliver (aspect 1:10^4): exact coverage; its steep cross-gradient "
          "saturates narrow registers (counted); within 1 LSB with the default 6 integer bits", 1.0, _sliver,
          size=(4096, 40), expect_events=("sat.setup",)),
     Case("zero_area_collinear", "a point and two collinear triangles: rejected by setup (counted), nothing drawn, "
-         "as in the reference", 0.0, _zero_area, expect_events=("prims_degenerate",), require_events=True),
+         "as in the reference", 0.0, _zero_area, expect_events=("prims_degenerate",), require_events=True,
+         draws=False),
     Case("subpixel", "600 triangles smaller than a pixel: coverage identical to the reference's edge tests, "
          "colours within 1 LSB; those that snap to zero area are rejected and those with steep gradients "
          "saturate them (both counted)", 1.0, _subpixel, expect_events=("prims_degenerate", "sat.setup")),
@@ -239,7 +246,7 @@ CASES: list[Case] = [
          "boundary with the vertex named (the geometry stage culls such primitives before: culled_outside)",
          0.0, _beyond_limits, expect_error="is outside sQ"),
     *[Case(f"exponent_{n}", f"Phong specular exponent {n}: within the power unit's stated bound for the "
-           "design's method", 0.0, _exponents_case(n), expect_events=("sat.output", "sat.shader"))
+           "design's method", math.inf, _exponents_case(n), expect_events=("sat.output", "sat.shader"))
       for n in (1, 32, 1024, 2048)],
     Case("grazing_light", "light 89.9 degrees from the normal (N.L ~ 0.0017): diffuse nearly zero, no spurious "
          "specular (the specular term needs N.L > 0)", 2.0, _grazing),
@@ -253,17 +260,6 @@ CASES: list[Case] = [
          "and corners: every pixel centre inside drawn exactly once (no hole, no double hit)", 1.0, _tiling,
          size=(96, 72), tiling=True, tiling_region=_tiling_region),
 ]
-
-
-def power_bound_lsb(d: dict, n: int) -> float:
-    """Output-LSB bound of the specular power unit (power.h) at exponent n, for the specular
-    weight 0.5 of the exponent cases, plus 2 LSB for the rest of the path."""
-    from .budget import power_abs
-
-    scale = (2 ** d["out_bits"] - 1) * 0.5
-    # x itself is rounded to f bits before the power: up to n x^(n-1) 2^-(f+1), at most 1
-    v = power_abs(d, n) + min(1.0, n * 2.0 ** -(d["power_frac_bits"] + 1))
-    return min(scale * v + 2.0, 2 ** d["out_bits"] - 1)
 
 
 # Clamping to [0, 1] at the output is the definition of the image (the reference is clamped the
@@ -281,46 +277,50 @@ def _events(counters: dict) -> dict:
 
 
 def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
-    row = {"case": case.name, "expected": case.expected}
+    row = {"case": case.name, "expected": case.expected, "demand_lsb": case.demand_lsb}
     try:
         if case.build is None:
             try:
                 msg = _mesh_normals(None, tmp)
             except MeshError as e:
                 row.update(verdict="within bound" if case.expect_error in str(e) else "fails",
-                           bound_lsb=case.bound_lsb, max_abs_lsb=0, rms_lsb=0.0, events={"normals_replaced": 1},
+                           bound_lsb=None, max_abs_lsb=0, rms_lsb=0.0, events={"normals_replaced": 1},
                            note=f"zero-length normal replaced (1); NaN refused: {e}")
                 return row
-            row.update(verdict="fails", note=msg, bound_lsb=case.bound_lsb)
+            row.update(verdict="fails", note=msg, bound_lsb=None)
             return row
         W, H = case.size
         d = design_mod.resolve(overrides, {"width": W, "height": H})
         ds = design_mod.to_struct(d)
-        bound = case.bound_lsb
-        if case.name.startswith("exponent_"):
-            bound = round(power_bound_lsb(d, int(case.name.split("_")[1])), 2)
-        row["bound_lsb"] = bound
         try:
             stream = quantise(d, case.build(d), ds)
-            rgb, ids, ref, rids, counters, _, _ = model_and_reference(ds, stream, W, H)
+            r = run_both(ds, stream, W, H)
         except native.SpanfxError as e:
             if case.expect_error and case.expect_error in str(e):
-                row.update(verdict="within bound", max_abs_lsb=0, rms_lsb=0.0, events={}, note=f"refused: {e}")
+                row.update(verdict="within bound", bound_lsb=None, max_abs_lsb=0, rms_lsb=0.0, events={},
+                           note=f"refused: {e}")
             else:
                 row.update(verdict="fails", note=f"error: {e}")
             return row
         if case.expect_error:
             row.update(verdict="fails", note=f"expected an error containing {case.expect_error!r}; none came")
             return row
-        measured_ids = ids.copy()
-        if case.exclude is not None:
-            measured_ids[case.exclude(ids.shape)] = -1
-        ref_ids = np.where(measured_ids >= 0, rids, -1) if case.exclude is not None else rids
-        e = metrics.shading_error(rgb, measured_ids, ref, ref_ids, d["out_bits"], depth_unit=counters["busy"]["depth"] > 0)
+        counters, ids = r.counters, r.ids
+        e = metrics.shading_error(r.rgb, ids, r.ref, r.ref_ids, d["out_bits"], depth_unit=counters["busy"]["depth"] > 0)
+        frame = Frame(None, d, stream, r.rgb, ids, r.ref, r.ref_ids, counters, {}, {}, None, r.prim_events,
+                      r.shade_aux, r.ref_depth)
+        fb = bounds_mod.frame_bounds(d, stream, ids, r.ref_ids, r.prim_events, r.shade_aux)
+        chk = bounds_mod.check(frame, fb)
+        b = chk["bound"]
         events = _events(counters)
-        row.update(max_abs_lsb=e["max_abs_lsb"], rms_lsb=round(e["rms_lsb"], 4),
+        _, code = metrics.reference_codes(r.ref, d["out_bits"])
+        err = np.abs(r.rgb.astype(np.float64) - code)
+        over = fb.measured[:, :, None] & (err > fb.bound + 1e-9)
+        explained = int((over.any(axis=2) & fb.excused).sum())
+        row.update(bound_lsb=b["max_lsb"], max_abs_lsb=e["max_abs_lsb"], rms_lsb=round(e["rms_lsb"], 4),
                    coverage_mismatch_pixels=e["coverage_mismatch_pixels"], events=events,
-                   pixels=int((ids >= 0).sum()))
+                   pixels=int((ids >= 0).sum()), silent_pixels=chk["silent_error_pixels"],
+                   explained_pixels=explained, unbounded_pixels=b["pixels_unbounded"], gate_pixels=b["gate_pixels"])
         holes = double = 0
         if case.tiling:
             region = case.tiling_region(W, H)
@@ -330,20 +330,30 @@ def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
             double = int(counters["pixels_shaded"] + counters["depth_failed"] - (ids >= 0).sum())
         row.update(holes=holes, double_hits=double)
         unexpected = [k for k in events if k not in case.expect_events and k not in BENIGN]
-        flags = {k: v for k, v in events.items() if k not in BENIGN}
+        shown = ", ".join(f"{k} {v}" for k, v in events.items() if k not in BENIGN)
+        checked = fb.measured & ~fb.excused & np.isfinite(fb.bound).all(axis=2)
+        worst = float(err.max(axis=2)[checked].max(initial=0))
+        demand = "" if worst <= case.demand_lsb else (f"; {worst:g} LSB on the checked pixels, above the case's demand "
+                                                      f"of {case.demand_lsb:g} (within the design's own bound)")
         if e["coverage_mismatch_pixels"] or holes or double:
             row.update(verdict="fails", note="coverage differs from the reference, or holes / double hits")
+        elif case.draws != bool(row["pixels"]):
+            row.update(verdict="fails", note="the case draws nothing, so it measures nothing" if case.draws
+                       else f"the case should draw nothing, and drew {row['pixels']} pixels")
         elif case.require_events and not any(k in events for k in case.expect_events):
             row.update(verdict="fails", note=f"expected events {case.expect_events} were not counted")
-        elif e["max_abs_lsb"] > bound and not flags:
-            row.update(verdict="fails", note=f"max error {e['max_abs_lsb']} LSB above the bound {bound:g}, and no "
-                                             "event counted: a silent error")
-        elif flags:
-            over = f"max error {e['max_abs_lsb']} LSB above the bound {bound:g}; " if e["max_abs_lsb"] > bound else ""
-            row.update(verdict="flagged", note=over + "events counted: " + ", ".join(f"{k} {v}" for k, v in flags.items())
-                       + (f" (not foreseen: {', '.join(unexpected)})" if unexpected else ""))
+        elif chk["silent_error_pixels"]:
+            s0 = chk["silent_errors"][0]
+            row.update(verdict="fails", note=f"{chk['silent_error_pixels']} pixels above the design's bound that no "
+                       f"event explains (a silent error), e.g. ({s0['x']}, {s0['y']}): {s0['error_lsb']} LSB, bound "
+                       f"{s0['bound_lsb']:g}" + (f"; events counted: {shown}" if shown else ""))
+        elif explained:
+            row.update(verdict="flagged", note=f"{explained} pixels above the bound, each on a primitive whose events "
+                       f"explain it: {shown}" + (f" (not foreseen: {', '.join(unexpected)})" if unexpected else ""))
         else:
-            row.update(verdict="within bound", note="")
+            row.update(verdict="within bound", note=(f"events counted: {shown}" if shown else "") + demand
+                       + (f"; not foreseen: {', '.join(unexpected)}" if unexpected else ""))
+            row["note"] = row["note"].lstrip("; ")
     except Exception as exc:  # a case must never stop the catalogue
         row.update(verdict="fails", note=f"{type(exc).__name__}: {exc}",
                    trace=traceback.format_exc(limit=3))
@@ -364,16 +374,20 @@ def run(designs: list[tuple[str, dict]], tmp: Path, progress=None) -> list[dict]
 
 def markdown(rows: list[dict]) -> str:
     out = ["# Stability catalogue", "",
-           "| case | design | verdict | max / rms error (LSB) | bound | events | holes / double hits | note |",
-           "|---|---|---|---|---|---|---|---|"]
+           "The bound is the design's own per-pixel bound (its largest value over the pixels checked); the "
+           "demand is what the case asks of a sound design.", "",
+           "| case | design | verdict | max / rms error (LSB) | bound | demand | events | holes / double hits | note |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ev = ", ".join(f"{k} {v}" for k, v in r.get("events", {}).items()) or "-"
         err = f"{r.get('max_abs_lsb', '-')} / {r.get('rms_lsb', '-')}"
         hd = f"{r.get('holes', 0)} / {r.get('double_hits', 0)}"
-        out.append(f"| {r['case']} | {r['design']} | {r['verdict']} | {err} | {r.get('bound_lsb', '-'):g} | {ev} | "
-                   f"{hd} | {r.get('note', '').replace('|', '/')} |" if isinstance(r.get('bound_lsb'), (int, float))
-                   else f"| {r['case']} | {r['design']} | {r['verdict']} | {err} | - | {ev} | {hd} | "
-                        f"{r.get('note', '').replace('|', '/')} |")
+        bound = r.get("bound_lsb")
+        bound = "-" if bound is None else f"{bound:g}"
+        dem = r.get("demand_lsb")
+        dem = "its bound" if dem is None or math.isinf(dem) else f"{dem:g}"
+        out.append(f"| {r['case']} | {r['design']} | {r['verdict']} | {err} | {bound} | {dem} | "
+                   f"{ev} | {hd} | {r.get('note', '').replace('|', '/')} |")
     out += ["", "## Expected behaviour", ""]
     seen = set()
     for r in rows:

@@ -183,16 +183,20 @@ def points(space: Space) -> tuple[list[dict], int]:
             combos = list(zip(*cols))
     trees = [check_constraint(c, "constraint") for c in space.constraints]
     out, dropped, seen = [], 0, set()
+    frame = {"width": space.width, "height": space.height} if space.width and space.height else {}
     for combo in combos:
         over = {**space.base, **dict(zip(names, combo))}
         try:
-            full = design_mod.resolve(over)
+            full = design_mod.resolve(frame, over)
+            key = json.dumps(design_mod.effective(full, bool(frame)), sort_keys=True)
         except design_mod.DesignError:
             full = {**design_mod.default(), **over}  # invalid points are kept: they fail as rows
+            key = json.dumps(over, sort_keys=True)
         if trees and not all(holds(t, full) for t in trees):
             dropped += 1
             continue
-        key = json.dumps(over, sort_keys=True)
+        # points that resolve to one chip (a field at its default, "auto" and the value it
+        # derives) are one point: rows are per design, not per spelling of it
         if key in seen:
             continue
         seen.add(key)
@@ -562,7 +566,7 @@ def _generosity(field_name: str):
     """Order of a field's values from lean to generous (methods by the cost of their unit)."""
     methods = {"norm_method": ["none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr", "exact"],
                "power_method": ["schlick", "squaring", "lut", "lut_lerp", "exact"],
-               "recip_method": ["nr", "exact"], "out_round": ["trunc", "half_up", "half_even"],
+               "recip_method": ["nr", "exact"], "out_round": ["trunc", "half_up"],
                "grad_round": ["trunc", "half_up", "half_even"]}
     if field_name in methods:
         return lambda v: methods[field_name].index(v)

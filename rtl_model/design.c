@@ -27,7 +27,9 @@ static const spanfx_field fields[] = {
     F(dda_frac_bits, SPANFX_FIELD_INT, 4, 32, NULL, "fraction bits of gradients and DDA accumulators (>= color_frac_bits)"),
     F(grad_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of gradient and prestep products"),
     F(out_bits, SPANFX_FIELD_INT, 8, 16, "8,10,12,16", "output code bits (unorm)"),
-    F(out_round, SPANFX_FIELD_ENUM, 0, 2, ROUND_CHOICES, "rounding of the output quantiser"),
+    /* half_even is not offered: codes are round(v (2^n - 1)) with 2^n - 1 odd, so the only tie in
+     * [0, 1] is v = 1/2, which half_up and half_even both send to 2^(n-1) (docs/design.md) */
+    F(out_round, SPANFX_FIELD_ENUM, 0, 1, "trunc,half_up", "rounding of the output quantiser"),
     F(normal_frac_bits, SPANFX_FIELD_INT, 4, 16, NULL, "fraction bits of boundary vertex normals sQ1.f"),
     F(normal_dda_int_bits, SPANFX_FIELD_INT, 1, 8, NULL, "integer bits of normal gradients and accumulators"),
     F(normal_dda_frac_bits, SPANFX_FIELD_INT, 8, 28, NULL, "fraction bits of normal gradients and accumulators (>= normal_frac_bits)"),

@@ -311,7 +311,7 @@ CATALOGUE: list[Case] = [
     design("design_bool_given_int", "prestep = 1\n", "prestep = 1; expected true or false"),
     design("design_int_given_bool", "out_bits = true\n", "out_bits = true; expected an integer in [8, 16]"),
     design("design_enum_not_in_list", 'out_round = "nearest"\n',
-           'out_round = "nearest"; expected one of trunc, half_up, half_even'),
+           'out_round = "nearest"; expected one of trunc, half_up'),
     design("design_enum_given_int", "norm_method = 2\n", "norm_method = 2; expected one of exact, none"),
     design("design_int_not_in_list", "pixels_per_clock = 3\n", "pixels_per_clock = 3; expected one of 1, 2, 4, 8, 16"),
     design("design_width_too_big", "width = 9000\n", "width = 9000; out of range [1, 8192]"),

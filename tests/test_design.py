@@ -8,7 +8,7 @@ from pyharness import design
 def test_default_has_every_field_and_validates():
     d = design.default()
     assert set(d) == set(design.fields())
-    assert d["out_bits"] == 8 and d["out_round"] in ("trunc", "half_up", "half_even")
+    assert d["out_bits"] == 8 and d["out_round"] in ("trunc", "half_up")
     assert design.resolve() == d
 
 
@@ -26,7 +26,8 @@ def test_override_round_trips():
         ("subpixel_bits = 2.5\n", ["subpixel_bits", "integer"]),
         ("subpixel_bits = \"4\"\n", ["subpixel_bits", "integer"]),
         ("out_bits = 9\n", ["out_bits", "8, 10, 12, 16"]),
-        ("out_round = \"nearest\"\n", ["out_round", "trunc, half_up, half_even"]),
+        ("out_round = \"nearest\"\n", ["out_round", "trunc, half_up"]),
+        ("out_round = \"half_even\"\n", ["out_round", "same codes as \"half_up\"", "docs/design.md"]),
         ("prestep = 1\n", ["prestep", "true or false"]),
         ("clock_mhz = nan\n", ["clock_mhz", "finite"]),
         ("width = -5\n", ["width", "out of range"]),

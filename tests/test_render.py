@@ -78,7 +78,7 @@ def test_dyadic_flat_and_gouraud_are_bit_exact():
     """Colours exactly representable at the boundary and a design whose every step is exact
     for them: the model must equal the correctly rounded reference on every channel."""
     from pyharness import native as nat
-    d = design_mod.resolve({"width": 64, "height": 64, "coord_int_bits": 8, "out_round": "half_even"})
+    d = design_mod.resolve({"width": 64, "height": 64, "coord_int_bits": 8, "out_round": "half_up"})
     ds = design_mod.to_struct(d)
     rng = np.random.default_rng(7)
     n = 40

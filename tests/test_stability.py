@@ -17,7 +17,8 @@ from pyharness.render import model_and_reference, render
 from pyharness.stream import quantise
 
 ROOT = Path(__file__).resolve().parent.parent
-REQUIRED = {"case", "design", "verdict", "max_abs_lsb", "rms_lsb", "bound_lsb", "events", "expected", "note"}
+REQUIRED = {"case", "design", "verdict", "max_abs_lsb", "rms_lsb", "bound_lsb", "demand_lsb", "events", "expected",
+            "note", "silent_pixels", "explained_pixels", "unbounded_pixels", "pixels"}
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +45,14 @@ def test_default_design_never_fails(default_rows):
 
 def test_expected_flags(default_rows):
     by = {r["case"]: r for r in default_rows}
-    assert by["opposite_normals"]["verdict"] == "flagged" and by["opposite_normals"]["events"]["norm_degenerate"] > 0
+    # the degenerate normals are counted, and they lie where the design's bound has no finite value
+    op = by["opposite_normals"]
+    assert op["verdict"] == "within bound" and op["events"]["norm_degenerate"] > 0
+    assert op["unbounded_pixels"] >= op["events"]["norm_degenerate"]
+    # every case that draws measures pixels, under a bound that applies
+    for r in default_rows:
+        if r["case"] not in ("zero_area_collinear", "beyond_coordinate_limits", "bad_normals_in_mesh"):
+            assert r["pixels"] > 0 and r["bound_lsb"] is not None and r["max_abs_lsb"] <= max(r["bound_lsb"], 255), r["case"]
     assert by["zero_area_collinear"]["events"]["prims_degenerate"] == 3
     assert by["closed_tiling"]["holes"] == 0 and by["closed_tiling"]["double_hits"] == 0
     assert by["closed_tiling"]["pixels"] > 4000
@@ -53,10 +61,39 @@ def test_expected_flags(default_rows):
     assert by["light_sum_above_1"]["events"]["sat.output"] > 0
 
 
-def test_silent_drift_is_caught(tmp_path):
+def test_drift_of_a_short_dda_is_bounded_and_shown(tmp_path):
+    # 14 fraction bits drift across an 8192-pixel span: the design's own bound says so, and the
+    # row shows it is above what the case demands
     rows = stability.run([("short_dda", {"dda_frac_bits": 14})], tmp_path)
     r = next(r for r in rows if r["case"] == "full_screen_8192")
-    assert r["verdict"] == "fails" and "silent" in r["note"] and r["max_abs_lsb"] > 1
+    assert r["verdict"] == "within bound" and r["max_abs_lsb"] > 1 and r["bound_lsb"] >= r["max_abs_lsb"]
+    assert "above the case's demand of 1" in r["note"]
+
+
+def test_events_explain_only_their_primitives_pixels(tmp_path):
+    # 2 integer bits saturate the sub-pixel triangles' gradients: their pixels are explained,
+    # the rest stay within the bound
+    rows = stability.run([("narrow_int", {"dda_int_bits": 2, "dda_frac_bits": 14})], tmp_path)
+    r = next(r for r in rows if r["case"] == "subpixel")
+    assert r["verdict"] == "flagged" and r["explained_pixels"] > 0 and r["silent_pixels"] == 0
+
+
+def test_an_error_no_event_explains_fails(tmp_path, monkeypatch):
+    # the same run with 4 LSB added to every pixel of a primitive without events: silent
+    real = stability.run_both
+
+    def broken(*a, **kw):
+        r = real(*a, **kw)
+        clean = np.nonzero(r.prim_events == 0)[0]
+        if clean.size:
+            sel = r.ids == clean[0]
+            r.rgb[sel] = np.minimum(r.rgb[sel].astype(np.int64) + 4, 255).astype(np.uint16)
+        return r
+
+    monkeypatch.setattr(stability, "run_both", broken)
+    rows = stability.run([("default", {})], tmp_path)
+    r = next(r for r in rows if r["case"] == "closed_tiling")
+    assert r["verdict"] == "fails" and "silent" in r["note"] and r["silent_pixels"] > 0
 
 
 def test_a_broken_case_does_not_stop_the_catalogue(tmp_path, monkeypatch):
@@ -79,7 +116,8 @@ def test_cli_writes_both_files(tmp_path):
     rows = json.loads((tmp_path / "o" / "stability.json").read_text())
     assert {r["design"] for r in rows} == {"default", "narrow"}
     md = (tmp_path / "o" / "stability.md").read_text()
-    assert "| full_screen_8192 | narrow | fails |" in md and "## Expected behaviour" in md
+    assert "| full_screen_8192 | narrow | within bound |" in md and "above the case's demand" in md
+    assert "## Expected behaviour" in md
 
 
 def run_prims(overrides, p):

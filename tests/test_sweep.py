@@ -162,3 +162,15 @@ norm_lut_bits = [3, 4, 5, 6, 7, 8]
     sweep.write_design_file(r["design"], out)
     m = frame_metrics(render("highlight", design_mod.load_file(out), 64, 64))
     assert m["max_abs_lsb"] == r["metrics"]["max_abs_lsb"] and m["area_ge"] == r["metrics"]["area_ge"]
+
+
+def test_spellings_of_one_design_are_one_point(tmp_path):
+    # coord_int_bits "auto" is 11 at 640x480, and 20 is the default normal_dda_frac_bits: four
+    # spellings, two designs
+    text = SPACE.replace("""norm_method = ["lut", "lut_nr"]
+unit_frac_bits = [8, 12]
+dda_frac_bits = [16, 24]""", """coord_int_bits = ["auto", 11]
+normal_dda_frac_bits = [20, 22]""").replace("width = 48\nheight = 48", "width = 640\nheight = 480")
+    space = sweep.load_space(write_space(tmp_path, text))
+    pts, dropped = sweep.points(space)
+    assert len(pts) == 2 and dropped == 0

@@ -155,6 +155,38 @@ static void test_quant(void)
     CHECK(out[0] == 65535, "16-bit one");
 }
 
+/* Why out_round has no half_even (docs/design.md): the quantiser's codes under half_up and
+ * half_even agree for every register value of [0, 1] at every output width of the design (8 to
+ * 16 bits) and input fraction bits 4 to 16, every code walked, and 2 to 7 bits too; at 1 bit they
+ * part at v = 1/2 (0.5 -> 1 or 0), which shows the walk would see a difference. */
+static void test_quant_half_modes(void)
+{
+    enum { N = 4096 };
+    static int64_t v[N];
+    static uint16_t a[N], b[N];
+    uint64_t sat = 0;
+    for (int f = 4; f <= 16; f++) {
+        const int64_t one = INT64_C(1) << f;
+        for (int n = 1; n <= 16; n++) {
+            spanfx_quant_unit up, even;
+            spanfx_quant_init(&up, f, n, FX_HALF_UP);
+            spanfx_quant_init(&even, f, n, FX_HALF_EVEN);
+            int64_t differ = 0;
+            for (int64_t k0 = 0; k0 <= one; k0 += N) {
+                const int64_t m = one + 1 - k0 < N ? one + 1 - k0 : N;
+                for (int64_t k = 0; k < m; k++) v[k] = k0 + k;
+                spanfx_quant_run(&up, v, m, a, 1, &sat);
+                spanfx_quant_run(&even, v, m, b, 1, &sat);
+                for (int64_t k = 0; k < m; k++) differ += a[k] != b[k];
+            }
+            if (n == 1)
+                CHECK(differ == 1, "f %d: at 1 bit the modes part at 1/2 only (%lld codes differ)", f, (long long)differ);
+            else
+                CHECK(differ == 0, "f %d n %d: half_up and half_even differ at %lld codes", f, n, (long long)differ);
+        }
+    }
+}
+
 /* fx_narrow_events against fx_narrow value by value: random formats, shifts either way, every
  * mode, blocks that fit, that have one value outside or many, and empty ones; the bounds are the
  * block's extremes or wider */
@@ -208,5 +240,6 @@ int main(void)
     test_wrap_ops();
     test_mul128();
     test_quant();
+    test_quant_half_modes();
     return check_report("test_fixed");
 }

@@ -1,0 +1,95 @@
+/* Depth unit, from its contract (depth.h): every compare function on a written-out table of
+ * fragments (first against the cleared buffer, then equal, nearer and farther codes), the buffer
+ * keeping exactly the passing codes, z rounded to nearest even into uQ0.depth_bits with ties
+ * and saturation (counted) at both ends. */
+#include <stdint.h>
+#include <string.h>
+
+#include "check.h"
+#include "../../rtl_model/depth.h"
+#include "../../rtl_model/design.h"
+
+enum { LESS = 0, LEQUAL, GREATER, GEQUAL, ALWAYS };
+
+/* One fragment at pixel 0 with code c (given at the buffer's own bits, so no rounding). */
+static int frag(const spanfx_depth_unit *u, int64_t c, int64_t *old)
+{
+    int64_t z = c, zc;
+    uint8_t pass;
+    uint64_t sat = 0;
+    spanfx_depth_run(u, &z, u->bits, 1, 0, 0, &zc, old, &pass, &sat);
+    CHECK(zc == c && sat == 0, "code %lld kept as %lld", (long long)c, (long long)zc);
+    return pass;
+}
+
+static void compare_table(void)
+{
+    static const char *names[] = {"less", "lequal", "greater", "gequal", "always"};
+    /* after a first fragment of 100: does 100, 99, 101 pass? (then the buffer is reset) */
+    static const int want[5][3] = {
+        {0, 1, 0}, /* less:    equal no, nearer (smaller) yes, farther no */
+        {1, 1, 0}, /* lequal:  equal yes */
+        {0, 0, 1}, /* greater: only larger */
+        {1, 0, 1}, /* gequal:  equal or larger */
+        {1, 1, 1}, /* always */
+    };
+    static const int64_t second[3] = {100, 99, 101};
+    for (int f = LESS; f <= ALWAYS; f++) {
+        spanfx_design d;
+        spanfx_design_set_default(&d);
+        d.width = 4;
+        d.height = 2;
+        d.depth_bits = 16;
+        d.depth_func = f;
+        for (int k = 0; k < 3; k++) {
+            spanfx_depth_unit u;
+            CHECK(spanfx_depth_init(&u, &d) == 0, "init");
+            int64_t old;
+            /* the cleared buffer lets the first fragment through, whatever its code */
+            CHECK(frag(&u, 100, &old) == 1, "%s: first fragment passes the cleared buffer", names[f]);
+            CHECK(old == (f == GREATER || f == GEQUAL ? -1 : 65536), "%s: cleared to %lld", names[f], (long long)old);
+            const int p = frag(&u, second[k], &old);
+            CHECK(p == want[f][k], "%s: %lld after 100 %s", names[f], (long long)second[k], p ? "passed" : "failed");
+            CHECK(old == 100, "%s: the buffer held the first code (%lld)", names[f], (long long)old);
+            int64_t now;
+            frag(&u, 50, &now);
+            CHECK(now == (p ? second[k] : 100), "%s: the buffer keeps the passing code (%lld)", names[f],
+                  (long long)now);
+            spanfx_depth_free(&u);
+        }
+    }
+}
+
+static void rounding_and_saturation(void)
+{
+    spanfx_design d;
+    spanfx_design_set_default(&d);
+    d.width = 8;
+    d.height = 1;
+    d.depth_bits = 8;
+    d.depth_func = ALWAYS;
+    spanfx_depth_unit u;
+    CHECK(spanfx_depth_init(&u, &d) == 0, "init");
+    /* z at 12 fraction bits into 8: ties to even, 1.0 and above saturate to 255, below 0 to 0 */
+    const int64_t z[8] = {0x108, 0x118, 0x117, 0x119, 0xFF8, 0x1000, -9, 0x0FF7};
+    const int64_t want[8] = {0x10, 0x12, 0x11, 0x12, 0xFF, 0xFF, 0, 0xFF};
+    int64_t zc[8], old[8];
+    uint8_t pass[8];
+    uint64_t sat = 0;
+    const int64_t n = spanfx_depth_run(&u, z, 12, 8, 0, 0, zc, old, pass, &sat);
+    CHECK(n == 8, "always passes every fragment (%lld)", (long long)n);
+    for (int k = 0; k < 8; k++)
+        CHECK(zc[k] == want[k], "z %#llx -> %#llx, want %#llx", (unsigned long long)z[k], (unsigned long long)zc[k],
+              (unsigned long long)want[k]);
+    /* 0xFF8 rounds to 256 (saturates), 0x1000 is 256, -9 rounds to -1 (saturates to 0); 0xFF7 rounds to 255 */
+    CHECK(sat == 3, "three saturations counted (%llu)", (unsigned long long)sat);
+    for (int k = 0; k < 8; k++) CHECK(u.zbuf[k] == want[k], "buffer word %d", k);
+    spanfx_depth_free(&u);
+}
+
+int main(void)
+{
+    compare_table();
+    rounding_and_saturation();
+    return check_report("test_depth");
+}

@@ -20,7 +20,7 @@ SIM_SRC   = $(wildcard csrc/sim/*.c)
 HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak
+.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak mutate
 
 all: lib
 
@@ -140,6 +140,11 @@ SOAK_SECONDS ?= 600
 SOAK_SEED ?= 0
 soak: venv lib
 	$(VPY) -m pyharness.corpus --seconds $(SOAK_SECONDS) --seed $(SOAK_SEED)
+
+# Mutation testing: every mutant of tests/mutate/mutants.toml (the model's units, the reference,
+# the harness) must make the suite fail; prints the kill table. MUTATE_ARGS="--only shader".
+mutate: venv lib build/libspanfx_nocount.so
+	$(VPY) tests/mutate/run.py $(MUTATE_ARGS)
 
 # Rewrite the committed golden vectors (vectors/golden.toml) after an intended model change.
 vectors: venv lib

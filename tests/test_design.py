@@ -70,7 +70,10 @@ def test_field_table_of_the_docs_matches_the_model():
     for name, f in design.fields().items():
         m = re.search(r"^\| `%s` \| (\w+) \| ([^|]+) \| ([^|]+) \| ([^|]+) \|$" % name, doc, re.M)
         assert m, f"docs/design.md has no table row for {name}"
-        kind, _, default, meaning = (x.strip() for x in m.groups())
+        kind, allowed, default, meaning = (x.strip() for x in m.groups())
+        if f.kind == "enum":
+            # the values the docs allow are the model's choices, no more and no fewer
+            assert allowed == ", ".join(f.choices), (name, allowed, f.choices)
         v = d[name]
         shown = ("true" if v else "false") if isinstance(v, bool) else (f'"{v}"' if f.kind == "auto" and v == "auto"
                                                                       else str(v))

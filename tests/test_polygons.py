@@ -78,3 +78,58 @@ def test_vectors_carry_polygons(tmp_path):
     (tmp_path / "v" / "manifest.json").write_text(json.dumps(m))
     r = subprocess.run([str(sim), str(tmp_path / "v")], capture_output=True, text=True)
     assert r.returncode == 1 and "MISMATCH poly_span.hex (unit edge_walk)" in r.stdout, r.stdout + r.stderr
+
+
+TORUS = """
+[image]
+width = 800
+height = 600
+[camera]
+position = [-0.5337970030005446, -1.1191795927851662, 3.947364163928407]
+target = [0, 0, 0]
+fov_deg = 50
+near = 0.1
+far = 20
+[ambient]
+color = [0.08, 0.08, 0.08]
+[[lights]]
+direction = [0.3382026066460615, 0.9501641928040132, -1.0]
+[[materials]]
+name = "m"
+ambient = [0.1, 0.5, 0.2]
+diffuse = [0.15, 0.6, 0.25]
+specular = [0.9, 0.9, 0.9]
+shininess = 20
+[[objects]]
+shape = "torus"
+shape_args = { segments = 9, rings = 8 }
+material = "m"
+rotate_deg = [59.50805819308539, 65.52675358060793, -68.64252480299737]
+shading = "phong"
+normals = "file"
+keep_polygons = true
+[[objects]]
+shape = "quad_grid"
+shape_args = { nx = 4, ny = 3, size = 3.0, jitter = 0.3, tilt_deg = 40 }
+material = "m"
+translate = [0, 0, -1.5]
+rotate_deg = [-30, 20, 0]
+shading = "phong"
+normals = "file"
+keep_polygons = true
+"""
+
+
+def test_kept_polygons_under_perspective_render_with_no_silent_pixel(tmp_path):
+    # an edge-on quad of this torus is convex in float and not on its position codes: it is
+    # triangulated there, once, instead of being refused by the engine
+    from pyharness.render import frame_metrics
+
+    p = tmp_path / "torus.toml"
+    p.write_text(TORUS)
+    f = render(str(p))
+    assert f.geometry_stats["polygons_split"] >= 1
+    assert np.any(np.diff(f.stream.prim_offsets) == 4)
+    m = frame_metrics(f)
+    assert m["silent_error_pixels"] == 0 and m["coverage_mismatch_pixels"] == 0
+    assert m["bound"]["pixels_checked"] > 50000

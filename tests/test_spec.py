@@ -106,12 +106,13 @@ def phong_square(normals, light, material, design, with_stream=False):
     return run(p, design, with_stream)
 
 
-def test_a_light_at_exactly_ninety_degrees_adds_nothing():
+@pytest.mark.parametrize("design", [{}, {"depth_test": "on"}, {"norm_method": "exact", "depth_test": "on"}])
+def test_a_light_at_exactly_ninety_degrees_adds_nothing(design):
     # N = +z everywhere, L = +x: N.L = 0 exactly; H = (1, 0, 1) / sqrt 2 makes N.H = 0.707, so a
     # specular term let through the gate (N.L > 0) would add 0.9 x 0.707 x 255 = 162 LSB.
     # The shader's contract leaves the ambient alone: its code 819 / 4096 (0.2 at 12 bits)
-    # times 255, rounded: 51.
-    d, r = phong_square(np.tile([0.0, 0.0, 1.0], (6, 1)), [1.0, 0.0, 0.0], (0.2, 0.6, 0.9, 1), {})
+    # times 255, rounded: 51. With a depth unit the reference shades a pixel at a time.
+    d, r = phong_square(np.tile([0.0, 0.0, 1.0], (6, 1)), [1.0, 0.0, 0.0], (0.2, 0.6, 0.9, 1), design)
     drawn = r.ids >= 0
     assert drawn.all()
     assert np.all(r.rgb[drawn] == 51)

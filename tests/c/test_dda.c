@@ -58,6 +58,10 @@ int main(void)
           (long long)vals[4]);
     CHECK(spanfx_span_wraps(120, 3, 5, r8) == 2, "hand wrap count");
     CHECK(spanfx_span_wraps(-120, -3, 5, r8) == 2, "hand wrap count negative");
+    /* the register's edges exactly: ending on 127 or -128 fits, one step beyond does not */
+    CHECK(spanfx_span_wraps(121, 3, 3, r8) == 0 && spanfx_span_wraps(122, 3, 3, r8) == 1, "last value 127, 128");
+    CHECK(spanfx_span_wraps(-122, -3, 3, r8) == 0 && spanfx_span_wraps(-123, -3, 3, r8) == 1, "last value -128, -129");
+    CHECK(spanfx_span_wraps(127, 1, 2, r8) == 1 && spanfx_span_wraps(-128, -1, 2, r8) == 1, "one past either end");
     /* The fused adder + quantiser equals the adder followed by the quantiser, bit for bit, with
      * the same saturation count, in every rounding mode and at several widths; many of these
      * spans wrap (a quarter), and those take the sequential loop rather than the closed form. */

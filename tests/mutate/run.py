@@ -85,35 +85,42 @@ def failing_test(out: str) -> str:
 
 
 def run_mutant(mu: Mutant, ws: Path, timeout: float) -> tuple[str, float]:
-    """Applies the mutant in ws, runs the suite until something fails; returns what killed it
-    ('' when nothing did) and the seconds it took. Restores the file afterwards."""
+    """Applies the mutant in ws and runs the suite until something fails; returns what killed it
+    ('' when nothing did; the failing C test and, when the mutant names hint files, the failing
+    test among them, so that a mutant is seen killed by a test written from the specification as
+    well as by one that reads the implementation) and the seconds it took. Restores the file."""
     path = ws / mu.file
     original = path.read_text()
     t0 = time.perf_counter()
     env = env_for(ws)
     py = str(ROOT / ".venv" / "bin" / "python")
+    killers: list[str] = []
     try:
         path.write_text(original.replace(mu.find, mu.replace, 1))
-        c_side = mu.file.endswith((".c", ".h"))
-        if c_side:
+        if mu.file.endswith((".c", ".h")):
             r = subprocess.run(["make", "-s", "lib", "build/libspanfx_nocount.so", "ctest"], cwd=ws, env=env,
                                capture_output=True, text=True, timeout=timeout)
             if r.returncode != 0:
                 out = r.stdout + r.stderr
-                if "error:" in out and "check failed" not in out and "passed" not in out:
-                    return "BUILD FAILED (invalid mutant)", time.perf_counter() - t0
                 m = re.findall(r"^(test_\w+): \d+ passed, [1-9]\d* failed", out, re.M)
-                return (f"tests/c/{m[0]}.c" if m else "C tests"), time.perf_counter() - t0
+                if not m:
+                    return "BUILD FAILED (invalid mutant)", time.perf_counter() - t0
+                killers.append(f"tests/c/{m[0]}.c")
+                # the C tests stop at the first failing program: build what pytest needs
+                subprocess.run(["make", "-s", "lib", "build/libspanfx_nocount.so"], cwd=ws, env=env,
+                               capture_output=True, text=True, timeout=timeout)
         stages = [list(mu.hint)] if mu.hint else []
-        stages.append(["tests"])
+        if not killers:
+            stages.append(["tests"])
         for files in stages:
             r = subprocess.run([py, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-rfE", *files], cwd=ws,
                                env=env, capture_output=True, text=True, timeout=timeout)
             if r.returncode != 0:
-                return failing_test(r.stdout + r.stderr), time.perf_counter() - t0
-        return "", time.perf_counter() - t0
+                killers.append(failing_test(r.stdout + r.stderr))
+                break
+        return "; ".join(killers), time.perf_counter() - t0
     except subprocess.TimeoutExpired:
-        return "TIMEOUT", time.perf_counter() - t0
+        return "; ".join(killers) or "TIMEOUT", time.perf_counter() - t0
     finally:
         path.write_text(original)
         if mu.file.endswith((".c", ".h")):
@@ -124,12 +131,15 @@ def run_mutant(mu: Mutant, ws: Path, timeout: float) -> tuple[str, float]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog="example: make mutate")
     ap.add_argument("--jobs", type=int, default=2, help="workers, each with its own copy of the tree (default 2)")
-    ap.add_argument("--only", help="only mutants whose unit or file contains this")
+    ap.add_argument("--only", help="only mutants whose unit or file contains this, or these numbers (3,17,20)")
     ap.add_argument("--timeout", type=float, default=1800, help="seconds per stage of one mutant")
     ap.add_argument("--keep", action="store_true", help="keep the workspaces")
     a = ap.parse_args(argv)
     mutants = load()
-    if a.only:
+    if a.only and re.fullmatch(r"[0-9,]+", a.only):
+        wanted = {int(k) for k in a.only.split(",") if k}
+        mutants = [m for m in mutants if m.index in wanted]
+    elif a.only:
         mutants = [m for m in mutants if a.only in m.unit or a.only in m.file]
     base = Path(tempfile.mkdtemp(prefix="spanfx-mutate-"))
     jobs = max(1, min(a.jobs, len(mutants)))
@@ -148,8 +158,8 @@ def main(argv=None) -> int:
                 free.append(ws)
         results[mu.index] = res
         killed, sec = res
-        print(f"  {mu.index:2d} {mu.unit:10s} {'killed by ' + killed if killed else 'SURVIVED':60s} {sec:6.0f} s  "
-              f"{mu.why}", flush=True)
+        print(f"  {mu.index:2d} {mu.unit:10s} {sec:5.0f} s  {mu.why}: {'killed by ' + killed if killed else 'SURVIVED'}",
+              flush=True)
 
     t0 = time.perf_counter()
     with ThreadPoolExecutor(jobs) as pool:

@@ -98,17 +98,16 @@ def run_mutant(mu: Mutant, ws: Path, timeout: float) -> tuple[str, float]:
     try:
         path.write_text(original.replace(mu.find, mu.replace, 1))
         if mu.file.endswith((".c", ".h")):
-            r = subprocess.run(["make", "-s", "lib", "build/libspanfx_nocount.so", "ctest"], cwd=ws, env=env,
-                               capture_output=True, text=True, timeout=timeout)
+            progs = sorted(p.stem for p in (ws / "tests" / "c").glob("test_*.c"))
+            r = subprocess.run(["make", "-s", "lib", "build/libspanfx_nocount.so", *(f"build/{t}" for t in progs)],
+                               cwd=ws, env=env, capture_output=True, text=True, timeout=timeout)
             if r.returncode != 0:
-                out = r.stdout + r.stderr
-                m = re.findall(r"^(test_\w+): \d+ passed, [1-9]\d* failed", out, re.M)
-                if not m:
-                    return "BUILD FAILED (invalid mutant)", time.perf_counter() - t0
-                killers.append(f"tests/c/{m[0]}.c")
-                # the C tests stop at the first failing program: build what pytest needs
-                subprocess.run(["make", "-s", "lib", "build/libspanfx_nocount.so"], cwd=ws, env=env,
-                               capture_output=True, text=True, timeout=timeout)
+                return "BUILD FAILED (invalid mutant)", time.perf_counter() - t0
+            for t in progs:  # as `make ctest` runs them; a crash kills the mutant too
+                r = subprocess.run([f"./build/{t}"], cwd=ws, env=env, capture_output=True, text=True, timeout=timeout)
+                if r.returncode != 0:
+                    killers.append(f"tests/c/{t}.c" + (f" (signal {-r.returncode})" if r.returncode < 0 else ""))
+                    break
         stages = [list(mu.hint)] if mu.hint else []
         if not killers:
             stages.append(["tests"])

@@ -183,8 +183,9 @@ def cmd_stability(args) -> int:
     counts = {v: sum(r["verdict"] == v for r in rows) for v in ("within bound", "flagged", "fails")}
     print(f"spanfx stability: {len(rows)} runs ({len(stability.CASES)} cases x {len(designs)} designs) -> "
           f"{out}/stability.md, stability.json")
+    shown = lambda v: "-" if v is None else f"{v:g}"
     print(_table([(f"{r['case']} [{r['design']}]", f"{r['verdict']}: max {r.get('max_abs_lsb', '-')} LSB, "
-                   f"bound {r.get('bound_lsb', '-')}") for r in rows]))
+                   f"design's bound {shown(r.get('bound_lsb'))}") for r in rows]))
     print(_table([(k, str(v)) for k, v in counts.items()]))
     return 0
 

@@ -1,0 +1,386 @@
+"""RTL verification against golden vectors: `make rtl-test`, `python -m pyharness.rtl`.
+
+Each datapath unit of rtl_model/verilog/ is run under Icarus Verilog through cocotb on the records
+of a vector directory (docs/vectors.md): the host side here reads the manifest and the .hex files,
+pairs each unit's inputs with the outputs the C model recorded, derives the unit's Verilog
+parameters from the manifest's design point (never by hand: `python -m pyharness.rtl params`
+prints them), and hands the job to the simulator side (pyharness/rtl_tb.py), which drives the
+unit's valid/ready stream with random gaps and random back-pressure and checks every output in
+order. A mismatch names the unit, the file, the record, the field, and the expected and actual
+values. docs/rtl.md describes the modules, their ports and latencies, and how to swap one in.
+
+    python -m pyharness.rtl test [--vec DIR] [--unit UNIT] [--dut FILE.v] [--waves]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+VERILOG = ROOT / "rtl_model" / "verilog"
+GOLDEN = ROOT / "vectors"
+BUILD = ROOT / "build" / "rtl"
+
+ROUNDS = {"trunc": 0, "half_up": 1, "half_even": 2}
+DEPTH_FUNCS = {"less": 0, "lequal": 1, "greater": 2, "gequal": 3, "always": 4}
+
+
+class RtlError(RuntimeError):
+    """A vector directory or a unit the RTL harness cannot use; the message says why."""
+
+
+# ---------------------------------------------------------------------------------------------
+# vector files
+
+class VectorSet:
+    """A vector directory: its manifest and its records, decoded field by field."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        mpath = self.path / "manifest.json"
+        try:
+            self.manifest = json.loads(mpath.read_text())
+        except FileNotFoundError:
+            raise RtlError(f"{mpath}: no manifest: not a vector directory (spanfx vectors writes one)") from None
+        except (OSError, json.JSONDecodeError) as e:
+            raise RtlError(f"{mpath}: cannot read the manifest: {e}") from None
+        self.design = self.manifest["design"]
+        self.chip = self.manifest["chip"]
+        self._cache: dict[str, list[dict]] = {}
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    def fields(self, file: str) -> list[dict]:
+        return self.manifest["files"][file]["fields"]
+
+    def records(self, file: str) -> list[dict]:
+        if file in self._cache:
+            return self._cache[file]
+        meta = self.manifest["files"].get(file)
+        if meta is None:
+            raise RtlError(f"{self.path}: the manifest lists no {file}")
+        data = (self.path / file).read_bytes()
+        if hashlib.sha256(data).hexdigest() != meta["sha256"]:
+            raise RtlError(f"{self.path / file}: sha256 differs from the manifest (altered or truncated)")
+        widths = [(f["name"], int(f["bits"]), bool(f["signed"])) for f in meta["fields"]]
+        out = []
+        for line in data.decode().split():
+            v = int(line, 16)
+            rec = {}
+            for name, bits, signed in reversed(widths):
+                x = v & ((1 << bits) - 1)
+                v >>= bits
+                rec[name] = x - (1 << bits) if signed and x >> (bits - 1) else x
+            out.append(rec)
+        self._cache[file] = out
+        return out
+
+
+def signed_width(v: int) -> int:
+    return max(1, (v if v >= 0 else ~v).bit_length() + 1)
+
+
+# ---------------------------------------------------------------------------------------------
+# jobs: a unit's parameters, its stimulus and the outputs it must give
+
+@dataclass
+class Job:
+    unit: str                 # name of the check, e.g. "quant_gouraud"
+    toplevel: str             # the module
+    sources: list[str]        # file names in rtl_model/verilog (the toplevel's first)
+    parameters: dict
+    file: str                 # the vector file the expected outputs come from
+    inputs: list[dict] = field(default_factory=list)   # per input transfer: {port: value}
+    outputs: list[dict] = field(default_factory=list)  # per output transfer: {"out": {port: v}, "rec": k, "mask": {port: bits}}
+    config: list[dict] = field(default_factory=list)  # writes before the stream: {"port": value, ...} per cycle
+    tables: dict = field(default_factory=dict)        # $readmemh files the unit reads: name -> entries
+
+    def to_json(self) -> dict:
+        return {"unit": self.unit, "file": self.file, "inputs": self.inputs, "outputs": self.outputs,
+                "config": self.config}
+
+    def pair(self, inp: dict, out: dict, rec: int, mask: dict | None = None) -> None:
+        self.inputs.append(inp)
+        self.outputs.append({"out": out, "rec": rec, **({"mask": mask} if mask else {})})
+
+
+def _key(r: dict) -> tuple:
+    return (r["prim"], r["row"], r["x"])
+
+
+def _spans(vs: VectorSet) -> dict:
+    """(prim, row, x, ch) -> the span DDA's value at that pixel."""
+    return {(r["prim"], r["row"], r["x"], r["ch"]): r["value"] for r in vs.records("span_dda.hex")}
+
+
+def _modes(vs: VectorSet) -> dict:
+    return {r["prim"]: r["mode"] for r in vs.records("setup_in.hex")}
+
+
+def quant_jobs(vs: VectorSet) -> list[Job]:
+    """The output quantiser on every pixel write: Gouraud and flat pixels from their span DDA
+    colour values, Phong ones from the shader's sums (pixels.hex is the result)."""
+    d = vs.design
+    modes = _modes(vs)
+    pixels = vs.records("pixels.hex")
+    span = _spans(vs)
+    ncol = vs.chip["color_channels"]
+    out = []
+    gw = 1 + d["dda_int_bits"] + d["dda_frac_bits"]
+    g = Job("quant_gouraud", "spanfx_quant", ["spanfx_quant.v"],
+            {"W": gw, "F": d["dda_frac_bits"], "N": d["out_bits"], "ROUND": ROUNDS[d["out_round"]]}, "pixels.hex")
+    shade = {_key(r): r for r in vs.records("shader_out.hex")}
+    p = Job("quant_phong", "spanfx_quant", ["spanfx_quant.v"],
+            {"W": 3 + d["shade_frac_bits"], "F": d["shade_frac_bits"], "N": d["out_bits"],
+             "ROUND": ROUNDS[d["out_round"]]}, "pixels.hex")
+    for k, px in enumerate(pixels):
+        phong = modes[px["prim"]] == 2
+        for c, name in enumerate("rgb"):
+            src = c if ncol == 3 else 0
+            if phong:
+                v = shade[_key(px)][name if ncol == 3 else "r"]
+                p.pair({"v": v}, {"code": px[name]}, k)
+            else:
+                v = span[(px["prim"], px["row"], px["x"], src)]
+                g.pair({"v": v}, {"code": px[name]}, k)
+    return [j for j in (g, p) if j.outputs]
+
+
+def depth_jobs(vs: VectorSet) -> list[Job]:
+    """The depth unit on every fragment that reached it: z from the primitive's last span DDA
+    channel (colour accumulators for Gouraud and flat primitives, normal ones for Phong), the
+    buffer's word before; z code and pass from depth.hex."""
+    if not vs.chip["depth"]:
+        return []
+    d = vs.design
+    B = _depth_bits(d)
+    modes = _modes(vs)
+    last = {}
+    for r in vs.records("span_dda_in.hex"):
+        k = (r["prim"], r["row"])
+        last[k] = max(last.get(k, -1), r["ch"])
+    span = _spans(vs)
+    gw, pw = 1 + d["dda_int_bits"] + d["dda_frac_bits"], 1 + d["normal_dda_int_bits"] + d["normal_dda_frac_bits"]
+    j = Job("depth", "spanfx_depth", ["spanfx_depth.v"],
+            {"W": max(gw, pw), "RF": d["dda_frac_bits"], "RF_PHONG": d["normal_dda_frac_bits"], "B": B,
+             "FUNC": DEPTH_FUNCS[d["depth_func"]]}, "depth.hex")
+    for k, r in enumerate(vs.records("depth.hex")):
+        z = span[(r["prim"], r["row"], r["x"], last[(r["prim"], r["row"])])]
+        j.pair({"z": z, "old": r["old"], "phong": int(modes[r["prim"]] == 2)}, {"z": r["z"], "pass": r["pass"]}, k)
+    return [j]
+
+
+def span_dda_jobs(vs: VectorSet) -> list[Job]:
+    """The span DDA on every span and channel: start, step, count and register width in
+    (span_dda_in.hex), every pixel's register value out (span_dda.hex, channel-major)."""
+    d = vs.design
+    lanes = int(d["pixels_per_clock"])
+    W = next(f["bits"] for f in vs.fields("span_dda.hex") if f["name"] == "value")
+    j = Job("span_dda", "spanfx_span_dda", ["spanfx_span_dda.v"], {"W": W, "LANES": lanes, "CW": 16},
+            "span_dda.hex")
+    values = vs.records("span_dda.hex")
+    k = 0
+    for r in vs.records("span_dda_in.hex"):
+        j.inputs.append({"start": r["start"], "step": r["step"], "count": r["count"], "w": r["w"]})
+        for b in range(0, r["count"], lanes):
+            n = min(lanes, r["count"] - b)
+            word = 0
+            for t in range(n):
+                word |= (values[k + b + t]["value"] & ((1 << W) - 1)) << (W * t)
+            j.outputs.append({"out": {"value": word, "last": int(b + lanes >= r["count"]),
+                                      "lanes": (1 << n) - 1},
+                              "rec": k + b, "mask": {"value": W * n}})
+        k += r["count"]
+    return [j] if j.inputs else []
+
+
+NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
+
+
+def norm_table(d: dict) -> list[int]:
+    """The normaliser's table, from its definition (normalise.h): 3 2^(k-2) entries
+    round(2^fr / sqrt(m)) at the midpoints m of the intervals [1/4 + j/2^k, 1/4 + (j+1)/2^k) (lut,
+    lut_nr), or one more at their starts (lut_lerp); rounding half to even. Empty for the
+    methods without one."""
+    import math
+
+    m, k, fr = d["norm_method"], d["norm_lut_bits"], d["norm_frac_bits"]
+    if m not in ("lut", "lut_lerp", "lut_nr"):
+        return []
+    quarter = 1 << (k - 2)
+    ends = m == "lut_lerp"
+    return [round(math.ldexp(1.0, fr) / math.sqrt(math.ldexp(quarter + j + (0.0 if ends else 0.5), -k)))
+            for j in range(3 * quarter + ends)]
+
+
+def write_table(path: Path, values: list[int]) -> None:
+    path.write_text("".join(f"{v:x}\n" for v in values) or "0\n")
+
+
+def normalise_jobs(vs: VectorSet) -> list[Job]:
+    """The normaliser on its unit-level vectors (unit_norm_vec.hex) and on every Phong pixel's
+    vectors (normalise_in.hex to normalise_out.hex)."""
+    d = vs.design
+    if not vs.records("unit_norm_vec.hex") and not vs.records("normalise_in.hex"):
+        return []
+    WI = 1 + d["normal_dda_int_bits"] + d["normal_dda_frac_bits"]
+    UW = d["unit_frac_bits"] + 2
+    params = {"METHOD": NORM_METHODS.index(d["norm_method"]), "WI": WI, "FN": d["normal_dda_frac_bits"],
+              "FS": d["norm_sq_frac_bits"], "FR": d["norm_frac_bits"], "FU": d["unit_frac_bits"],
+              "K": d["norm_lut_bits"], "ITER": d["norm_nr_iterations"], "RND": ROUNDS[d["norm_round"]]}
+    vec = lambda r, a, w: sum((r[a + c] & ((1 << w) - 1)) << (w * i) for i, c in enumerate("xyz"))
+    out = []
+    for name, fin, fout in (("normalise_unit", "unit_norm_vec.hex", "unit_norm_vec.hex"),
+                            ("normalise", "normalise_in.hex", "normalise_out.hex")):
+        ins, outs = vs.records(fin), vs.records(fout)
+        if not ins:
+            continue
+        j = Job(name, "spanfx_normalise", ["spanfx_normalise.v", "spanfx_norm_exact.v", "spanfx_norm_front.v",
+                                           "spanfx_norm_scale.v", "spanfx_rsqrt_series.v", "spanfx_rsqrt_lut.v",
+                                           "spanfx_rsqrt_nr.v"], dict(params), fout,
+                tables={"norm_lut.hex": norm_table(d)})
+        for k, (a, b) in enumerate(zip(ins, outs)):
+            j.pair({"n": vec(a, "n", WI)}, {"u": vec(b, "u", UW), "zero": b["zero"]}, k)
+        out.append(j)
+    return out
+
+
+def _depth_bits(d: dict) -> int:
+    if d["depth_bits"] != "auto":
+        return int(d["depth_bits"])
+    return min(d["dda_frac_bits"], d["normal_dda_frac_bits"], 24)
+
+
+UNITS = {"span_dda": span_dda_jobs, "normalise": normalise_jobs, "quant": quant_jobs, "depth": depth_jobs}
+
+
+def jobs_for(vs: VectorSet, unit: str | None = None) -> list[Job]:
+    names = [unit] if unit else list(UNITS)
+    for n in names:
+        if n not in UNITS:
+            raise RtlError(f"unknown unit {n!r}; the RTL units are {', '.join(UNITS)}")
+    return [j for n in names for j in UNITS[n](vs)]
+
+
+# ---------------------------------------------------------------------------------------------
+# running
+
+@dataclass
+class Result:
+    job: Job
+    vec: str
+    passed: bool
+    items: int
+    message: str
+    cycles: int = 0
+    seconds: float = 0.0
+
+
+def run_job(job: Job, vs: VectorSet, dut: Path | None = None, waves: bool = False, seed: int = 1,
+            build_root: Path | None = None) -> Result:
+    """Builds the job's unit under Icarus Verilog and runs the cocotb scoreboard on it."""
+    import time
+
+    from cocotb_tools.runner import get_results, get_runner
+
+    if not shutil.which("iverilog"):
+        raise RtlError("iverilog is not on PATH: `make tools` installs it (Debian package iverilog)")
+    root = Path(build_root or BUILD) / vs.name / job.unit
+    root.mkdir(parents=True, exist_ok=True)
+    jobfile = root / "job.json"
+    jobfile.write_text(json.dumps(job.to_json()))
+    (root / "params.json").write_text(json.dumps(job.parameters, indent=1) + "\n")
+    report = root / "report.txt"
+    report.unlink(missing_ok=True)
+    params = dict(job.parameters)
+    for name, values in job.tables.items():
+        write_table(root / name, values)
+        params["TABLE"] = f'"{root / name}"'
+    sources = [VERILOG / s for s in job.sources]
+    if dut is not None:
+        sources[0] = Path(dut).resolve()
+    t0 = time.perf_counter()
+    runner = get_runner("icarus")
+    try:
+        runner.build(sources=sources, hdl_toplevel=job.toplevel, parameters=params, build_dir=root,
+                     waves=waves, timescale=("1ns", "1ps"), always=True, log_file=root / "build.log")
+    except RuntimeError:
+        log = (root / "build.log").read_text() if (root / "build.log").exists() else ""
+        return Result(job, vs.name, False, len(job.outputs), "the build failed: " + " / ".join(log.split("\n")[:4]))
+    xml = runner.test(hdl_toplevel=job.toplevel, test_module="pyharness.rtl_tb", build_dir=root, test_dir=root,
+                      waves=waves, seed=seed, log_file=root / "sim.log",
+                      extra_env={"SPANFX_RTL_JOB": str(jobfile), "SPANFX_RTL_REPORT": str(report),
+                                 "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])})
+    _, failed = get_results(xml)
+    msg = report.read_text().strip() if report.exists() else ""
+    cycles = 0
+    if msg.startswith("PASS"):
+        cycles = int(msg.split()[1])
+        msg = ""
+    return Result(job, vs.name, failed == 0 and not msg, len(job.outputs), msg or ("" if failed == 0 else
+                  f"the simulation failed: {root / 'sim.log'}"), cycles, time.perf_counter() - t0)
+
+
+def golden_dirs() -> list[Path]:
+    return sorted(p.parent for p in GOLDEN.glob("*/manifest.json"))
+
+
+def test(vec: list[Path], unit: str | None, dut: Path | None, waves: bool, out=sys.stdout) -> int:
+    bad = 0
+    rows = []
+    for d in vec:
+        vs = VectorSet(d)
+        for job in jobs_for(vs, unit):
+            r = run_job(job, vs, dut, waves)
+            rows.append(r)
+            status = "pass" if r.passed else "FAIL"
+            print(f"  {vs.name:28s} {job.unit:16s} {status} {r.items:7d} items {r.cycles:8d} cycles {r.seconds:6.1f} s",
+                  file=out, flush=True)
+            if not r.passed:
+                bad += 1
+                print(f"    {r.message}", file=out, flush=True)
+    print(f"spanfx rtl-test: {len(rows) - bad} of {len(rows)} unit runs pass on {len(vec)} vector sets", file=out)
+    return 1 if bad else 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pyharness.rtl", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("test", help="run the RTL units on vector sets",
+                       epilog="example: python -m pyharness.rtl test --vec vectors/highlight_lut_nr --unit normalise")
+    t.add_argument("--vec", action="append", help="a vector directory (repeatable; default: every golden set)")
+    t.add_argument("--unit", help=f"one unit ({', '.join(UNITS)}; default: all)")
+    t.add_argument("--dut", help="a Verilog file that replaces the unit's module (same name and ports)")
+    t.add_argument("--waves", action="store_true", help="dump waveforms (FST) into build/rtl/SET/UNIT/")
+    p = sub.add_parser("params", help="print a unit's Verilog parameters for a vector set",
+                       epilog="example: python -m pyharness.rtl params vectors/quad_polygon quant")
+    p.add_argument("vec")
+    p.add_argument("unit")
+    a = ap.parse_args(argv)
+    try:
+        if a.cmd == "params":
+            for job in jobs_for(VectorSet(a.vec), a.unit):
+                print(f"{job.unit}: {job.toplevel} " + " ".join(f"-P{job.toplevel}.{k}={v}" for k, v in
+                                                                job.parameters.items()))
+            return 0
+        if a.dut and not a.unit:
+            raise RtlError("--dut replaces one unit's module: name it with --unit")
+        vec = [Path(v) for v in a.vec] if a.vec else golden_dirs()
+        return test(vec, a.unit, Path(a.dut) if a.dut else None, a.waves)
+    except RtlError as e:
+        print(f"spanfx rtl: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -255,13 +255,72 @@ def normalise_jobs(vs: VectorSet) -> list[Job]:
     return out
 
 
+POWER_METHODS = ("exact", "lut", "lut_lerp", "squaring", "schlick")
+WIDE = 62  # fraction bits of the exact power generator (power.h)
+
+
+def power_exact(x: int, f: int, n: int) -> int:
+    """x^n for x in uQ1.f, by the definition of power.h's exact method: square-and-multiply, the
+    exponent's least significant bit first, on 62-bit fractions with every product truncated,
+    rounded to nearest at f bits."""
+    base, acc, m = x << (WIDE - f), 1 << WIDE, n
+    while m > 0:
+        if m & 1:
+            acc = (acc * base) >> WIDE
+        if m > 1:
+            base = (base * base) >> WIDE
+        m >>= 1
+    return (acc + (1 << (WIDE - f - 1))) >> (WIDE - f)
+
+
+def power_table(d: dict, n: int) -> list[int]:
+    """The lut and lut_lerp table for exponent n: entry i = (i / 2^k)^n by the exact generator."""
+    f, k = d["power_frac_bits"], d["power_lut_bits"]
+    return [power_exact(i << (f - k), f, n) for i in range((1 << k) + 1)]
+
+
+def power_jobs(vs: VectorSet) -> list[Job]:
+    """The specular power unit on its unit-level vectors (unit_power.hex): every exponent of the
+    scene's materials over its inputs; the table methods get one table bank per exponent."""
+    d = vs.design
+    recs = vs.records("unit_power.hex")
+    if not recs:
+        return []
+    ns = sorted({r["n"] for r in recs})
+    m = d["power_method"]
+    j = Job("power", "spanfx_power", ["spanfx_power.v", "spanfx_power_chain.v"],
+            {"METHOD": POWER_METHODS.index(m), "F": d["power_frac_bits"], "K": d["power_lut_bits"],
+             "NB": max(ns).bit_length(), "BANKS": len(ns)}, "unit_power.hex")
+    if m in ("lut", "lut_lerp"):
+        for b, n in enumerate(ns):
+            for i, v in enumerate(power_table(d, n)):
+                j.config.append({"tbl_we": 1, "tbl_bank": b, "tbl_addr": i, "tbl_data": v})
+    for k, r in enumerate(recs):
+        j.pair({"x": r["x"], "n": r["n"], "bank": ns.index(r["n"])}, {"y": r["y"]}, k)
+    return [j]
+
+
+def recip_jobs(vs: VectorSet) -> list[Job]:
+    """The reciprocal unit on its unit-level vectors (unit_recip.hex): a in, mantissa and shift
+    out."""
+    d = vs.design
+    recs = vs.records("unit_recip.hex")
+    j = Job("recip", "spanfx_recip", ["spanfx_recip.v"],
+            {"METHOD": 0 if d["recip_method"] == "exact" else 1, "RF": d["recip_frac_bits"],
+             "KS": d["recip_seed_bits"], "ITER": d["recip_iterations"]}, "unit_recip.hex")
+    for k, r in enumerate(recs):
+        j.pair({"a": r["a"]}, {"mant": r["mant"], "shift": r["shift"]}, k)
+    return [j] if recs else []
+
+
 def _depth_bits(d: dict) -> int:
     if d["depth_bits"] != "auto":
         return int(d["depth_bits"])
     return min(d["dda_frac_bits"], d["normal_dda_frac_bits"], 24)
 
 
-UNITS = {"span_dda": span_dda_jobs, "normalise": normalise_jobs, "quant": quant_jobs, "depth": depth_jobs}
+UNITS = {"recip": recip_jobs, "span_dda": span_dda_jobs, "normalise": normalise_jobs, "power": power_jobs, "quant": quant_jobs,
+         "depth": depth_jobs}
 
 
 def jobs_for(vs: VectorSet, unit: str | None = None) -> list[Job]:

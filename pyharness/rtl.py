@@ -313,14 +313,71 @@ def recip_jobs(vs: VectorSet) -> list[Job]:
     return [j] if recs else []
 
 
+def shader_jobs(vs: VectorSet) -> list[Job]:
+    """The shader and its power units on every Phong pixel: the unit normal and the material in
+    (shader_in.hex, and the interpolated lights' L and H from normalise_out.hex), the colour sums
+    out (shader_out.hex); lights, materials and the power tables written first."""
+    d = vs.design
+    pix = vs.records("shader_in.hex")
+    lights = vs.records("lights.hex")
+    if not pix or not lights:
+        return []
+    fu = d["unit_frac_bits"]
+    UW, OW = fu + 2, d["shade_frac_bits"] + 3
+    NL = len(lights)
+    interp = [l["light"] for l in lights if l["interp"]]
+    mats = {}
+    for r in vs.records("materials.hex"):
+        mats.setdefault(r["material"], {})[r["light"]] = r
+    MATS = max(mats) + 1
+    shin = [next(iter(mats[m].values()))["shininess"] if m in mats else 1 for m in range(MATS)]
+    nb = max(max(shin).bit_length(), 1)
+    words = 4 + 6 * NL
+    j = Job("shader", "spanfx_shader", ["spanfx_shader.v", "spanfx_power.v", "spanfx_power_chain.v"],
+            {"NL": NL, "INTERP": sum(1 << k for k in interp), "MODEL": 1 if d["shade_model"] == "phong" else 0,
+             "FU": fu, "PF": d["power_frac_bits"], "CI": d["color_int_bits"], "CF": d["color_frac_bits"],
+             "FO": d["shade_frac_bits"], "RND": ROUNDS[d["shade_round"]], "MATS": MATS,
+             "POWER_METHOD": POWER_METHODS.index(d["power_method"]), "K": d["power_lut_bits"], "NB": nb},
+            "shader_out.hex")
+    for l in lights:
+        for i, c in enumerate(("lx", "ly", "lz", "hx", "hy", "hz")):
+            j.config.append({"light_we": 1, "light_addr": 6 * l["light"] + i, "light_data": l[c] & ((1 << UW) - 1)})
+    for m, per in mats.items():
+        any_l = next(iter(per.values()))
+        for c, ch in enumerate("rgb"):
+            j.config.append({"mat_we": 1, "mat_addr": m * words + c, "mat_data": any_l[f"amb_{ch}"]})
+        for k, r in per.items():
+            for c, ch in enumerate("rgb"):
+                j.config.append({"mat_we": 1, "mat_addr": m * words + 3 + 6 * k + c, "mat_data": r[f"dif_{ch}"]})
+                j.config.append({"mat_we": 1, "mat_addr": m * words + 6 + 6 * k + c, "mat_data": r[f"spe_{ch}"]})
+        j.config.append({"mat_we": 1, "mat_addr": m * words + words - 1, "mat_data": shin[m]})
+        if d["power_method"] in ("lut", "lut_lerp"):
+            for i, v in enumerate(power_table(d, shin[m])):
+                j.config.append({"tbl_we": 1, "tbl_bank": m, "tbl_addr": i, "tbl_data": v})
+    vecs = {}
+    for r in vs.records("normalise_out.hex"):
+        vecs[(r["prim"], r["row"], r["x"], r["vec"])] = r
+    pack = lambda r, a, w: sum((r[a + c] & ((1 << w) - 1)) << (w * i) for i, c in enumerate("xyz"))
+    outs = vs.records("shader_out.hex")
+    for k, (a, b) in enumerate(zip(pix, outs)):
+        lw = hw = 0
+        for t, light in enumerate(interp):
+            key = (a["prim"], a["row"], a["x"])
+            lw |= pack(vecs[key + (1 + 2 * t,)], "u", UW) << (3 * UW * light)
+            hw |= pack(vecs[key + (2 + 2 * t,)], "u", UW) << (3 * UW * light)
+        j.pair({"n": pack(a, "n", UW), "mat": a["material"], "l": lw, "h": hw},
+               {"c": sum((b[ch] & ((1 << OW) - 1)) << (OW * i) for i, ch in enumerate("rgb"))}, k)
+    return [j]
+
+
 def _depth_bits(d: dict) -> int:
     if d["depth_bits"] != "auto":
         return int(d["depth_bits"])
     return min(d["dda_frac_bits"], d["normal_dda_frac_bits"], 24)
 
 
-UNITS = {"recip": recip_jobs, "span_dda": span_dda_jobs, "normalise": normalise_jobs, "power": power_jobs, "quant": quant_jobs,
-         "depth": depth_jobs}
+UNITS = {"recip": recip_jobs, "span_dda": span_dda_jobs, "normalise": normalise_jobs, "power": power_jobs,
+         "shader": shader_jobs, "quant": quant_jobs, "depth": depth_jobs}
 
 
 def jobs_for(vs: VectorSet, unit: str | None = None) -> list[Job]:

@@ -104,6 +104,7 @@ class Job:
     outputs: list[dict] = field(default_factory=list)  # per output transfer: {"out": {port: v}, "rec": k, "mask": {port: bits}}
     config: list[dict] = field(default_factory=list)  # writes before the stream: {"port": value, ...} per cycle
     tables: dict = field(default_factory=dict)        # $readmemh files the unit reads: name -> entries
+    table_param: str = "TABLE"                         # the parameter that names the table file
 
     def to_json(self) -> dict:
         return {"unit": self.unit, "file": self.file, "inputs": self.inputs, "outputs": self.outputs,
@@ -322,38 +323,11 @@ def shader_jobs(vs: VectorSet) -> list[Job]:
     lights = vs.records("lights.hex")
     if not pix or not lights:
         return []
+    params, config, interp = shader_setup(vs)
     fu = d["unit_frac_bits"]
     UW, OW = fu + 2, d["shade_frac_bits"] + 3
-    NL = len(lights)
-    interp = [l["light"] for l in lights if l["interp"]]
-    mats = {}
-    for r in vs.records("materials.hex"):
-        mats.setdefault(r["material"], {})[r["light"]] = r
-    MATS = max(mats) + 1
-    shin = [next(iter(mats[m].values()))["shininess"] if m in mats else 1 for m in range(MATS)]
-    nb = max(max(shin).bit_length(), 1)
-    words = 4 + 6 * NL
-    j = Job("shader", "spanfx_shader", ["spanfx_shader.v", "spanfx_power.v", "spanfx_power_chain.v"],
-            {"NL": NL, "INTERP": sum(1 << k for k in interp), "MODEL": 1 if d["shade_model"] == "phong" else 0,
-             "FU": fu, "PF": d["power_frac_bits"], "CI": d["color_int_bits"], "CF": d["color_frac_bits"],
-             "FO": d["shade_frac_bits"], "RND": ROUNDS[d["shade_round"]], "MATS": MATS,
-             "POWER_METHOD": POWER_METHODS.index(d["power_method"]), "K": d["power_lut_bits"], "NB": nb},
-            "shader_out.hex")
-    for l in lights:
-        for i, c in enumerate(("lx", "ly", "lz", "hx", "hy", "hz")):
-            j.config.append({"light_we": 1, "light_addr": 6 * l["light"] + i, "light_data": l[c] & ((1 << UW) - 1)})
-    for m, per in mats.items():
-        any_l = next(iter(per.values()))
-        for c, ch in enumerate("rgb"):
-            j.config.append({"mat_we": 1, "mat_addr": m * words + c, "mat_data": any_l[f"amb_{ch}"]})
-        for k, r in per.items():
-            for c, ch in enumerate("rgb"):
-                j.config.append({"mat_we": 1, "mat_addr": m * words + 3 + 6 * k + c, "mat_data": r[f"dif_{ch}"]})
-                j.config.append({"mat_we": 1, "mat_addr": m * words + 6 + 6 * k + c, "mat_data": r[f"spe_{ch}"]})
-        j.config.append({"mat_we": 1, "mat_addr": m * words + words - 1, "mat_data": shin[m]})
-        if d["power_method"] in ("lut", "lut_lerp"):
-            for i, v in enumerate(power_table(d, shin[m])):
-                j.config.append({"tbl_we": 1, "tbl_bank": m, "tbl_addr": i, "tbl_data": v})
+    j = Job("shader", "spanfx_shader", ["spanfx_shader.v", "spanfx_power.v", "spanfx_power_chain.v"], params,
+            "shader_out.hex", config=config)
     vecs = {}
     for r in vs.records("normalise_out.hex"):
         vecs[(r["prim"], r["row"], r["x"], r["vec"])] = r
@@ -370,6 +344,100 @@ def shader_jobs(vs: VectorSet) -> list[Job]:
     return [j]
 
 
+def shader_setup(vs: VectorSet) -> tuple[dict, list[dict], list[int]]:
+    """The shader's parameters, its configuration writes (lights, materials, power tables) and the
+    lights whose vectors are interpolated, from a vector set's lights.hex and materials.hex."""
+    d = vs.design
+    lights = vs.records("lights.hex")
+    fu = d["unit_frac_bits"]
+    UW = fu + 2
+    NL = max(len(lights), 1)
+    interp = [l["light"] for l in lights if l["interp"]]
+    mats = {}
+    for r in vs.records("materials.hex"):
+        mats.setdefault(r["material"], {})[r["light"]] = r
+    MATS = max(mats) + 1
+    shin = [next(iter(mats[m].values()))["shininess"] if m in mats else 1 for m in range(MATS)]
+    nb = max(max(shin).bit_length(), 1)
+    words = 4 + 6 * NL
+    params = {"NL": NL, "INTERP": sum(1 << k for k in interp), "MODEL": 1 if d["shade_model"] == "phong" else 0,
+              "FU": fu, "PF": d["power_frac_bits"], "CI": d["color_int_bits"], "CF": d["color_frac_bits"],
+              "FO": d["shade_frac_bits"], "RND": ROUNDS[d["shade_round"]], "MATS": MATS,
+              "POWER_METHOD": POWER_METHODS.index(d["power_method"]), "K": d["power_lut_bits"], "NB": nb}
+    config = []
+    for l in lights:
+        for i, c in enumerate(("lx", "ly", "lz", "hx", "hy", "hz")):
+            config.append({"light_we": 1, "light_addr": 6 * l["light"] + i, "light_data": l[c] & ((1 << UW) - 1)})
+    for m, per in mats.items():
+        any_l = next(iter(per.values()))
+        for c, ch in enumerate("rgb"):
+            config.append({"mat_we": 1, "mat_addr": m * words + c, "mat_data": any_l[f"amb_{ch}"]})
+        for k, r in per.items():
+            for c, ch in enumerate("rgb"):
+                config.append({"mat_we": 1, "mat_addr": m * words + 3 + 6 * k + c, "mat_data": r[f"dif_{ch}"]})
+                config.append({"mat_we": 1, "mat_addr": m * words + 6 + 6 * k + c, "mat_data": r[f"spe_{ch}"]})
+        config.append({"mat_we": 1, "mat_addr": m * words + words - 1, "mat_data": shin[m]})
+        if d["power_method"] in ("lut", "lut_lerp"):
+            for i, v in enumerate(power_table(d, shin[m])):
+                config.append({"tbl_we": 1, "tbl_bank": m, "tbl_addr": i, "tbl_data": v})
+    return params, config, interp
+
+
+def pixel_jobs(vs: VectorSet) -> list[Job]:
+    """The whole per-pixel pipeline (spanfx_pixel_top): every span's inputs as the edge walker
+    hands them over (span_dda_in.hex, with its primitive's mode and material from setup_in.hex),
+    every framebuffer write out (pixels.hex, in order)."""
+    d = vs.design
+    spans_in = vs.records("span_dda_in.hex")
+    if not spans_in:
+        return []
+    modes = {r["prim"]: (r["mode"], r["material"]) for r in vs.records("setup_in.hex")}
+    phong = any(m == 2 for m, _ in modes.values())
+    ncol, depth = vs.chip["color_channels"], int(vs.chip["depth"])
+    W = next(f["bits"] for f in vs.fields("span_dda.hex") if f["name"] == "value")
+    sp, config, interp = shader_setup(vs)
+    NI = len(interp) if phong else 0
+    nch = (3 + 6 * NI if phong and 3 + 6 * NI > ncol else ncol) + depth
+    lp = {"FRAME_W": d["width"], "FRAME_H": d["height"], "NCOL": ncol, "NI": NI, "DEPTH": depth,
+          "PHONG": int(phong), "W": W, "CDF": d["dda_frac_bits"], "NDF": d["normal_dda_frac_bits"],
+          "NWI": 1 + d["normal_dda_int_bits"] + d["normal_dda_frac_bits"], "OB": d["out_bits"],
+          "OROUND": ROUNDS[d["out_round"]], "NMETHOD": NORM_METHODS.index(d["norm_method"]),
+          "FS": d["norm_sq_frac_bits"], "FR": d["norm_frac_bits"], "FU": d["unit_frac_bits"], "NK": d["norm_lut_bits"],
+          "NITER": d["norm_nr_iterations"], "NRND": ROUNDS[d["norm_round"]], "NL": sp["NL"], "INTERP": sp["INTERP"],
+          "MODEL": sp["MODEL"], "PF": sp["PF"], "CI": sp["CI"], "CF": sp["CF"], "FO": sp["FO"], "SRND": sp["RND"],
+          "MATS": sp["MATS"], "PMETHOD": sp["POWER_METHOD"], "PK": sp["K"], "NB": sp["NB"], "DB": _depth_bits(d),
+          "DFUNC": DEPTH_FUNCS[d["depth_func"]]}
+    j = Job("pixels", "spanfx_pixel_top",
+            ["spanfx_pixel_top.v", "spanfx_normalise.v", "spanfx_norm_exact.v", "spanfx_norm_front.v",
+             "spanfx_norm_scale.v", "spanfx_rsqrt_series.v", "spanfx_rsqrt_lut.v", "spanfx_rsqrt_nr.v",
+             "spanfx_shader.v", "spanfx_power.v", "spanfx_power_chain.v", "spanfx_quant.v", "spanfx_depth.v"],
+            lp, "pixels.hex", config=config if phong else [], tables={"norm_lut.hex": norm_table(d)},
+            table_param="NTABLE")
+    mask = (1 << W) - 1
+    groups: dict = {}
+    order = []
+    for r in spans_in:
+        k = (r["prim"], r["row"])
+        if k not in groups:
+            groups[k] = []
+            order.append(k)
+        groups[k].append(r)
+    for k in order:
+        g = groups[k]
+        mode, mat = modes[k[0]]
+        start = step = 0
+        for r in g:
+            slot = nch - 1 if depth and r["ch"] == len(g) - 1 else r["ch"]
+            start |= (r["start"] & mask) << (W * slot)
+            step |= (r["step"] & mask) << (W * slot)
+        j.inputs.append({"prim": k[0], "row": k[1], "x0": g[0]["x0"], "count": g[0]["count"], "mode": mode,
+                         "mat": mat, "w": g[0]["w"], "start": start, "step": step})
+    for k, px in enumerate(vs.records("pixels.hex")):
+        j.outputs.append({"out": {"prim": px["prim"], "row": px["row"], "x": px["x"], "r": px["r"], "g": px["g"],
+                                  "b": px["b"]}, "rec": k})
+    return [j]
+
+
 def _depth_bits(d: dict) -> int:
     if d["depth_bits"] != "auto":
         return int(d["depth_bits"])
@@ -377,7 +445,7 @@ def _depth_bits(d: dict) -> int:
 
 
 UNITS = {"recip": recip_jobs, "span_dda": span_dda_jobs, "normalise": normalise_jobs, "power": power_jobs,
-         "shader": shader_jobs, "quant": quant_jobs, "depth": depth_jobs}
+         "shader": shader_jobs, "quant": quant_jobs, "depth": depth_jobs, "pixels": pixel_jobs}
 
 
 def jobs_for(vs: VectorSet, unit: str | None = None) -> list[Job]:
@@ -421,7 +489,7 @@ def run_job(job: Job, vs: VectorSet, dut: Path | None = None, waves: bool = Fals
     params = dict(job.parameters)
     for name, values in job.tables.items():
         write_table(root / name, values)
-        params["TABLE"] = f'"{root / name}"'
+        params[job.table_param] = f'"{root / name}"'
     sources = [VERILOG / s for s in job.sources]
     if dut is not None:
         sources[0] = Path(dut).resolve()

@@ -20,7 +20,7 @@ SIM_SRC   = $(wildcard csrc/sim/*.c)
 HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak mutate
+.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak mutate rtl-test
 
 all: lib
 
@@ -90,10 +90,13 @@ $(VENV)/.stamp: requirements.txt pyproject.toml setup.py
 	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $@
 
-# Tools the tests run: Icarus Verilog for the RTL testbench of the golden span vectors, clang for
-# the cross-compiler bit-exactness test and the fuzzer.
+# Tools the tests run: Icarus Verilog for the RTL of every unit (rtl_model/verilog, under cocotb),
+# Verilator for its C++ harness, Yosys for synthesis, clang for the cross-compiler bit-exactness
+# test and the fuzzer.
 tools:
 	@missing=""; command -v iverilog >/dev/null 2>&1 || missing="iverilog"; \
+	command -v verilator >/dev/null 2>&1 || missing="$$missing verilator"; \
+	command -v yosys >/dev/null 2>&1 || missing="$$missing yosys"; \
 	command -v clang >/dev/null 2>&1 || missing="$$missing clang"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing$$missing (Debian packages)"; \
@@ -145,6 +148,13 @@ soak: venv lib
 # the harness) must make the suite fail; prints the kill table. MUTATE_ARGS="--only shader".
 mutate: venv lib build/libspanfx_nocount.so
 	$(VPY) tests/mutate/run.py $(MUTATE_ARGS)
+
+# Every RTL unit on every committed golden set (or VEC=DIR, a set of your own; UNIT=normalise one
+# unit; DUT=my.v a module of your own in its place, same name and ports; WAVES=1 dumps FST into
+# build/rtl/SET/UNIT/), checked record by record under Icarus Verilog and cocotb.
+rtl-test: venv tools
+	$(VPY) -m pyharness.rtl test $(if $(VEC),--vec $(VEC)) $(if $(UNIT),--unit $(UNIT)) $(if $(DUT),--dut $(DUT)) \
+	  $(if $(WAVES),--waves)
 
 # Rewrite the committed golden vectors (vectors/golden.toml) after an intended model change.
 vectors: venv lib

@@ -11,6 +11,7 @@
 #include "../rtl_model/normalise.h"
 #include "../rtl_model/polygon.h"
 #include "../rtl_model/power.h"
+#include "../rtl_model/recip.h"
 
 const char *spanfx_version(void) { return SPANFX_VERSION; }
 
@@ -254,6 +255,43 @@ int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t
     }
     free(u);
     return 0;
+}
+
+int64_t spanfx_unit_table(const spanfx_design *d, int which, int n, int64_t *out, int64_t cap, char *err,
+                          size_t errlen)
+{
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    int64_t count = 0;
+    if (which == SPANFX_TABLE_NORM) {
+        spanfx_norm_unit u;
+        spanfx_norm_init(&u, d);
+        for (int k = 0; k < u.lut_entries && k < cap; k++) out[k] = u.lut[k];
+        count = u.lut_entries;
+    } else if (which == SPANFX_TABLE_POWER) {
+        if (n < 1 || n > 2048) {
+            snprintf(err, errlen, "table: shininess %d outside 1..2048", n);
+            return -1;
+        }
+        spanfx_power_unit *u = malloc(sizeof *u);
+        if (!u) {
+            snprintf(err, errlen, "table: out of memory");
+            return -1;
+        }
+        spanfx_power_init(u, d);
+        spanfx_power_load(u, n);
+        count = (u->method == SPANFX_POW_LUT || u->method == SPANFX_POW_LUT_LERP) ? (INT64_C(1) << u->k) + 1 : 0;
+        for (int64_t k = 0; k < count && k < cap; k++) out[k] = u->table[k];
+        free(u);
+    } else if (which == SPANFX_TABLE_RECIP) {
+        spanfx_recip_unit u;
+        spanfx_recip_init(&u, d);
+        count = d->recip_method == SPANFX_RECIP_NR ? INT64_C(1) << u.seed_bits : 0;
+        for (int64_t k = 0; k < count && k < cap; k++) out[k] = u.rom[k];
+    } else {
+        snprintf(err, errlen, "table: unknown table %d", which);
+        return -1;
+    }
+    return count;
 }
 
 double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, double *by_unit, const char **omitted)

@@ -98,6 +98,15 @@ int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64
 int spanfx_normaliser_cost(const spanfx_design *d, int *cycles_pipelined, int *cycles_iterative, int64_t *rom_bits,
                            char *err, size_t errlen);
 
+/* A unit's table as the model holds it: SPANFX_TABLE_NORM the normaliser's (normalise.h),
+ * SPANFX_TABLE_POWER the power unit's for shininess n (power.h: lut and lut_lerp),
+ * SPANFX_TABLE_RECIP the reciprocal's seed ROM (recip.h: nr). Writes up to cap entries into out;
+ * returns how many the table has (0 for a method without one), or -1 with a message. The RTL's
+ * tables are generated apart (pyharness/rtl.py) and checked against these. */
+enum { SPANFX_TABLE_NORM = 0, SPANFX_TABLE_POWER = 1, SPANFX_TABLE_RECIP = 2 };
+int64_t spanfx_unit_table(const spanfx_design *d, int which, int n, int64_t *out, int64_t cap, char *err,
+                          size_t errlen);
+
 /* The specular power unit alone (rtl_model/power.h): y = x^n for n codes x in uQ1.(power_frac_bits). */
 int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t *x, int64_t *y, char *err,
                  size_t errlen);

@@ -501,11 +501,19 @@ def run_job(job: Job, vs: VectorSet, dut: Path | None = None, waves: bool = Fals
     except RuntimeError:
         log = (root / "build.log").read_text() if (root / "build.log").exists() else ""
         return Result(job, vs.name, False, len(job.outputs), "the build failed: " + " / ".join(log.split("\n")[:4]))
-    xml = runner.test(hdl_toplevel=job.toplevel, test_module="pyharness.rtl_tb", build_dir=root, test_dir=root,
-                      waves=waves, seed=seed, log_file=root / "sim.log",
-                      extra_env={"SPANFX_RTL_JOB": str(jobfile), "SPANFX_RTL_REPORT": str(report),
-                                 "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])})
-    _, failed = get_results(xml)
+    xml = root / "results.xml"
+    try:
+        # (under pytest the runner exits on a failing test; its results file and our report say why)
+        runner.test(hdl_toplevel=job.toplevel, test_module="pyharness.rtl_tb", build_dir=root, test_dir=root,
+                    waves=waves, seed=seed, log_file=root / "sim.log", results_xml=str(xml),
+                    extra_env={"SPANFX_RTL_JOB": str(jobfile), "SPANFX_RTL_REPORT": str(report),
+                               "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])})
+    except SystemExit:
+        pass
+    try:
+        _, failed = get_results(xml)
+    except RuntimeError:
+        failed = 1
     msg = report.read_text().strip() if report.exists() else ""
     cycles = 0
     if msg.startswith("PASS"):

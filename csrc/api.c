@@ -8,6 +8,8 @@
 #include <string.h>
 
 #include "../rtl_model/area.h"
+#include "../rtl_model/cycles.h"
+#include "../rtl_model/presence.h"
 #include "../rtl_model/normalise.h"
 #include "../rtl_model/polygon.h"
 #include "../rtl_model/power.h"
@@ -255,6 +257,32 @@ int spanfx_power(const spanfx_design *d, int shininess, int64_t n, const int64_t
     }
     free(u);
     return 0;
+}
+
+void spanfx_unit_timing(const spanfx_design *d, const spanfx_stream *s, int64_t out[SPANFX_TIMING_COUNT])
+{
+    spanfx_presence p;
+    spanfx_chip_presence(d, s, &p);
+    spanfx_recip_unit r;
+    spanfx_recip_init(&r, d);
+    spanfx_norm_unit nu;
+    spanfx_norm_init(&nu, d);
+    spanfx_power_unit *pw = malloc(sizeof *pw);
+    int power_lat = 0, power_ii = 0;
+    if (pw) {
+        spanfx_power_init(pw, d);
+        spanfx_power_load(pw, p.max_shininess);
+        power_lat = d->power_pipelined ? spanfx_power_latency(pw, p.max_shininess) : spanfx_power_cycles(pw, 0);
+        power_ii = spanfx_power_cycles(pw, d->power_pipelined);
+        free(pw);
+    }
+    out[SPANFX_TIMING_RECIP_LATENCY] = out[SPANFX_TIMING_RECIP_INTERVAL] = spanfx_recip_cycles(&r);
+    out[SPANFX_TIMING_NORM_LATENCY] = d->norm_pipelined ? spanfx_norm_latency(&nu) : spanfx_norm_cycles(&nu, 0);
+    out[SPANFX_TIMING_NORM_INTERVAL] = spanfx_norm_cycles(&nu, d->norm_pipelined);
+    out[SPANFX_TIMING_POWER_LATENCY] = power_lat;
+    out[SPANFX_TIMING_POWER_INTERVAL] = power_ii;
+    out[SPANFX_TIMING_SHADER_LATENCY] = SPANFX_SHADER_DEPTH + (p.specular ? power_lat : 0);
+    out[SPANFX_TIMING_FILL] = (int64_t)spanfx_pipeline_fill(d, &p);
 }
 
 int64_t spanfx_unit_table(const spanfx_design *d, int which, int n, int64_t *out, int64_t cap, char *err,

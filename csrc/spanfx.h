@@ -98,6 +98,23 @@ int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64
 int spanfx_normaliser_cost(const spanfx_design *d, int *cycles_pipelined, int *cycles_iterative, int64_t *rom_bits,
                            char *err, size_t errlen);
 
+/* The cycle model's timing of the units the stream's chip has (rtl_model/cycles.h), which
+ * tests/test_rtl.py measures in the RTL: latency and initiation interval of the reciprocal, the
+ * normaliser and the power unit, the shader's latency (with its power unit) and the pipeline
+ * fill (a span taken to its first write). */
+enum {
+    SPANFX_TIMING_RECIP_LATENCY = 0,
+    SPANFX_TIMING_RECIP_INTERVAL,
+    SPANFX_TIMING_NORM_LATENCY,
+    SPANFX_TIMING_NORM_INTERVAL,
+    SPANFX_TIMING_POWER_LATENCY,
+    SPANFX_TIMING_POWER_INTERVAL,
+    SPANFX_TIMING_SHADER_LATENCY,
+    SPANFX_TIMING_FILL,
+    SPANFX_TIMING_COUNT
+};
+void spanfx_unit_timing(const spanfx_design *d, const spanfx_stream *s, int64_t out[SPANFX_TIMING_COUNT]);
+
 /* A unit's table as the model holds it: SPANFX_TABLE_NORM the normaliser's (normalise.h),
  * SPANFX_TABLE_POWER the power unit's for shininess n (power.h: lut and lut_lerp),
  * SPANFX_TABLE_RECIP the reciprocal's seed ROM (recip.h: nr). Writes up to cap entries into out;

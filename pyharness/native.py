@@ -126,6 +126,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_polygons_convex": (None, [i64, p, p, p, p]),
         "spanfx_render_traced": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
         "spanfx_unit_table": (i64, [p, i, i, p, i64, p, sz]),
+        "spanfx_unit_timing": (None, [p, ctypes.POINTER(Stream), p]),
         "spanfx_normalise": (i, [p, i64, p, p, p, p, sz]),
         "spanfx_normaliser_cost": (i, [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i64), p, sz]),
         "spanfx_power": (i, [p, i, i64, p, p, p, sz]),

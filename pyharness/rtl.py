@@ -106,9 +106,12 @@ class Job:
     tables: dict = field(default_factory=dict)        # $readmemh files the unit reads: name -> entries
     table_param: str = "TABLE"                         # the parameter that names the table file
 
-    def to_json(self) -> dict:
-        return {"unit": self.unit, "file": self.file, "inputs": self.inputs, "outputs": self.outputs,
-                "config": self.config}
+    def to_json(self, timing: bool = False) -> dict:
+        out = {"unit": self.unit, "file": self.file, "inputs": self.inputs, "outputs": self.outputs,
+               "config": self.config}
+        if timing:  # no gaps, no back-pressure: the unit's own latency and rate
+            out.update(gap=0.0, ready=1.0)
+        return out
 
     def pair(self, inp: dict, out: dict, rec: int, mask: dict | None = None) -> None:
         self.inputs.append(inp)
@@ -363,7 +366,9 @@ def shader_setup(vs: VectorSet) -> tuple[dict, list[dict], list[int]]:
     params = {"NL": NL, "INTERP": sum(1 << k for k in interp), "MODEL": 1 if d["shade_model"] == "phong" else 0,
               "FU": fu, "PF": d["power_frac_bits"], "CI": d["color_int_bits"], "CF": d["color_frac_bits"],
               "FO": d["shade_frac_bits"], "RND": ROUNDS[d["shade_round"]], "MATS": MATS,
-              "POWER_METHOD": POWER_METHODS.index(d["power_method"]), "K": d["power_lut_bits"], "NB": nb}
+              "POWER_METHOD": POWER_METHODS.index(d["power_method"]), "K": d["power_lut_bits"], "NB": nb,
+              "SPEC": int(any(r[f"spe_{c}"] for per in mats.values() for r in per.values() for c in "rgb")
+                          or bool(d["force_power"]))}
     config = []
     for l in lights:
         for i, c in enumerate(("lx", "ly", "lz", "hx", "hy", "hz")):
@@ -405,7 +410,8 @@ def pixel_jobs(vs: VectorSet) -> list[Job]:
           "FS": d["norm_sq_frac_bits"], "FR": d["norm_frac_bits"], "FU": d["unit_frac_bits"], "NK": d["norm_lut_bits"],
           "NITER": d["norm_nr_iterations"], "NRND": ROUNDS[d["norm_round"]], "NL": sp["NL"], "INTERP": sp["INTERP"],
           "MODEL": sp["MODEL"], "PF": sp["PF"], "CI": sp["CI"], "CF": sp["CF"], "FO": sp["FO"], "SRND": sp["RND"],
-          "MATS": sp["MATS"], "PMETHOD": sp["POWER_METHOD"], "PK": sp["K"], "NB": sp["NB"], "DB": _depth_bits(d),
+          "MATS": sp["MATS"], "PMETHOD": sp["POWER_METHOD"], "PK": sp["K"], "NB": sp["NB"], "SPEC": sp["SPEC"],
+          "DB": _depth_bits(d),
           "DFUNC": DEPTH_FUNCS[d["depth_func"]]}
     j = Job("pixels", "spanfx_pixel_top",
             ["spanfx_pixel_top.v", "spanfx_normalise.v", "spanfx_norm_exact.v", "spanfx_norm_front.v",
@@ -468,10 +474,12 @@ class Result:
     message: str
     cycles: int = 0
     seconds: float = 0.0
+    latency: int = 0          # clocks from the first input taken to the first output (timing runs)
+    interval: float = 0.0     # clocks between outputs over the run
 
 
 def run_job(job: Job, vs: VectorSet, dut: Path | None = None, waves: bool = False, seed: int = 1,
-            build_root: Path | None = None) -> Result:
+            build_root: Path | None = None, timing: bool = False) -> Result:
     """Builds the job's unit under Icarus Verilog and runs the cocotb scoreboard on it."""
     import time
 
@@ -482,7 +490,7 @@ def run_job(job: Job, vs: VectorSet, dut: Path | None = None, waves: bool = Fals
     root = Path(build_root or BUILD) / vs.name / job.unit
     root.mkdir(parents=True, exist_ok=True)
     jobfile = root / "job.json"
-    jobfile.write_text(json.dumps(job.to_json()))
+    jobfile.write_text(json.dumps(job.to_json(timing)))
     (root / "params.json").write_text(json.dumps(job.parameters, indent=1) + "\n")
     report = root / "report.txt"
     report.unlink(missing_ok=True)
@@ -515,12 +523,62 @@ def run_job(job: Job, vs: VectorSet, dut: Path | None = None, waves: bool = Fals
     except RuntimeError:
         failed = 1
     msg = report.read_text().strip() if report.exists() else ""
-    cycles = 0
+    cycles = latency = 0
+    interval = 0.0
     if msg.startswith("PASS"):
-        cycles = int(msg.split()[1])
+        f = msg.split()
+        cycles, latency, interval = int(f[1]), int(f[2]), float(f[3])
         msg = ""
     return Result(job, vs.name, failed == 0 and not msg, len(job.outputs), msg or ("" if failed == 0 else
-                  f"the simulation failed: {root / 'sim.log'}"), cycles, time.perf_counter() - t0)
+                  f"the simulation failed: {root / 'sim.log'}"), cycles, time.perf_counter() - t0, latency, interval)
+
+
+TIMING_KEYS = ("recip_latency", "recip_interval", "norm_latency", "norm_interval", "power_latency",
+               "power_interval", "shader_latency", "fill")
+
+
+def model_timing(vs: VectorSet) -> dict:
+    """The C cycle model's timing of the chip a vector set's stream needs (spanfx_unit_timing),
+    for the stream rebuilt from the set's scene and design."""
+    import numpy as np
+
+    from . import design as design_mod
+    from . import native
+    from .geometry import guard_band, screen_primitives
+    from .scene import load_scene
+    from .stream import quantise
+
+    d = dict(vs.design)
+    scene = load_scene(vs.manifest["scene"]["source"])
+    ds = design_mod.to_struct(d)
+    stream = quantise(d, screen_primitives(scene, d["width"], d["height"], guard_band(d)), ds)
+    out = np.zeros(len(TIMING_KEYS), np.int64)
+    native.lib().spanfx_unit_timing(ds, stream.c_view(), native.ptr(out))
+    return dict(zip(TIMING_KEYS, (int(v) for v in out)))
+
+
+def timing(vs: VectorSet, build_root: Path | None = None) -> list[dict]:
+    """Each unit's latency and interval measured in the RTL (no gaps, no back-pressure) beside
+    the cycle model's, for the units whose RTL the design builds (the pipelined ones)."""
+    d = vs.design
+    m = model_timing(vs)
+    rows = []
+    phong = any(r["mode"] == 2 for r in vs.records("setup_in.hex"))
+    want = {"recip": ("recip_latency", "recip_interval"),
+            "normalise": ("norm_latency", "norm_interval") if d["norm_pipelined"] else None,
+            "power": ("power_latency", "power_interval") if d["power_pipelined"] and phong else None,
+            "shader": ("shader_latency", None) if d["power_pipelined"] else None,
+            "pixels": ("fill", None) if d["norm_pipelined"] and d["power_pipelined"] else None,
+            "span_dda": None}
+    for job in jobs_for(vs):
+        if job.unit not in want or want[job.unit] is None:
+            continue
+        r = run_job(job, vs, build_root=build_root, timing=True)
+        lat_key, ii_key = want[job.unit]
+        rows.append({"set": vs.name, "unit": job.unit, "passed": r.passed, "rtl_latency": r.latency,
+                     "model_latency": m[lat_key], "rtl_interval": r.interval,
+                     "model_interval": m[ii_key] if ii_key else 1})
+    return rows
 
 
 def golden_dirs() -> list[Path]:
@@ -554,6 +612,9 @@ def main(argv=None) -> int:
     t.add_argument("--unit", help=f"one unit ({', '.join(UNITS)}; default: all)")
     t.add_argument("--dut", help="a Verilog file that replaces the unit's module (same name and ports)")
     t.add_argument("--waves", action="store_true", help="dump waveforms (FST) into build/rtl/SET/UNIT/")
+    tm = sub.add_parser("timing", help="each unit's latency and interval in the RTL beside the cycle model's",
+                        epilog="example: python -m pyharness.rtl timing --vec vectors/highlight_lut_nr")
+    tm.add_argument("--vec", action="append", help="a vector directory (repeatable; default: every golden set)")
     p = sub.add_parser("params", help="print a unit's Verilog parameters for a vector set",
                        epilog="example: python -m pyharness.rtl params vectors/quad_polygon quant")
     p.add_argument("vec")
@@ -565,6 +626,18 @@ def main(argv=None) -> int:
                 print(f"{job.unit}: {job.toplevel} " + " ".join(f"-P{job.toplevel}.{k}={v}" for k, v in
                                                                 job.parameters.items()))
             return 0
+        if a.cmd == "timing":
+            print("| set | unit | RTL latency | model latency | RTL interval | model interval |")
+            print("|---|---|---|---|---|---|")
+            bad = 0
+            for v in ([Path(x) for x in a.vec] if a.vec else golden_dirs()):
+                for r in timing(VectorSet(v)):
+                    same = r["passed"] and r["rtl_latency"] == r["model_latency"] and (
+                        r["unit"] == "pixels" or abs(r["rtl_interval"] - r["model_interval"]) < 1e-9)
+                    bad += not same
+                    print(f"| {r['set']} | {r['unit']} | {r['rtl_latency']} | {r['model_latency']} | "
+                          f"{r['rtl_interval']:g} | {r['model_interval']:g} |" + ("" if same else " DIFFER"))
+            return 1 if bad else 0
         if a.dut and not a.unit:
             raise RtlError("--dut replaces one unit's module: name it with --unit")
         vec = [Path(v) for v in a.vec] if a.vec else golden_dirs()

@@ -59,6 +59,7 @@ async def scoreboard(dut):
     k_in = k_out = cycles = idle = 0
     holding = False
     error = None
+    accepted, produced = [], []   # the cycle of each input taken and each output given
     await RisingEdge(dut.clk)
     while k_out < len(items):
         # the writes of this cycle: an input offered (held until taken), ready at random
@@ -75,6 +76,7 @@ async def scoreboard(dut):
         if holding and int(dut.in_ready.value):
             k_in += 1
             holding = False
+            accepted.append(cycles)
         if int(dut.out_valid.value) and int(dut.out_ready.value):
             idle = 0
             it = items[k_out]
@@ -93,6 +95,7 @@ async def scoreboard(dut):
             if error:
                 break
             k_out += 1
+            produced.append(cycles)
         else:
             idle += 1
             if idle > 100000:
@@ -102,4 +105,8 @@ async def scoreboard(dut):
     if error:
         _report(error)
         raise AssertionError(error)
-    _report(f"PASS {cycles}")
+    # latency: from the first input taken to the first output given; the initiation interval
+    # over the run (meaningful when the job runs without gaps or back-pressure)
+    latency = produced[0] - accepted[0] if produced and accepted else 0
+    ii = (produced[-1] - produced[0]) / (len(produced) - 1) if len(produced) > 1 else 0.0
+    _report(f"PASS {cycles} {latency} {ii:.6f}")

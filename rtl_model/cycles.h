@@ -37,12 +37,15 @@
 #include "design.h"
 #include "recip.h"
 
-/* Pipeline fill of span DDA -> output quantiser -> framebuffer write, once per frame. Every
- * other unit present in the pixel pipeline adds its depth to the fill, because a pixel passes
- * its registers even when the unit has nothing to do for it (a Gouraud pixel through a forced
- * normaliser): the normaliser its multiplies in sequence (spanfx_norm_cycles unpipelined), the
- * shader 2 (dot products, then the colour sum), the power unit its multiplies for the largest
- * exponent (spanfx_power_cycles unpipelined), the depth unit 1 (compare and write). */
+/* Pipeline fill once per frame: from a span taken to its first framebuffer write, through the
+ * span sequencer, the span DDA's register and the output quantiser (3). Every other unit present
+ * in the pixel pipeline adds its depth, because a pixel passes its registers even when the unit
+ * has nothing to do for it (a Gouraud pixel through a forced normaliser): a pipelined normaliser
+ * and power unit their pipeline depth (spanfx_norm_latency, spanfx_power_latency for the largest
+ * exponent), an iterative one its multiplies in sequence (spanfx_norm_cycles, spanfx_power_cycles
+ * unpipelined), the shader 2 (dot products, then the colour sum), the depth unit 1. These are the
+ * RTL's (rtl_model/verilog/spanfx_pixel_top.v): tests/test_rtl.py measures its latency on every
+ * golden set against spanfx_pipeline_fill. */
 #define SPANFX_PIPE_LATENCY 3
 #define SPANFX_SHADER_DEPTH 2
 #define SPANFX_DEPTH_DEPTH 1

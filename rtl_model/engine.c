@@ -35,13 +35,15 @@ uint64_t spanfx_pipeline_fill(const spanfx_design *d, const spanfx_presence *p)
     if (p->phong) {
         spanfx_norm_unit nu;
         spanfx_norm_init(&nu, d);
-        fill += (uint64_t)spanfx_norm_cycles(&nu, 0) + SPANFX_SHADER_DEPTH;
+        fill += (uint64_t)(d->norm_pipelined ? spanfx_norm_latency(&nu) : spanfx_norm_cycles(&nu, 0)) +
+                SPANFX_SHADER_DEPTH;
     }
     if (p->specular) {
         spanfx_power_unit pw;
         spanfx_power_init(&pw, d);
         spanfx_power_load(&pw, p->max_shininess);
-        fill += (uint64_t)spanfx_power_cycles(&pw, 0);
+        fill += (uint64_t)(d->power_pipelined ? spanfx_power_latency(&pw, p->max_shininess)
+                                              : spanfx_power_cycles(&pw, 0));
     }
     if (p->depth) fill += SPANFX_DEPTH_DEPTH;
     return fill;

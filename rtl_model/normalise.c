@@ -54,6 +54,12 @@ int spanfx_norm_cycles(const spanfx_norm_unit *u, int pipelined)
     }
 }
 
+int spanfx_norm_latency(const spanfx_norm_unit *u)
+{
+    if (u->method == SPANFX_NORM_EXACT) return 2;
+    return u->method == SPANFX_NORM_LUT_NR ? 3 + u->iterations : 3;
+}
+
 int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u)
 {
     return (int64_t)u->lut_entries * (u->fr + 1);

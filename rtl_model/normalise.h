@@ -99,6 +99,11 @@ void spanfx_norm_run(const spanfx_norm_unit *u, const int64_t *const in[3], int6
 /* Cycles per pixel (initiation interval); 0 for `none`. */
 int spanfx_norm_cycles(const spanfx_norm_unit *u, int pipelined);
 
+/* Pipeline depth of the pipelined unit, the RTL's (rtl_model/verilog/spanfx_normalise.v,
+ * measured by tests/test_rtl.py): exact 2 (the saturation and N.N, then the divide, square root
+ * and rounding), the others 3 (N.N, 1/sqrt, the scaling), lut_nr one stage more per Newton step. */
+int spanfx_norm_latency(const spanfx_norm_unit *u);
+
 /* ROM bits of the method's table (0 without one). */
 int64_t spanfx_norm_rom_bits(const spanfx_norm_unit *u);
 

@@ -39,6 +39,18 @@ void spanfx_power_load(spanfx_power_unit *u, int n)
     for (int i = 0; i <= (1 << u->k); i++) u->table[i] = (uint32_t)spanfx_power_exact((int64_t)i << (u->f - u->k), u->f, n);
 }
 
+int spanfx_power_latency(const spanfx_power_unit *u, int max_n)
+{
+    int bits = 0;
+    for (int m = max_n; m > 0; m >>= 1) bits++;
+    switch (u->method) {
+    case SPANFX_POW_EXACT: return bits + 1;
+    case SPANFX_POW_SQUARING: return bits;
+    case SPANFX_POW_LUT: return 1;
+    default: return 2;
+    }
+}
+
 int spanfx_power_cycles(const spanfx_power_unit *u, int pipelined)
 {
     if (pipelined) return 1;

@@ -106,4 +106,10 @@ static inline int64_t spanfx_power_eval(const spanfx_power_unit *u, int64_t x)
 /* Cycles per pixel (initiation interval) for the loaded n. */
 int spanfx_power_cycles(const spanfx_power_unit *u, int pipelined);
 
+/* Pipeline depth of the pipelined unit for exponents up to max_n, the RTL's
+ * (rtl_model/verilog/spanfx_power.v, measured by tests/test_rtl.py): a stage per bit of the
+ * exponent for the square-and-multiply methods, exact one more for its rounding; lut 1 (the
+ * table), lut_lerp 2 (the table, the interpolation), schlick 2 (the divide, its rounding). */
+int spanfx_power_latency(const spanfx_power_unit *u, int max_n);
+
 #endif

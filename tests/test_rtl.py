@@ -193,3 +193,16 @@ def test_rtl_recip_rom_is_the_models():
         want = [(2 * (1 << (rf + k + 1)) + (1 << (k + 1)) + 2 * i + 1) // (2 * ((1 << (k + 1)) + 2 * i + 1))
                 for i in range(1 << k)]
         assert c_table(d, 2) == want
+
+
+@pytest.mark.parametrize("vec", GOLDEN, ids=[p.name for p in GOLDEN])
+def test_measured_cycles_are_the_cycle_models(vec, tmp_path):
+    # each unit's latency and interval in the RTL, without gaps or back-pressure, against
+    # spanfx_unit_timing (rtl_model/cycles.h); the pipeline's latency against the frame's fill
+    rows = rtl.timing(rtl.VectorSet(vec), build_root=tmp_path)
+    assert {r["unit"] for r in rows} >= {"recip", "pixels"} or rtl.VectorSet(vec).design["norm_pipelined"] is False
+    for r in rows:
+        assert r["passed"], r
+        assert r["rtl_latency"] == r["model_latency"], r
+        if r["unit"] != "pixels":  # with a depth unit the writes are fewer than the fragments
+            assert r["rtl_interval"] == pytest.approx(r["model_interval"]), r

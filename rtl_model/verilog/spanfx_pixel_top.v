@@ -39,7 +39,7 @@ module spanfx_pixel_top #(
     // shader and power
     parameter NL = 1, parameter INTERP = 0, parameter MODEL = 0, parameter PF = 12, parameter CI = 1,
     parameter CF = 12, parameter FO = 16, parameter SRND = 2, parameter MATS = 1, parameter PMETHOD = 2,
-    parameter PK = 8, parameter NB = 12,
+    parameter PK = 8, parameter NB = 12, parameter SPEC = 1,
     // depth unit
     parameter DB = 20, parameter DFUNC = 0
 ) (
@@ -82,7 +82,7 @@ module spanfx_pixel_top #(
     localparam NV = PHONG ? 1 + 2 * NI : 0;             // normalisers
     localparam UW = FU + 2, OW = FO + 3;
     localparam LN = PHONG ? (NMETHOD == 0 ? 2 : NMETHOD == 6 ? 3 + NITER : 3) : 0;
-    localparam LP = PMETHOD == 0 ? NB + 1 : PMETHOD == 3 ? NB : PMETHOD == 1 ? 1 : 2;
+    localparam LP = !SPEC ? 0 : PMETHOD == 0 ? NB + 1 : PMETHOD == 3 ? NB : PMETHOD == 1 ? 1 : 2;
     localparam LS = PHONG ? 2 + LP : 0;
     localparam LM = LN + LS;                            // between the DDA and the quantiser
     localparam LT = 1 + LM + 1 + DEPTH;                 // the whole pipeline
@@ -213,7 +213,7 @@ module spanfx_pixel_top #(
             end
             wire sir, sov;
             spanfx_shader #(.NL(NL), .INTERP(INTERP), .MODEL(MODEL), .FU(FU), .PF(PF), .CI(CI), .CF(CF), .FO(FO),
-                            .RND(SRND), .MATS(MATS), .POWER_METHOD(PMETHOD), .K(PK), .NB(NB)) u_s (
+                            .RND(SRND), .MATS(MATS), .POWER_METHOD(PMETHOD), .K(PK), .NB(NB), .SPEC(SPEC)) u_s (
                 .clk(clk), .rst(rst), .mat_we(mat_we), .mat_addr(mat_addr), .mat_data(mat_data),
                 .light_we(light_we), .light_addr(light_addr), .light_data(light_data), .tbl_we(tbl_we),
                 .tbl_bank(tbl_bank), .tbl_addr(tbl_addr), .tbl_data(tbl_data), .in_valid(1'b1), .in_ready(sir),

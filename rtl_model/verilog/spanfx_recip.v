@@ -8,8 +8,10 @@
 //            one multiplier, m truncated to RF + 1 fraction bits and every product truncated;
 //            the result clamped to [2^(RF-1), 2^RF]
 //
-// Stream: one division at a time (in_ready while idle); latency RF + 2 clocks (exact), 1 + 2 ITER
-// (nr: the ROM, then two multiplies per step); the result is held until out_ready.
+// Stream: one division at a time (in_ready while idle); latency RF + 2 clocks (exact: a quotient
+// bit as the division is taken, then one per clock, the rounding with the last), 1 + 2 ITER (nr:
+// the ROM, then two multiplies per step); the result is held until out_ready, and the next
+// division is taken as it leaves.
 // Parameters (legal range): RF 8..28, KS 2..10, ITER 0..4.
 module spanfx_recip #(
     parameter METHOD = 0,
@@ -63,12 +65,15 @@ module spanfx_recip #(
                 end else begin
                     if (out_valid && out_ready) out_valid <= 1'b0;
                     if (take) begin
+                        // the first quotient bit as the division is taken: 2^(n-1) >= a only
+                        // for a power of two
                         busy <= 1'b1;
                         a <= in_a;
                         n <= n_in;
-                        rem <= 63'd1 << (n_in - 1);
-                        q <= 0;
-                        count <= 0;
+                        rem <= ((63'd1 << (n_in - 1)) >= {1'b0, in_a} ? (63'd1 << (n_in - 1)) - {1'b0, in_a}
+                                                                     : (63'd1 << (n_in - 1))) << 1;
+                        q <= {{(RF + 1){1'b0}}, (63'd1 << (n_in - 1)) >= {1'b0, in_a}};
+                        count <= 1;
                     end else if (busy) begin
                         rem <= rs << 1;
                         q <= qn;

@@ -19,7 +19,8 @@
 // fill the power tables as in spanfx_power (every light's unit takes the same write).
 //
 // Stream: a pixel per clock, latency 2 + the power unit's latency (dot products and clamps, the
-// power units, the sums), stalls while out_valid is high and out_ready low.
+// power units, the sums; without SPEC no power unit and no specular term), stalls while out_valid
+// is high and out_ready low.
 module spanfx_shader #(
     parameter NL = 1,
     parameter INTERP = 0,
@@ -33,7 +34,8 @@ module spanfx_shader #(
     parameter MATS = 1,
     parameter POWER_METHOD = 2,
     parameter K = 8,
-    parameter NB = 12
+    parameter NB = 12,
+    parameter SPEC = 1                 // the power unit is present (a material has a specular colour)
 ) (
     input  wire                 clk,
     input  wire                 rst,
@@ -59,7 +61,7 @@ module spanfx_shader #(
 );
     localparam UW = FU + 2, CW = CI + CF, OW = FO + 3;
     localparam WORDS = 4 + 6 * NL;
-    localparam LP = POWER_METHOD == 0 ? NB + 1 : POWER_METHOD == 3 ? NB : POWER_METHOD == 1 ? 1 : 2;
+    localparam LP = !SPEC ? 0 : POWER_METHOD == 0 ? NB + 1 : POWER_METHOD == 3 ? NB : POWER_METHOD == 1 ? 1 : 2;
     localparam DW = 3 * UW + 4;            // a dot product at 2 FU fraction bits, signed
     localparam RW = 4 * UW + 8;            // R.V at 3 FU fraction bits, signed
     localparam SUMW = CW + PF + 8;         // the colour sum, exact
@@ -137,22 +139,28 @@ module spanfx_shader #(
 
     // the power units, stepping with the pipeline (their own valid held high); d, the lit flag
     // and the material alongside them
+    localparam LD = LP > 0 ? LP : 1;
     wire [PF:0] y [0:NL-1];
-    reg  [PF:0] dd [0:LP-1][0:NL-1];
-    reg  [NL-1:0] litd [0:LP-1];
-    reg  [15:0] matd [0:LP-1];
+    reg  [PF:0] dd [0:LD-1][0:NL-1];
+    reg  [NL-1:0] litd [0:LD-1];
+    reg  [15:0] matd [0:LD-1];
     integer s, j;
     generate
         for (k = 0; k < NL; k = k + 1) begin : pw
-            wire ir, ov;
-            spanfx_power #(.METHOD(POWER_METHOD), .F(PF), .K(K), .NB(NB), .BANKS(MATS)) u_pow (
-                .clk(clk), .rst(rst), .tbl_we(tbl_we), .tbl_bank(tbl_bank), .tbl_addr(tbl_addr),
-                .tbl_data(tbl_data), .in_valid(1'b1), .in_ready(ir), .in_x(x1[k]), .in_n(shin[mat1]),
-                .in_bank(mat1[7:0]), .out_valid(ov), .out_ready(en), .out_y(y[k]));
+            if (SPEC) begin : g_pow
+                wire ir, ov;
+                spanfx_power #(.METHOD(POWER_METHOD), .F(PF), .K(K), .NB(NB), .BANKS(MATS)) u_pow (
+                    .clk(clk), .rst(rst), .tbl_we(tbl_we), .tbl_bank(tbl_bank), .tbl_addr(tbl_addr),
+                    .tbl_data(tbl_data), .in_valid(1'b1), .in_ready(ir), .in_x(x1[k]), .in_n(shin[mat1]),
+                    .in_bank(mat1[7:0]), .out_valid(ov), .out_ready(en), .out_y(y[k]));
+            end else begin : g_nopow
+                assign y[k] = 0;
+            end
         end
     endgenerate
+    // d, the lit flag and the material beside the power units (with none, straight on)
     always @(posedge clk)
-        if (en) begin
+        if (en && LP > 0) begin
             for (j = 0; j < NL; j = j + 1) begin
                 dd[0][j] <= d1[j];
                 litd[0][j] <= lit1[j];
@@ -164,6 +172,15 @@ module spanfx_shader #(
                 matd[s] <= matd[s-1];
             end
         end
+    wire [15:0] mat_sum = LP > 0 ? matd[LD-1] : mat1;
+    wire [PF:0] d_s [0:NL-1];
+    wire        lit_s [0:NL-1];
+    generate
+        for (k = 0; k < NL; k = k + 1) begin : side
+            assign d_s[k] = LP > 0 ? dd[LD-1][k] : d1[k];
+            assign lit_s[k] = LP > 0 ? litd[LD-1][k] : lit1[k];
+        end
+    endgenerate
 
     // the sums, narrowed to sQ2.FO
     localparam SH = CF + PF - FO;
@@ -171,15 +188,15 @@ module spanfx_shader #(
     generate
         genvar c;
         for (c = 0; c < 3; c = c + 1) begin : chan
-            wire [15:0] m = matd[LP-1];
+            wire [15:0] m = mat_sum;
             reg signed [SUMW-1:0] acc;
             integer t;
             always @(*) begin
                 acc = $signed({1'b0, mat[m * WORDS + c]}) <<< PF;
                 for (t = 0; t < NL; t = t + 1)
-                    acc = acc + $signed({1'b0, mat[m * WORDS + 3 + 6 * t + c]}) * $signed({1'b0, dd[LP-1][t]})
-                              + (litd[LP-1][t] ? $signed({1'b0, mat[m * WORDS + 6 + 6 * t + c]}) * $signed({1'b0, y[t]})
-                                               : 0);
+                    acc = acc + $signed({1'b0, mat[m * WORDS + 3 + 6 * t + c]}) * $signed({1'b0, d_s[t]})
+                              + (lit_s[t] ? $signed({1'b0, mat[m * WORDS + 6 + 6 * t + c]}) * $signed({1'b0, y[t]})
+                                           : 0);
             end
             wire signed [SUMW+20:0] a_w = acc;
             wire signed [SUMW+20:0] half = SH > 0 ? (1 <<< (SH - 1)) : 0;

@@ -154,7 +154,7 @@ mutate: venv lib build/libspanfx_nocount.so
 # build/rtl/SET/UNIT/), checked record by record under Icarus Verilog and cocotb.
 rtl-test: venv tools
 	$(VPY) -m pyharness.rtl test $(if $(VEC),--vec $(VEC)) $(if $(UNIT),--unit $(UNIT)) $(if $(DUT),--dut $(DUT)) \
-	  $(if $(WAVES),--waves)
+	  $(if $(WAVES),--waves) $(if $(SIM),--sim $(SIM))
 
 # Rewrite the committed golden vectors (vectors/golden.toml) after an intended model change.
 vectors: venv lib

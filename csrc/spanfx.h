@@ -88,6 +88,18 @@ double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, doub
  * position integer bits, colour channels (1 or 3), grey stream (0/1), depth unit (0/1), and
  * with depth_test auto whether primitives overlap (0/1; -1 when not asked). */
 void spanfx_chip_summary(const spanfx_design *d, const spanfx_stream *s, int *out);
+/* All of the chip's presence (presence.h), into out (SPANFX_CHIP_FIELDS ints): position bits,
+ * interpolated, phong, specular, interp_lights, n_lights, max_shininess, depth, overlap,
+ * color_channels, grey. pyharness/synth.py builds the chip's RTL units from it. */
+#define SPANFX_CHIP_FIELDS 11
+void spanfx_chip_units(const spanfx_design *d, const spanfx_stream *s, int *out);
+/* spanfx_area_estimate for a chip given as spanfx_chip_units reports it (its position bits, out[0],
+ * come from the design and are not read): the area model against synthesized units
+ * (pyharness/synth.py, tests/test_area_calibration.py) without a stream. */
+double spanfx_area_of_chip(const spanfx_design *d, const int *chip, double *by_unit, const char **omitted);
+/* The parts of that chip (area.h): unit, kind, count, a, b per part into out (5 ints each, up to
+ * SPANFX_MAX_PARTS) and their roles into what; returns their number. */
+int spanfx_area_parts_of_chip(const spanfx_design *d, const int *chip, int *out, const char **what);
 
 /* The normaliser unit alone (rtl_model/normalise.h) on n normals given as n x 3 register codes
  * sQ1.(normal_dda_frac_bits); out: n x 3 codes sQ1.(unit_frac_bits). *degenerate receives the

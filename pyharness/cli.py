@@ -20,6 +20,7 @@ from . import design as design_mod
 from .mesh import MeshError
 from .native import SpanfxError
 from .scene import SceneError, builtin_scenes, load_scene
+from .synth import SynthError
 
 
 class UsageError(ValueError):
@@ -257,6 +258,41 @@ def cmd_fit(args) -> int:
     return 0
 
 
+def cmd_area(args) -> int:
+    from . import synth
+
+    overrides = design_mod.load_file(args.design) if args.design else {}
+    check_options(args)
+    d, chip = synth.chip_of_scene(args.scene, overrides, args.width, args.height)
+    rows, _ = synth.report(d, chip, args.synth, args.workers, progress=_progress if args.synth else None)
+    print(f"spanfx area: {args.design or 'the default design'}, the chip scene {args.scene} needs: {synth.describe(chip)}")
+    head = f"  {'unit':<10} {'model GE':>10}" + (f" {'yosys GE':>10} {'yosys/model':>11} {'depth':>5}" if args.synth else "")
+    print(head + "  RTL")
+    tm = ts = 0.0
+    for r in rows:
+        line = f"  {r['unit']:<10} {r['model_ge']:>10,.0f}"
+        tm += r["model_ge"]
+        if args.synth:
+            if r["synth_ge"] is not None:
+                ratio = f"{r['synth_ge'] / r['model_ge']:.3f}" if r["model_ge"] else "-"
+                line += f" {r['synth_ge']:>10,.0f} {ratio:>11} {r['depth']:>5}"
+                ts += r["synth_ge"]
+            else:
+                line += f" {'-':>10} {'-':>11} {'-':>5}"
+        print(line + f"  {r['rtl']}")
+    synthed = [r for r in rows if r["synth_ge"] is not None]
+    line = f"  {'total':<10} {tm:>10,.0f}"
+    if args.synth:
+        mt = sum(r["model_ge"] for r in synthed)
+        line += (f" {ts:>10,.0f} {ts / mt if mt else 0:>11.3f} {'':>5}  yosys over the units with RTL "
+                 f"(the model's {mt:,.0f} GE of them)")
+    print(line)
+    if args.synth:
+        print(f"  gate equivalents: NAND2 and NOR2 1, INV 2/3, DFF 17/3 (Nangate 45 nm X1 cells); "
+              f"depth: the longest combinational path in gates; cache: {synth.CACHE}")
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -361,6 +397,19 @@ def build_parser() -> argparse.ArgumentParser:
     ft.add_argument("--width", type=int)
     ft.add_argument("--height", type=int)
     ft.set_defaults(func=cmd_fit)
+    a = sub.add_parser("area", help="area of the chip a scene needs: the model's estimate and, with --synth, yosys's",
+                       description="Print the area model's estimate (rtl_model/area.h) of each unit of the chip that "
+                                   "SCENE needs at the design point, and with --synth the gate-equivalent count and "
+                                   "logic depth Yosys gives for the unit's RTL (rtl_model/verilog/), each distinct "
+                                   "unit configuration synthesized once and cached in build/synth/.",
+                       epilog="example: spanfx area narrow.toml --synth --scene highlight")
+    a.add_argument("design", nargs="?", help="design file (TOML); the default design point without one")
+    a.add_argument("--scene", default="teapot_phong", help="the scene whose chip is measured (default teapot_phong)")
+    a.add_argument("--synth", action="store_true", help="also synthesize the units with Yosys")
+    a.add_argument("--workers", type=int, help="syntheses at a time (default: the CPU count)")
+    a.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
+    a.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
+    a.set_defaults(func=cmd_area)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)
@@ -371,7 +420,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (design_mod.DesignError, SceneError, MeshError, SpanfxError, OSError, ValueError) as e:
+    except (design_mod.DesignError, SceneError, MeshError, SpanfxError, OSError, ValueError, SynthError) as e:
         print(f"spanfx: error: {e}", file=sys.stderr)
         return 2
     except MemoryError:

@@ -585,21 +585,37 @@ def golden_dirs() -> list[Path]:
     return sorted(p.parent for p in GOLDEN.glob("*/manifest.json"))
 
 
-def test(vec: list[Path], unit: str | None, dut: Path | None, waves: bool, out=sys.stdout) -> int:
+SIMULATORS = ("icarus", "verilator")
+
+
+def runner_for(sim: str):
+    """run_job of the simulator: Icarus Verilog under cocotb, or the compiled Verilator harness."""
+    if sim == "icarus":
+        return run_job
+    if sim == "verilator":
+        from . import rtl_verilator
+
+        return rtl_verilator.run_job
+    raise RtlError(f"unknown simulator {sim!r}; expected one of {', '.join(SIMULATORS)}")
+
+
+def test(vec: list[Path], unit: str | None, dut: Path | None, waves: bool, out=sys.stdout, sim: str = "icarus") -> int:
     bad = 0
     rows = []
+    run = runner_for(sim)
     for d in vec:
         vs = VectorSet(d)
         for job in jobs_for(vs, unit):
-            r = run_job(job, vs, dut, waves)
+            r = run(job, vs, dut, waves)
             rows.append(r)
             status = "pass" if r.passed else "FAIL"
-            print(f"  {vs.name:28s} {job.unit:16s} {status} {r.items:7d} items {r.cycles:8d} cycles {r.seconds:6.1f} s",
-                  file=out, flush=True)
+            rate = f" {r.items / r.seconds:9,.0f} items/s" if r.seconds > 0 else ""
+            print(f"  {vs.name:28s} {job.unit:16s} {status} {r.items:7d} items {r.cycles:8d} cycles {r.seconds:6.1f} s"
+                  f"{rate}", file=out, flush=True)
             if not r.passed:
                 bad += 1
                 print(f"    {r.message}", file=out, flush=True)
-    print(f"spanfx rtl-test: {len(rows) - bad} of {len(rows)} unit runs pass on {len(vec)} vector sets", file=out)
+    print(f"spanfx rtl-test: {len(rows) - bad} of {len(rows)} unit runs pass on {len(vec)} vector sets ({sim})", file=out)
     return 1 if bad else 0
 
 
@@ -612,6 +628,8 @@ def main(argv=None) -> int:
     t.add_argument("--unit", help=f"one unit ({', '.join(UNITS)}; default: all)")
     t.add_argument("--dut", help="a Verilog file that replaces the unit's module (same name and ports)")
     t.add_argument("--waves", action="store_true", help="dump waveforms (FST) into build/rtl/SET/UNIT/")
+    t.add_argument("--sim", choices=SIMULATORS, default="icarus",
+                   help="Icarus Verilog under cocotb (default), or Verilator (compiled: for large sets)")
     tm = sub.add_parser("timing", help="each unit's latency and interval in the RTL beside the cycle model's",
                         epilog="example: python -m pyharness.rtl timing --vec vectors/highlight_lut_nr")
     tm.add_argument("--vec", action="append", help="a vector directory (repeatable; default: every golden set)")
@@ -641,7 +659,7 @@ def main(argv=None) -> int:
         if a.dut and not a.unit:
             raise RtlError("--dut replaces one unit's module: name it with --unit")
         vec = [Path(v) for v in a.vec] if a.vec else golden_dirs()
-        return test(vec, a.unit, Path(a.dut) if a.dut else None, a.waves)
+        return test(vec, a.unit, Path(a.dut) if a.dut else None, a.waves, sim=a.sim)
     except RtlError as e:
         print(f"spanfx rtl: error: {e}", file=sys.stderr)
         return 2

@@ -12,18 +12,19 @@
 // bit as the division is taken, then one per clock, the rounding with the last), 1 + 2 ITER (nr:
 // the ROM, then two multiplies per step); the result is held until out_ready, and the next
 // division is taken as it leaves.
-// Parameters (legal range): RF 8..28, KS 2..10, ITER 0..4.
+// Parameters (legal range): RF 8..28, KS 2..10, ITER 0..4, AW 2..62.
 module spanfx_recip #(
     parameter METHOD = 0,
     parameter RF = 24,
     parameter KS = 6,
-    parameter ITER = 2
+    parameter ITER = 2,
+    parameter AW = 62                  // width of a: the doubled area's (2 wc + 2 bits on the chip)
 ) (
     input  wire         clk,
     input  wire         rst,
     input  wire         in_valid,
     output wire         in_ready,
-    input  wire [61:0]  in_a,
+    input  wire [AW-1:0] in_a,
     output reg          out_valid,
     input  wire         out_ready,
     output reg  [RF:0]  out_mant,
@@ -31,27 +32,28 @@ module spanfx_recip #(
 );
     localparam G = RF + 1;
     function [6:0] bitlen;
-        input [61:0] x;
+        input [AW-1:0] x;
         integer b;
         begin
             bitlen = 0;
-            for (b = 0; b < 62; b = b + 1) if (x[b]) bitlen = b + 1;
+            for (b = 0; b < AW; b = b + 1) if (x[b]) bitlen = b + 1;
         end
     endfunction
 
     reg        busy;
     reg [6:0]  count;
-    reg [61:0] a;
+    reg [AW-1:0] a;
     reg [6:0]  n;
     assign in_ready = ~busy & (~out_valid | out_ready);
     wire take = in_valid & in_ready;
     wire [6:0] n_in = bitlen(in_a);
+    wire [AW:0] one = 1;
 
     generate
         if (METHOD == 0) begin : g_exact
-            reg [62:0]   rem;
+            reg [AW:0]   rem;
             reg [RF+1:0] q;
-            wire [62:0]  rs = rem >= {1'b0, a} ? rem - {1'b0, a} : rem;
+            wire [AW:0]  rs = rem >= {1'b0, a} ? rem - {1'b0, a} : rem;
             wire [RF+1:0] qn = {q[RF:0], rem >= {1'b0, a}};
             // the rounding of the last step's quotient: guard bit, sticky remainder, parity
             wire          guard = qn[0];
@@ -70,9 +72,9 @@ module spanfx_recip #(
                         busy <= 1'b1;
                         a <= in_a;
                         n <= n_in;
-                        rem <= ((63'd1 << (n_in - 1)) >= {1'b0, in_a} ? (63'd1 << (n_in - 1)) - {1'b0, in_a}
-                                                                     : (63'd1 << (n_in - 1))) << 1;
-                        q <= {{(RF + 1){1'b0}}, (63'd1 << (n_in - 1)) >= {1'b0, in_a}};
+                        rem <= ((one << (n_in - 1)) >= {1'b0, in_a} ? (one << (n_in - 1)) - {1'b0, in_a}
+                                                                     : (one << (n_in - 1))) << 1;
+                        q <= {{(RF + 1){1'b0}}, (one << (n_in - 1)) >= {1'b0, in_a}};
                         count <= 1;
                     end else if (busy) begin
                         rem <= rs << 1;
@@ -99,8 +101,8 @@ module spanfx_recip #(
             reg [YW-1:0]   y;
             reg [G+YW:0]   p;
             reg            phase;     // 0: p = m y, 1: y = y (2 - p)
-            wire [61+G:0]  aw = {{G{1'b0}}, in_a};
-            wire [61+G:0]  ms = n_in - 1 <= G ? aw << (G - (n_in - 1)) : aw >> ((n_in - 1) - G);
+            wire [AW-1+G:0] aw = {{G{1'b0}}, in_a};
+            wire [AW-1+G:0] ms = n_in - 1 <= G ? aw << (G - (n_in - 1)) : aw >> ((n_in - 1) - G);
             wire [G:0]     mw = ms[G:0];
             wire [KS-1:0]  idx = mw >> (G - KS);
             wire [G+YW:0]  two = {{(YW - 1){1'b0}}, 1'b1, {(G + 1){1'b0}}};

@@ -91,13 +91,14 @@ $(VENV)/.stamp: requirements.txt pyproject.toml setup.py
 	@touch $@
 
 # Tools the tests run: Icarus Verilog for the RTL of every unit (rtl_model/verilog, under cocotb),
-# Verilator for its C++ harness, Yosys for synthesis, clang for the cross-compiler bit-exactness
-# test and the fuzzer.
+# Verilator and a C++ compiler for its compiled harness, Yosys for synthesis, clang for the
+# cross-compiler bit-exactness test and the fuzzer.
 tools:
 	@missing=""; command -v iverilog >/dev/null 2>&1 || missing="iverilog"; \
 	command -v verilator >/dev/null 2>&1 || missing="$$missing verilator"; \
 	command -v yosys >/dev/null 2>&1 || missing="$$missing yosys"; \
 	command -v clang >/dev/null 2>&1 || missing="$$missing clang"; \
+	command -v g++ >/dev/null 2>&1 || missing="$$missing g++"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing$$missing (Debian packages)"; \
 	  (apt-get update -qq && apt-get install -y -qq $$missing >/dev/null) || \

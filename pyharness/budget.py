@@ -121,17 +121,30 @@ def summary(e: dict) -> dict:
 _COND = re.compile(r"^\s*([a-z0-9_]+)\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*$")
 
 
-def area_ge(d: dict, f: Frame) -> float:
-    return metrics.area_figures(design_mod.to_struct(d), f.stream)["area_ge"]
+def area_ge(d: dict, f: Frame, source: str = "model") -> float:
+    """The area of the chip the frame's stream needs at design d: the area model's (area.h), or
+    synthesized (source "synth", pyharness/synth.py)."""
+    if source == "model":
+        return metrics.area_figures(design_mod.to_struct(d), f.stream)["area_ge"]
+    from . import synth
+
+    return synth.frame_area(d, f.stream, source)["area_ge"]
 
 
-def area_cost(d: dict, change: dict, f: Frame) -> float:
-    """Gate equivalents a change adds to the chip this scene needs (area.h); a change that saves
-    area costs nothing. Cycles are reported beside it when measured."""
+def area_cost(d: dict, change: dict, f: Frame, source: str = "model") -> float:
+    """Gate equivalents a change adds to the chip this scene needs (area.h, or synthesized with
+    source "synth"); a change that saves area costs nothing. Cycles are reported beside it when
+    measured."""
     try:
-        return round(max(0.0, area_ge(design_mod.resolve(d, change), f) - area_ge(d, f)), 1)
+        return round(max(0.0, area_ge(design_mod.resolve(d, change), f, source) - area_ge(d, f, source)), 1)
     except design_mod.DesignError:
         return math.inf
+
+
+def _synth_area(d: dict, f: Frame, say) -> dict:
+    from . import synth
+
+    return synth.frame_area(d, f.stream, "synth", progress=say)
 
 
 def parse_budget(text: str) -> list[tuple[str, str, float]]:
@@ -356,7 +369,7 @@ def pictures(f: Frame) -> dict[str, bytes]:
 # the report
 
 def build(scene: str, overrides: dict | None = None, budget_text: str | None = None, width=None, height=None,
-          progress=None) -> tuple[dict, dict[str, bytes]]:
+          progress=None, area_source: str = "model") -> tuple[dict, dict[str, bytes]]:
     say = progress or (lambda m: None)
     say("design")
     f = render(scene, overrides, width, height)
@@ -397,7 +410,8 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
             ["design"] if base["silent_pixels"] else []),
         "cost": {"cycles_total": f.counters["cycles_total"], "cycles_by_unit": metrics.cost_figures(f.counters, d)[
             "cycles_by_unit"], "frame_time_ms": f.counters["cycles_total"] / (d["clock_mhz"] * 1e3),
-                 "clock_mhz": d["clock_mhz"], **metrics.area_figures(design_mod.to_struct(d), f.stream)},
+                 "clock_mhz": d["clock_mhz"], **metrics.area_figures(design_mod.to_struct(d), f.stream),
+                 **(_synth_area(d, f, say) if area_source == "synth" else {"area_source": "model"})},
     }
     if budget_text:
         budget = parse_budget(budget_text)
@@ -412,7 +426,8 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
             # changes are tried cheapest first, each on top of those that helped so far (greedy).
             kept, kept_labels, kept_cost = {}, [], 0.0
             best_rms = r["only_this_stage_approximate"]["rms_lsb"]
-            ranked = sorted(((label, change, area_cost(d, change, f)) for label, change, _ in candidates(s, d)),
+            ranked = sorted(((label, change, area_cost(d, change, f, area_source)) for label, change, _ in
+                             candidates(s, d)),
                             key=lambda t: t[2])
             for label, change, cost in ranked if broken else []:
                 trial_change = {**kept, **change}
@@ -424,7 +439,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
                     continue
                 e = errors(render(scene, trial, W, H))
                 ok = not meets(e, budget)
-                trial_cost = area_cost(d, trial_change, f)
+                trial_cost = area_cost(d, trial_change, f, area_source)
                 entry["tried"].append({"change": " + ".join(labels), "cost": trial_cost, "meets_budget": ok,
                                        **{k: e[k] for k in ("max_abs_lsb", "rms_lsb", "exact_fraction", "cycles_total")}})
                 if ok:
@@ -454,7 +469,7 @@ def markdown(report: dict, pics: dict) -> str:
     out += [f"Design: max {dz['max_abs_lsb']} LSB, RMS {dz['rms_lsb']:.4f}, p99.9 {dz['p999_abs_lsb']:.2f}, "
             f"exact {100 * dz['exact_fraction']:.3f} %. All stages exact: max {r['runs']['all_exact']['max_abs_lsb']} LSB. "
             f"Cost: {r['cost']['cycles_total']:,} cycles, {r['cost']['frame_time_ms']:.3f} ms at {r['cost']['clock_mhz']:g} MHz, "
-            f"{r['cost']['area_ge']:,.0f} GE (" + ", ".join(f"{k} {v:,.0f}" for k, v in r['cost']['area_by_unit'].items() if v)
+            f"{r['cost']['area_ge']:,.0f} GE ({'synthesized by Yosys where the unit has RTL' if r['cost'].get('area_source') == 'synth' else 'area model'}: " + ", ".join(f"{k} {v:,.0f}" for k, v in r['cost']['area_by_unit'].items() if v)
             + "); left out: " + (", ".join(f"{k} ({v})" for k, v in r['cost']['units_omitted'].items()) or "nothing") + ".",
             "", "## Attribution by stage", "",
             "| rank | stage | only this stage approximate: max / RMS / p99.9 | this stage exact: max / RMS | bound | |",

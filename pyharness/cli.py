@@ -198,7 +198,8 @@ def cmd_budget(args) -> int:
     overrides = design_mod.load_file(args.design) if args.design else {}
     if args.budget:
         budget.parse_budget(args.budget)  # refuse a bad budget before any work
-    report, pics = budget.build(args.scene, overrides, args.budget, args.width, args.height, progress=_progress)
+    report, pics = budget.build(args.scene, overrides, args.budget, args.width, args.height, progress=_progress,
+                                area_source=args.area_source)
     out = Path(args.out)
     budget.write(report, pics, out)
     rows = [(f"{a['rank']}. {a['stage']}", f"alone: max {a['only_this_stage_approximate']['max_abs_lsb']} LSB, "
@@ -369,6 +370,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="out/budget", help="output directory (default out/budget)")
     b.add_argument("--width", type=int)
     b.add_argument("--height", type=int)
+    b.add_argument("--area-source", choices=("model", "synth"), default="model",
+                   help="area of the design and of each fix: the area model (default) or synthesized by Yosys "
+                        "(each distinct unit once, cached in build/synth/)")
     b.set_defaults(func=cmd_budget)
     sw = sub.add_parser("sweep", help="run a design space over scenes: results, Pareto fronts, summary",
                         description="Run every design point of SPACE (a TOML design space, docs/sweeps.md) over its "

@@ -557,7 +557,7 @@ def model_timing(vs: VectorSet) -> dict:
     return dict(zip(TIMING_KEYS, (int(v) for v in out)))
 
 
-def timing(vs: VectorSet, build_root: Path | None = None) -> list[dict]:
+def timing(vs: VectorSet, build_root: Path | None = None, sim: str = "icarus") -> list[dict]:
     """Each unit's latency and interval measured in the RTL (no gaps, no back-pressure) beside
     the cycle model's, for the units whose RTL the design builds (the pipelined ones)."""
     d = vs.design
@@ -573,7 +573,7 @@ def timing(vs: VectorSet, build_root: Path | None = None) -> list[dict]:
     for job in jobs_for(vs):
         if job.unit not in want or want[job.unit] is None:
             continue
-        r = run_job(job, vs, build_root=build_root, timing=True)
+        r = runner_for(sim)(job, vs, build_root=build_root, timing=True)
         lat_key, ii_key = want[job.unit]
         rows.append({"set": vs.name, "unit": job.unit, "passed": r.passed, "rtl_latency": r.latency,
                      "model_latency": m[lat_key], "rtl_interval": r.interval,
@@ -633,6 +633,7 @@ def main(argv=None) -> int:
     tm = sub.add_parser("timing", help="each unit's latency and interval in the RTL beside the cycle model's",
                         epilog="example: python -m pyharness.rtl timing --vec vectors/highlight_lut_nr")
     tm.add_argument("--vec", action="append", help="a vector directory (repeatable; default: every golden set)")
+    tm.add_argument("--sim", choices=SIMULATORS, default="icarus")
     p = sub.add_parser("params", help="print a unit's Verilog parameters for a vector set",
                        epilog="example: python -m pyharness.rtl params vectors/quad_polygon quant")
     p.add_argument("vec")
@@ -649,7 +650,7 @@ def main(argv=None) -> int:
             print("|---|---|---|---|---|---|")
             bad = 0
             for v in ([Path(x) for x in a.vec] if a.vec else golden_dirs()):
-                for r in timing(VectorSet(v)):
+                for r in timing(VectorSet(v), sim=a.sim):
                     same = r["passed"] and r["rtl_latency"] == r["model_latency"] and (
                         r["unit"] == "pixels" or abs(r["rtl_interval"] - r["model_interval"]) < 1e-9)
                     bad += not same

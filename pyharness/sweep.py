@@ -26,7 +26,7 @@ from pathlib import Path
 from . import design as design_mod
 
 SAMPLINGS = ("grid", "random", "lhs")
-SPACE_KEYS = {"sampling", "samples", "seed", "scenes", "width", "height", "batch"}
+SPACE_KEYS = {"sampling", "samples", "seed", "scenes", "width", "height", "batch", "area_source"}
 
 
 class SpaceError(ValueError):
@@ -46,6 +46,7 @@ class Space:
     base: dict
     axes: dict[str, list]
     constraints: list[str] = field(default_factory=list)
+    area_source: str = "model"     # "synth": area.* from Yosys for the units with RTL (pyharness/synth.py)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -158,8 +159,11 @@ def load_space(path: str | Path) -> Space:
             raise SpaceError(f"{where}: constraints[{i}]: expected a table with one key expr (a string)")
         check_constraint(c["expr"], f"{where}: constraints[{i}]")
         constraints.append(c["expr"])
+    area_source = sp.get("area_source", "model")
+    if area_source not in ("model", "synth"):
+        raise SpaceError(f"{where}: space.area_source = {area_source!r}; expected model or synth")
     return Space(path, sampling, samples, seed, scenes, sp.get("width"), sp.get("height"), sp.get("batch", 4),
-                 base, axes, constraints)
+                 base, axes, constraints, area_source)
 
 
 def points(space: Space) -> tuple[list[dict], int]:
@@ -221,24 +225,28 @@ def columns() -> list[str]:
     return (["point_id", "scene", "status", "error", "method", "units_present"] + scal
             + [f"cycles.{u}" for u in units] + [f"area.{u}" for u in units]
             + [f"sat.{u}" for u in native.unit_names()] + [f"design.{k}" for k in design_mod.fields()]
-            + ["seconds"])
+            + ["seconds", "area_source"])
 
 
 def method_of(d: dict, phong: bool) -> str:
     return f"{d['norm_method']}/{d['power_method']}" if phong else f"recip {d['recip_method']}"
 
 
-def run_one(scene: str, over: dict, width, height) -> dict:
+def run_one(scene: str, over: dict, width, height, area_source: str = "model") -> dict:
     """One (point, scene) measurement as a flat row; errors become a failed row."""
     import time
 
     from .render import frame_metrics, render
 
-    row = {"point_id": point_id(over), "scene": scene}
+    row = {"point_id": point_id(over), "scene": scene, "area_source": area_source}
     t0 = time.perf_counter()
     try:
         f = render(scene, over, width, height)
         m = frame_metrics(f)
+        if area_source != "model":
+            from . import synth
+
+            m.update(synth.frame_area(f.design, f.stream, area_source, workers=1))
         row.update(status="ok", error="", method=method_of(f.design, bool((f.stream.prim_shading == 2).any())),
                    units_present=";".join(m["units_present"]))
         for k in columns():
@@ -260,9 +268,9 @@ def run_one(scene: str, over: dict, width, height) -> dict:
     return row
 
 
-def run_batch(batch: list[tuple[str, dict, int | None, int | None]]) -> list[dict]:
+def run_batch(batch: list[tuple]) -> list[dict]:
     """Worker entry: plain data in, plain rows out (the native library loads in the worker)."""
-    return [run_one(scene, over, w, h) for scene, over, w, h in batch]
+    return [run_one(*item) for item in batch]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -289,6 +297,12 @@ class Appender:
         self.path = path
         self.cols = columns()
         new = not path.exists() or path.stat().st_size == 0
+        if not new:
+            with open(path, newline="") as fh:
+                head = next(csv.reader(fh), [])
+            if head != self.cols:
+                raise SpaceError(f"{path}: its columns are not this spanfx's (written by another version); "
+                                 f"give another --out, nothing was written")
         self.fh = open(path, "a", newline="")
         self.w = csv.DictWriter(self.fh, fieldnames=self.cols, extrasaction="ignore", lineterminator="\n")
         if new:
@@ -315,7 +329,8 @@ def run(space: Space, out: Path, scheduler: str | None = None, workers: int | No
     pts, dropped = points(space)
     results = out / "results.csv"
     done = read_done(results)
-    todo = [(s, p, space.width, space.height) for p in pts for s in space.scenes if (point_id(p), s) not in done]
+    todo = [(s, p, space.width, space.height, space.area_source) for p in pts for s in space.scenes
+            if (point_id(p), s) not in done]
     batches = [todo[i:i + space.batch] for i in range(0, len(todo), space.batch)]
     app = Appender(results)
     bar = tqdm(total=len(todo), unit="row", disable=not progress, desc="sweep", dynamic_ncols=True)

@@ -72,11 +72,12 @@ class UnitConfig:
     params: tuple                  # ((name, value), ...) sorted
     tables: tuple = ()             # ((file name, (entries...)), ...) for $readmemh
     keep: tuple = ()               # modules kept as separate blocks (their area is another unit's)
+    abc_fast: bool = False         # ABC's fast script (FAST_ABC)
 
     def key(self) -> str:
         h = hashlib.sha256()
         h.update(json.dumps([self.module, list(self.params), [list(t) for t in self.tables], list(self.keep),
-                             SCRIPT, SCRIPT_VERSION, GATE_GE]).encode())
+                             SCRIPT, SCRIPT_VERSION, GATE_GE] + (["abc -fast"] if self.abc_fast else [])).encode())
         for s in self.sources:
             h.update((rtl.VERILOG / s).read_bytes())
         return h.hexdigest()[:20]
@@ -93,9 +94,16 @@ class UnitHw:
     missing: str = ""                           # why part of this unit has no RTL (then no synthesized area)
 
 
+# The exact normaliser and the exact power unit run to hundreds of thousands of gates (a
+# combinational divide and square root; 62-bit square-and-multiply), which ABC's full script
+# takes hours over: they get its fast script, a few per cent larger (docs/rtl.md).
+FAST_ABC = {("spanfx_normalise", "METHOD", 0), ("spanfx_power", "METHOD", 0)}
+
+
 def _cfg(module: str, sources: list, params: dict, tables: dict | None = None, keep: tuple = ()) -> UnitConfig:
+    fast = any(module == m and params.get(k) == v for m, k, v in FAST_ABC)
     return UnitConfig(module, tuple(sources), tuple(sorted(params.items())),
-                      tuple(sorted((k, tuple(v)) for k, v in (tables or {}).items())), keep)
+                      tuple(sorted((k, tuple(v)) for k, v in (tables or {}).items())), keep, fast)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,6 +247,7 @@ def synthesize(cfg: UnitConfig, cache: Path | None = None, fast: bool = False) -
     import fcntl
 
     cache = Path(cache or CACHE)
+    fast = fast or cfg.abc_fast
     path = cache / f"{cfg.module}-{cfg.key()}{'-fast' if fast else ''}.json"
     cached = _read_cached(path)
     if cached is not None:
@@ -517,7 +526,7 @@ def report(d: dict, c: Chip, with_synth: bool, workers: int | None = None, progr
     return rows, syn
 
 
-PART_KINDS = ("adder", "comparator", "register", "mux", "multiplier", "divider", "rom", "ram")
+PART_KINDS = ("adder", "comparator", "register", "mux", "multiplier", "divider", "rom", "ram", "shifter", "array_divider")
 
 
 def model_parts(d: dict, c: Chip) -> list[dict]:
@@ -534,3 +543,91 @@ def model_parts(d: dict, c: Chip) -> list[dict]:
     n = native.lib().spanfx_area_parts_of_chip(design_mod.to_struct(d), ints, out, what)
     return [{"unit": names[out[5 * k]], "kind": PART_KINDS[out[5 * k + 1]], "count": out[5 * k + 2],
              "a": out[5 * k + 3], "b": out[5 * k + 4], "what": what[k].decode()} for k in range(n)]
+
+
+def _features(parts: list[dict], unit: str) -> "np.ndarray":
+    """Per part kind, the size the area model multiplies by its GE constant (area.c:
+    spanfx_part_ge), summed over the unit's parts; the sequential divider's GE is fixed."""
+    import numpy as np
+
+    f = np.zeros(len(PART_KINDS) + 1)
+    for p in parts:
+        if p["unit"] != unit:
+            continue
+        k, n, a, b = PART_KINDS.index(p["kind"]), p["count"], p["a"], p["b"]
+        if p["kind"] in ("multiplier", "array_divider"):
+            f[k] += n * a * b
+        elif p["kind"] == "shifter":
+            f[k] += n * a * max(0, (b - 1).bit_length())
+        elif p["kind"] == "divider":
+            f[-1] += n * (8.0 * b + 6.0 * (a + b))
+        else:
+            f[k] += n * a
+    return f
+
+
+def _nnls(A, y, iters: int = 5000):
+    """Non-negative least squares by projected gradient (the problems here are small)."""
+    import numpy as np
+
+    x = np.maximum(np.linalg.lstsq(A, y, rcond=None)[0], 0)
+    L = np.linalg.norm(A, 2) ** 2
+    for _ in range(iters):
+        x = np.maximum(x - A.T @ (A @ x - y) / L, 0)
+    return x
+
+
+def fit_constants(data: dict | None = None, minimax: int = 30) -> dict:
+    """GE constants per part kind that bring the area model closest to Yosys over the
+    calibration points, the largest relative error weighted down round by round (Lawson's
+    iteration towards the minimax fit): the figures area.h's SPANFX_GE_* were set from."""
+    import numpy as np
+
+    data = data or json.loads(CALIBRATION_FILE.read_text())
+    rows, ys, tags = [], [], []
+    for pt in data["points"]:
+        d = _point_design(pt)
+        c = Chip(**pt["chip"])
+        parts = model_parts(d, c)
+        for u, s in pt["units"].items():
+            if s["missing"] or s["ge"] <= 0:
+                continue
+            f = _features(parts, u)
+            rows.append(f)
+            ys.append(s["ge"])
+            tags.append((pt["name"], u))
+    A, y = np.array(rows), np.array(ys)
+    fixed = A[:, -1]
+    A = A[:, :-1]
+    used = A.any(axis=0)
+    w = np.ones(len(y))
+    for _ in range(max(1, minimax)):
+        W = w / y
+        x = np.zeros(A.shape[1])
+        x[used] = _nnls(A[:, used] * W[:, None], (y - fixed) * W)
+        rel = np.abs(A @ x + fixed - y) / y
+        w = w * (1 + rel / max(rel.max(), 1e-12))
+        w /= w.mean()
+    return {"constants": {PART_KINDS[k]: round(float(x[k]), 3) for k in range(A.shape[1]) if used[k]},
+            "worst": sorted(((float(r), t) for r, t in zip(rel, tags)), reverse=True)[:10]}
+
+
+def _point_design(pt: dict) -> dict:
+    from . import design as design_mod
+
+    return design_mod.resolve(design_mod.default(), pt["design"], where=f"calibration point {pt['name']}")
+
+
+AREA_SOURCES = ("model", "synth")
+
+
+def frame_area(d: dict, stream, source: str = "model", progress=None, workers: int | None = None) -> dict:
+    """area_figures' area keys for a design and a stream, from the area model or synthesized
+    (chip_area), with area_source and, synthesized, the source of each unit."""
+    from . import design as design_mod
+
+    if source not in AREA_SOURCES:
+        raise ValueError(f"area_source = {source!r}; expected one of {', '.join(AREA_SOURCES)}")
+    r = chip_area(d, Chip.of(design_mod.to_struct(d), stream), source, workers, progress=progress)
+    return {"area_ge": r["area_ge"], "area_by_unit": r["area_by_unit"], "area_source": source,
+            **({"area_source_by_unit": r["area_source_by_unit"]} if source == "synth" else {})}

@@ -1,6 +1,9 @@
 /* area.c: the hardware of each unit and its area (contract and formulas in area.h). */
 #include "area.h"
 
+#include "fixed.h"
+#include "normalise.h"
+#include "power.h"
 #include "recip.h"
 
 typedef struct part_list {
@@ -20,11 +23,11 @@ static void add(part_list *l, int unit, int kind, int count, int a, int b, const
     q->what = what;
 }
 
-static int log2_ceil(int n)
+static int popcount(int n)
 {
-    int k = 0;
-    while ((1 << k) < n) k++;
-    return k;
+    int c = 0;
+    for (; n > 0; n >>= 1) c += n & 1;
+    return c;
 }
 
 const char *spanfx_unit_omitted(int unit, const spanfx_presence *p)
@@ -73,119 +76,228 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 1, 3 * (nch_col * wcol + nch_nrm * wnrm), 0,
             "plane origin and gradients");
     }
-    /* reciprocal */
+    /* The units below have RTL (rtl_model/verilog/); their parts follow the modules, part by
+     * part, and pyharness/synth.py checks the sums against Yosys (docs/rtl.md). */
+    const int W = p->phong && wnrm > wcol ? wnrm : wcol; /* the span DDA's register width, as the RTL's */
+    /* reciprocal (spanfx_recip): a of the doubled area's width */
     if (p->interpolated) {
-        const int rf = d->recip_frac_bits;
+        const int rf = d->recip_frac_bits, awr = 2 * wc + 2 < 62 ? 2 * wc + 2 : 62;
+        add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_REGISTER, 1, rf + 25, 0, "state, count, mantissa and shift out");
+        add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_COMPARATOR, 1, awr, 0, "leading-one detector");
         if (d->recip_method == SPANFX_RECIP_EXACT) {
-            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_DIVIDER, 1, rf + 2, 2 * wc + 2, "restoring divider, a bit per cycle");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_REGISTER, 1, 2 * awr + rf + 3, 0, "divisor, remainder, quotient");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_ADDER, 4, awr + 1, 0, "remainder compare and subtract (step and first bit)");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_SHIFTER, 1, awr + 1, awr, "2^(n-1) for the first bit");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MUX, 2, awr + 1, 0, "remainder select");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_ADDER, 1, rf + 1, 0, "rounding");
         } else {
+            const int g = rf + 1, yw = rf + 4;
             add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_ROM, 1, (1 << d->recip_seed_bits) * (rf + 1), 0, "seed table");
-            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MULTIPLIER, d->recip_iterations > 0 ? 1 : 0, rf + 2, rf + 2,
-                "Newton-Raphson multiplier (shared by both products)");
-            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_ADDER, d->recip_iterations > 0 ? 1 : 0, rf + 3, 0, "2 - m y");
-        }
-        add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_COMPARATOR, 1, 2 * wc + 2, 0, "leading-one detector");
-    }
-    /* edge walk: two active edges, each column and remainder; the left edge carries the start values */
-    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 2, ci + 3, 0, "edge columns");
-    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 2, 2 * wc + 2, 0, "edge remainders");
-    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_REGISTER, 2, ci + 3 + 2 * wc + 2, 0, "edge registers");
-    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, nch_col, wcol, 0, "left-edge colour steps");
-    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, nch_nrm, wnrm, 0, "left-edge normal and light steps");
-    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_REGISTER, 1, nch_col * wcol * 3 + nch_nrm * wnrm * 3, 0,
-        "start values and the two steps per channel");
-    /* span DDA: one adder per channel and lane; lane k starts at c + k g (shift-add, counted as adders) */
-    add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_ADDER, nch_col * lanes + nch_col * (lanes - 1), wcol, 0, "colour adders");
-    add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_REGISTER, nch_col * lanes, wcol, 0, "colour accumulators");
-    add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_ADDER, nch_nrm * lanes + nch_nrm * (lanes - 1), wnrm, 0,
-        "normal and light vector adders");
-    add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_REGISTER, nch_nrm * lanes, wnrm, 0, "normal and light accumulators");
-    if (p->phong) {
-        /* normaliser: pipelined, one per vector and lane; iterative, one per lane with one multiplier */
-        const int vectors = d->norm_pipelined ? (1 + 2 * p->interp_lights) * lanes : lanes;
-        const int fn = d->normal_dda_frac_bits + 2, fr = d->norm_frac_bits + 1, fs = d->norm_sq_frac_bits + 2;
-        const int pipe = d->norm_pipelined;
-        const int m = d->norm_method;
-        if (m != 1) { /* none: no unit */
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * vectors : vectors, fn, fn, "N.N squares");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * vectors, 2 * fn, 0, "N.N sum");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * vectors : 0, fn, fr, "scaling N by r");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, 3 * fn + fs + fr, 0, "pipeline registers");
-            const int entries = 3 * (1 << (d->norm_lut_bits - 2)) + (m == 5);
-            /* exact: a digit-recurrence square root and divide; pipelined, one stage per result bit */
-            if (m == 0) add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_DIVIDER,
-                            2 * vectors * (pipe ? d->unit_frac_bits + 2 : 1), d->unit_frac_bits + 2, 2 * fn,
-                            "square root and divide (exact)");
-            if (m == 2 || m == 3) add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, vectors, fr + 1, 0, "series sum");
-            if (m == 3) add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? vectors : 0, fr, fr, "(s-1)^2");
-            if (m >= 4) {
-                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ROM, 1, entries * fr, 0, "1/sqrt table (shared by the vectors)");
-                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, vectors, fs, 0, "even leading-zero count");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_SHIFTER, 1, g + 1, awr + g, "mantissa alignment");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_REGISTER, 1, (g + 1) + yw + (g + yw + 1) + 1, 0, "m, y, product");
+            if (d->recip_iterations > 0) {
+                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MULTIPLIER, 1, yw, g + yw + 1,
+                    "Newton-Raphson multiplier (m y, then y (2 - m y))");
+                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MUX, 1, g + yw + 1, 0, "multiplier operand select");
+                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_ADDER, 2, g + yw + 1, 0, "2 - m y and its clamp");
             }
-            if (m == 5) add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? vectors : 0, fr, fs, "interpolation");
-            if (m == 6)
-                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * d->norm_nr_iterations * vectors : 0,
-                    fr + 1, fr + 1, "Newton-Raphson steps");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_COMPARATOR, 2, yw, 0, "result clamps");
         }
-        /* shader: per light two dot products; the colour sum multiply-adds per channel */
-        const int fu = d->unit_frac_bits + 2, pf = d->power_frac_bits + 1;
-        const int nl = p->n_lights > 0 ? p->n_lights : 1;
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 6 * nl * lanes, fu, fu, "N.L and N.H (or R.V)");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 4 * nl * lanes, 2 * fu + 2, 0, "dot product sums");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 2 * nch_col * nl * lanes, cw, pf,
+    }
+    /* span DDA (spanfx_span_dda): one per channel; lane k adds k g to the beat's value (a constant
+     * multiple: one adder per further bit of k), every lane wraps to the register width */
+    {
+        const int nch = (p->phong && nch_nrm > nch_col ? nch_nrm : nch_col) + (p->depth ? 1 : 0);
+        int cn = 1; /* the pixel count's bits */
+        while ((1 << cn) <= d->width) cn++;
+        cn += 1;
+        int lane_adds = 0;
+        for (int k = 1; k < lanes; k++) lane_adds += popcount(k);
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_REGISTER, nch, 3 * W + cn + lanes + 9, 0,
+            "accumulator, step, stride, count, width");
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_ADDER, nch * (lane_adds + popcount(lanes)), W, 0,
+            "accumulator and lane adders");
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_SHIFTER, nch, W, W, "register-width mask");
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_MUX, nch * (2 * lanes + 1), W, 0, "wrap per lane, start load");
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_ADDER, 2 * nch, cn, 0, "pixels left");
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_COMPARATOR, nch * (2 * lanes + 2), cn, 0, "lane valid and last");
+    }
+    if (p->phong) {
+        /* normaliser (spanfx_normalise): pipelined, one per vector and lane; iterative (no RTL),
+         * one per lane with one multiplier */
+        const int pipe = d->norm_pipelined, m = d->norm_method;
+        const int vectors = pipe ? (1 + 2 * p->interp_lights) * lanes : lanes;
+        const int vw = d->normal_dda_frac_bits + 2, qw = 2 * vw + 2, fs = d->norm_sq_frac_bits;
+        const int fr = d->norm_frac_bits, uw = d->unit_frac_bits + 2, k = d->norm_lut_bits;
+        const int wi = wnrm;
+        if (m != SPANFX_NORM_NONE || pipe) {
+            /* the front: clip, squares, N.N */
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, 6 * vectors, wi, 0, "component clips");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * vectors : vectors, vw, vw, "N.N squares");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * vectors, qw, 0, "N.N sum");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, 3 * vw + fs + 5, 0, "front register");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, 3 * uw + 2, 0, "output register");
+        }
+        if (m == SPANFX_NORM_EXACT) {
+            const int xa = 2 * vw + 2 * d->unit_frac_bits + 2, n3 = 3 * vectors;
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * vectors : vectors, vw, vw, "|N|^2 again");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, vw, vw, "component squares");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ARRAY_DIVIDER, n3, xa, xa, "n^2 / |N|^2");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, n3 * 3 * (xa / 2), xa, 0, "square root, a digit per row");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MUX, n3 * 2 * (xa / 2), xa, 0, "square root selects");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, xa / 2 + 2, xa / 2 + 2, "rounding: (2q + 1)^2");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, xa + 4, xa, "rounding: times |N|^2");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, 2 * n3, 2 * xa + 4, 0, "rounding compare");
+        } else if (pipe) {
+            const int lr = m == SPANFX_NORM_LUT_NR ? 1 + d->norm_nr_iterations : 1;
+            const int xw = fr + 4, sw = 2 * xw + 2, g = fr + 2, yw = fr + 3;
+            const int rw = fr + 3, pw = vw + rw + 2, n3 = 3 * vectors;
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, lr * (3 * vw + 3) + fr + 8, 0,
+                "vector delay and 1/sqrt register");
+            if (m == SPANFX_NORM_TAYLOR1 || m == SPANFX_NORM_TAYLOR2)
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * vectors, xw, 0, "(3 - s) / 2, s - 1");
+            if (m == SPANFX_NORM_TAYLOR2) {
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, vectors, xw, xw, "(s-1)^2");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 3 * vectors, sw, 0, "series sum");
+            }
+            if (m >= SPANFX_NORM_LUT) {
+                const int entries = 3 * (1 << (k - 2)) + (m == SPANFX_NORM_LUT_LERP);
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, vectors, fs + 2, 0, "even leading-zero count");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_SHIFTER, vectors, fs + k + 2, fs + 2, "table index");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ROM, vectors * (m == SPANFX_NORM_LUT_LERP ? 2 : 1),
+                    entries * (fr + 2), 0, "1/sqrt table (a read port per vector)");
+            }
+            if (m == SPANFX_NORM_LUT_LERP) {
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, vectors, fr + 3, fs + 2, "interpolation");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * vectors, fr + fs + 5, 0, "interpolation sums");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_SHIFTER, 2 * vectors, fr + fs + 5, fs + 2, "fraction shifts");
+            }
+            if (m == SPANFX_NORM_LUT_NR) {
+                const int it = d->norm_nr_iterations;
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_SHIFTER, vectors, fs + g + 2, fs + 2, "m for the steps");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, g + it * (yw + g + 5), 0, "step registers");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, it * vectors, yw, yw, "Newton-Raphson: y^2");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, it * vectors, g, fr + 6, "Newton-Raphson: m y^2");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, it * vectors, yw, fr + 4, "Newton-Raphson: y (3 - m y^2)");
+                add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * it * vectors, fr + 4, 0, "3 - m y^2 and its clamp");
+            }
+            /* the scaling: N times 1/sqrt, rounded by a variable shift, clamped */
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, vw, rw, "scaling N by 1/sqrt");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, n3, pw, 0, "rounding bias");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_SHIFTER, n3, pw, 32, "scaling shift");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, 2 * n3, pw, 0, "output clamps");
+        } else if (m != SPANFX_NORM_NONE) {
+            /* iterative: one multiplier and the method's table, a pass per product */
+            const int entries = 3 * (1 << (k - 2)) + (m == SPANFX_NORM_LUT_LERP);
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, vectors, vw, fr + 3, "shared multiplier");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * vectors, qw, 0, "accumulator");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, 3 * vw + qw + fr + 3, 0, "operand registers");
+            if (m >= SPANFX_NORM_LUT) add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ROM, 1, entries * (fr + 2), 0, "1/sqrt table");
+        }
+        /* shader (spanfx_shader): per light N.L and N.H (or R.V), clamps; per channel the colour sum */
+        const int fu = d->unit_frac_bits, uwu = fu + 2, dw = 3 * uwu + 4, rwv = 4 * uwu + 8;
+        const int pf = d->power_frac_bits, nl = p->n_lights > 0 ? p->n_lights : 1;
+        const int sumw = cw + pf + 8, ow = d->shade_frac_bits + 3, blinn = d->shade_model == 0;
+        const int spec = p->specular, pm = d->power_method;
+        int nb = 1;
+        while ((1 << nb) <= p->max_shininess) nb++;
+        const int lp = !spec ? 0 : pm == SPANFX_POW_EXACT ? nb + 1 : pm == SPANFX_POW_SQUARING ? nb
+                              : pm == SPANFX_POW_LUT ? 1 : 2;
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RAM, lanes, (4 + 6 * nl) * cw + 6 * nl * uwu + nb, 0,
+            "material and light registers");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, (blinn ? 6 : 3) * nl * lanes, uwu, uwu, "N.L and N.H");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, (blinn ? 4 : 2) * nl * lanes, dw, 0, "dot product sums");
+        if (!blinn) {
+            add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, nl * lanes, dw, uwu, "R.V = 2 (N.L) N_z - L_z");
+            add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, nl * lanes, rwv, 0, "R.V sum");
+        }
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 2 * nl * lanes, blinn ? dw : rwv, 0, "clamp roundings");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_COMPARATOR, 4 * nl * lanes, blinn ? dw : rwv, 0, "clamps to [0, 1]");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, lanes, (lp + 1) * (nl * (pf + 2) + 16) + 3 * ow + lp + 2, 0,
+            "clamped dot products along the power unit, colour out");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 3 * nl * (1 + spec) * lanes, cw, pf + 1,
             "diffuse and specular colours");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, nch_col * (2 * nl) * lanes, cw + pf + 2, 0, "colour sums");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, nch_col * lanes, d->shade_frac_bits + 3, 0,
-            "colour registers");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RAM, 1, nch_col * (1 + 2 * nl) * cw + 12, 0, "material registers");
-        if (p->specular) {
-            const int k = d->power_lut_bits, pm = d->power_method;
-            const int units = nl * lanes;
-            int muls = log2_ceil(p->max_shininess + 1) * 2 - 1;
-            if (muls < 1) muls = 1;
-            if (pm == 0 || pm == 3)
-                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, d->power_pipelined ? muls * units : units,
-                    pm == 0 ? 62 : pf, pm == 0 ? 62 : pf, pm == 0 ? "wide square-and-multiply (exact)" : "squarings");
-            if (pm == 1 || pm == 2) add(&l, SPANFX_UNIT_POWER, SPANFX_PART_RAM, 1, ((1 << k) + 1) * pf, 0,
-                                        "x^n table, loaded per material");
-            if (pm == 2) add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, units, pf, pf - k, "interpolation");
-            if (pm == 4) add(&l, SPANFX_UNIT_POWER, SPANFX_PART_DIVIDER, units * (d->power_pipelined ? pf + 1 : 1), pf + 1,
-                             12 + pf, "x / (n - n x + x)");
-            if (pm == 4) add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, units, 12, pf, "n (1 - x)");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 3 * (nl * (1 + spec) + 1) * lanes, sumw, 0, "colour sums, rounding");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_COMPARATOR, 6 * lanes, sumw, 0, "colour clamps");
+        if (spec) {
+            /* power unit (spanfx_power): one per light and lane; iterative (no RTL): one multiplier */
+            const int units = nl * lanes, ppipe = d->power_pipelined, f1 = pf + 1, kk = d->power_lut_bits;
+            const int entries = (1 << kk) + 1;
+            if (pm == SPANFX_POW_EXACT || pm == SPANFX_POW_SQUARING) {
+                const int g1 = pm == SPANFX_POW_EXACT ? 63 : f1;
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, ppipe ? 2 * nb * units : units, g1, g1,
+                    pm == SPANFX_POW_EXACT ? "square-and-multiply on 62-bit fractions (exact)" : "squarings");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_REGISTER, ppipe ? nb * units : units, 2 * g1 + nb, 0, "chain stages");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MUX, 2 * (ppipe ? nb : 1) * units, g1, 0, "take or pass");
+            }
+            if (pm == SPANFX_POW_LUT || pm == SPANFX_POW_LUT_LERP) {
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_RAM, units, entries * f1, 0, "x^n table, loaded per material");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MUX, pm == SPANFX_POW_LUT_LERP ? units * entries : 0, f1, 0,
+                    "second read port");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_ADDER, units, f1, 0, "index");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_REGISTER, units, pm == SPANFX_POW_LUT_LERP ? 4 * f1 + 1 : f1, 0,
+                    "read and result registers");
+            }
+            if (pm == SPANFX_POW_LUT_LERP) {
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, units, f1, pf - kk > 0 ? pf - kk : 1, "interpolation");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_ADDER, 2 * units, f1, 0, "difference and sum");
+            }
+            if (pm == SPANFX_POW_SCHLICK) {
+                const int dwp = pf + nb + 2, qwp = dwp + pf + 2;
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, units, nb, dwp, "n (1 - x)");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_ADDER, 3 * units, qwp, 0, "denominator and numerator");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_REGISTER, units, 2 * qwp + f1 + 1, 0, "quotient operands, result");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_ARRAY_DIVIDER, ppipe ? units : 0, f1, qwp, "x / (n - n x + x)");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_DIVIDER, ppipe ? 0 : units, f1, qwp, "x / (n - n x + x), a bit per cycle");
+            }
         }
     }
-    /* depth unit: z as one more accumulator per lane, rounding, compare; the z-buffer memory is
-     * external, like the framebuffer, and not counted */
+    /* depth unit (spanfx_depth): z rounded from its accumulator, clamped, compared; the z-buffer
+     * memory is external, like the framebuffer, and not counted; z's accumulator is a span DDA
+     * channel */
     if (p->depth) {
-        const int wz = p->phong ? wnrm : wcol;
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_ADDER, 2 * lanes, wz, 0, "z adder and rounding");
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_REGISTER, 2 * lanes, wz + spanfx_depth_bits(d), 0, "z and buffer word");
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, lanes, spanfx_depth_bits(d) + 1, 0, "depth compare");
-        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw + 1 > spanfx_depth_bits(d) + 1 ? aw + 1 : spanfx_depth_bits(d) + 1,
-            wc + 1, "z gradient numerators (shared)");
+        const int tw = W + 2, db = spanfx_depth_bits(d);
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_MUX, 2 * lanes, tw, 0, "shift by mode");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_ADDER, 2 * lanes, tw, 0, "remainder and rounding");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, 4 * lanes, tw, 0, "rounding and range compares");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, lanes, db + 2, 0, "depth compare");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_REGISTER, lanes, db + 3, 0, "z out, pass");
+        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw + 1 > db + 1 ? aw + 1 : db + 1, wc + 1,
+            "z gradient numerators (shared)");
     }
-    /* output quantiser: v (2^n - 1) as a shift and a subtract, rounding add, clamp; per channel and
-     * lane (a grey chip drives one code onto all three framebuffer channels) */
-    const int win = p->phong ? d->shade_frac_bits + 3 : wcol;
-    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_ADDER, nch_col * lanes * 2, win + d->out_bits, 0, "scale and round");
-    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_COMPARATOR, nch_col * lanes * 2, d->out_bits + 2, 0,
-        "clamp to [0, 2^n - 1]");
-    add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_REGISTER, nch_col * lanes, d->out_bits, 0, "output codes");
+    /* output quantiser (spanfx_quant): v (2^n - 1) as a shift and a subtract, rounding add,
+     * clamp; per channel and lane (a grey chip drives one code onto all three channels) */
+    {
+        const int win = p->phong ? d->shade_frac_bits + 3 : W, tw = win + d->out_bits + 2;
+        const int up = d->out_round != FX_TRUNC;
+        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_ADDER, nch_col * lanes * (1 + up), tw, 0, "scale and round");
+        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_COMPARATOR, nch_col * lanes * 2, tw, 0, "clamp to [0, 2^n - 1]");
+        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_REGISTER, nch_col * lanes, d->out_bits + 2, 0, "output code");
+    }
     return l.n;
+}
+
+static int bits_of(int n) /* ceil(log2 n): the stages of a shifter over n positions */
+{
+    int k = 0;
+    while ((1 << k) < n) k++;
+    return k;
 }
 
 double spanfx_part_ge(const spanfx_part *q)
 {
     const double n = q->count, a = q->a, b = q->b;
     switch (q->kind) {
-    case SPANFX_PART_ADDER: return n * 8.0 * a;
-    case SPANFX_PART_COMPARATOR: return n * 6.0 * a;
-    case SPANFX_PART_REGISTER: return n * 6.0 * a;
-    case SPANFX_PART_MUX: return n * 2.5 * a;
-    case SPANFX_PART_MULTIPLIER: return n * 7.0 * a * b;
+    case SPANFX_PART_ADDER: return n * SPANFX_GE_ADDER * a;
+    case SPANFX_PART_COMPARATOR: return n * SPANFX_GE_COMPARATOR * a;
+    case SPANFX_PART_REGISTER: return n * SPANFX_GE_REGISTER * a;
+    case SPANFX_PART_MUX: return n * SPANFX_GE_MUX * a;
+    case SPANFX_PART_MULTIPLIER: return n * SPANFX_GE_MULTIPLIER * a * b;
     case SPANFX_PART_DIVIDER: return n * (8.0 * b + 6.0 * (a + b));
-    case SPANFX_PART_ROM: return n * 0.3 * a;
-    case SPANFX_PART_RAM: return n * 1.5 * a;
+    case SPANFX_PART_ROM: return n * SPANFX_GE_ROM * a;
+    case SPANFX_PART_RAM: return n * SPANFX_GE_RAM * a;
+    case SPANFX_PART_SHIFTER: return n * SPANFX_GE_SHIFTER * a * bits_of(q->b);
+    case SPANFX_PART_ARRAY_DIVIDER: return n * SPANFX_GE_ARRAY_DIVIDER * a * b;
     default: return 0.0;
     }
 }

@@ -27,6 +27,17 @@
 #include "design.h"
 #include "presence.h"
 
+/* GE per bit (per bit product for multipliers and array dividers, per bit and stage for shifters) */
+#define SPANFX_GE_ADDER 8.0
+#define SPANFX_GE_COMPARATOR 6.0
+#define SPANFX_GE_REGISTER 6.0
+#define SPANFX_GE_MUX 2.5
+#define SPANFX_GE_MULTIPLIER 7.0
+#define SPANFX_GE_ROM 0.3
+#define SPANFX_GE_RAM 1.5
+#define SPANFX_GE_SHIFTER 2.5
+#define SPANFX_GE_ARRAY_DIVIDER 7.0
+
 typedef enum spanfx_part_kind {
     SPANFX_PART_ADDER = 0,
     SPANFX_PART_COMPARATOR,
@@ -36,6 +47,8 @@ typedef enum spanfx_part_kind {
     SPANFX_PART_DIVIDER,
     SPANFX_PART_ROM,
     SPANFX_PART_RAM,
+    SPANFX_PART_SHIFTER,          /* a bits shifted by a variable amount over b positions */
+    SPANFX_PART_ARRAY_DIVIDER,    /* combinational: a quotient bits over a b-bit divisor */
     SPANFX_PART_KINDS
 } spanfx_part_kind;
 

@@ -17,7 +17,7 @@ MAKEFLAGS += -j$(shell nproc 2>/dev/null || echo 2)
 MODEL_SRC = $(wildcard rtl_model/*.c)
 LIB_SRC   = $(MODEL_SRC) $(wildcard csrc/*.c)
 SIM_SRC   = $(wildcard csrc/sim/*.c)
-HEADERS   = $(wildcard rtl_model/*.h csrc/*.h csrc/sim/*.h)
+HEADERS   = $(wildcard rtl_model/*.h rtl_model/*.inc csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
 .PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak mutate rtl-test

@@ -358,6 +358,12 @@ int spanfx_area_parts_of_chip(const spanfx_design *d, const int *chip, int *out,
     return n;
 }
 
+double spanfx_component_ge_of(int kind, int count, int a, int b)
+{
+    const spanfx_part q = {.unit = -1, .kind = kind, .count = count, .a = a, .b = b, .what = ""};
+    return spanfx_component_ge(&q);
+}
+
 void spanfx_chip_summary(const spanfx_design *d, const spanfx_stream *s, int *out)
 {
     spanfx_presence p;

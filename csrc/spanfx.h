@@ -100,6 +100,8 @@ double spanfx_area_of_chip(const spanfx_design *d, const int *chip, double *by_u
 /* The parts of that chip (area.h): unit, kind, count, a, b per part into out (5 ints each, up to
  * SPANFX_MAX_PARTS) and their roles into what; returns their number. */
 int spanfx_area_parts_of_chip(const spanfx_design *d, const int *chip, int *out, const char **what);
+/* GE of a part's components, before its unit's calibration (area.h). */
+double spanfx_component_ge_of(int kind, int count, int a, int b);
 
 /* The normaliser unit alone (rtl_model/normalise.h) on n normals given as n x 3 register codes
  * sQ1.(normal_dda_frac_bits); out: n x 3 codes sQ1.(unit_frac_bits). *degenerate receives the

@@ -264,6 +264,11 @@ def synthesize(cfg: UnitConfig, cache: Path | None = None, fast: bool = False) -
         return _run_yosys(cfg, y, cache, path, fast)
 
 
+def cached(cfg: UnitConfig, cache: Path | None = None) -> dict | None:
+    """The configuration's result if it was synthesized before, else None."""
+    return _read_cached(Path(cache or CACHE) / f"{cfg.module}-{cfg.key()}{'-fast' if cfg.abc_fast else ''}.json")
+
+
 def _read_cached(path: Path) -> dict | None:
     if not path.exists():
         return None
@@ -526,11 +531,15 @@ def report(d: dict, c: Chip, with_synth: bool, workers: int | None = None, progr
     return rows, syn
 
 
-PART_KINDS = ("adder", "comparator", "register", "mux", "multiplier", "divider", "rom", "ram", "shifter", "array_divider")
+PART_KINDS = ("adder", "comparator", "register", "mux", "multiplier", "divider", "rom", "ram", "shifter",
+              "array_divider", "range_check", "incrementer")
+ARRAY_KINDS = ("multiplier", "array_divider", "shifter")   # area.c: is_array
+SCALE_FILE = ROOT / "rtl_model" / "area_scale.inc"
 
 
 def model_parts(d: dict, c: Chip) -> list[dict]:
-    """The area model's parts of chip c (area.h): unit, kind, count, widths, role."""
+    """The area model's parts of chip c (area.h): unit, kind, count, widths, role, and the GE of
+    its components before its unit's calibration."""
     import ctypes
 
     from . import design as design_mod
@@ -540,30 +549,32 @@ def model_parts(d: dict, c: Chip) -> list[dict]:
     out = (ctypes.c_int * (5 * 96))()
     what = (ctypes.c_char_p * 96)()
     ints = (ctypes.c_int * 11)(*chip_ints(c))
-    n = native.lib().spanfx_area_parts_of_chip(design_mod.to_struct(d), ints, out, what)
+    lib = native.lib()
+    n = lib.spanfx_area_parts_of_chip(design_mod.to_struct(d), ints, out, what)
     return [{"unit": names[out[5 * k]], "kind": PART_KINDS[out[5 * k + 1]], "count": out[5 * k + 2],
-             "a": out[5 * k + 3], "b": out[5 * k + 4], "what": what[k].decode()} for k in range(n)]
+             "a": out[5 * k + 3], "b": out[5 * k + 4], "what": what[k].decode(),
+             "component_ge": lib.spanfx_component_ge_of(*(out[5 * k + j] for j in range(1, 5)))} for k in range(n)]
 
 
-def _features(parts: list[dict], unit: str) -> "np.ndarray":
-    """Per part kind, the size the area model multiplies by its GE constant (area.c:
-    spanfx_part_ge), summed over the unit's parts; the sequential divider's GE is fixed."""
+def fit_rows(data: dict | None = None):
+    """The calibration as a fitting problem: per (point, unit) the model's uncalibrated GE of its
+    arrays and of the rest (its features), Yosys's GE, and the tag."""
     import numpy as np
 
-    f = np.zeros(len(PART_KINDS) + 1)
-    for p in parts:
-        if p["unit"] != unit:
-            continue
-        k, n, a, b = PART_KINDS.index(p["kind"]), p["count"], p["a"], p["b"]
-        if p["kind"] in ("multiplier", "array_divider"):
-            f[k] += n * a * b
-        elif p["kind"] == "shifter":
-            f[k] += n * a * max(0, (b - 1).bit_length())
-        elif p["kind"] == "divider":
-            f[-1] += n * (8.0 * b + 6.0 * (a + b))
-        else:
-            f[k] += n * a
-    return f
+    data = data or json.loads(CALIBRATION_FILE.read_text())
+    rows, ys, tags = [], [], []
+    for pt in data["points"]:
+        d = _point_design(pt)
+        parts = model_parts(d, Chip(**pt["chip"]))
+        for u, s in pt["units"].items():
+            if s["missing"] or s["ge"] <= 0:
+                continue
+            mine = [p for p in parts if p["unit"] == u]
+            rows.append([sum(p["component_ge"] for p in mine if p["kind"] in ARRAY_KINDS),
+                         sum(p["component_ge"] for p in mine if p["kind"] not in ARRAY_KINDS)])
+            ys.append(s["ge"])
+            tags.append((pt["name"], u))
+    return np.array(rows), np.array(ys), tags
 
 
 def _nnls(A, y, iters: int = 5000):
@@ -577,39 +588,60 @@ def _nnls(A, y, iters: int = 5000):
     return x
 
 
-def fit_constants(data: dict | None = None, minimax: int = 30) -> dict:
-    """GE constants per part kind that bring the area model closest to Yosys over the
-    calibration points, the largest relative error weighted down round by round (Lawson's
-    iteration towards the minimax fit): the figures area.h's SPANFX_GE_* were set from."""
+def _minimax_nnls(A, y, rounds: int):
+    """Non-negative x minimising the largest relative error of A x against y, by least squares
+    with the largest errors weighted up round by round (Lawson's iteration)."""
     import numpy as np
 
-    data = data or json.loads(CALIBRATION_FILE.read_text())
-    rows, ys, tags = [], [], []
-    for pt in data["points"]:
-        d = _point_design(pt)
-        c = Chip(**pt["chip"])
-        parts = model_parts(d, c)
-        for u, s in pt["units"].items():
-            if s["missing"] or s["ge"] <= 0:
-                continue
-            f = _features(parts, u)
-            rows.append(f)
-            ys.append(s["ge"])
-            tags.append((pt["name"], u))
-    A, y = np.array(rows), np.array(ys)
-    fixed = A[:, -1]
-    A = A[:, :-1]
     used = A.any(axis=0)
     w = np.ones(len(y))
-    for _ in range(max(1, minimax)):
+    x = np.zeros(A.shape[1])
+    best = None
+    for _ in range(max(1, rounds)):
         W = w / y
-        x = np.zeros(A.shape[1])
-        x[used] = _nnls(A[:, used] * W[:, None], (y - fixed) * W)
-        rel = np.abs(A @ x + fixed - y) / y
+        x[used] = _nnls(A[:, used] * W[:, None], y * W)
+        rel = np.abs(A @ x - y) / y
+        if best is None or rel.max() < best[0]:
+            best = (rel.max(), x.copy(), rel.copy())
         w = w * (1 + rel / max(rel.max(), 1e-12))
         w /= w.mean()
-    return {"constants": {PART_KINDS[k]: round(float(x[k]), 3) for k in range(A.shape[1]) if used[k]},
-            "worst": sorted(((float(r), t) for r, t in zip(rel, tags)), reverse=True)[:10]}
+    return best[1], best[2], used
+
+
+def fit_constants(data: dict | None = None, rounds: int = 80) -> dict:
+    """Each unit's calibration factors {arrays, rest} (area.h) that bring the area model closest
+    to Yosys over the calibration points: the largest relative error over the points minimised.
+    A unit whose parts have no arrays gets its rest factor for both."""
+    import numpy as np
+
+    A, y, tags = fit_rows(data)
+    out, worst = {}, []
+    for u in SYNTH_UNITS:
+        m = np.array([t[1] == u for t in tags])
+        if not m.any():
+            continue
+        x, rel, used = _minimax_nnls(A[m], y[m], rounds)
+        f = [round(float(v), 4) for v in x]
+        if not used[0]:
+            f[0] = f[1]
+        out[u] = f
+        worst += [(round(float(r), 4), t) for r, t in zip(rel, [t for t, mm in zip(tags, m) if mm])]
+    return {"scale": out, "worst": sorted(worst, reverse=True)[:12]}
+
+
+def write_scale(scale: dict, out: Path = SCALE_FILE) -> None:
+    """area_scale.inc: the factors as area.c's table, a row per spanfx_unit (0: no RTL, no
+    calibration)."""
+    from . import native
+
+    rows = [f"    {{{scale[u][0]:.4f}, {scale[u][1]:.4f}}}, /* {u} */" if u in scale else
+            f"    {{0.0, 0.0}}, /* {u}: no RTL */" for u in native.unit_names()]
+    text = ("/* area_scale.inc: each unit's area calibration {arrays, rest} (area.h), written by\n"
+            " * `python -m pyharness.synth fit --write` from rtl_model/area_calibration.json. */\n"
+            + "\n".join(rows) + "\n")
+    tmp = Path(out).with_suffix(".inc.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, out)
 
 
 def _point_design(pt: dict) -> dict:
@@ -631,3 +663,68 @@ def frame_area(d: dict, stream, source: str = "model", progress=None, workers: i
     r = chip_area(d, Chip.of(design_mod.to_struct(d), stream), source, workers, progress=progress)
     return {"area_ge": r["area_ge"], "area_by_unit": r["area_by_unit"], "area_source": source,
             **({"area_source_by_unit": r["area_source_by_unit"]} if source == "synth" else {})}
+
+
+def calibration_table(data: dict | None = None) -> tuple[str, float, float]:
+    """The calibration as a Markdown table: per point and unit Yosys's GE and the model's error
+    against it, per point the totals; and the largest errors per unit and in total."""
+    data = data or json.loads(CALIBRATION_FILE.read_text())
+    head = "| point | " + " | ".join(SYNTH_UNITS) + " | total |"
+    lines = [head, "|---" * (len(SYNTH_UNITS) + 2) + "|"]
+    worst_u = worst_t = 0.0
+    for pt in data["points"]:
+        est = estimate(_point_design(pt), Chip(**pt["chip"]))
+        cells, tm, ts = [], 0.0, 0.0
+        for u in SYNTH_UNITS:
+            s = pt["units"].get(u)
+            if s is None or s["missing"]:
+                cells.append("-")
+                continue
+            e = est[u] / s["ge"] - 1
+            worst_u = max(worst_u, abs(e))
+            tm, ts = tm + est[u], ts + s["ge"]
+            cells.append(f"{s['ge']:,.0f} ({100 * e:+.0f} %)")
+        et = tm / ts - 1
+        worst_t = max(worst_t, abs(et))
+        lines.append(f"| {pt['name']} | " + " | ".join(cells) + f" | {ts:,.0f} ({100 * et:+.1f} %) |")
+    return "\n".join(lines), worst_u, worst_t
+
+
+def main(argv=None) -> int:
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="python -m pyharness.synth", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("calibrate", help="synthesize every calibration point (cached) and write "
+                                         "rtl_model/area_calibration.json")
+    c.add_argument("--workers", type=int)
+    sub.add_parser("table", help="the calibration table: Yosys's GE per point and unit, the model's error")
+    f = sub.add_parser("fit", help="each unit's calibration factors (arrays, rest) that fit the calibration best")
+    f.add_argument("--write", action="store_true", help="write them to rtl_model/area_scale.inc (then rebuild)")
+    a = ap.parse_args(argv)
+    try:
+        if a.cmd == "calibrate":
+            calibrate(workers=a.workers, progress=lambda m: print(f"  .. {m}", file=sys.stderr, flush=True))
+        if a.cmd == "fit":
+            r = fit_constants()
+            for u, (fa, fr) in r["scale"].items():
+                print(f"{u:10s} arrays {fa:.4f}  rest {fr:.4f}")
+            print("largest errors:", ", ".join(f"{p} {u} {100 * e:.1f} %" for e, (p, u) in r["worst"][:5]))
+            if a.write:
+                write_scale(r["scale"])
+                print(f"wrote {SCALE_FILE.relative_to(ROOT)}")
+            return 0
+        text, wu, wt = calibration_table()
+        print(text)
+        print(f"\nlargest error of the model against Yosys: {100 * wu:.1f} % per unit, {100 * wt:.1f} % in total")
+        return 0
+    except (SynthError, OSError, ValueError) as e:
+        print(f"spanfx synth: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())

@@ -76,6 +76,14 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 1, 3 * (nch_col * wcol + nch_nrm * wnrm), 0,
             "plane origin and gradients");
     }
+    /* edge walk: two active edges, each column and remainder; the left edge carries the start values */
+    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 2, ci + 3, 0, "edge columns");
+    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 2, 2 * wc + 2, 0, "edge remainders");
+    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_REGISTER, 2, ci + 3 + 2 * wc + 2, 0, "edge registers");
+    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, nch_col, wcol, 0, "left-edge colour steps");
+    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, nch_nrm, wnrm, 0, "left-edge normal and light steps");
+    add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_REGISTER, 1, nch_col * wcol * 3 + nch_nrm * wnrm * 3, 0,
+        "start values and the two steps per channel");
     /* The units below have RTL (rtl_model/verilog/); their parts follow the modules, part by
      * part, and pyharness/synth.py checks the sums against Yosys (docs/rtl.md). */
     const int W = p->phong && wnrm > wcol ? wnrm : wcol; /* the span DDA's register width, as the RTL's */
@@ -96,12 +104,12 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
             add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_SHIFTER, 1, g + 1, awr + g, "mantissa alignment");
             add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_REGISTER, 1, (g + 1) + yw + (g + yw + 1) + 1, 0, "m, y, product");
             if (d->recip_iterations > 0) {
-                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MULTIPLIER, 1, yw, g + yw + 1,
-                    "Newton-Raphson multiplier (m y, then y (2 - m y))");
-                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MUX, 1, g + yw + 1, 0, "multiplier operand select");
+                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MULTIPLIER, 1, yw, g + yw + 1, "Newton-Raphson: y (2 - m y)");
+                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MULTIPLIER, 1, g + 1, yw, "Newton-Raphson: m y");
+                add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_MUX, 1, 2 * (g + yw + 1), 0, "product select");
                 add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_ADDER, 2, g + yw + 1, 0, "2 - m y and its clamp");
             }
-            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_COMPARATOR, 2, yw, 0, "result clamps");
+            add(&l, SPANFX_UNIT_RECIP, SPANFX_PART_RANGE_CHECK, 2, yw, 0, "result clamps");
         }
     }
     /* span DDA (spanfx_span_dda): one per channel; lane k adds k g to the beat's value (a constant
@@ -113,8 +121,8 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         cn += 1;
         int lane_adds = 0;
         for (int k = 1; k < lanes; k++) lane_adds += popcount(k);
-        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_REGISTER, nch, 3 * W + cn + lanes + 9, 0,
-            "accumulator, step, stride, count, width");
+        add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_REGISTER, nch, (lanes > 1 ? 3 : 2) * W + cn + lanes + 9, 0,
+            "accumulator, step, stride (lanes g: the step at one lane), count, width");
         add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_ADDER, nch * (lane_adds + popcount(lanes)), W, 0,
             "accumulator and lane adders");
         add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_SHIFTER, nch, W, W, "register-width mask");
@@ -132,7 +140,7 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         const int wi = wnrm;
         if (m != SPANFX_NORM_NONE || pipe) {
             /* the front: clip, squares, N.N */
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, 6 * vectors, wi, 0, "component clips");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_RANGE_CHECK, 6 * vectors, wi, 0, "component clips");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * vectors : vectors, vw, vw, "N.N squares");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * vectors, qw, 0, "N.N sum");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_REGISTER, vectors, 3 * vw + fs + 5, 0, "front register");
@@ -143,8 +151,9 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, pipe ? 3 * vectors : vectors, vw, vw, "|N|^2 again");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, vw, vw, "component squares");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ARRAY_DIVIDER, n3, xa, xa, "n^2 / |N|^2");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, n3 * 3 * (xa / 2), xa, 0, "square root, a digit per row");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MUX, n3 * 2 * (xa / 2), xa, 0, "square root selects");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, n3 * 2 * (xa / 2), xa, 0,
+                "square root, a digit per row: compare and subtract");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MUX, n3 * (xa / 2), xa, 0, "square root: remainder select");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, xa / 2 + 2, xa / 2 + 2, "rounding: (2q + 1)^2");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, xa + 4, xa, "rounding: times |N|^2");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, 2 * n3, 2 * xa + 4, 0, "rounding compare");
@@ -181,11 +190,13 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
                 add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, it * vectors, yw, fr + 4, "Newton-Raphson: y (3 - m y^2)");
                 add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, 2 * it * vectors, fr + 4, 0, "3 - m y^2 and its clamp");
             }
-            /* the scaling: N times 1/sqrt, rounded by a variable shift, clamped */
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, n3, vw, rw, "scaling N by 1/sqrt");
+            /* the scaling: N times 1/sqrt (none: times one, no multiplier), rounded by a shift
+             * that varies with the table's exponent (the series methods': fixed), clamped */
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_MULTIPLIER, m == SPANFX_NORM_NONE ? 0 : n3, vw, rw,
+                "scaling N by 1/sqrt");
             add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_ADDER, n3, pw, 0, "rounding bias");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_SHIFTER, n3, pw, 32, "scaling shift");
-            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_COMPARATOR, 2 * n3, pw, 0, "output clamps");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_SHIFTER, m >= SPANFX_NORM_LUT ? n3 : 0, pw, 32, "scaling shift");
+            add(&l, SPANFX_UNIT_NORMALISE, SPANFX_PART_RANGE_CHECK, 2 * n3, pw, 0, "output clamps");
         } else if (m != SPANFX_NORM_NONE) {
             /* iterative: one multiplier and the method's table, a pass per product */
             const int entries = 3 * (1 << (k - 2)) + (m == SPANFX_NORM_LUT_LERP);
@@ -212,21 +223,25 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
             add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, nl * lanes, rwv, 0, "R.V sum");
         }
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 2 * nl * lanes, blinn ? dw : rwv, 0, "clamp roundings");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_COMPARATOR, 4 * nl * lanes, blinn ? dw : rwv, 0, "clamps to [0, 1]");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RANGE_CHECK, 4 * nl * lanes, blinn ? dw : rwv, 0, "clamps to [0, 1]");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, lanes, (lp + 1) * (nl * (pf + 2) + 16) + 3 * ow + lp + 2, 0,
             "clamped dot products along the power unit, colour out");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 3 * nl * (1 + spec) * lanes, cw, pf + 1,
             "diffuse and specular colours");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 3 * (nl * (1 + spec) + 1) * lanes, sumw, 0, "colour sums, rounding");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_COMPARATOR, 6 * lanes, sumw, 0, "colour clamps");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RANGE_CHECK, 6 * lanes, sumw, 0, "colour clamps");
         if (spec) {
             /* power unit (spanfx_power): one per light and lane; iterative (no RTL): one multiplier */
             const int units = nl * lanes, ppipe = d->power_pipelined, f1 = pf + 1, kk = d->power_lut_bits;
             const int entries = (1 << kk) + 1;
             if (pm == SPANFX_POW_EXACT || pm == SPANFX_POW_SQUARING) {
+                /* square-and-multiply, a stage per exponent bit: the first stage's product is by
+                 * one and the last stage's square unused (none built); the first square is of
+                 * x itself, F + 1 bits wide */
                 const int g1 = pm == SPANFX_POW_EXACT ? 63 : f1;
-                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, ppipe ? 2 * nb * units : units, g1, g1,
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, ppipe ? (2 * nb - 3) * units : units, g1, g1,
                     pm == SPANFX_POW_EXACT ? "square-and-multiply on 62-bit fractions (exact)" : "squarings");
+                add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MULTIPLIER, ppipe && nb > 1 ? units : 0, f1, f1, "x^2");
                 add(&l, SPANFX_UNIT_POWER, SPANFX_PART_REGISTER, ppipe ? nb * units : units, 2 * g1 + nb, 0, "chain stages");
                 add(&l, SPANFX_UNIT_POWER, SPANFX_PART_MUX, 2 * (ppipe ? nb : 1) * units, g1, 0, "take or pass");
             }
@@ -257,9 +272,16 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
      * channel */
     if (p->depth) {
         const int tw = W + 2, db = spanfx_depth_bits(d);
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_MUX, 2 * lanes, tw, 0, "shift by mode");
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_ADDER, 2 * lanes, tw, 0, "remainder and rounding");
-        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, 4 * lanes, tw, 0, "rounding and range compares");
+        /* z's shift to the buffer's B bits is fixed per primitive kind (Gouraud RF - B, Phong
+         * RF_PHONG - B): a mux when the two differ, a rounding only when one is positive, and
+         * then an increment and a compare of the few bits shifted out */
+        const int sh0 = d->dda_frac_bits - db, sh1 = d->normal_dda_frac_bits - db;
+        const int shmax = sh0 > sh1 ? sh0 : sh1;
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_MUX, sh0 != sh1 ? lanes : 0, tw, 0, "shift by primitive kind");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_INCREMENTER, shmax > 0 ? lanes : 0, tw - (sh0 < sh1 ? sh0 : sh1), 0,
+            "rounding increment");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, shmax > 0 ? lanes : 0, shmax, 0, "remainder against a half");
+        add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_RANGE_CHECK, 2 * lanes, tw, 0, "clamp to [0, 2^B - 1]");
         add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_COMPARATOR, lanes, db + 2, 0, "depth compare");
         add(&l, SPANFX_UNIT_DEPTH, SPANFX_PART_REGISTER, lanes, db + 3, 0, "z out, pass");
         add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw + 1 > db + 1 ? aw + 1 : db + 1, wc + 1,
@@ -269,9 +291,14 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
      * clamp; per channel and lane (a grey chip drives one code onto all three channels) */
     {
         const int win = p->phong ? d->shade_frac_bits + 3 : W, tw = win + d->out_bits + 2;
+        const int fq = p->phong ? d->shade_frac_bits : d->dda_frac_bits;
         const int up = d->out_round != FX_TRUNC;
-        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_ADDER, nch_col * lanes * (1 + up), tw, 0, "scale and round");
-        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_COMPARATOR, nch_col * lanes * 2, tw, 0, "clamp to [0, 2^n - 1]");
+        /* v 2^n - v: a subtractor as wide as v, its top n + 2 bits from v's sign alone */
+        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_ADDER, nch_col * lanes, win, 0, "v (2^n - 1)");
+        /* half up: a half added at the code's last fraction bit, an increment above it; the
+         * clamps see the integer part only */
+        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_INCREMENTER, up ? nch_col * lanes : 0, tw - fq + 1, 0, "rounding");
+        add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_RANGE_CHECK, nch_col * lanes * 2, tw - fq, 0, "clamp to [0, 2^n - 1]");
         add(&l, SPANFX_UNIT_OUTPUT, SPANFX_PART_REGISTER, nch_col * lanes, d->out_bits + 2, 0, "output code");
     }
     return l.n;
@@ -284,22 +311,51 @@ static int bits_of(int n) /* ceil(log2 n): the stages of a shifter over n positi
     return k;
 }
 
-double spanfx_part_ge(const spanfx_part *q)
+/* {arrays, rest} per unit, fitted to Yosys over the calibration points (area.h); the order of
+ * spanfx_unit */
+static const double UNIT_SCALE[SPANFX_UNIT_COUNT][2] = {
+#include "area_scale.inc"
+};
+
+void spanfx_unit_scale(int unit, double scale[2])
+{
+    scale[0] = scale[1] = 1.0;
+    if (unit >= 0 && unit < SPANFX_UNIT_COUNT && UNIT_SCALE[unit][0] > 0.0) {
+        scale[0] = UNIT_SCALE[unit][0];
+        scale[1] = UNIT_SCALE[unit][1];
+    }
+}
+
+double spanfx_component_ge(const spanfx_part *q)
 {
     const double n = q->count, a = q->a, b = q->b;
     switch (q->kind) {
     case SPANFX_PART_ADDER: return n * SPANFX_GE_ADDER * a;
+    case SPANFX_PART_INCREMENTER: return n * SPANFX_GE_INCREMENTER * a;
     case SPANFX_PART_COMPARATOR: return n * SPANFX_GE_COMPARATOR * a;
     case SPANFX_PART_REGISTER: return n * SPANFX_GE_REGISTER * a;
     case SPANFX_PART_MUX: return n * SPANFX_GE_MUX * a;
     case SPANFX_PART_MULTIPLIER: return n * SPANFX_GE_MULTIPLIER * a * b;
-    case SPANFX_PART_DIVIDER: return n * (8.0 * b + 6.0 * (a + b));
+    case SPANFX_PART_DIVIDER: return n * (SPANFX_GE_ADDER * b + SPANFX_GE_REGISTER * (a + b));
     case SPANFX_PART_ROM: return n * SPANFX_GE_ROM * a;
     case SPANFX_PART_RAM: return n * SPANFX_GE_RAM * a;
     case SPANFX_PART_SHIFTER: return n * SPANFX_GE_SHIFTER * a * bits_of(q->b);
     case SPANFX_PART_ARRAY_DIVIDER: return n * SPANFX_GE_ARRAY_DIVIDER * a * b;
+    case SPANFX_PART_RANGE_CHECK: return n * SPANFX_GE_RANGE_CHECK * a;
     default: return 0.0;
     }
+}
+
+static int is_array(int kind)
+{
+    return kind == SPANFX_PART_MULTIPLIER || kind == SPANFX_PART_ARRAY_DIVIDER || kind == SPANFX_PART_SHIFTER;
+}
+
+double spanfx_part_ge(const spanfx_part *q)
+{
+    double scale[2];
+    spanfx_unit_scale(q->unit, scale);
+    return spanfx_component_ge(q) * scale[is_array(q->kind) ? 0 : 1];
 }
 
 double spanfx_area(const spanfx_design *d, const spanfx_presence *p, double by_unit[SPANFX_UNIT_COUNT])

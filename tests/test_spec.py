@@ -3,6 +3,8 @@
 and end-to-end frames whose codes follow from the shader's contract (rtl_model/shader.h): N.L
 exactly 0, and a normal longer than 1."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -66,26 +68,49 @@ def test_pixels_per_clock_and_scanline_cycles_by_hand():
         -(-n // 4) for n in range(1, 9))
 
 
+def _unit_scale():
+    """area_scale.inc read as text: {unit: (arrays, rest)}, (1, 1) for a row of zeros."""
+    import re
+
+    text = (Path(__file__).resolve().parent.parent / "rtl_model" / "area_scale.inc").read_text()
+    rows = re.findall(r"\{([0-9.]+), ([0-9.]+)\}, /\* (\w+)", text)
+    return {u: (float(a), float(r)) if float(a) > 0 else (1.0, 1.0) for a, r, u in rows}
+
+
 def test_area_of_a_hand_counted_design():
-    # A flat grey stream at 64 x 64 (positions sQ8.4: doubled width wc = 14, accumulators 31
-    # bits, one colour channel, no depth unit), the default design, GE by area.h's formulas:
-    #   setup      vertex registers 3 x (2 wc + 14) bits x 6 = 756; sort comparators 3 x 14 x 6 = 252;
-    #              edge deltas 6 x 15 x 8 = 720; area multipliers 2 x 7 x 15 x 15 = 3150;
-    #              edge dividers 3 x (8 x 30 + 6 (10 + 30)) = 1440            -> 6318
-    #   edge_walk  columns 2 x 11 x 8 = 176; remainders 2 x 30 x 8 = 480; registers 2 x 41 x 6 = 492;
-    #              colour step adder 31 x 8 = 248; start and step registers 93 x 6 = 558 -> 1954
-    #   span_dda   adder 31 x 8 = 248; accumulator 31 x 6 = 186               -> 434
-    #   output     scale and round 2 x 39 x 8 = 624; clamp 2 x 10 x 6 = 120; code register 8 x 6 = 48
-    #                                                                          -> 792
+    # A flat grey stream at 64 x 64 (positions sQ8.4: doubled width wc = 14, columns 11 bits,
+    # accumulators 31 bits, one colour channel, no depth unit), the default design, GE by area.h's
+    # table (adder 12, incrementer 4.5, comparator 6.2, range check 2, register 8.67, mux 3 per
+    # bit; multiplier 12.5 per bit product; shifter 3 per bit and stage; divider 12 b + 8.67 (a + b)):
+    #   setup      vertex registers 3 x (2 wc + 14) x 8.67 = 1092.42; sort comparators 3 x 14 x 6.2
+    #              = 260.4; edge deltas 6 x 15 x 12 = 1080; area multipliers 2 x 15 x 15 x 12.5 =
+    #              5625; edge dividers 3 x (12 x 30 + 8.67 x (10 + 30)) = 2120.4      -> 10178.22
+    #   edge_walk  columns 2 x 11 x 12 = 264; remainders 2 x 30 x 12 = 720; registers 2 x 41 x 8.67
+    #              = 710.94; colour step adder 31 x 12 = 372; start and step registers 93 x 8.67
+    #              = 806.31                                                          -> 2873.25
+    #   span_dda   accumulator, step, count (8), width (9) and lane registers 80 x 8.67 = 693.6;
+    #              adder 31 x 12 = 372; wrap and load muxes 3 x 31 x 3 = 279; pixels-left adders
+    #              2 x 8 x 12 = 192; lane compares 4 x 8 x 6.2 = 198.4 -> 1735; the register-width
+    #              mask, 31 bits over 31 positions, 31 x 5 x 3 = 465 (an array)
+    #   output     v 255 subtractor 31 x 12 = 372; rounding increment of the 18 bits above the
+    #              fraction's last 18 x 4.5 = 81; clamps 2 x 17 x 2 = 68; code 10 x 8.67 = 86.7 -> 607.7
+    # and each unit with RTL times its calibration (area_scale.inc: arrays, rest).
     p = ScreenPrims(64, 64, np.array([0, 3]), np.zeros(1, np.uint8), np.array([1.0, 60.0, 1.0]),
                     np.array([1.0, 1.0, 60.0]), np.full(3, 0.5), np.full((3, 3), 0.5), np.full((1, 3), 0.5),
                     np.tile([0.0, 0.0, 1.0], (3, 1)))
     d = design_mod.resolve({"width": 64, "height": 64})
     ds = design_mod.to_struct(d)
     a = metrics.area_figures(ds, quantise(d, p, ds))
-    want = {"setup": 6318.0, "edge_walk": 1954.0, "span_dda": 434.0, "output": 792.0}
-    assert {k: v for k, v in a["area_by_unit"].items() if v} == want
-    assert a["area_ge"] == sum(want.values()) == 9498.0
+    sc = _unit_scale()
+    assert sc["setup"] == sc["edge_walk"] == (1.0, 1.0)
+    want = {"setup": 10178.22, "edge_walk": 2873.25,
+            "span_dda": 1735.0 * sc["span_dda"][1] + 465.0 * sc["span_dda"][0],
+            "output": 607.7 * sc["output"][1]}
+    got = {k: v for k, v in a["area_by_unit"].items() if v}
+    assert set(got) == set(want)
+    for k in want:
+        assert got[k] == pytest.approx(want[k], abs=0.15), k
+    assert a["area_ge"] == pytest.approx(sum(want.values()), abs=0.3)
 
 
 def phong_square(normals, light, material, design, with_stream=False):

@@ -549,13 +549,20 @@ def html_page(report: dict, pics: dict) -> str:
             f"error budget</title><style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
 
 
+FILES = ("report.json", "report.md", "report.html", "*.png")
+
+
 def write(report: dict, pics: dict, out: Path) -> None:
-    out = Path(out)
+    """The report as one output set (outset.py)."""
+    from .outset import OutputSet
+
     text = json.dumps(report, indent=1, default=float) + "\n"
-    atomic_write(out / "report.json", lambda f: f.write(text.encode()))
     md = markdown(report, pics)
-    atomic_write(out / "report.md", lambda f: f.write(md.encode()))
-    for name, data in pics.items():
-        atomic_write(out / name, lambda f, d=data: f.write(d))
     page = html_page(report, pics)
-    atomic_write(out / "report.html", lambda f: f.write(page.encode()))
+    with OutputSet(out, "budget", FILES) as o:
+        atomic_write(o.path / "report.json", lambda f: f.write(text.encode()))
+        atomic_write(o.path / "report.md", lambda f: f.write(md.encode()))
+        for name, data in pics.items():
+            atomic_write(o.path / name, lambda f, d=data: f.write(d))
+        atomic_write(o.path / "report.html", lambda f: f.write(page.encode()))
+        o.commit()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -111,13 +112,15 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
 
 
 def cmd_render(args) -> int:
-    from .render import render, write_outputs
+    from .outset import check_target
+    from .render import RENDER_FILES, render, write_outputs
 
     check_options(args)
     overrides = design_mod.load_file(args.design) if args.design else {}
     scene = load_scene(args.scene)
     out = Path(args.out or f"out/{scene.name}")
     check_options(args, out)
+    check_target(out, "render", RENDER_FILES)
     t0 = time.perf_counter()
     frame = render(scene, overrides, args.width, args.height, progress=_progress)
     _progress(f"writing {out}/")
@@ -142,8 +145,10 @@ def cmd_scenes(args) -> int:
 def cmd_normtable(args) -> int:
     from . import normtable
 
+    from .outset import check_target
+
     check_options(args)
-    out = Path(args.out)
+    out = check_target(args.out, "normtable", normtable.FILES)
     _progress(f"{len(normtable.configurations())} normaliser variants x {len(normtable.ANGLES)} angles")
     rows = normtable.write(out)
     print(f"spanfx normtable: wrote normtable.csv ({len(rows)} rows), normtable.md, normtable.png to {out}/")
@@ -162,6 +167,7 @@ def cmd_vectors(args) -> int:
     if not args.scene or not args.out:
         raise ValueError("vectors: give SCENE and --out DIR (or --golden)")
     check_options(args)
+    vectors.check_out(args.out)
     overrides = design_mod.load_file(args.design) if args.design else {}
     m = vectors.write(args.scene, overrides, args.out, args.width, args.height, args.seed, args.level)
     rows = [(name, f"{f['records']:,} records x {f['record_bits']} bits") for name, f in m["files"].items()]
@@ -175,9 +181,11 @@ def cmd_stability(args) -> int:
 
     from . import stability
 
+    from .outset import check_target
+
     check_options(args)
     designs = [("default", {})] + [(Path(f).stem, design_mod.load_file(f)) for f in args.design or []]
-    out = Path(args.out)
+    out = check_target(args.out, "stability", stability.FILES)
     with tempfile.TemporaryDirectory() as tmp:
         rows = stability.run(designs, Path(tmp), progress=_progress)
     stability.write(rows, out)
@@ -194,7 +202,10 @@ def cmd_stability(args) -> int:
 def cmd_budget(args) -> int:
     from . import budget
 
+    from .outset import check_target
+
     check_options(args)
+    check_target(args.out, "budget", budget.FILES)
     overrides = design_mod.load_file(args.design) if args.design else {}
     if args.budget:
         budget.parse_budget(args.budget)  # refuse a bad budget before any work
@@ -226,11 +237,15 @@ def cmd_sweep(args) -> int:
     check_options(args)
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: expected a positive integer")
+    if args.max_points is not None and args.max_points < 1:
+        raise UsageError(f"--max-points {args.max_points}: expected a positive integer")
     space = sweep.load_space(args.space)
     out = Path(args.out)
     scheduler = args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
-    counts = sweep.run(space, out, scheduler=scheduler, workers=args.workers)
-    sweep.summarise(space, out, args.error)
+    with sweep.SweepLock(out):
+        counts = sweep.run(space, out, scheduler=scheduler, workers=args.workers,
+                           max_points=args.max_points or sweep.MAX_POINTS, restart=args.restart)
+        sweep.summarise(space, out, args.error)
     print(f"spanfx sweep: {counts['points']} design points x {len(space.scenes)} scenes "
           f"({counts['dropped_by_constraints']} dropped by constraints) -> {out}/results.csv, results.parquet, "
           f"pareto.csv, pareto_error_vs_cycles.png, pareto_error_vs_area.png, summary.md")
@@ -244,12 +259,20 @@ def cmd_fit(args) -> int:
     from . import budget as budget_mod
     from . import sweep
 
+    from .outset import check_file_target
+
     check_options(args, out="")
     budget_mod.parse_budget(args.budget)
+    out = check_file_target(args.out or f"out/fit/{Path(args.scene).stem}.toml", "fit", sweep.FIT_MARKER)
     space = sweep.load_space(args.space) if args.space else None
     r = sweep.fit(args.scene, args.budget, args.minimise, space, args.width, args.height, progress=_progress)
-    out = Path(args.out or f"out/fit/{Path(args.scene).stem}.toml")
-    sweep.write_design_file(r["design"], out)
+    try:
+        sweep.write_design_file(r["design"], out)
+    except OSError as e:
+        # the search is done: keep its result where it can be written, and say where
+        keep = Path(tempfile.gettempdir()) / f"spanfx-fit-{os.getpid()}.toml"
+        sweep.write_design_file(r["design"], keep)
+        raise OSError(f"--out {out}: {e.strerror or e}; the design found is in {keep}") from e
     m = r["metrics"]
     print(f"spanfx fit: cheapest design for {args.budget!r} on {args.scene} (minimising {args.minimise}), "
           f"{r['evaluations']} renders -> {out}")
@@ -380,8 +403,13 @@ def build_parser() -> argparse.ArgumentParser:
                                     "an interrupted sweep resumes where it stopped. Writes results.parquet, "
                                     "pareto.csv, pareto_error_vs_cycles.png, pareto_error_vs_area.png, summary.md.",
                         epilog="example: spanfx sweep spaces/normalisers.toml --out out/sweep --workers 2")
-    sw.add_argument("space")
-    sw.add_argument("--out", required=True)
+    sw.add_argument("space", help="design space file (TOML, docs/sweeps.md)")
+    sw.add_argument("--out", required=True, help="output directory: results.csv and the summary; a sweep "
+                                                 "resumes there only for the same space")
+    sw.add_argument("--max-points", type=int, help="refuse spaces drawing more design points than this "
+                                                   "(default 100,000)")
+    sw.add_argument("--restart", action="store_true",
+                    help="begin again in --out, removing the previous sweep's files there (only those)")
     sw.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT (default: $DASK_SCHEDULER_ADDRESS, "
                                         "else local worker processes)")
     sw.add_argument("--workers", type=int, help="local worker processes (default: all cores)")

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
+from .outset import file_mode
+
 # |error| in output LSB (max over channels) -> colour; documented in docs/metrics.md.
 ERROR_LEGEND = [
     ("0 LSB (exact)", 0, 0, (0, 0, 0)),
@@ -46,6 +48,7 @@ def _write(path: Path, pixels: np.ndarray, fmt, attrs: dict | None = None) -> No
         if not out.open(tmp, spec) or not out.write_image(np.ascontiguousarray(pixels)):
             raise OSError(f"{path}: {out.geterror()}")
         out.close()
+        os.chmod(tmp, file_mode())  # the mode the umask gives, not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

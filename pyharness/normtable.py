@@ -179,15 +179,23 @@ def plot(rows: list[dict], path: Path) -> None:
     atomic_write(path, lambda f: f.write(buf.getvalue()))
 
 
+FILES = ("normtable.csv", "normtable.md", "normtable.png")
+
+
 def write(out: Path) -> list[dict]:
-    out = Path(out)
+    """The table as one output set (outset.py)."""
+    from .outset import OutputSet
+
+    outset = OutputSet(out, "normtable", FILES)
     rows = build_rows()
     text = io.StringIO()
     w = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    atomic_write(out / "normtable.csv", lambda f: f.write(text.getvalue().encode()))
-    atomic_write(out / "normtable.md", lambda f: f.write(summary_markdown(rows).encode()))
-    plot(rows, out / "normtable.png")
+    with outset as o:
+        atomic_write(o.path / "normtable.csv", lambda f: f.write(text.getvalue().encode()))
+        atomic_write(o.path / "normtable.md", lambda f: f.write(summary_markdown(rows).encode()))
+        plot(rows, o.path / "normtable.png")
+        o.commit()
     return rows

@@ -179,23 +179,32 @@ def frame_metrics(f: Frame) -> dict:
     return m
 
 
+RENDER_FILES = ("fixed.png", "fixed.tif", "reference.exr", "error.png", "gouraud.png", "gouraud_error.png",
+                "stream.npz", "metrics.json")
+
+
 def write_outputs(f: Frame, out: str | Path) -> dict:
     """Writes fixed.png (and fixed.tif at 10/12 bits), reference.exr, error.png, metrics.json
-    and stream.npz into out; each file atomically. Returns the metrics."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    and stream.npz as one output set (outset.py: the old set stays whole until the new one
+    replaces it). Returns the metrics."""
+    from .outset import OutputSet
+
     bits = f.design["out_bits"]
     m = frame_metrics(f)
-    images.write_codes(out / "fixed.png", f.model_rgb, bits)
-    if bits in (10, 12):
-        images.write_codes_tiff(out / "fixed.tif", f.model_rgb, bits)
-    images.write_exr(out / "reference.exr", f.ref_rgb)
-    images.write_error_map(out / "error.png", metrics.error_lsb_map(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
-    if f.gouraud_rgb is not None:
-        images.write_codes(out / "gouraud.png", f.gouraud_rgb, bits)
-        images.write_error_map(out / "gouraud_error.png",
-                               metrics.error_lsb_map(f.gouraud_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
-    f.stream.save_npz(out / "stream.npz")
-    text = json.dumps(m, indent=2) + "\n"
-    atomic_write(out / "metrics.json", lambda fh: fh.write(text.encode()))
+    with OutputSet(out, "render", RENDER_FILES) as s:
+        o = s.path
+        images.write_codes(o / "fixed.png", f.model_rgb, bits)
+        if bits in (10, 12):
+            images.write_codes_tiff(o / "fixed.tif", f.model_rgb, bits)
+        images.write_exr(o / "reference.exr", f.ref_rgb)
+        images.write_error_map(o / "error.png",
+                               metrics.error_lsb_map(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
+        if f.gouraud_rgb is not None:
+            images.write_codes(o / "gouraud.png", f.gouraud_rgb, bits)
+            images.write_error_map(o / "gouraud_error.png",
+                                   metrics.error_lsb_map(f.gouraud_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
+        f.stream.save_npz(o / "stream.npz")
+        text = json.dumps(m, indent=2) + "\n"
+        atomic_write(o / "metrics.json", lambda fh: fh.write(text.encode()))
+        s.commit({"scene": m.get("scene")})
     return m

@@ -397,8 +397,16 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
+FILES = ("stability.json", "stability.md")
+
+
 def write(rows: list[dict], out: Path) -> None:
+    """The catalogue's results as one output set (outset.py)."""
+    from .outset import OutputSet
+
     text = json.dumps(rows, indent=1) + "\n"
-    atomic_write(out / "stability.json", lambda f: f.write(text.encode()))
     md = markdown(rows)
-    atomic_write(out / "stability.md", lambda f: f.write(md.encode()))
+    with OutputSet(out, "stability", FILES) as o:
+        atomic_write(o.path / "stability.json", lambda f: f.write(text.encode()))
+        atomic_write(o.path / "stability.md", lambda f: f.write(md.encode()))
+        o.commit()

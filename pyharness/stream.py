@@ -17,6 +17,7 @@ import numpy as np
 from . import design as design_mod
 from . import native, polygons
 from .geometry import ScreenPrims
+from .outset import file_mode
 
 STREAM_FORMAT_VERSION = 2
 MAX_SHININESS = 2048
@@ -207,6 +208,7 @@ def atomic_write(path: str | Path, write) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
+        os.chmod(tmp, file_mode())  # the mode the umask gives, not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:
         try:

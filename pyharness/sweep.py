@@ -166,6 +166,31 @@ def load_space(path: str | Path) -> Space:
                  base, axes, constraints, area_source)
 
 
+MAX_POINTS = 100_000
+
+
+def count_points(space: Space) -> int:
+    """How many design points the space draws before its constraints: the grid's product, or
+    the samples; computed without drawing them."""
+    if space.sampling == "grid":
+        n = 1
+        for v in space.axes.values():
+            n *= len(v)
+        return n
+    return space.samples
+
+
+def check_size(space: Space, max_points: int = MAX_POINTS) -> int:
+    n = count_points(space)
+    rows = n * len(space.scenes)
+    if n > max_points:
+        where = space.path or "space"
+        raise SpaceError(f"{where}: the space draws {n:,} design points ({rows:,} rows over {len(space.scenes)} "
+                         f"scene{'s' if len(space.scenes) != 1 else ''}), more than the limit of {max_points:,}; "
+                         f"narrow the axes or give --max-points {n} (nothing was run)")
+    return n
+
+
 def points(space: Space) -> tuple[list[dict], int]:
     """The design points of the space (overrides of the default design) that satisfy the
     constraints, in a fixed order; and how many were dropped by them."""
@@ -276,20 +301,41 @@ def run_batch(batch: list[tuple]) -> list[dict]:
 # ---------------------------------------------------------------------------------------------
 # the results file
 
+def _records(text: str) -> list[str]:
+    """The complete CSV records of text, each with its newline: a record ends at a newline
+    outside quotes (RFC 4180; a doubled quote inside a quoted field toggles twice)."""
+    out, start, quoted = [], 0, False
+    for i, ch in enumerate(text):
+        if ch == '"':
+            quoted = not quoted
+        elif ch == "\n" and not quoted:
+            out.append(text[start:i + 1])
+            start = i + 1
+    return out
+
+
 def read_done(path: Path) -> set[tuple[str, str]]:
-    """Rows already in results.csv; an incomplete last line (an interrupted write) is cut off."""
+    """Rows already in results.csv. An incomplete last record (an interrupted write, even inside
+    a quoted multi-line field) is cut off, and so is everything from the first record of another
+    width: neither counts as done."""
     if not path.exists():
         return set()
     data = path.read_bytes()
-    if data and not data.endswith(b"\n"):
-        cut = data.rfind(b"\n") + 1
+    text = data.decode("utf-8", errors="surrogateescape")
+    recs = _records(text)
+    keep = []
+    for r in recs:
+        fields = next(csv.reader(io.StringIO(r)), [])
+        if keep and len(fields) != width:
+            break
+        if not keep:
+            width = len(fields)
+        keep.append(r)
+    good = "".join(keep).encode("utf-8", errors="surrogateescape")
+    if len(good) != len(data):
         with open(path, "r+b") as fh:
-            fh.truncate(cut)
-        data = data[:cut]
-    done = set()
-    for row in csv.DictReader(io.StringIO(data.decode())):
-        done.add((row["point_id"], row["scene"]))
-    return done
+            fh.truncate(len(good))
+    return {(row["point_id"], row["scene"]) for row in csv.DictReader(io.StringIO("".join(keep)))}
 
 
 class Appender:
@@ -311,7 +357,11 @@ class Appender:
 
     def add(self, rows: list[dict]) -> None:
         for r in rows:
-            self.w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in self.cols})
+            # one line per record: an error message's newlines would make a kill mid-record
+            # look like a complete one to a line-based reader
+            self.w.writerow({k: ("" if r.get(k) is None else
+                                 " / ".join(r[k].splitlines()) if isinstance(r.get(k), str) else r.get(k))
+                             for k in self.cols})
         self.fh.flush()
         os.fsync(self.fh.fileno())
 
@@ -319,13 +369,131 @@ class Appender:
         self.fh.close()
 
 
-def run(space: Space, out: Path, scheduler: str | None = None, workers: int | None = None, progress=True) -> dict:
+SWEEP_FILES = ("results.csv", "results.parquet", "pareto.csv", "pareto_error_vs_cycles.png",
+               "pareto_error_vs_area.png", "summary.md", ".spanfx-sweep.json", ".spanfx-sweep.lock", ".*.tmp",
+               ".*.png")
+IDENTITY_FILE = ".spanfx-sweep.json"
+LOCK_FILE = ".spanfx-sweep.lock"
+
+
+def identity(space: Space) -> dict:
+    """What makes two runs' rows comparable: the resolved space, its scenes (files by their
+    content), the frame size and the spanfx version; and its hash."""
+    from . import __version__
+
+    scenes = []
+    for sc in space.scenes:
+        p = Path(sc)
+        scenes.append({"scene": sc, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+                      if sc.endswith(".toml") and p.is_file() else {"scene": sc})
+    body = {"sampling": space.sampling, "samples": space.samples if space.sampling != "grid" else None,
+            "seed": space.seed if space.sampling != "grid" else None, "scenes": scenes,
+            "width": space.width, "height": space.height, "base": space.base, "axes": space.axes,
+            "constraints": space.constraints, "area_source": space.area_source, "version": __version__}
+    h = hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()[:20]
+    return {"identity": h, **body}
+
+
+_HELD: dict[str, object] = {}
+
+
+class SweepLock:
+    """An exclusive lock on a sweep's output directory, re-entrant within the process; a second
+    writer is refused with the first one's pid, command and start time."""
+
+    def __init__(self, out: Path):
+        self.out = Path(out)
+        self.key = str(self.out.resolve())
+        self.fh = None
+
+    def __enter__(self):
+        import fcntl
+
+        if self.key in _HELD:
+            return self
+        self.out.mkdir(parents=True, exist_ok=True)
+        fh = open(self.out / LOCK_FILE, "a+")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            who = fh.read().strip() or "another process"
+            fh.close()
+            raise SpaceError(f"--out {self.out}: another sweep is writing there ({who}); wait for it or give "
+                             f"another --out (nothing was run)") from None
+        fh.seek(0)
+        fh.truncate()
+        import datetime
+        import sys
+
+        fh.write(f"pid {os.getpid()}, started {datetime.datetime.now().isoformat(timespec='seconds')}, "
+                 f"command: {' '.join(sys.argv)}\n")
+        fh.flush()
+        self.fh = fh
+        _HELD[self.key] = fh
+        return self
+
+    def __exit__(self, *exc):
+        if self.fh is not None:
+            _HELD.pop(self.key, None)
+            self.fh.close()
+
+
+def prepare_out(space: Space, out: Path, restart: bool = False) -> dict:
+    """Checks the output directory before any work: only a sweep's own files, and a resume only
+    of the same space (identity); restart removes this sweep's previous files (and only those).
+    Writes the identity; returns it. Call under SweepLock."""
+    from .outset import check_target, file_mode
+
+    check_target(out, "sweep", SWEEP_FILES)
+    ident = identity(space)
+    path = out / IDENTITY_FILE
+    results = out / "results.csv"
+    if path.exists() or results.exists():
+        try:
+            old = json.loads(path.read_text()) if path.exists() else {}
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            old = {}
+        if old.get("identity") != ident["identity"]:
+            if not restart:
+                what = (f"another space (identity {old['identity']}, this one {ident['identity']}: "
+                        f"{_identity_diff(old, ident)})" if old.get("identity") else
+                        "a run that recorded no space identity")
+                raise SpaceError(f"--out {out}: results.csv there is from {what}; give another --out, or "
+                                 f"--restart to begin again there (nothing was run)")
+            for name in SWEEP_FILES:
+                if not name.startswith(".*") and name != LOCK_FILE and (out / name).is_file():
+                    (out / name).unlink()
+    out.mkdir(parents=True, exist_ok=True)
+    if not path.exists() or restart or json.loads(path.read_text()).get("identity") != ident["identity"]:
+        from .stream import atomic_write
+
+        text = json.dumps(ident, indent=1, default=str) + "\n"
+        atomic_write(path, lambda f: f.write(text.encode()))
+        os.chmod(path, file_mode())
+    return ident
+
+
+def _identity_diff(old: dict, new: dict) -> str:
+    keys = [k for k in new if k != "identity" and old.get(k) != json.loads(json.dumps(new[k], default=str))]
+    return "differs in " + ", ".join(keys) if keys else "differs"
+
+
+def run(space: Space, out: Path, scheduler: str | None = None, workers: int | None = None, progress=True,
+        max_points: int = MAX_POINTS, restart: bool = False) -> dict:
     """Runs every missing (point, scene) of the space; returns counts."""
+    out = Path(out)
+    check_size(space, max_points)
+    with SweepLock(out):
+        prepare_out(space, out, restart)
+        return _run(space, out, scheduler, workers, progress)
+
+
+def _run(space: Space, out: Path, scheduler: str | None, workers: int | None, progress) -> dict:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from tqdm import tqdm
 
-    out.mkdir(parents=True, exist_ok=True)
     pts, dropped = points(space)
     results = out / "results.csv"
     done = read_done(results)
@@ -454,6 +622,8 @@ def summarise(space: Space, out: Path, error: str = "max_abs_lsb") -> str:
     df = load_results(out)
     pp = per_point(df, error)
     up = error != "psnr_db"
+    if pp.empty:
+        return _summarise_nothing(space, out, df)
     plots(pp, out, error)
     fr = pareto(pp, "area_ge", up)
     fr_cycles = pareto(pp, "cycles_total", up)
@@ -480,6 +650,42 @@ def summarise(space: Space, out: Path, error: str = "max_abs_lsb") -> str:
     if len(failed):
         lines += ["", "## Failed rows", ""] + [f"- {r.point_id} {Path(r.scene).stem}: {r.error}"
                                                for r in failed.head(20).itertuples()]
+    md = "\n".join(lines) + "\n"
+    atomic_write(out / "summary.md", lambda f: f.write(md.encode()))
+    return md
+
+
+def _summarise_nothing(space: Space, out: Path, df) -> str:
+    """summary.md when no design point completed over every scene: what ran and why it failed;
+    no Pareto front (pareto.csv has its header only, no plots)."""
+    from collections import Counter
+
+    from .stream import atomic_write
+
+    for name in ("pareto_error_vs_cycles.png", "pareto_error_vs_area.png"):
+        if (out / name).is_file():
+            (out / name).unlink()  # a front from before does not belong to these rows
+    atomic_write(out / "pareto.csv", lambda f: f.write(b"point_id,error,area_ge,cycles_total\n"))
+    n_drawn = count_points(space)
+    lines = [f"# Sweep summary: {space.path.name if space.path else 'space'}", "",
+             "**No design point completed over every scene: there is no Pareto front.**", ""]
+    if len(df) == 0:
+        pts, dropped = points(space)
+        lines.append(f"The space drew {n_drawn:,} design points; {dropped:,} were dropped by the constraints and "
+                     f"{len(pts):,} remain, so no row ran."
+                     + (" Every point fails a constraint: " + "; ".join(f"`{c}`" for c in space.constraints) + "."
+                        if dropped and not pts else ""))
+    else:
+        failed = df[df.status != "ok"]
+        lines.append(f"Rows: {len(df)} ({(df.status == 'ok').sum()} ok, {len(failed)} failed).")
+        if len(failed):
+            lines += ["", "## Why the rows failed", "", "| rows | error |", "|---|---|"]
+            for msg, n in Counter(str(e) for e in failed.error).most_common(20):
+                lines.append(f"| {n} | {msg.replace('|', '/')} |")
+        ok_scenes = set(df[df.status == "ok"].scene)
+        missing = [Path(sc).stem for sc in space.scenes if sc not in ok_scenes]
+        if missing:
+            lines += ["", "Scenes with no completed row: " + ", ".join(missing) + "."]
     md = "\n".join(lines) + "\n"
     atomic_write(out / "summary.md", lambda f: f.write(md.encode()))
     return md
@@ -588,10 +794,13 @@ def _generosity(field_name: str):
     return lambda v: v
 
 
+FIT_MARKER = "# design found by spanfx fit"
+
+
 def write_design_file(d: dict, path: Path) -> None:
     from .stream import atomic_write
 
-    lines = ["# design found by spanfx fit"]
+    lines = [FIT_MARKER]
     for k, v in d.items():
         lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {str(v).lower() if isinstance(v, bool) else v}")
     text = "\n".join(lines) + "\n"

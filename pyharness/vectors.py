@@ -12,9 +12,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
-import os
-import shutil
-import tempfile
 import tomllib
 from pathlib import Path
 
@@ -58,7 +55,11 @@ def layouts(design: dict) -> list[dict]:
 
 def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | None = None,
           height: int | None = None, seed: int = DEFAULT_SEED, level: int = 1) -> dict:
-    """Writes the vector directory `out` for a scene and design; returns the manifest."""
+    """Writes the vector directory `out` for a scene and design, as one output set (outset.py);
+    returns the manifest."""
+    from .outset import OutputSet
+
+    outset = OutputSet(out, "vectors", vector_files())  # refuses a foreign directory before any work
     scene = load_scene(scene_ref)
     d = resolve_design(scene, overrides, width, height)
     ds = design_mod.to_struct(d)
@@ -66,10 +67,8 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
     stream = quantise(d, prims, ds)
     shin = np.ascontiguousarray(np.unique(stream.mat_shininess) if stream.mat_shininess.size else
                                 np.array([8, 32, 128]), np.int32)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
-    try:
+    with outset as o:
+        tmp = o.path
         err = native.errbuf()
         native.check(native.lib().spanfx_vectors_write(ds, stream.c_view(), str(tmp).encode(), seed, level,
                                                        native.ptr(shin), shin.size, err, len(err)), err, "vectors")
@@ -96,24 +95,21 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
             "files": files,
         }
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-        replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        o.commit({"scene": scene.name})
     return manifest
 
 
-def replace_dir(new: Path, target: Path) -> None:
-    """Puts directory `new` at `target` by renames: the old content stays whole until the new one
-    is in place."""
-    if target.exists():
-        old = target.with_name(f".{target.name}.old")
-        shutil.rmtree(old, ignore_errors=True)
-        os.replace(target, old)
-        os.replace(new, target)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(new, target)
+def check_out(out) -> None:
+    """Refuses an output directory spanfx may not replace, before any work."""
+    from .outset import check_target
+
+    check_target(out, "vectors", vector_files())
+
+
+def vector_files() -> tuple[str, ...]:
+    """Every file a vector directory may hold: what an older set without a completion record
+    may be replaced for."""
+    return tuple(lay["file"] for lay in layouts(design_mod.default())) + ("manifest.json",)
 
 
 def golden_list() -> list[dict]:

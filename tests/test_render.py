@@ -122,7 +122,9 @@ def test_write_outputs(tmp_path, quad_frame):
     m = write_outputs(quad_frame, tmp_path)
     for name in ("fixed.png", "reference.exr", "error.png", "metrics.json", "stream.npz"):
         assert (tmp_path / name).is_file(), name
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")], "temporary files left"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".") and p.name != ".spanfx-output.json"], \
+        "temporary files left"
+    assert not [p for p in tmp_path.parent.iterdir() if ".spanfx-new-" in p.name or ".spanfx-old-" in p.name]
     saved = json.loads((tmp_path / "metrics.json").read_text())
     for k in REQUIRED_KEYS:
         assert k in saved, k

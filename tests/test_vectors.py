@@ -38,8 +38,13 @@ def test_golden_set_regenerates_byte_identical(tmp_path):
     vectors.write_golden(tmp_path)
     for d in SETS:
         new = tmp_path / d.name
-        assert sorted(p.name for p in new.iterdir()) == sorted(p.name for p in d.iterdir()), d.name
+        # the completion record (outset.py) carries the time it was written: not committed
+        assert (new / ".spanfx-output.json").is_file()
+        assert sorted(p.name for p in new.iterdir() if p.name != ".spanfx-output.json") == \
+            sorted(p.name for p in d.iterdir() if p.name != ".spanfx-output.json"), d.name
         for f in d.iterdir():
+            if f.name == ".spanfx-output.json":
+                continue
             assert (new / f.name).read_bytes() == f.read_bytes(), f"{d.name}/{f.name} differs from a fresh run"
 
 

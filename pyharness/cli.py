@@ -242,6 +242,7 @@ def cmd_sweep(args) -> int:
     space = sweep.load_space(args.space)
     out = Path(args.out)
     scheduler = args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    sweep.check_size(space, args.max_points or sweep.MAX_POINTS)  # before the lock creates --out
     with sweep.SweepLock(out):
         counts = sweep.run(space, out, scheduler=scheduler, workers=args.workers,
                            max_points=args.max_points or sweep.MAX_POINTS, restart=args.restart)

@@ -157,10 +157,20 @@ def parse_budget(text: str) -> list[tuple[str, str, float]]:
         if not m:
             raise ValueError(f"budget: cannot read {part.strip()!r}; expected KEY<=VALUE or KEY>=VALUE, "
                              f"e.g. max_abs_lsb<=1, exact_fraction>=0.99")
-        key, op, val = m.group(1), m.group(2), float(m.group(3))
+        key, op = m.group(1), m.group(2)
+        try:
+            val = float(m.group(3))
+        except ValueError:
+            val = math.nan
+        if not math.isfinite(val):
+            raise ValueError(f"budget: {part.strip()!r}: {m.group(3)!r} is not a finite number; expected e.g. "
+                             f"{key}{op}1 or {key}{op}1e-3")
         if key not in FIGS:
             raise ValueError(f"budget: unknown figure {key!r}; known: {', '.join(FIGS)}")
         out.append((key, op, val))
+    if not out:
+        raise ValueError(f"budget: {text!r} has no condition; expected KEY<=VALUE or KEY>=VALUE, comma-separated, "
+                         f"e.g. max_abs_lsb<=1, exact_fraction>=0.99")
     return out
 
 

@@ -167,8 +167,9 @@ def cmd_vectors(args) -> int:
     if not args.scene or not args.out:
         raise ValueError("vectors: give SCENE and --out DIR (or --golden)")
     check_options(args)
-    vectors.check_out(args.out)
     overrides = design_mod.load_file(args.design) if args.design else {}
+    load_scene(args.scene)  # a bad scene is named before the output directory is looked at
+    vectors.check_out(args.out)
     m = vectors.write(args.scene, overrides, args.out, args.width, args.height, args.seed, args.level)
     rows = [(name, f"{f['records']:,} records x {f['record_bits']} bits") for name, f in m["files"].items()]
     print(f"spanfx vectors: wrote {len(rows)} files and manifest.json to {args.out}/")
@@ -243,6 +244,7 @@ def cmd_sweep(args) -> int:
     out = Path(args.out)
     scheduler = args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     sweep.check_size(space, args.max_points or sweep.MAX_POINTS)  # before the lock creates --out
+    sweep.points(space)  # a constraint that cannot be evaluated is named before any work
     with sweep.SweepLock(out):
         counts = sweep.run(space, out, scheduler=scheduler, workers=args.workers,
                            max_points=args.max_points or sweep.MAX_POINTS, restart=args.restart)

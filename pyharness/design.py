@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -174,24 +173,26 @@ def effective(design: dict, frame_known: bool = True) -> dict:
 
 def load_file(path: str | Path) -> dict:
     """Reads a design file (TOML, fields at top level) into an override dict, checked."""
+    from .inputs import TOML_MAX_BYTES, parse_toml, read_regular, shown
+
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise DesignError(f"{path}: design file not found") from None
-    except OSError as e:
-        raise DesignError(f"{path}: cannot read design file: {e.strerror or e}") from None
-    try:
-        doc = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as e:
-        line = raw.count(b"\n", 0, e.start) + 1
-        raise DesignError(f"{path}: line {line}: not UTF-8 text (byte {raw[e.start]:#04x})") from None
-    except tomllib.TOMLDecodeError as e:
-        raise DesignError(f"{path}: TOML syntax error: {e}") from None
+    raw = read_regular(path, "design file", TOML_MAX_BYTES, DesignError)
+    doc, _ = parse_toml(raw, shown(path), DesignError)
     table = fields()
     for k, v in doc.items():
         if k not in table:
             raise DesignError(f"{path}: unknown design field '{k}'; known fields: {', '.join(table)}")
         _to_c(table[k], v, str(path))
-    to_struct(doc, str(path))
-    return doc
+    # the combinations are checked here on the smallest frame and again, with this file's name,
+    # on the frame the design renders (render.resolve_design): a file is not judged by a default
+    # frame it will never draw
+    to_struct({"width": 1, "height": 1, **doc}, str(path))
+    return DesignFile(doc, source=shown(path))
+
+
+class DesignFile(dict):
+    """A design file's fields, with the file's name for messages about them."""
+
+    def __init__(self, doc: dict, source: str):
+        super().__init__(doc)
+        self.source = source

@@ -47,7 +47,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from . import polygons
-from .mesh import Mesh, crease_normals, fan_triangulate, vertex_normals
+from .mesh import Mesh, crease_normals, triangulate, vertex_normals
 from .scene import SceneError, object_mesh
 
 __all__ = [
@@ -387,11 +387,11 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
             ok_near = ~_prim_any(before_near, offs, fi)
             split = big & ok_near & ~_convex_mask(sx, sy, offs, fi)
             if np.any(split):
-                p_offs, corner_v = _split_nonconvex(offs, fi, split)
+                p_offs, corner_v = _split_nonconvex(offs, fi, split, mesh.positions)
     elif np.all(sizes == 3):
         p_offs, corner_v = offs, fi
     else:
-        tris, _ = fan_triangulate(offs, fi)
+        tris, _ = triangulate(offs, fi, mesh.positions)
         p_offs = np.arange(0, 3 * len(tris) + 1, 3, dtype=np.int64)
         corner_v = tris.reshape(-1)
     p_offs = np.asarray(p_offs, dtype=np.int64)
@@ -549,13 +549,14 @@ def _clip_guard(part: dict, guard: float, keep_polygons: bool, stats: dict) -> d
     return out
 
 
-def _split_nonconvex(offs: np.ndarray, corners: np.ndarray, split: np.ndarray):
-    """Fan-triangulate the primitives marked ``split``, in place in primitive order."""
+def _split_nonconvex(offs: np.ndarray, corners: np.ndarray, split: np.ndarray, positions: np.ndarray):
+    """Triangulate the primitives marked ``split`` (mesh.triangulate: ear clipping in the face's
+    plane where it is not convex), in place in primitive order."""
     keep_f = np.nonzero(~split)[0]
     split_f = np.nonzero(split)[0]
     k_offs, k_corner = _gather(offs, corners, keep_f)
     s_offs, s_corner = _gather(offs, corners, split_f)
-    tris, tri_face = fan_triangulate(s_offs, s_corner)
+    tris, tri_face = triangulate(s_offs, s_corner, positions)
     all_offs = np.concatenate([k_offs, k_offs[-1] + 3 * np.arange(1, len(tris) + 1)])
     all_corner = np.concatenate([k_corner, tris.reshape(-1)])
     key = np.concatenate([keep_f.astype(np.float64), split_f[tri_face] + 0.5])

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
@@ -55,6 +56,7 @@ __all__ = [
     "vertex_normals",
     "NORMAL_MODES",
     "fan_triangulate",
+    "triangulate",
     "polygon_area_vectors",
     "weld_map",
     "uv_sphere",
@@ -142,8 +144,9 @@ class Mesh:
         return self.face_indices.reshape(-1, 3)
 
     def triangulated(self) -> "Mesh":
-        """A new mesh with every face fan-triangulated: (v0, vi, vi+1), i = 1..n-2."""
-        tri, _ = fan_triangulate(self.face_offsets, self.face_indices)
+        """A new mesh with every face triangulated: a convex face fanned, (v0, vi, vi+1), i = 1..n-2;
+        a face that is not convex in its plane ear-clipped (triangulate)."""
+        tri, _ = triangulate(self.face_offsets, self.face_indices, self.positions)
         normals = None if self.normals is None else self.normals.copy()
         return Mesh(
             positions=self.positions.copy(),
@@ -152,6 +155,60 @@ class Mesh:
             normals=normals,
             name=self.name,
         )
+
+
+def triangulate(face_offsets: np.ndarray, face_indices: np.ndarray, positions: np.ndarray):
+    """Triangulate polygons as fan_triangulate does, except that a face that is not convex in
+    its plane is ear-clipped (polygons.ear_clip): a fan of a concave face covers what the face
+    does not. positions are per vertex, (V, 2) (a plane already, e.g. the screen) or (V, 3) (each
+    face seen along its Newell normal). Each face still gives n - 2 triangles, in its place."""
+    from .polygons import ear_clip
+
+    tris, face_of_tri = fan_triangulate(face_offsets, face_indices)
+    offs = np.asarray(face_offsets, np.int64)
+    sizes = np.diff(offs)
+    if not np.any(sizes > 3):
+        return tris, face_of_tri
+    fi = np.asarray(face_indices, np.int64)
+    pos = np.asarray(positions, np.float64)
+    first_tri = np.cumsum(sizes - 2) - (sizes - 2)
+    for n in np.unique(sizes[sizes > 3]):
+        faces = np.nonzero(sizes == n)[0]
+        corners = fi[offs[faces][:, None] + np.arange(n)]          # (F, n)
+        xy = _in_plane(pos[corners])                                 # (F, n, 2)
+        for k in np.nonzero(~_convex(xy))[0]:
+            ear = np.array(ear_clip(xy[k, :, 0], xy[k, :, 1]), np.int64)
+            f = faces[k]
+            tris[first_tri[f]:first_tri[f] + len(ear)] = corners[k][ear]
+    return tris, face_of_tri
+
+
+def _in_plane(p: np.ndarray) -> np.ndarray:
+    """(F, n, 2 or 3) corners -> (F, n, 2): 3-D faces with the axis of their Newell normal's
+    largest component dropped (the projection that keeps the face's shape least distorted)."""
+    if p.shape[-1] == 2:
+        return p
+    q = np.roll(p, -1, axis=1)
+    nrm = np.stack([np.sum((p[..., 1] - q[..., 1]) * (p[..., 2] + q[..., 2]), axis=1),
+                    np.sum((p[..., 2] - q[..., 2]) * (p[..., 0] + q[..., 0]), axis=1),
+                    np.sum((p[..., 0] - q[..., 0]) * (p[..., 1] + q[..., 1]), axis=1)], axis=1)
+    drop = np.argmax(np.abs(nrm), axis=1)
+    keep = np.array([[1, 2], [2, 0], [0, 1]])[drop]                  # a right-handed pair per face
+    return np.take_along_axis(p, keep[:, None, :].repeat(p.shape[1], axis=1), axis=2)
+
+
+def _convex(xy: np.ndarray) -> np.ndarray:
+    """(F, n, 2) outlines -> (F,): turning one way only (collinear corners allowed) and once
+    around."""
+    e = np.roll(xy, -1, axis=1) - xy
+    cr = e[..., 0] * np.roll(e[..., 1], -1, axis=1) - e[..., 1] * np.roll(e[..., 0], -1, axis=1)
+    scale = np.max(np.abs(e), axis=(1, 2)) ** 2
+    cr = np.where(np.abs(cr) <= 1e-12 * scale[:, None], 0.0, cr)
+    one_way = ~((cr > 0).any(axis=1) & (cr < 0).any(axis=1))
+    ang = np.arctan2(e[..., 1], e[..., 0])
+    d = np.roll(ang, -1, axis=1) - ang
+    turn = np.sum((d + np.pi) % (2 * np.pi) - np.pi, axis=1)
+    return one_way & (np.abs(np.abs(turn) - 2 * np.pi) < 1e-6)
 
 
 def fan_triangulate(face_offsets: np.ndarray, face_indices: np.ndarray):
@@ -178,11 +235,30 @@ def fan_triangulate(face_offsets: np.ndarray, face_indices: np.ndarray):
 # ----------------------------------------------------------------------------
 
 
+# OBJ numbers as the format writes them: Python's int() and float() also take "1_0" (ten),
+# non-ASCII digits and surrounding whitespace, which no OBJ writer means
+_INT_RE = re.compile(r"[+-]?[0-9]+\Z")
+_FLOAT_RE = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?\Z|[+-]?(inf|infinity|nan)\Z", re.I)
+_MAX_INDEX = 1 << 40  # beyond any mesh a file of MESH_MAX_BYTES can hold
+
+
+def _obj_int(tok: str) -> int:
+    if not _INT_RE.match(tok):
+        raise ValueError(tok)
+    return int(tok)
+
+
+def _obj_float(tok: str) -> float:
+    if not _FLOAT_RE.match(tok):
+        raise ValueError(tok)
+    return float(tok)
+
+
 def _parse_vec3(parts: list[str], where: str, kind: str) -> tuple[float, float, float]:
     if len(parts) < 4:
         raise MeshError(f"{where}: '{kind}' needs 3 numbers, got {len(parts) - 1}")
     try:
-        x, y, z = float(parts[1]), float(parts[2]), float(parts[3])
+        x, y, z = _obj_float(parts[1]), _obj_float(parts[2]), _obj_float(parts[3])
     except ValueError:
         bad = next(p for p in parts[1:4] if not _is_float(p))
         raise MeshError(f"{where}: bad number {bad!r} in '{kind}' statement") from None
@@ -197,7 +273,7 @@ def _parse_vec3(parts: list[str], where: str, kind: str) -> tuple[float, float, 
 
 def _is_float(s: str) -> bool:
     try:
-        float(s)
+        _obj_float(s)
         return True
     except ValueError:
         return False
@@ -205,11 +281,10 @@ def _is_float(s: str) -> bool:
 
 def _read_bytes(path: str | PathLike) -> tuple[str, bytes]:
     """The file's name as messages give it, and its bytes; MeshError when it cannot be read."""
-    fname = str(Path(path))
-    try:
-        return fname, Path(path).read_bytes()
-    except OSError as exc:
-        raise MeshError(f"{fname}:0: cannot read file: {exc.strerror or exc}") from None
+    from .inputs import MESH_MAX_BYTES, read_regular, shown
+
+    fname = shown(Path(path))
+    return fname, read_regular(path, "mesh file", MESH_MAX_BYTES, lambda m: MeshError(m.replace(": ", ":0: ", 1)))
 
 
 def load_obj(path: str | PathLike) -> Mesh:
@@ -248,18 +323,22 @@ def load_obj(path: str | PathLike) -> Mesh:
                     if len(sub) > 3:
                         raise MeshError(f"{fname}:{lineno}: bad face vertex {tok!r}")
                     try:
-                        i = int(sub[0])
+                        i = _obj_int(sub[0])
                         if len(sub) >= 2 and sub[1]:
-                            int(sub[1])  # texture index: validated, not used
-                        ni = int(sub[2]) if len(sub) == 3 and sub[2] else None
+                            _obj_int(sub[1])  # texture index: validated, not used
+                        ni = _obj_int(sub[2]) if len(sub) == 3 and sub[2] else None
                     except ValueError:
                         raise MeshError(f"{fname}:{lineno}: bad number in face vertex {tok!r}") from None
                 else:
                     try:
-                        i = int(tok)
+                        i = _obj_int(tok)
                     except ValueError:
                         raise MeshError(f"{fname}:{lineno}: bad number in face vertex {tok!r}") from None
                     ni = None
+                if i > _MAX_INDEX or (ni is not None and abs(ni) > _MAX_INDEX):
+                    big = i if i > _MAX_INDEX else ni
+                    raise MeshError(f"{fname}:{lineno}: {'face' if big == i else 'normal'} index {big} out of range "
+                                    f"(only {nv if big == i else len(nrm)} defined so far)")
                 if i > 0:
                     fidx.append(i - 1)
                 elif i < 0:
@@ -370,6 +449,19 @@ def _ply_is_ascii(data: bytes) -> bool:
     return any(raw.split()[:2] == [b"format", b"ascii"] for raw in data[: max(end, 0)].splitlines())
 
 
+class _NoNegativeReads(io.BytesIO):
+    """plyfile reads a binary list as stream.read(count * size): a negative count would read
+    the rest of the file as the list. Refused: plyfile reports it as a malformed row."""
+
+    negative = False
+
+    def read(self, n=-1):
+        if n is not None and n < 0 and self.tell() > 0:
+            self.negative = True
+            raise ValueError("negative list count")
+        return super().read(n)
+
+
 def load_ply(path: str | PathLike) -> Mesh:
     """Load a PLY file (ASCII or binary) through ``plyfile``.
 
@@ -382,8 +474,9 @@ def load_ply(path: str | PathLike) -> Mesh:
     if not data.startswith(b"ply"):
         raise MeshError(f"{fname}:1: not a PLY file (expected 'ply' on the first line)")
     header_lines = _ply_header_lines(data)
+    stream = _NoNegativeReads(data)
     try:
-        ply = plyfile.PlyData.read(io.BytesIO(data))
+        ply = plyfile.PlyData.read(stream)
     except plyfile.PlyHeaderParseError as exc:
         line = exc.line if isinstance(exc.line, int) else 0
         raise MeshError(f"{fname}:{line}: bad PLY header: {exc.message}") from None
@@ -399,7 +492,8 @@ def load_ply(path: str | PathLike) -> Mesh:
                     break
                 before += count
             where = f"{fname}:{header_lines + before + row + 1}: element {name!r} row {row}:"
-        raise MeshError(f"{where}{prop} {exc.message}") from None
+        what = "a negative list count" if stream.negative else exc.message
+        raise MeshError(f"{where}{prop} {what}") from None
     except (ValueError, TypeError, KeyError, IndexError, EOFError, MemoryError) as exc:
         raise MeshError(f"{fname}:0: not a readable PLY file: {exc}") from None
 

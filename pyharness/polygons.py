@@ -24,12 +24,13 @@ def _cross(ax, ay, bx, by, cx, cy) -> int:
 
 def ear_clip(x, y) -> list[tuple[int, int, int]]:
     """Triangles (indices into x, y, in the polygon's orientation) of the simple polygon with
-    integer vertices x, y. A polygon that is not simple (self-intersecting after rounding, or
+    vertices x, y (integer codes, exactly; or floats). A polygon that is not simple (self-intersecting after rounding, or
     all collinear) has no ear at some step; the rest is then fanned, which covers what a
     fan covers."""
     n = len(x)
-    x = [int(v) for v in x]
-    y = [int(v) for v in y]
+    # integer codes stay exact Python ints; float positions (a mesh face in its plane) stay floats
+    x = [v if isinstance(v, float) else int(v) for v in np.asarray(x).tolist()]
+    y = [v if isinstance(v, float) else int(v) for v in np.asarray(y).tolist()]
     area2 = sum(x[k] * y[(k + 1) % n] - x[(k + 1) % n] * y[k] for k in range(n))
     sign = 1 if area2 >= 0 else -1
     idx = list(range(n))

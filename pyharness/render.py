@@ -41,6 +41,9 @@ def resolve_design(scene: Scene, overrides: dict | None = None, width: int | Non
     """Frame size from the scene, then the design overrides, then explicit width/height."""
     frame = {"width": scene.width, "height": scene.height}
     explicit = {k: v for k, v in (("width", width), ("height", height)) if v is not None}
+    if where == "design" and getattr(overrides, "source", None):
+        where = f"{overrides.source} at {explicit.get('width', (overrides or {}).get('width', scene.width))}x" \
+                f"{explicit.get('height', (overrides or {}).get('height', scene.height))}"
     return design_mod.resolve(frame, overrides or {}, explicit, where=where)
 
 

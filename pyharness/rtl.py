@@ -46,11 +46,13 @@ class VectorSet:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         mpath = self.path / "manifest.json"
+        from .inputs import read_regular
+
+        if not mpath.exists() and not mpath.is_symlink():
+            raise RtlError(f"{mpath}: no manifest: not a vector directory (spanfx vectors writes one)")
         try:
-            self.manifest = json.loads(mpath.read_text())
-        except FileNotFoundError:
-            raise RtlError(f"{mpath}: no manifest: not a vector directory (spanfx vectors writes one)") from None
-        except (OSError, json.JSONDecodeError) as e:
+            self.manifest = json.loads(read_regular(mpath, "manifest", 64 << 20, RtlError))
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise RtlError(f"{mpath}: cannot read the manifest: {e}") from None
         self.design = self.manifest["design"]
         self.chip = self.manifest["chip"]
@@ -69,7 +71,14 @@ class VectorSet:
         meta = self.manifest["files"].get(file)
         if meta is None:
             raise RtlError(f"{self.path}: the manifest lists no {file}")
-        data = (self.path / file).read_bytes()
+        from .inputs import read_regular
+
+        try:
+            limit = int(meta["records"]) * (int(meta["hex_digits"]) + 1)
+        except (KeyError, TypeError, ValueError):
+            raise RtlError(f"{self.path / 'manifest.json'}: files.{file}: expected records and hex_digits") from None
+        data = read_regular(self.path / file, f"vector file ({meta['records']} records in the manifest)", limit,
+                            RtlError)
         if hashlib.sha256(data).hexdigest() != meta["sha256"]:
             raise RtlError(f"{self.path / file}: sha256 differs from the manifest (altered or truncated)")
         widths = [(f["name"], int(f["bits"]), bool(f["signed"])) for f in meta["fields"]]
@@ -368,7 +377,8 @@ def shader_setup(vs: VectorSet) -> tuple[dict, list[dict], list[int]]:
               "FO": d["shade_frac_bits"], "RND": ROUNDS[d["shade_round"]], "MATS": MATS,
               "POWER_METHOD": POWER_METHODS.index(d["power_method"]), "K": d["power_lut_bits"], "NB": nb,
               "SPEC": int(any(r[f"spe_{c}"] for per in mats.values() for r in per.values() for c in "rgb")
-                          or bool(d["force_power"]))}
+                          or bool(d["force_power"])),
+              "COLS": 1 if vs.chip["color_channels"] == 1 else 3}
     config = []
     for l in lights:
         for i, c in enumerate(("lx", "ly", "lz", "hx", "hy", "hz")):

@@ -81,6 +81,7 @@ from os import PathLike
 from pathlib import Path
 from typing import Any
 
+from .inputs import TOML_MAX_BYTES, parse_toml, read_regular, shown
 from .mesh import MESH_SUFFIXES, Mesh, cube, cylinder, icosphere, load_mesh, quad, quad_grid, torus, uv_sphere
 
 __all__ = [
@@ -516,7 +517,7 @@ def _resolve(name_or_path: str | PathLike) -> tuple[Path, str, str]:
         p = Path(s)
         return p, p.stem, s
     p = SCENES_DIR / f"{s}.toml"
-    if not p.is_file():
+    if len(s) > 200 or not p.is_file():
         names = ", ".join(n for n, _ in builtin_scenes())
         raise SceneError(f"{s}: no built-in scene named {s!r} (built-in scenes: {names}; "
                          f"a scene file is a path ending in .toml)")
@@ -526,20 +527,8 @@ def _resolve(name_or_path: str | PathLike) -> tuple[Path, str, str]:
 def load_scene(name_or_path: str | PathLike) -> Scene:
     """Load a built-in scene by name (``"teapot"``) or a scene file by path."""
     path, name, fname = _resolve(name_or_path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise SceneError(f"{fname}: cannot read scene file: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-        doc = tomllib.loads(text)
-    except UnicodeDecodeError as exc:
-        line = raw.count(b"\n", 0, exc.start) + 1
-        raise SceneError(f"{fname}: line {line}: not UTF-8 text (byte {raw[exc.start]:#04x})") from None
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"at line (\d+)", str(exc))
-        where = f"{fname}:{m.group(1)}" if m else fname
-        raise SceneError(f"{where}: TOML syntax error: {exc}") from None
+    raw = read_regular(path, "scene file", TOML_MAX_BYTES, SceneError)
+    doc, text = parse_toml(raw, shown(fname), SceneError)
     ctx = _Ctx(fname, _Lines(text))
     return _build_scene(doc, ctx, name, path)
 
@@ -552,10 +541,14 @@ def _build_scene(doc: dict, ctx: _Ctx, name: str, path: Path) -> Scene:
     ctx.keys(image, "image", _IMAGE_KEYS, required=_IMAGE_KEYS)
     width = ctx.integer(image["width"], "image.width")
     height = ctx.integer(image["height"], "image.height")
-    if width <= 0:
-        raise ctx.err("image.width", f"expected a positive integer, got {width}")
-    if height <= 0:
-        raise ctx.err("image.height", f"expected a positive integer, got {height}")
+    from . import design as design_mod
+
+    for key, v in (("width", width), ("height", height)):
+        if v <= 0:
+            raise ctx.err(f"image.{key}", f"expected a positive integer, got {v}")
+        hi = int(design_mod.fields()[key].max)
+        if v > hi:
+            raise ctx.err(f"image.{key}", f"{key} = {v}; out of range [1, {hi}] (the model's frame limit)")
 
     camera = _build_camera(doc["camera"], ctx)
 
@@ -617,9 +610,9 @@ def _build_camera(value: Any, ctx: _Ctx) -> Camera:
     if far <= near:
         raise ctx.err("camera.far", f"expected a number greater than camera.near ({near}), got {far}")
     view = tuple(t - p for t, p in zip(target, position))
-    if _norm(view) == 0.0:
+    if max(abs(c) for c in view) == 0.0:
         raise ctx.err("camera.target", "expected a point different from camera.position")
-    if _norm(up) == 0.0:
+    if max(abs(c) for c in up) == 0.0:
         raise ctx.err("camera.up", "expected a non-zero vector")
     view, up_u = _unit3(view), _unit3(up)  # the parallel test below on unit vectors: no overflow
     cross = (
@@ -664,8 +657,10 @@ def _build_light(t: dict, ctx: _Ctx, key: str) -> Light:
     elif "position" in t:
         raise ctx.err(f"{key}.position", "a directional light has a direction, not a position (set type = \"point\")")
     direction = ctx.vec3(t["direction"], f"{key}.direction") if "direction" in t else (0.0, 0.0, -1.0)
-    if _norm(direction) == 0.0:
+    if max(abs(c) for c in direction) == 0.0:  # a tiny vector is a direction: its squares may underflow
         raise ctx.err(f"{key}.direction", "expected a non-zero vector")
+    if _norm(direction) < 1e-100:
+        direction = _unit3(direction)  # the same direction, at a length whose square is a normal number
     color = ctx.color(t["color"], f"{key}.color") if "color" in t else (1.0, 1.0, 1.0)
     intensity = 1.0
     if "intensity" in t:
@@ -754,8 +749,20 @@ def _build_object(t: dict, ctx: _Ctx, key: str, materials: dict[str, Material], 
             p = Path(ref)
             if not p.is_absolute():
                 p = base / p
-            if not p.is_file():
-                raise ctx.err(f"{key}.mesh", f"mesh file not found: {ref!r} (looked for {p})")
+            try:
+                read_ok = p.is_file()
+            except OSError as exc:  # a name too long for the file system, a loop of links
+                raise ctx.err(f"{key}.mesh", f"cannot use mesh file {shown(ref)}: {exc.strerror or exc}"
+                              + (" (a name may have 255 characters)" if exc.errno == 36 else "")) from None
+            if not read_ok and p.exists():
+                import stat as stat_mod
+
+                mode = p.stat().st_mode
+                kind = ("a FIFO" if stat_mod.S_ISFIFO(mode) else "a directory" if stat_mod.S_ISDIR(mode)
+                        else "a device" if stat_mod.S_ISCHR(mode) or stat_mod.S_ISBLK(mode) else "a special file")
+                raise ctx.err(f"{key}.mesh", f"cannot read mesh file {shown(ref)!r}: {kind}, not a regular file")
+            if not read_ok:
+                raise ctx.err(f"{key}.mesh", f"mesh file not found: {shown(ref)!r} (looked for {shown(p)})")
         mesh_path = str(p.resolve())
         try:  # read and check the mesh now (cached for object_mesh), so errors name the object
             st = Path(mesh_path).stat()

@@ -19,7 +19,6 @@ import json
 import math
 import os
 import random
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,11 +68,34 @@ def check_constraint(expr: str, where: str) -> ast.Expression:
                              "and/or/not, + - * / %, design field names, numbers and strings")
         if isinstance(node, ast.Name) and node.id not in fields:
             raise SpaceError(f"{where}: constraint {expr!r} names unknown design field {node.id!r}")
+        if isinstance(node, ast.Constant) and not (isinstance(node.value, str) or (
+                isinstance(node.value, (int, float)) and not isinstance(node.value, bool)
+                and abs(node.value) < 1e15)):
+            raise SpaceError(f"{where}: constraint {expr!r}: constant {node.value!r}; expected a number below 1e15 "
+                             f"in magnitude or a string")
+        if isinstance(node, ast.BinOp) and any(isinstance(o, ast.Constant) and isinstance(o.value, str)
+                                               for o in (node.left, node.right)):
+            raise SpaceError(f"{where}: constraint {expr!r}: arithmetic on a string; strings may only be compared")
+    tree.where, tree.expr = where, expr
+    try:  # types do not depend on the values: a string compared with a number fails on any design
+        eval(compile(tree, "<constraint>", "eval"), {"__builtins__": {}}, dict(design_mod.default()))
+    except TypeError:
+        holds(tree, design_mod.default())
+    except (ArithmeticError, ValueError):
+        pass  # values the space may not reach: such a failure is reported at the point that has them
     return tree
 
 
 def holds(tree: ast.Expression, design: dict) -> bool:
-    return bool(eval(compile(tree, "<constraint>", "eval"), {"__builtins__": {}}, dict(design)))
+    """The constraint on one design; SpaceError naming the constraint when it cannot be evaluated
+    there (a division by zero, a string compared with a number)."""
+    try:
+        return bool(eval(compile(tree, "<constraint>", "eval"), {"__builtins__": {}}, dict(design)))
+    except (ArithmeticError, TypeError, ValueError, MemoryError) as e:
+        where, expr = getattr(tree, "where", "constraint"), getattr(tree, "expr", "?")
+        shown = ", ".join(f"{n.id} = {design.get(n.id)!r}" for n in ast.walk(tree) if isinstance(n, ast.Name))
+        raise SpaceError(f"{where}: constraint {expr!r} cannot be evaluated at {shown or 'this design'}: "
+                         f"{type(e).__name__}: {e}") from None
 
 
 def _axis_values(name: str, spec, where: str) -> list:
@@ -108,17 +130,18 @@ def _axis_values(name: str, spec, where: str) -> list:
 
 
 def load_space(path: str | Path) -> Space:
+    from .inputs import TOML_MAX_BYTES, parse_toml, read_regular, shown
+
     path = Path(path)
-    where = str(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SpaceError(f"{where}: design space file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise SpaceError(f"{where}: TOML syntax error: {e}") from None
+    where = shown(path)
+    doc, _ = parse_toml(read_regular(path, "design space file", TOML_MAX_BYTES, SpaceError), where, SpaceError)
     unknown = set(doc) - {"space", "base", "axes", "constraints"}
     if unknown:
         raise SpaceError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; allowed: space, base, axes, constraints")
+    for key, kind in (("space", dict), ("base", dict), ("axes", dict), ("constraints", list)):
+        if key in doc and not isinstance(doc[key], kind):
+            raise SpaceError(f"{where}: {key} = {doc[key]!r}; expected "
+                             + ("a table ([" + key + "])" if kind is dict else "an array of tables ([[constraints]])"))
     sp = doc.get("space", {})
     unknown = set(sp) - SPACE_KEYS
     if unknown:
@@ -210,7 +233,7 @@ def points(space: Space) -> tuple[list[dict], int]:
                 cols.append([vals[min(len(vals) - 1, int((s + rng.random()) * len(vals) / space.samples))]
                              for s in strata])
             combos = list(zip(*cols))
-    trees = [check_constraint(c, "constraint") for c in space.constraints]
+    trees = [check_constraint(c, f"{space.path or 'space'}: constraints[{i}]") for i, c in enumerate(space.constraints)]
     out, dropped, seen = [], 0, set()
     frame = {"width": space.width, "height": space.height} if space.width and space.height else {}
     for combo in combos:

@@ -179,7 +179,11 @@ def chip_units(d: dict, c: Chip) -> list[UnitHw]:
                                               "CI": d["color_int_bits"], "CF": d["color_frac_bits"],
                                               "FO": d["shade_frac_bits"], "RND": rtl.ROUNDS[d["shade_round"]],
                                               "MATS": 1, "POWER_METHOD": pm, "K": d["power_lut_bits"], "NB": nb,
-                                              "SPEC": int(c.specular)}, keep=("spanfx_power",)), lanes, "lane")]))
+                                              "SPEC": int(c.specular),
+                                              # COLS only when not the module's default 3: the
+                                              # configurations synthesized before keep their keys
+                                              **({"COLS": 1} if c.color_channels == 1 else {})},
+                                             keep=("spanfx_power",)), lanes, "lane")]))
         if c.specular:
             u = UnitHw("power")
             if d["power_pipelined"]:

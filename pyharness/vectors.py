@@ -59,8 +59,8 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
     returns the manifest."""
     from .outset import OutputSet
 
-    outset = OutputSet(out, "vectors", vector_files())  # refuses a foreign directory before any work
     scene = load_scene(scene_ref)
+    outset = OutputSet(out, "vectors", vector_files())  # refuses a foreign directory before any work
     d = resolve_design(scene, overrides, width, height)
     ds = design_mod.to_struct(d)
     prims = screen_primitives(scene, d["width"], d["height"], guard_band(d))

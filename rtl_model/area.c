@@ -214,8 +214,10 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         while ((1 << nb) <= p->max_shininess) nb++;
         const int lp = !spec ? 0 : pm == SPANFX_POW_EXACT ? nb + 1 : pm == SPANFX_POW_SQUARING ? nb
                               : pm == SPANFX_POW_LUT ? 1 : 2;
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RAM, lanes, (4 + 6 * nl) * cw + 6 * nl * uwu + nb, 0,
-            "material and light registers");
+        /* a grey chip computes one colour channel and drives it onto all three (COLS = 1) */
+        const int cols = p->color_channels == 1 ? 1 : 3;
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RAM, lanes, cols * (1 + 2 * nl) * cw + 6 * nl * uwu + nb, 0,
+            "material (the channels computed) and light registers");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, (blinn ? 6 : 3) * nl * lanes, uwu, uwu, "N.L and N.H");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, (blinn ? 4 : 2) * nl * lanes, dw, 0, "dot product sums");
         if (!blinn) {
@@ -224,12 +226,12 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         }
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 2 * nl * lanes, blinn ? dw : rwv, 0, "clamp roundings");
         add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RANGE_CHECK, 4 * nl * lanes, blinn ? dw : rwv, 0, "clamps to [0, 1]");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, lanes, (lp + 1) * (nl * (pf + 2) + 16) + 3 * ow + lp + 2, 0,
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_REGISTER, lanes, (lp + 1) * (nl * (pf + 2) + 16) + cols * ow + lp + 2, 0,
             "clamped dot products along the power unit, colour out");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, 3 * nl * (1 + spec) * lanes, cw, pf + 1,
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_MULTIPLIER, cols * nl * (1 + spec) * lanes, cw, pf + 1,
             "diffuse and specular colours");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, 3 * (nl * (1 + spec) + 1) * lanes, sumw, 0, "colour sums, rounding");
-        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RANGE_CHECK, 6 * lanes, sumw, 0, "colour clamps");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_ADDER, cols * (nl * (1 + spec) + 1) * lanes, sumw, 0, "colour sums, rounding");
+        add(&l, SPANFX_UNIT_SHADER, SPANFX_PART_RANGE_CHECK, 2 * cols * lanes, sumw, 0, "colour clamps");
         if (spec) {
             /* power unit (spanfx_power): one per light and lane; iterative (no RTL): one multiplier */
             const int units = nl * lanes, ppipe = d->power_pipelined, f1 = pf + 1, kk = d->power_lut_bits;

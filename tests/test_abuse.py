@@ -315,3 +315,107 @@ def test_rows_are_written_one_line_each(tmp_path):
     app.close()
     lines = (tmp_path / "results.csv").read_text().splitlines()
     assert len(lines) == 2 and "a / b / c" in lines[1]
+
+
+# ---------------------------------------------------------------------------------------------
+# class 6: inputs refused though valid, and shapes drawn wrong without a word
+
+TRI_SCENE = """\
+[image]
+width = 48
+height = 48
+[camera]
+position = [0, 0, 3]
+target = [0, 0, 0]
+fov_deg = 45
+[[lights]]
+direction = DIRECTION
+[[materials]]
+name = "white"
+diffuse = [0.8, 0.8, 0.8]
+[[objects]]
+mesh = "MESH"
+material = "white"
+shading = "gouraud"
+normals = "area"
+"""
+
+
+def _scene(tmp_path, name, obj_text, direction="[0, 0, -1]"):
+    (tmp_path / f"{name}.obj").write_text(obj_text)
+    p = tmp_path / f"{name}.toml"
+    p.write_text(TRI_SCENE.replace("MESH", f"{name}.obj").replace("DIRECTION", direction))
+    return p
+
+
+TRI = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n"
+
+
+def test_a_tiny_light_direction_is_a_direction(tmp_path):
+    a = render(str(_scene(tmp_path, "a", TRI, "[0, 0, -1]")))
+    b = render(str(_scene(tmp_path, "b", TRI, "[0, 0, -1e-200]")))
+    c = render(str(_scene(tmp_path, "c", TRI, "[1e-300, 0, -1e-300]")))
+    d = render(str(_scene(tmp_path, "d", TRI, "[1, 0, -1]")))
+    assert (a.model_rgb == b.model_rgb).all() and (c.model_rgb == d.model_rgb).all()
+    assert not (a.model_rgb == d.model_rgb).all()
+    r = spanfx("render", _scene(tmp_path, "z", TRI, "[0, 0, 0]"), "--out", tmp_path / "o")
+    assert r.returncode == 2 and "lights[0].direction: expected a non-zero vector" in r.stderr
+
+
+def test_a_design_is_checked_against_the_frame_it_renders(tmp_path):
+    d = tmp_path / "d.toml"
+    d.write_text("coord_int_bits = 8\n")
+    r = spanfx("render", "quad", "--design", d, "--width", "16", "--height", "16", "--out", tmp_path / "a")
+    assert r.returncode == 0, r.stderr
+    r = spanfx("render", "quad", "--design", d, "--width", "256", "--height", "256", "--out", tmp_path / "b")
+    assert r.returncode == 2 and "d.toml at 256x256" in r.stderr and "coord_int_bits" in r.stderr
+
+
+def _star(n=5, r_in=0.4, plane=None):
+    import math
+
+    import numpy as np
+
+    pts = []
+    for k in range(2 * n):
+        r = 1.0 if k % 2 == 0 else r_in
+        a = math.pi / 2 + k * math.pi / n
+        pts.append((r * math.cos(a), r * math.sin(a), 0.0))
+    P = np.array(pts)
+    return P if plane is None else P @ plane.T
+
+
+def test_a_concave_face_keeps_its_shape(tmp_path):
+    import numpy as np
+
+    from pyharness.mesh import triangulate
+
+    # the 10-point star as one face, in the z = 0 plane and turned into an arbitrary one
+    R = np.linalg.qr(np.random.default_rng(7).normal(size=(3, 3)))[0]
+    for P in (_star(), _star(plane=R), _star(7, 0.2)):
+        n = len(P)
+        tris, face = triangulate(np.array([0, n]), np.arange(n), P)
+        assert len(tris) == n - 2 and (face == 0).all()
+        # every triangle inside the star: its centroid is, and the areas add up to the star's
+        nrm = np.cross(P[1] - P[0], P[2] - P[0])
+        nrm /= np.linalg.norm(nrm)
+        u = P[1] - P[0]
+        u /= np.linalg.norm(u)
+        v = np.cross(nrm, u)
+        xy = np.stack([(P - P[0]) @ u, (P - P[0]) @ v], axis=1)
+        area = lambda q: 0.5 * ((q[1, 0] - q[0, 0]) * (q[2, 1] - q[0, 1]) - (q[2, 0] - q[0, 0]) * (q[1, 1] - q[0, 1]))
+        poly = 0.5 * sum(xy[i, 0] * xy[(i + 1) % n, 1] - xy[(i + 1) % n, 0] * xy[i, 1] for i in range(n))
+        tri_areas = [area(xy[t]) for t in tris]
+        assert all(a * poly > 0 for a in tri_areas) and abs(sum(tri_areas) - poly) < 1e-9 * abs(poly)
+    # end to end: the star as one face covers exactly what the star as ten triangles around its
+    # centre does (a triangulation correct by construction), and not what its fan would
+    P = _star()
+    verts = "".join(f"v {x:.9f} {y:.9f} 0\n" for x, y, _ in P)
+    one = render(str(_scene(tmp_path, "one", verts + "f " + " ".join(str(i + 1) for i in range(10)) + "\n")))
+    ring = verts + "v 0 0 0\n" + "".join(f"f 11 {i + 1} {(i + 1) % 10 + 1}\n" for i in range(10))
+    ten = render(str(_scene(tmp_path, "ten", ring)))
+    fan = verts + "".join(f"f 1 {i + 1} {i + 2}\n" for i in range(1, 9))
+    fanned = render(str(_scene(tmp_path, "fan", fan)))
+    cov = lambda f: f.model_id >= 0
+    assert (cov(one) == cov(ten)).all() and cov(one).sum() > 100
+    assert (cov(fanned) != cov(ten)).any()

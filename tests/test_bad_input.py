@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import struct
 import shutil
 import subprocess
 import sys
@@ -37,6 +39,11 @@ SIM = ROOT / "build" / "spanfx-sim"
 VECTOR_SET = ROOT / "vectors" / "quad_polygon"
 
 TRI_OBJ = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n"
+
+# a binary PLY whose face list count is -5: read as "the rest of the file" by a careless reader
+NEG_PLY = (b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+           b"property float z\nelement face 1\nproperty list int int vertex_indices\nend_header\n"
+           + struct.pack("<12f", -1, -1, 0, 1, -1, 0, 0, 1, 0, 1, 1, 0) + struct.pack("<4i", -5, 0, 1, 2))
 
 # line numbers matter: the TOML syntax error below is on line 3
 BASE_SCENE = """\
@@ -407,6 +414,87 @@ CATALOGUE: list[Case] = [
     vec("vec_manifest_layout", _edit_manifest(lambda m: m["files"]["span_dda.hex"]["fields"][0].update(bits=25)),
         "vec/manifest.json", "span_dda.hex", "field 0", "prim"),
     Case("vec_not_a_directory", ["nowhere"], ("cannot read nowhere/manifest.json", "No such file"), sim=True),
+    # ================================================================ inputs under abuse, by class
+    # ---- class A: inputs that would hang or exhaust memory (regular files only, reads bounded)
+    Case("scene_is_a_fifo", ["render", "scene.toml", "--out", "out"], ("scene.toml", "a FIFO, not a regular file"),
+         setup=lambda t: os.mkfifo(t / "scene.toml")),
+    Case("scene_is_dev_zero", ["render", "/dev/zero", "--out", "out"], ("/dev/zero", "a device, not a regular file")),
+    Case("design_is_a_fifo", ["render", "quad", "--design", "d.toml", "--out", "out", *SMALL],
+         ("d.toml", "cannot read design file: a FIFO"), setup=lambda t: os.mkfifo(t / "d.toml")),
+    Case("design_is_dev_zero", ["render", "quad", "--design", "/dev/zero", "--out", "out", *SMALL],
+         ("/dev/zero", "cannot read design file: a device")),
+    Case("space_is_a_fifo", ["sweep", "s.toml", "--out", "out"], ("s.toml", "design space file: a FIFO"),
+         setup=lambda t: os.mkfifo(t / "s.toml")),
+    Case("mesh_is_a_fifo", ["render", "scene.toml", "--out", "out"],
+         ("scene.toml", "objects[0].mesh", "fifo.obj", "a FIFO, not a regular file"),
+         {"scene.toml": edit('mesh = "tri.obj"', 'mesh = "fifo.obj"')}, setup=lambda t: os.mkfifo(t / "fifo.obj")),
+    Case("scene_too_large", ["render", "scene.toml", "--out", "out"],
+         ("scene.toml", "more than a scene file may have (16,777,216)"),
+         {"scene.toml": BASE_SCENE.replace('description = "', "#" + "x" * (16 << 20) + '\ndescription = "')}),
+    vec("vec_hex_is_a_fifo", lambda d: ((d / "span_dda.hex").unlink(), os.mkfifo(d / "span_dda.hex")),
+        "vec/span_dda.hex: not a regular file (a FIFO)"),
+    vec("vec_hex_is_dev_zero", lambda d: ((d / "span_dda.hex").unlink(), (d / "span_dda.hex").symlink_to("/dev/zero")),
+        "vec/span_dda.hex: not a regular file (a device)"),
+    vec("vec_manifest_is_a_fifo", lambda d: ((d / "manifest.json").unlink(), os.mkfifo(d / "manifest.json")),
+        "vec/manifest.json: not a regular file (a FIFO)"),
+    vec("vec_hex_longer_than_its_records", _hex("span_dda.hex", lambda b: b * 3),
+        "vec/span_dda.hex", "more than the", "the manifest's records allow"),
+    vec("vec_records_beyond_any_file", _edit_manifest(lambda m: m["files"]["span_dda.hex"].update(records=10**12)),
+        "files.span_dda.hex: records = 1e+12; more than a vector file may hold"),
+    # ---- class B: what was a Python traceback
+    scene("scene_nesting_too_deep", 'fov_deg = 45', "fov_deg = " + "[" * 100000 + "]" * 100000,
+          "TOML nesting too deep to parse (100,000 brackets in a row)"),
+    design("design_nesting_too_deep", "x = " + "{a = " * 50000 + "1" + "}" * 50000, "TOML nesting too deep"),
+    mesh("mesh_index_1e20", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 100000000000000000000\n",
+         "bad.obj:4: face index 100000000000000000000 out of range"),
+    mesh("mesh_normal_index_1e20", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//-100000000000000000000\n",
+         "bad.obj:5: normal index -100000000000000000000 out of range"),
+    Case("space_constraint_divides_by_zero", ["sweep", "s.toml", "--out", "out"],
+         ("s.toml: constraints[0]", "cannot be evaluated at dda_frac_bits = 24", "ZeroDivisionError"),
+         {"s.toml": '[space]\nscenes = ["quad"]\n[axes]\ndda_frac_bits = [20, 24]\n[[constraints]]\n'
+                    'expr = "1 / (dda_frac_bits - 24) > 0"\n'}),
+    Case("space_constraint_string_against_number", ["sweep", "s.toml", "--out", "out"],
+         ("s.toml: constraints[0]", "norm_method = 'lut_nr'", "TypeError"),
+         {"s.toml": '[space]\nscenes = ["quad"]\n[axes]\ndda_frac_bits = [20, 24]\n[[constraints]]\n'
+                    'expr = "norm_method > 3"\n'}),
+    Case("space_constraint_huge_string", ["sweep", "s.toml", "--out", "out"],
+         ("s.toml: constraints[0]", "constant 10000000000000000"),
+         {"s.toml": '[space]\nscenes = ["quad"]\n[axes]\ndda_frac_bits = [20, 24]\n[[constraints]]\n'
+                    'expr = "dda_frac_bits * 10000000000000000 > 1"\n'}),
+    Case("space_base_is_a_number", ["sweep", "s.toml", "--out", "out"], ("s.toml: base = 3; expected a table",),
+         {"s.toml": 'base = 3\n[space]\nscenes = ["quad"]\n[axes]\ndda_frac_bits = [20, 24]\n'}),
+    Case("space_axes_is_a_list", ["sweep", "s.toml", "--out", "out"], ("s.toml: axes = [1]; expected a table",),
+         {"s.toml": 'axes = [1]\n[space]\nscenes = ["quad"]\n'}),
+    Case("space_constraints_is_a_string", ["sweep", "s.toml", "--out", "out"],
+         ("s.toml: constraints = 'x'; expected an array of tables",),
+         {"s.toml": 'constraints = "x"\n[space]\nscenes = ["quad"]\n[axes]\ndda_frac_bits = [20, 24]\n'}),
+    # ---- class C: messages that named no file or key
+    scene("scene_width_beyond_the_model", "width = 32", "width = 16384", "scene.toml:3", "image.width",
+          "out of range [1, 8192]"),
+    scene("scene_mesh_name_too_long", 'mesh = "tri.obj"', 'mesh = "' + "m" * 300 + '.obj"', "objects[0].mesh",
+          "File name too long", "304 characters"),
+    Case("space_not_utf8", ["sweep", "s.toml", "--out", "out"], ("s.toml: line 2: not UTF-8 text (byte 0xe9)",),
+         {"s.toml": b'[space]\nscenes = ["qu\xe9ad"]\n'}),
+    cli("cli_budget_bad_number", ["fit", "quad", "--budget", "max_abs_lsb<=1e", "--out", "f.toml"],
+        "budget: 'max_abs_lsb<=1e': '1e' is not a finite number"),
+    # ---- class D: accepted though wrong
+    mesh("mesh_number_with_underscore", "v 0 0 0\nv 1_0 0 0\nv 0 1 0\nf 1 2 3\n", "bad.obj:2: bad number '1_0'"),
+    mesh("mesh_index_with_underscore", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0_3\n", "bad.obj:4: bad number in face vertex '0_3'"),
+    mesh("mesh_non_ascii_digit", "v 0 0 0\nv \uff11 0 0\nv 0 1 0\nf 1 2 3\n", "bad.obj:2: bad number"),
+    Case("ply_negative_list_count", ["render", "scene.toml", "--out", "out"],
+         ("scene.toml", "objects[0].mesh", "element 'face' row 0", "a negative list count"),
+         {"scene.toml": edit('mesh = "tri.obj"', 'mesh = "neg.ply"'), "neg.ply": NEG_PLY}),
+    vec("vec_manifest_hex_number", _replace_text("manifest.json", '"format_version": 2', '"format_version": 0x2'),
+        "vec/manifest.json: not valid JSON", "bad number (JSON numbers are decimal"),
+    vec("vec_manifest_leading_zero", _replace_text("manifest.json", '"format_version": 2', '"format_version": 02'),
+        "vec/manifest.json: not valid JSON", "bad number"),
+    vec("vec_manifest_nul_in_a_key", _replace_text("manifest.json", '"seed":', '"seed\\u0000x":'),
+        "vec/manifest.json: not valid JSON", "(a NUL character) in a string"),
+    vec("vec_manifest_bad_hex_escape", _replace_text("manifest.json", '"seed":', '"se\\u00zzed":'),
+        "vec/manifest.json: not valid JSON", "bad hex digit"),
+    cli("cli_budget_no_condition", ["fit", "quad", "--budget", " , ", "--out", "f.toml"],
+        "budget: ' , ' has no condition"),
+
 ]
 
 

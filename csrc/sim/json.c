@@ -55,10 +55,15 @@ static char *string(parser *p)
                     char h = p->s[p->pos];
                     if (h == '\0') { fail(p, "unterminated \\u escape"); free(buf); return NULL; }
                     p->pos++;
-                    v = v * 16u + (unsigned)(h >= '0' && h <= '9' ? h - '0' : h >= 'a' && h <= 'f' ? h - 'a' + 10
-                                            : h >= 'A' && h <= 'F' ? h - 'A' + 10 : 255);
+                    const int d = h >= '0' && h <= '9' ? h - '0' : h >= 'a' && h <= 'f' ? h - 'a' + 10
+                                : h >= 'A' && h <= 'F' ? h - 'A' + 10 : -1;
+                    if (d < 0) { fail(p, "bad hex digit in \\u escape"); free(buf); return NULL; }
+                    v = v * 16u + (unsigned)d;
                 }
                 if (v > 127) { fail(p, "non-ASCII \\u escape"); free(buf); return NULL; }
+                /* the strings become C strings: an embedded NUL would cut a key short and make
+                 * "files\u0000x" the key "files" */
+                if (v == 0) { fail(p, "\\u0000 (a NUL character) in a string"); free(buf); return NULL; }
                 c = (char)v;
                 break;
             }
@@ -132,10 +137,37 @@ static void value(parser *p, json *out)
         out->type = JSON_NULL;
         p->pos += 4;
     } else if (c == '-' || (c >= '0' && c <= '9')) {
-        char *end;
+        /* JSON's number grammar, checked before strtod, which would also take 0x2, inf, nan and
+         * leading zeros */
+        const char *q = p->s + p->pos, *q0 = q;
+        if (*q == '-') q++;
+        if (*q == '0') q++;
+        else if (*q >= '1' && *q <= '9') while (*q >= '0' && *q <= '9') q++;
+        else { fail(p, "bad number"); p->depth--; return; }
+        if (*q == '.') {
+            q++;
+            if (!(*q >= '0' && *q <= '9')) { fail(p, "bad number: a digit must follow the point"); p->depth--; return; }
+            while (*q >= '0' && *q <= '9') q++;
+        }
+        if (*q == 'e' || *q == 'E') {
+            q++;
+            if (*q == '+' || *q == '-') q++;
+            if (!(*q >= '0' && *q <= '9')) { fail(p, "bad number: a digit must follow the exponent"); p->depth--; return; }
+            while (*q >= '0' && *q <= '9') q++;
+        }
+        if ((*q >= '0' && *q <= '9') || (*q >= 'a' && *q <= 'z') || (*q >= 'A' && *q <= 'Z') || *q == '.') {
+            fail(p, "bad number (JSON numbers are decimal, without leading zeros)");
+            p->depth--;
+            return;
+        }
+        char num[64];
+        const size_t len = (size_t)(q - q0);
+        if (len >= sizeof num) { fail(p, "number too long"); p->depth--; return; }
+        memcpy(num, q0, len);
+        num[len] = '\0';
         out->type = JSON_NUMBER;
-        out->number = strtod(p->s + p->pos, &end);
-        p->pos = (size_t)(end - p->s);
+        out->number = strtod(num, NULL);
+        p->pos += len;
     } else {
         fail(p, "unexpected character");
     }

@@ -8,11 +8,13 @@
  * primitive, scanline, pixel, channel, the field, expected and actual values); 2 bad usage or a
  * missing, malformed, truncated or altered file, or a manifest that does not fit this model.
  */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "../../rtl_model/polygon.h"
 #include "../../rtl_model/trace.h"
@@ -52,35 +54,53 @@ static void msgf(char *buf, size_t n, const char *fmt, ...)
     va_end(ap);
 }
 
+#define MANIFEST_MAX_BYTES ((size_t)64 << 20)
+#define VECTOR_MAX_BYTES ((size_t)16 << 30)
+
 static int fail2(const char *msg)
 {
     fprintf(stderr, "spanfx-sim: %s\n", msg);
     return 2;
 }
 
-static char *read_all(const char *path, size_t *len, char *err, size_t errlen)
+/* Reads a regular file of at most max bytes whole. A FIFO, a device or a directory is refused
+ * before it is opened (opening a FIFO would wait for a writer; /dev/zero never ends), and so
+ * is a file longer than max: what the format or the manifest allows bounds every read. */
+static char *read_all(const char *path, size_t max, const char *why, size_t *len, char *err, size_t errlen)
 {
+    struct stat st;
+    if (stat(path, &st) != 0) {
+        msgf(err, errlen, "cannot read %s: %s", path, strerror(errno));
+        return NULL;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        msgf(err, errlen, "%s: not a regular file (%s); expected a file", path,
+             S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISDIR(st.st_mode) ? "a directory" :
+             S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device" : "a special file");
+        return NULL;
+    }
+    if ((unsigned long long)st.st_size > (unsigned long long)max) {
+        msgf(err, errlen, "%s: %lld bytes, more than the %zu %s", path, (long long)st.st_size, max, why);
+        return NULL;
+    }
     FILE *f = fopen(path, "rb");
     if (!f) {
         msgf(err, errlen, "cannot read %s: %s", path, strerror(errno));
         return NULL;
     }
-    size_t cap = 1 << 16, n = 0;
+    const size_t cap = (size_t)st.st_size + 1; /* one more: a file that grew since stat shows it */
     char *buf = malloc(cap + 1);
-    while (buf) {
-        size_t got = fread(buf + n, 1, cap - n, f);
-        n += got;
-        if (n < cap) break;
-        char *nb = realloc(buf, 2 * cap + 1);
-        if (!nb) { free(buf); buf = NULL; break; }
-        buf = nb;
-        cap *= 2;
-    }
+    size_t n = buf ? fread(buf, 1, cap, f) : 0;
     int bad = ferror(f);
     fclose(f);
     if (!buf || bad) {
         free(buf);
         msgf(err, errlen, "cannot read %s", path);
+        return NULL;
+    }
+    if (n > max || n > (size_t)st.st_size) {
+        free(buf);
+        msgf(err, errlen, "%s: grew while it was read; more than the %zu %s", path, max, why);
         return NULL;
     }
     buf[n] = '\0';
@@ -222,7 +242,14 @@ static int load_vfile(const char *dir, const char *mpath, const json *files, vfi
     char path[4096];
     size_t len;
     snprintf(path, sizeof path, "%s/%s", dir, vf->l.file);
-    vf->data = read_all(path, &len, err, errlen);
+    const size_t line_bytes = (size_t)vf->l.hex_digits + 1;
+    if (jr->number > (double)(VECTOR_MAX_BYTES / line_bytes)) {
+        msgf(err, errlen, "%s: files.%s: records = %g; more than a vector file may hold (%zu bytes)", mpath,
+             vf->l.file, jr->number, (size_t)VECTOR_MAX_BYTES);
+        return -1;
+    }
+    vf->data = read_all(path, (size_t)jr->number * line_bytes, "bytes the manifest's records allow: extended file",
+                        &len, err, errlen);
     if (!vf->data) return -1;
     sha256_ctx h;
     char hex[65];
@@ -552,7 +579,7 @@ int main(int argc, char **argv)
     char err[1024], path[4096];
     size_t len;
     snprintf(path, sizeof path, "%s/manifest.json", dir);
-    char *text = read_all(path, &len, err, sizeof err);
+    char *text = read_all(path, MANIFEST_MAX_BYTES, "bytes a manifest may have", &len, err, sizeof err);
     if (!text) return fail2(err);
     if (strlen(text) != len) {
         msgf(err, sizeof err, "%s: byte %zu is a NUL character: not valid JSON", path, strlen(text));

@@ -212,7 +212,7 @@ module spanfx_pixel_top #(
                     end
             end
             wire sir, sov;
-            spanfx_shader #(.NL(NL), .INTERP(INTERP), .MODEL(MODEL), .FU(FU), .PF(PF), .CI(CI), .CF(CF), .FO(FO),
+            spanfx_shader #(.COLS(NCOL == 1 ? 1 : 3), .NL(NL), .INTERP(INTERP), .MODEL(MODEL), .FU(FU), .PF(PF), .CI(CI), .CF(CF), .FO(FO),
                             .RND(SRND), .MATS(MATS), .POWER_METHOD(PMETHOD), .K(PK), .NB(NB), .SPEC(SPEC)) u_s (
                 .clk(clk), .rst(rst), .mat_we(mat_we), .mat_addr(mat_addr), .mat_data(mat_data),
                 .light_we(light_we), .light_addr(light_addr), .light_data(light_data), .tbl_we(tbl_we),

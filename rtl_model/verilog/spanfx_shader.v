@@ -35,7 +35,9 @@ module spanfx_shader #(
     parameter POWER_METHOD = 2,
     parameter K = 8,
     parameter NB = 12,
-    parameter SPEC = 1                 // the power unit is present (a material has a specular colour)
+    parameter SPEC = 1,                // the power unit is present (a material has a specular colour)
+    parameter COLS = 3                 // colour channels computed: 1 on a grey chip (every colour grey),
+                                       // whose channel 0 drives all three outputs
 ) (
     input  wire                 clk,
     input  wire                 rst,
@@ -184,10 +186,10 @@ module spanfx_shader #(
 
     // the sums, narrowed to sQ2.FO
     localparam SH = CF + PF - FO;
-    reg [3*OW-1:0] c_q;
+    reg [COLS*OW-1:0] c_q;
     generate
         genvar c;
-        for (c = 0; c < 3; c = c + 1) begin : chan
+        for (c = 0; c < COLS; c = c + 1) begin : chan
             wire [15:0] m = mat_sum;
             reg signed [SUMW-1:0] acc;
             integer t;
@@ -208,5 +210,5 @@ module spanfx_shader #(
             always @(posedge clk) if (en) c_q[c*OW +: OW] <= v;
         end
     endgenerate
-    assign out_c = c_q;
+    assign out_c = COLS == 1 ? {3{c_q[0 +: OW]}} : c_q;
 endmodule

@@ -206,3 +206,24 @@ def test_measured_cycles_are_the_cycle_models(vec, tmp_path):
         assert r["rtl_latency"] == r["model_latency"], r
         if r["unit"] != "pixels":  # with a depth unit the writes are fewer than the fragments
             assert r["rtl_interval"] == pytest.approx(r["model_interval"]), r
+
+
+def test_a_grey_phong_chip_shades_one_channel(tmp_path):
+    # a grey material under a white light: the chip computes one colour channel (COLS = 1) and
+    # drives it onto all three; the RTL shader and the whole pipeline still match the vectors
+    text = (ROOT / "pyharness" / "scenes" / "highlight.toml").read_text()
+    text = text.replace("ambient = [0.1, 0.5, 0.2]", "ambient = [0.3, 0.3, 0.3]").replace(
+        "diffuse = [0.15, 0.6, 0.25]", "diffuse = [0.5, 0.5, 0.5]")
+    scene = tmp_path / "grey_highlight.toml"
+    scene.write_text(text)
+    out = tmp_path / "grey"
+    vectors.write(str(scene), {}, out, 40, 32)
+    vs = rtl.VectorSet(out)
+    assert vs.chip["color_channels"] == 1
+    for unit in ("shader", "pixels"):
+        res = run(out, unit, tmp_path / "b")
+        assert res
+        for r in res:
+            if unit == "shader":
+                assert r.job.parameters["COLS"] == 1
+            assert r.passed, f"grey {r.job.unit}: {r.message}"

@@ -42,7 +42,10 @@ def test_no_specular_material_leaves_out_the_power_unit():
 def test_area_follows_the_design():
     base = figures("highlight")["area_by_unit"]
     lanes = figures("highlight", {"pixels_per_clock": 4})["area_by_unit"]
-    assert lanes["span_dda"] > 3 * base["span_dda"] and lanes["output"] == 4 * base["output"]
+    # four lanes: the lane adders and per-lane muxes, the step and counters shared (Yosys gives
+    # about 2x, docs/rtl.md: gouraud_lanes4_nr against gouraud_rgb); a quantiser per lane
+    assert 1.7 * base["span_dda"] < lanes["span_dda"] < 3 * base["span_dda"]
+    assert lanes["output"] == 4 * base["output"]
     it = figures("highlight", {"norm_pipelined": False})["area_by_unit"]
     assert it["normalise"] < base["normalise"]
     big = figures("highlight", {"norm_lut_bits": 8})["area_by_unit"]

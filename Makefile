@@ -87,7 +87,8 @@ $(VENV)/.stamp: requirements.txt pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(VPY) -m pip install --quiet --upgrade pip
 	$(VPY) -m pip install --quiet -r requirements.txt
-	SPANFX_SKIP_NATIVE=1 $(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	@# setuptools explains editable installs at length on every one: its notices are not ours to show
+	SPANFX_SKIP_NATIVE=1 PYTHONWARNINGS=ignore $(VPY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	@touch $@
 
 # Tools the tests run: Icarus Verilog for the RTL of every unit (rtl_model/verilog, under cocotb),

@@ -100,13 +100,25 @@ def errors(f: Frame) -> dict:
     err = np.abs(f.model_rgb.astype(np.float64) - code).max(axis=2)
     checked = fb.measured & ~fb.excused
     m["checked_max_abs_lsb"] = int(err[checked].max(initial=0))
+    vis = visibility_mask(f)
+    m["visibility_pixels"] = int(vis.sum())
+    m["visibility_max_abs_lsb"] = int(err[vis].max(initial=0))
     return m
+
+
+def visibility_mask(f: Frame) -> np.ndarray:
+    """Pixels both sides drew where another primitive won, on a chip with a depth unit: two
+    surfaces within the z-buffer's precision, a visibility error, not a shading one
+    (metrics.shading_error leaves them out the same way)."""
+    if not f.counters["busy"]["depth"]:
+        return np.zeros(f.model_id.shape, bool)
+    return (f.model_id >= 0) & (f.ref_id >= 0) & (f.model_id != f.ref_id)
 
 
 FIGS = ("max_abs_lsb", "rms_lsb", "p999_abs_lsb", "mean_abs_lsb", "exact_fraction", "within_1lsb_fraction",
         "psnr_db")
 BOUND_FIGS = ("bound_lsb", "checked_max_abs_lsb", "gate_pixels", "gate_bound_lsb", "excused_pixels", "excused_by",
-              "silent_pixels")
+              "silent_pixels", "visibility_pixels", "visibility_max_abs_lsb")
 
 
 def summary(e: dict) -> dict:
@@ -320,15 +332,25 @@ def pictures(f: Frame) -> dict[str, bytes]:
     out["reference.png"] = _image_png((np.clip(f.ref_rgb, 0, 1) * 255 + 0.5).astype(np.uint8))
     emap = metrics.error_lsb_map(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, bits)
     out["error_map.png"] = _image_png(images.error_map_rgb(emap))
-    covered = emap >= 0
+    vis = visibility_mask(f)
+    covered = (emap >= 0) & ~vis  # shading plots: the visibility errors are plotted apart
     err = emap[covered]
+    if vis.any():
+        fig, ax = plt.subplots(figsize=(6, 3.4))
+        vh = np.bincount(emap[vis].astype(np.int64))
+        ax.bar(np.arange(vh.size), np.maximum(vh, 0.8), color="tab:red")
+        ax.set_yscale("log")
+        ax.set_xlabel("|error| (output LSB) where another primitive won")
+        ax.set_ylabel("pixels")
+        ax.set_title(f"visibility errors: {int(vis.sum()):,} pixels within the z-buffer's precision")
+        out["visibility.png"] = _fig_png(fig)
     fig, ax = plt.subplots(figsize=(6, 3.4))
     hist = np.bincount(err.astype(np.int64)) if err.size else np.zeros(1)
     ax.bar(np.arange(hist.size), np.maximum(hist, 0.8), color="tab:blue")
     ax.set_yscale("log")
     ax.set_xlabel("|error| (output LSB, max over channels)")
     ax.set_ylabel("pixels")
-    ax.set_title("error histogram")
+    ax.set_title("shading error histogram" + (" (visibility errors apart)" if vis.any() else ""))
     out["histogram.png"] = _fig_png(fig)
     length, pos = span_positions(f.model_id)
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
@@ -388,7 +410,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
     has_phong = bool(np.any(f.stream.prim_shading == 2))
     stages = [s for s in STAGES if has_phong or s not in PHONG_STAGES]
     base = errors(f)
-    runs = {"design": summary(base)}
+    runs = {"design": summary(base) | metrics.flip_figures(f.model_rgb, f.ref_rgb, d["out_bits"])}
     exact_all = variant(d, tuple(stages))
     say("all stages exact")
     runs["all_exact"] = summary(errors(render(scene, exact_all, W, H)))
@@ -410,7 +432,10 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
     attribution.sort(key=lambda r: (-r["only_this_stage_approximate"]["rms_lsb"], -r["contribution_rms_lsb"]))
     for rank, r in enumerate(attribution, 1):
         r["rank"] = rank
+    from . import provenance
+
     report = {
+        "provenance": provenance.record([f.scene], d),
         "scene": {"name": f.scene.name, "width": W, "height": H, "primitives": f.stream.n_prims},
         "design": d,
         "stages": stages,
@@ -453,8 +478,11 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
                 entry["tried"].append({"change": " + ".join(labels), "cost": trial_cost, "meets_budget": ok,
                                        **{k: e[k] for k in ("max_abs_lsb", "rms_lsb", "exact_fraction", "cycles_total")}})
                 if ok:
+                    # measured twice: with the other stages exact (does this stage fit?) and on
+                    # the design itself (what the change buys as it would be built)
+                    on_design = errors(render(scene, design_mod.resolve(d, trial_change), W, H))
                     entry["fix"] = {"change": " + ".join(labels), "fields": trial_change, "cost": trial_cost,
-                                    "measured": summary(e)}
+                                    "measured": summary(e), "on_design": summary(on_design)}
                     fixes.update(trial_change)
                     break
                 if e["rms_lsb"] < best_rms:
@@ -462,26 +490,38 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
                     kept = trial_change
                     kept_labels = [(l, fld) for l, fld in kept_labels if not set(fld) <= set(change)] + [(label, change)]
             check["stages"].append(entry)
+        fixes = {k: v for k, v in fixes.items() if d.get(k) != v}
         if fixes:
             say("design with every fix")
             fixed = design_mod.resolve(d, fixes)
             e = errors(render(scene, fixed, W, H))
-            check["with_all_fixes"] = {"fields": fixes, "measured": summary(e), "breaks": meets(e, budget)}
+            check["with_all_fixes"] = {"fields": fixes, "measured": summary(e), "breaks": meets(e, budget),
+                                       "area_ge": area_ge(fixed, f, area_source)}
         report["budget"] = check
     say("pictures")
     return report, pictures(f)
 
 
 def markdown(report: dict, pics: dict) -> str:
+    from . import design as design_mod
+    from . import images as images_mod
+    from . import provenance
+
     r = report
     out = [f"# Error budget: {r['scene']['name']} ({r['scene']['width']}x{r['scene']['height']})", ""]
     dz = r["runs"]["design"]
-    out += [f"Design: max {dz['max_abs_lsb']} LSB, RMS {dz['rms_lsb']:.4f}, p99.9 {dz['p999_abs_lsb']:.2f}, "
-            f"exact {100 * dz['exact_fraction']:.3f} %. All stages exact: max {r['runs']['all_exact']['max_abs_lsb']} LSB. "
+    out += [f"Design: shading error max {dz['max_abs_lsb']} LSB, RMS {dz['rms_lsb']:.4f}, p99.9 {dz['p999_abs_lsb']:.2f}, "
+            f"exact {100 * dz['exact_fraction']:.3f} %"
+            + (f", FLIP mean {dz['flip_mean']:.5f} (max {dz['flip_max']:.3f})" if "flip_mean" in dz else "")
+            + f". All stages exact: max {r['runs']['all_exact']['max_abs_lsb']} LSB. "
             f"Cost: {r['cost']['cycles_total']:,} cycles, {r['cost']['frame_time_ms']:.3f} ms at {r['cost']['clock_mhz']:g} MHz, "
             f"{r['cost']['area_ge']:,.0f} GE ({'synthesized by Yosys where the unit has RTL' if r['cost'].get('area_source') == 'synth' else 'area model'}: " + ", ".join(f"{k} {v:,.0f}" for k, v in r['cost']['area_by_unit'].items() if v)
-            + "); left out: " + (", ".join(f"{k} ({v})" for k, v in r['cost']['units_omitted'].items()) or "nothing") + ".",
-            "", "## Attribution by stage", "",
+            + "); left out: " + (", ".join(f"{k} ({v})" for k, v in r['cost']['units_omitted'].items()) or "nothing") + "."]
+    if dz.get("visibility_pixels"):
+        out += ["", f"Visibility errors (not shading): {dz['visibility_pixels']:,} pixels where another primitive won "
+                    f"within the z-buffer's precision, up to {dz['visibility_max_abs_lsb']} LSB. They are left out of "
+                    f"the shading figures and plots, and shown apart (visibility.png)."]
+    out += ["", "## Attribution by stage", "",
             "| rank | stage | only this stage approximate: max / RMS / p99.9 | this stage exact: max / RMS | bound | |",
             "|---|---|---|---|---|---|"]
     for a in r["attribution"]:
@@ -499,64 +539,69 @@ def markdown(report: dict, pics: dict) -> str:
         bound = "no bound" if a["bound_lsb"] is None else f"{a['bound_lsb']:g}"
         out.append(f"| {a['rank']} | {a['stage']} | {al['max_abs_lsb']} / {al['rms_lsb']:.4f} / {al['p999_abs_lsb']:.2f} | "
                    f"{ex['max_abs_lsb']} / {ex['rms_lsb']:.4f} | {bound} | {'; '.join(notes)} |")
+    if dz.get("visibility_pixels"):
+        out.append(f"| - | visibility (depth precision) | {dz['visibility_pixels']:,} pixels, max "
+                   f"{dz['visibility_max_abs_lsb']} LSB | - | - | not a shading stage: depth_bits and depth_func |")
     if "budget" in r:
         b = r["budget"]
-        out += ["", f"## Budget: `{b['budget']}`", "",
+        out += ["", f"## Budget: {b['budget']}", "",
                 "The design " + ("meets it." if not b["design_breaks"] else "breaks: " + "; ".join(b["design_breaks"])),
-                "", "| stage | breaks | cheapest fix (measured) |", "|---|---|---|"]
-        for s in b["stages"]:
-            fix = s["fix"]
-            fx = (f"{fix['change']} (+{fix['cost']:g} GE, {fix['measured']['cycles_total']:,} cycles): max "
-                  f"{fix['measured']['max_abs_lsb']} LSB, "
-                  f"exact {100 * fix['measured']['exact_fraction']:.2f} %") if fix else ("-" if not s["breaks"] else
-                                                                                        "none of the candidates meets it")
-            out.append(f"| {s['stage']} | {'; '.join(s['breaks']) or '-'} | {fx} |")
+                "", "| stage | breaks | cheapest fix | with the other stages exact | on the design |", "|---|---|---|---|---|"]
+        for st in b["stages"]:
+            fix = st["fix"]
+            if fix:
+                m1, m2 = fix["measured"], fix.get("on_design", fix["measured"])
+                cells = [f"{fix['change']} (+{fix['cost']:g} GE)",
+                         f"max {m1['max_abs_lsb']} LSB, exact {100 * m1['exact_fraction']:.2f} %",
+                         f"max {m2['max_abs_lsb']} LSB, exact {100 * m2['exact_fraction']:.2f} %, "
+                         f"{m2['cycles_total']:,} cycles"]
+            else:
+                cells = ["-" if not st["breaks"] else "none of the candidates meets it", "-", "-"]
+            out.append(f"| {st['stage']} | {'; '.join(st['breaks']) or '-'} | " + " | ".join(cells) + " |")
         if "with_all_fixes" in b:
             w = b["with_all_fixes"]
-            out += ["", f"The design with every fix ({', '.join(f'{k} = {v}' for k, v in w['fields'].items())}): "
+            changed = ", ".join(f"{k}: {r['design'][k]} -> {v}" for k, v in w["fields"].items())
+            out += ["", f"The design with every fix ({changed}): "
                         f"max {w['measured']['max_abs_lsb']} LSB, RMS {w['measured']['rms_lsb']:.4f}, exact "
-                        f"{100 * w['measured']['exact_fraction']:.3f} %: "
+                        f"{100 * w['measured']['exact_fraction']:.3f} %"
+                        + (f", {w['area_ge']:,.0f} GE" if "area_ge" in w else "") + ": "
                         + ("meets the budget." if not w["breaks"] else "still breaks " + "; ".join(w["breaks"]) + ".")]
     out += ["", "## Pictures", ""] + [f"![{k}]({k})" for k in pics]
+    out += ["", "Error map colours (|error| in output LSB, the largest over the channels):", "",
+            "| colour | means |", "|---|---|"]
+    for label, rgb in images_mod.legend().items():
+        out.append(f"| rgb({rgb[0]}, {rgb[1]}, {rgb[2]}) | {label} |")
+    prov = r.get("provenance")
+    if prov:
+        out += ["", "## Provenance", ""] + provenance.markdown(prov)
+    defaults = design_mod.default()
+    resolved = (prov or {}).get("design", r["design"])
+    out += ["", "## Design", "", "| field | value | default |", "|---|---|---|"]
+    for k, v in r["design"].items():
+        shown = f"auto = {resolved.get(k)}" if v == "auto" else v
+        mark = "" if defaults.get(k) == v else " (changed)"
+        out.append(f"| {k} | {shown}{mark} | {defaults.get(k)} |")
     return "\n".join(out) + "\n"
 
 
 def html_page(report: dict, pics: dict) -> str:
-    md = markdown(report, pics)
-    body = []
-    for line in md.splitlines():
-        if line.startswith("# "):
-            body.append(f"<h1>{html.escape(line[2:])}</h1>")
-        elif line.startswith("## "):
-            body.append(f"<h2>{html.escape(line[3:])}</h2>")
-        elif line.startswith("|"):
-            if set(line.replace("|", "").strip()) <= {"-"}:
-                continue
-            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            body.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-        elif line.startswith("!["):
-            name = line[2:line.index("]")]
-            data = base64.b64encode(pics[name]).decode()
-            body.append(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{data}">'
-                        f"<figcaption>{html.escape(name)}</figcaption></figure>")
-        elif line.strip():
-            body.append(f"<p>{html.escape(line)}</p>")
-    # wrap consecutive rows in tables
-    out, in_table = [], False
-    for b in body:
-        if b.startswith("<tr>") and not in_table:
-            out.append("<table>")
-            in_table = True
-        if not b.startswith("<tr>") and in_table:
-            out.append("</table>")
-            in_table = False
-        out.append(b)
-    if in_table:
-        out.append("</table>")
+    """The Markdown report as a page of its own (Python-Markdown, tables), the pictures inlined
+    and the colour key drawn as swatches."""
+    import markdown as md_lib
+
+    body = md_lib.markdown(markdown(report, pics), extensions=["tables"], output_format="html")
+    for name, data in pics.items():
+        uri = "data:image/png;base64," + base64.b64encode(data).decode()
+        body = body.replace(f'src="{name}"', f'src="{uri}"')
+    body = re.sub(r"<td>rgb\((\d+), (\d+), (\d+)\)</td>",
+                  lambda m: f'<td><span class="sw" style="background:rgb({m[1]},{m[2]},{m[3]})"></span>'
+                            f"rgb({m[1]}, {m[2]}, {m[3]})</td>", body)
     style = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto}table{border-collapse:collapse}"
-             "td{border:1px solid #ccc;padding:3px 8px;font-size:90%}img{max-width:100%}")
+             "td,th{border:1px solid #ccc;padding:3px 8px;font-size:90%}img{max-width:100%}"
+             ".sw{display:inline-block;width:1.2em;height:1em;margin-right:.4em;border:1px solid #888;"
+             "vertical-align:middle}")
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(report['scene']['name'])} "
-            f"error budget</title><style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
+            f"error budget</title><style>{style}</style></head><body>\n" + body + "\n</body></html>\n")
 
 
 FILES = ("report.json", "report.md", "report.html", "*.png")
@@ -575,4 +620,4 @@ def write(report: dict, pics: dict, out: Path) -> None:
         for name, data in pics.items():
             atomic_write(o.path / name, lambda f, d=data: f.write(d))
         atomic_write(o.path / "report.html", lambda f: f.write(page.encode()))
-        o.commit()
+        o.commit({"provenance": report.get("provenance")})

@@ -44,6 +44,23 @@ def check_options(args, out: str | Path | None = None) -> None:
         raise UsageError(f"--out {out}: exists and is not a directory (nothing was written)")
 
 
+def _design_file(args) -> dict:
+    """The --design file's fields; a file that sets the frame size is warned about: the frame
+    belongs to the scene and the command line (--width, --height), which override it."""
+    if not getattr(args, "design", None):
+        return {}
+    d = design_mod.load_file(args.design)
+    sizes = {k: d[k] for k in ("width", "height") if k in d}
+    if sizes:
+        cli_set = [k for k in sizes if getattr(args, k, None) is not None]
+        told = ", ".join(f"{k} = {v}" for k, v in sizes.items())
+        print(f"spanfx: warning: {args.design} sets {told}, overriding the scene's frame size"
+              + (f" (--{' and --'.join(cli_set)} override{'s' if len(cli_set) == 1 else ''} it in turn)" if cli_set else "")
+              + "; the frame belongs to the scene and --width/--height: `spanfx design` leaves them out",
+              file=sys.stderr)
+    return d
+
+
 def _progress(msg: str) -> None:
     print(f"  .. {msg}", file=sys.stderr, flush=True)
 
@@ -116,7 +133,7 @@ def cmd_render(args) -> int:
     from .render import RENDER_FILES, render, write_outputs
 
     check_options(args)
-    overrides = design_mod.load_file(args.design) if args.design else {}
+    overrides = _design_file(args)
     scene = load_scene(args.scene)
     out = Path(args.out or f"out/{scene.name}")
     check_options(args, out)
@@ -125,9 +142,20 @@ def cmd_render(args) -> int:
     frame = render(scene, overrides, args.width, args.height, progress=_progress)
     _progress(f"writing {out}/")
     m = write_outputs(frame, out)
-    print(f"spanfx render: wrote fixed.png, reference.exr, error.png, metrics.json, stream.npz to {out}/ "
-          f"in {time.perf_counter() - t0:.2f} s")
+    written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    print(f"spanfx render: wrote {', '.join(written)} to {out}/ in {time.perf_counter() - t0:.2f} s")
     print(_table(summary_rows(m)))
+    if m.get("worst_pixels") and m["max_abs_lsb"] > 0:
+        print("  worst pixels (x, y: primitive, channel: model code / reference, error, the design's bound there):")
+        for w in m["worst_pixels"]:
+            extra = ("; events: " + ", ".join(w["events"])) if w["events"] else ""
+            other = "" if w["same_primitive"] else "; the reference drew another primitive here"
+            bound = "no bound" if w["bound_lsb"] is None else f"bound {w['bound_lsb']:g}"
+            print(f"    ({w['x']}, {w['y']}): primitive {w['primitive']} ({w['shading']}), {w['channel']}: "
+                  f"{w['model_code']} / {w['reference']:.3f}, {w['error_lsb']} LSB, {bound}{extra}{other}")
+        sat = {u: v for u, v in m["saturation_events"].items() if v}
+        print("  which unit: `spanfx budget " + args.scene + "` ranks the stages by the error each adds"
+              + (f"; saturating here: {', '.join(f'{u} ({v:,})' for u, v in sat.items())}" if sat else ""))
     for e in m.get("silent_errors", []):
         print(f"  silent: pixel ({e['x']}, {e['y']}) primitive {e['primitive']} channel {e['channel']}: model "
               f"{e['model_code']}, reference {e['reference']:.6f} ({e['error_lsb']} LSB, bound {e['bound_lsb']:g})")
@@ -167,7 +195,7 @@ def cmd_vectors(args) -> int:
     if not args.scene or not args.out:
         raise ValueError("vectors: give SCENE and --out DIR (or --golden)")
     check_options(args)
-    overrides = design_mod.load_file(args.design) if args.design else {}
+    overrides = _design_file(args)
     load_scene(args.scene)  # a bad scene is named before the output directory is looked at
     vectors.check_out(args.out)
     m = vectors.write(args.scene, overrides, args.out, args.width, args.height, args.seed, args.level)
@@ -207,7 +235,7 @@ def cmd_budget(args) -> int:
 
     check_options(args)
     check_target(args.out, "budget", budget.FILES)
-    overrides = design_mod.load_file(args.design) if args.design else {}
+    overrides = _design_file(args)
     if args.budget:
         budget.parse_budget(args.budget)  # refuse a bad budget before any work
     report, pics = budget.build(args.scene, overrides, args.budget, args.width, args.height, progress=_progress,
@@ -269,12 +297,17 @@ def cmd_fit(args) -> int:
     out = check_file_target(args.out or f"out/fit/{Path(args.scene).stem}.toml", "fit", sweep.FIT_MARKER)
     space = sweep.load_space(args.space) if args.space else None
     r = sweep.fit(args.scene, args.budget, args.minimise, space, args.width, args.height, progress=_progress)
+    m = r["metrics"]
+    about = {"scene": args.scene, "budget": args.budget, "minimise": args.minimise,
+             "measured": f"max {m['max_abs_lsb']} LSB, exact {100 * m['exact_fraction']:.3f} %, "
+                         f"{m['area_ge']:,.0f} GE, {m['cycles_total']:,} cycles",
+             "renders": r["evaluations"]}
     try:
-        sweep.write_design_file(r["design"], out)
+        sweep.write_design_file(r["design"], out, about)
     except OSError as e:
         # the search is done: keep its result where it can be written, and say where
         keep = Path(tempfile.gettempdir()) / f"spanfx-fit-{os.getpid()}.toml"
-        sweep.write_design_file(r["design"], keep)
+        sweep.write_design_file(r["design"], keep, about)
         raise OSError(f"--out {out}: {e.strerror or e}; the design found is in {keep}") from e
     m = r["metrics"]
     print(f"spanfx fit: cheapest design for {args.budget!r} on {args.scene} (minimising {args.minimise}), "
@@ -288,7 +321,7 @@ def cmd_fit(args) -> int:
 def cmd_area(args) -> int:
     from . import synth
 
-    overrides = design_mod.load_file(args.design) if args.design else {}
+    overrides = _design_file(args)
     check_options(args)
     d, chip = synth.chip_of_scene(args.scene, overrides, args.width, args.height)
     rows, _ = synth.report(d, chip, args.synth, args.workers, progress=_progress if args.synth else None)
@@ -324,7 +357,10 @@ def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
     print("# spanfx design point: every field with its default; a design file may set any subset.")
+    print("# The frame size (width, height) is the scene's, or --width/--height: not a design field here.")
     for name, f in design_mod.fields().items():
+        if name in ("width", "height"):
+            continue
         rng = f"one of {', '.join(f.choices)}" if f.choices else f"{f.min:g}..{f.max:g}"
         if f.kind == "bool":
             rng = "true or false"
@@ -337,8 +373,18 @@ def cmd_design(args) -> int:
     return 0
 
 
+def _version() -> str:
+    from . import __version__
+    from .provenance import git_commit
+
+    c = git_commit()
+    return __version__ + (f" ({c})" if c else "")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spanfx", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"spanfx {_version()}",
+                   help="print the version (and the git commit when run from a checkout) and exit")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("render", help="render a scene through the model and the reference",
                        description="Render SCENE (a built-in name or a scene file) through the bit-accurate model "
@@ -367,8 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("scene", nargs="?", help="built-in scene name or scene file")
     v.add_argument("--design", help="design file (TOML)")
     v.add_argument("--out", help="output directory (replaced atomically)")
-    v.add_argument("--width", type=int)
-    v.add_argument("--height", type=int)
+    v.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
+    v.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
     v.add_argument("--seed", type=int, default=1, help="seed of the unit-level random stimulus (default 1)")
     v.add_argument("--level", type=int, choices=(1, 2), default=1,
                    help="unit-level stimulus: 1 small (golden sets), 2 thorough")
@@ -390,12 +436,12 @@ def build_parser() -> argparse.ArgumentParser:
                                    "report.md and report.json (docs/reports.md).",
                        epilog='example: spanfx budget teapot_phong --budget "max_abs_lsb<=1, exact_fraction>=0.99" '
                               "--out out/budget")
-    b.add_argument("scene")
+    b.add_argument("scene", help="built-in scene name (see `spanfx scenes`) or a scene .toml file")
     b.add_argument("--design", help="design file (TOML)")
     b.add_argument("--budget", help='conditions on metrics figures, e.g. "max_abs_lsb<=1, exact_fraction>=0.99"')
     b.add_argument("--out", default="out/budget", help="output directory (default out/budget)")
-    b.add_argument("--width", type=int)
-    b.add_argument("--height", type=int)
+    b.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
+    b.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
     b.add_argument("--area-source", choices=("model", "synth"), default="model",
                    help="area of the design and of each fix: the area model (default) or synthesized by Yosys "
                         "(each distinct unit once, cached in build/synth/)")
@@ -424,13 +470,15 @@ def build_parser() -> argparse.ArgumentParser:
                                     "holds, repeat until nothing can shrink; print the design and write it as a "
                                     "design file for spanfx render.",
                         epilog='example: spanfx fit highlight --budget "max_abs_lsb<=2" --minimise area')
-    ft.add_argument("scene")
-    ft.add_argument("--budget", required=True)
-    ft.add_argument("--minimise", choices=("area", "cycles"), default="area")
+    ft.add_argument("scene", help="built-in scene name (see `spanfx scenes`) or a scene .toml file")
+    ft.add_argument("--budget", required=True,
+                    help='conditions the design must meet, e.g. "max_abs_lsb<=2, exact_fraction>=0.99"')
+    ft.add_argument("--minimise", choices=("area", "cycles"), default="area",
+                    help="what the cheapest design minimises (default area)")
     ft.add_argument("--space", help="design space file whose axes (and base) bound the search")
     ft.add_argument("--out", help="design file to write (default out/fit/SCENE.toml)")
-    ft.add_argument("--width", type=int)
-    ft.add_argument("--height", type=int)
+    ft.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
+    ft.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
     ft.set_defaults(func=cmd_fit)
     a = sub.add_parser("area", help="area of the chip a scene needs: the model's estimate and, with --synth, yosys's",
                        description="Print the area model's estimate (rtl_model/area.h) of each unit of the chip that "

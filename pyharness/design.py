@@ -134,7 +134,7 @@ def to_struct(design: dict, where: str = "design"):
     err = native.errbuf()
     for name, v in design.items():
         if name not in table:
-            raise DesignError(f"{where}: unknown design field '{name}'; known fields: {', '.join(table)}")
+            raise DesignError(f"{where}: unknown design field '{name}'{did_you_mean(name)}; known fields: {', '.join(table)}")
         native.check(L.spanfx_design_set(buf, name.encode(), _to_c(table[name], v, where), err, len(err)), err, where)
     if L.spanfx_design_validate(buf, err, len(err)) != 0:
         raise DesignError(f"{where}: {err.value.decode()}")
@@ -171,6 +171,14 @@ def effective(design: dict, frame_known: bool = True) -> dict:
     return out
 
 
+def did_you_mean(name: str) -> str:
+    """ (did you mean 'x'?) for the design field nearest a misspelt one, or nothing."""
+    import difflib
+
+    near = difflib.get_close_matches(str(name), list(fields()), n=1, cutoff=0.6)
+    return f" (did you mean '{near[0]}'?)" if near else ""
+
+
 def load_file(path: str | Path) -> dict:
     """Reads a design file (TOML, fields at top level) into an override dict, checked."""
     from .inputs import TOML_MAX_BYTES, parse_toml, read_regular, shown
@@ -181,7 +189,7 @@ def load_file(path: str | Path) -> dict:
     table = fields()
     for k, v in doc.items():
         if k not in table:
-            raise DesignError(f"{path}: unknown design field '{k}'; known fields: {', '.join(table)}")
+            raise DesignError(f"{path}: unknown design field '{k}'{did_you_mean(k)}; known fields: {', '.join(table)}")
         _to_c(table[k], v, str(path))
     # the combinations are checked here on the smallest frame and again, with this file's name,
     # on the frame the design renders (render.resolve_design): a file is not judged by a default

@@ -79,6 +79,20 @@ def error_lsb_map(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> np.nda
     return e
 
 
+def flip_figures(model_rgb, ref_rgb, out_bits: int) -> dict:
+    """FLIP (NVIDIA's perceptual difference, the flip-evaluator package, LDR: both images as
+    displayed, in [0, 1]) of the model's frame against the reference's: its mean over the frame
+    and its largest value. 0 is identical; the map is what a viewer at 67 pixels per degree
+    would notice."""
+    import flip_evaluator
+
+    scale = float(2 ** out_bits - 1)
+    test = np.ascontiguousarray(model_rgb, np.float32) / np.float32(scale)
+    ref = np.ascontiguousarray(np.clip(ref_rgb, 0.0, 1.0), np.float32)
+    fmap, mean, _ = flip_evaluator.evaluate(ref, test, "LDR", applyMagma=False)
+    return {"flip_mean": round(float(mean), 6), "flip_max": round(float(np.max(fmap)), 6)}
+
+
 def cost_figures(counters: dict, design: dict) -> dict:
     cycles = counters["cycles_total"]
     return {

@@ -197,5 +197,7 @@ def write(out: Path) -> list[dict]:
         atomic_write(o.path / "normtable.csv", lambda f: f.write(text.getvalue().encode()))
         atomic_write(o.path / "normtable.md", lambda f: f.write(summary_markdown(rows).encode()))
         plot(rows, o.path / "normtable.png")
-        o.commit()
+        from . import provenance
+
+        o.commit({"provenance": provenance.record()})
     return rows

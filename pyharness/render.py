@@ -157,14 +157,58 @@ def frame_bounds(f: Frame) -> bounds_mod.FrameBounds:
     return bounds_mod.frame_bounds(f.design, f.stream, f.model_id, f.ref_id, f.prim_events, f.shade_aux)
 
 
-def frame_metrics(f: Frame) -> dict:
+SHADING_NAMES = {0: "flat", 1: "Gouraud", 2: "Phong"}
+
+
+def worst_pixels(f: Frame, fb: bounds_mod.FrameBounds, n: int = 5) -> list[dict]:
+    """The n pixels of largest error both sides drew, worst first: where, which primitive and
+    how it is shaded, the channel, the model's code against the reference, the design's bound
+    there, and the engine's events of that primitive (what to look at first)."""
+    bits = f.design["out_bits"]
+    _, code = metrics.reference_codes(f.ref_rgb, bits)
+    both = (f.model_id >= 0) & (f.ref_id >= 0)
+    err = np.where(both[:, :, None], np.abs(f.model_rgb.astype(np.float64) - code), -1.0)
+    flat = err.reshape(-1)
+    k = min(n, int((flat > 0).sum()))
+    if k == 0:
+        return []
+    top = np.argpartition(-flat, k - 1)[:k]
+    top = top[np.lexsort((top, -flat[top]))]
+    W = f.model_id.shape[1]
+    out = []
+    for t in top:
+        y, rem = divmod(int(t), 3 * W)
+        x, c = divmod(rem, 3)
+        p = int(f.model_id[y, x])
+        ev = int(fb.prim_events[p]) if p < fb.prim_events.size else 0
+        b = fb.bound[y, x, c]
+        out.append({"x": x, "y": y, "primitive": p, "shading": SHADING_NAMES.get(int(f.stream.prim_shading[p]), "?"),
+                    "channel": "rgb"[c], "model_code": int(f.model_rgb[y, x, c]),
+                    "reference": round(float(f.ref_rgb[y, x, c]) * (2 ** bits - 1), 4),
+                    "error_lsb": int(flat[t]), "same_primitive": bool(f.ref_id[y, x] == p),
+                    "bound_lsb": None if not np.isfinite(b) else round(float(b), 3),
+                    "events": bounds_mod.event_names(ev)})
+    return out
+
+
+def frame_metrics(f: Frame, flip: bool = True) -> dict:
     m = shading_error_of(f)
-    m.update(bounds_mod.check(f, frame_bounds(f)))
+    if flip:
+        m.update(metrics.flip_figures(f.model_rgb, f.ref_rgb, f.design["out_bits"]))
+    fb = frame_bounds(f)
+    m.update(bounds_mod.check(f, fb))
+    m["worst_pixels"] = worst_pixels(f, fb)
     m["reference_visibility"] = "depth" if f.ref_depth else "stream order"
     m.update(metrics.cost_figures(f.counters, f.design))
     m.update(metrics.area_figures(design_mod.to_struct(f.design), f.stream))
     m["sim_seconds"] = {k: round(v, 6) for k, v in f.seconds.items()}
     m["design"] = f.design
+    from . import provenance
+
+    # the values "auto" fields resolve to (coord_int_bits from the frame, depth_bits from the
+    # accumulators): a reader of metrics.json should not have to derive them
+    m["design_resolved"] = provenance.resolved_design(f.design)["design"]
+    m["design_auto_fields"] = provenance.resolved_design(f.design)["auto_fields"]
     m["scene"] = {
         "name": f.scene.name,
         "path": str(f.scene.path) if f.scene.path else None,
@@ -182,7 +226,7 @@ def frame_metrics(f: Frame) -> dict:
     return m
 
 
-RENDER_FILES = ("fixed.png", "fixed.tif", "reference.exr", "error.png", "gouraud.png", "gouraud_error.png",
+RENDER_FILES = ("fixed.png", "fixed.tif", "reference.exr", "reference.png", "error.png", "gouraud.png", "gouraud_error.png",
                 "stream.npz", "metrics.json")
 
 
@@ -190,16 +234,20 @@ def write_outputs(f: Frame, out: str | Path) -> dict:
     """Writes fixed.png (and fixed.tif at 10/12 bits), reference.exr, error.png, metrics.json
     and stream.npz as one output set (outset.py: the old set stays whole until the new one
     replaces it). Returns the metrics."""
+    from . import provenance
     from .outset import OutputSet
 
     bits = f.design["out_bits"]
     m = frame_metrics(f)
+    m["provenance"] = provenance.record([f.scene], f.design)
     with OutputSet(out, "render", RENDER_FILES) as s:
         o = s.path
         images.write_codes(o / "fixed.png", f.model_rgb, bits)
         if bits in (10, 12):
             images.write_codes_tiff(o / "fixed.tif", f.model_rgb, bits)
         images.write_exr(o / "reference.exr", f.ref_rgb)
+        # the reference as the chip's codes would show it: correctly rounded, beside fixed.png
+        images.write_codes(o / "reference.png", metrics.reference_codes(f.ref_rgb, bits)[1].astype(np.uint16), bits)
         images.write_error_map(o / "error.png",
                                metrics.error_lsb_map(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
         if f.gouraud_rgb is not None:
@@ -209,5 +257,5 @@ def write_outputs(f: Frame, out: str | Path) -> dict:
         f.stream.save_npz(o / "stream.npz")
         text = json.dumps(m, indent=2) + "\n"
         atomic_write(o / "metrics.json", lambda fh: fh.write(text.encode()))
-        s.commit({"scene": m.get("scene")})
+        s.commit({"provenance": m["provenance"]})
     return m

@@ -25,7 +25,7 @@ from pathlib import Path
 from . import design as design_mod
 
 SAMPLINGS = ("grid", "random", "lhs")
-SPACE_KEYS = {"sampling", "samples", "seed", "scenes", "width", "height", "batch", "area_source"}
+SPACE_KEYS = {"sampling", "samples", "seed", "scenes", "width", "height", "batch", "area_source", "flip"}
 
 
 class SpaceError(ValueError):
@@ -46,6 +46,7 @@ class Space:
     axes: dict[str, list]
     constraints: list[str] = field(default_factory=list)
     area_source: str = "model"     # "synth": area.* from Yosys for the units with RTL (pyharness/synth.py)
+    flip: bool = False             # the flip_mean column (FLIP costs about a second a row at 720p)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -67,7 +68,8 @@ def check_constraint(expr: str, where: str) -> ast.Expression:
             raise SpaceError(f"{where}: constraint {expr!r} uses {type(node).__name__}; allowed: comparisons, "
                              "and/or/not, + - * / %, design field names, numbers and strings")
         if isinstance(node, ast.Name) and node.id not in fields:
-            raise SpaceError(f"{where}: constraint {expr!r} names unknown design field {node.id!r}")
+            raise SpaceError(f"{where}: constraint {expr!r} names unknown design field {node.id!r}"
+                             f"{design_mod.did_you_mean(node.id)}")
         if isinstance(node, ast.Constant) and not (isinstance(node.value, str) or (
                 isinstance(node.value, (int, float)) and not isinstance(node.value, bool)
                 and abs(node.value) < 1e15)):
@@ -101,7 +103,8 @@ def holds(tree: ast.Expression, design: dict) -> bool:
 def _axis_values(name: str, spec, where: str) -> list:
     fields = design_mod.fields()
     if name not in fields:
-        raise SpaceError(f"{where}: axes.{name}: unknown design field; known: {', '.join(fields)}")
+        raise SpaceError(f"{where}: axes.{name}: unknown design field{design_mod.did_you_mean(name)}; "
+                         f"known: {', '.join(fields)}")
     f = fields[name]
     if isinstance(spec, list):
         if not spec:
@@ -167,7 +170,7 @@ def load_space(path: str | Path) -> Space:
     base = doc.get("base", {})
     for k, v in base.items():
         if k not in design_mod.fields():
-            raise SpaceError(f"{where}: base.{k}: unknown design field")
+            raise SpaceError(f"{where}: base.{k}: unknown design field{design_mod.did_you_mean(k)}")
         try:
             design_mod._to_c(design_mod.fields()[k], v, f"{where}: base.{k}")
         except design_mod.DesignError as e:
@@ -185,8 +188,11 @@ def load_space(path: str | Path) -> Space:
     area_source = sp.get("area_source", "model")
     if area_source not in ("model", "synth"):
         raise SpaceError(f"{where}: space.area_source = {area_source!r}; expected model or synth")
+    flip = sp.get("flip", False)
+    if not isinstance(flip, bool):
+        raise SpaceError(f"{where}: space.flip = {flip!r}; expected true or false")
     return Space(path, sampling, samples, seed, scenes, sp.get("width"), sp.get("height"), sp.get("batch", 4),
-                 base, axes, constraints, area_source)
+                 base, axes, constraints, area_source, flip)
 
 
 MAX_POINTS = 100_000
@@ -268,7 +274,7 @@ def columns() -> list[str]:
 
     units = [u for u in native.unit_names() if u != "input"]
     scal = ["max_abs_lsb", "mean_abs_lsb", "rms_lsb", "psnr_db", "exact_fraction", "within_1lsb_fraction",
-            "max_abs_lsb_vs_exact", "rms_lsb_vs_exact", "coverage_mismatch_pixels", "pixels_covered",
+            "max_abs_lsb_vs_exact", "rms_lsb_vs_exact", "flip_mean", "coverage_mismatch_pixels", "pixels_covered",
             "pixels_shaded", "cycles_total", "clock_mhz", "frame_time_ms", "area_ge", "norm_degenerate_pixels"]
     return (["point_id", "scene", "status", "error", "method", "units_present"] + scal
             + [f"cycles.{u}" for u in units] + [f"area.{u}" for u in units]
@@ -280,7 +286,7 @@ def method_of(d: dict, phong: bool) -> str:
     return f"{d['norm_method']}/{d['power_method']}" if phong else f"recip {d['recip_method']}"
 
 
-def run_one(scene: str, over: dict, width, height, area_source: str = "model") -> dict:
+def run_one(scene: str, over: dict, width, height, area_source: str = "model", flip: bool = False) -> dict:
     """One (point, scene) measurement as a flat row; errors become a failed row."""
     import time
 
@@ -290,7 +296,7 @@ def run_one(scene: str, over: dict, width, height, area_source: str = "model") -
     t0 = time.perf_counter()
     try:
         f = render(scene, over, width, height)
-        m = frame_metrics(f)
+        m = frame_metrics(f, flip=flip)
         if area_source != "model":
             from . import synth
 
@@ -412,7 +418,8 @@ def identity(space: Space) -> dict:
     body = {"sampling": space.sampling, "samples": space.samples if space.sampling != "grid" else None,
             "seed": space.seed if space.sampling != "grid" else None, "scenes": scenes,
             "width": space.width, "height": space.height, "base": space.base, "axes": space.axes,
-            "constraints": space.constraints, "area_source": space.area_source, "version": __version__}
+            "constraints": space.constraints, "area_source": space.area_source, "flip": space.flip,
+            "version": __version__}
     h = hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()[:20]
     return {"identity": h, **body}
 
@@ -488,12 +495,13 @@ def prepare_out(space: Space, out: Path, restart: bool = False) -> dict:
                 if not name.startswith(".*") and name != LOCK_FILE and (out / name).is_file():
                     (out / name).unlink()
     out.mkdir(parents=True, exist_ok=True)
-    if not path.exists() or restart or json.loads(path.read_text()).get("identity") != ident["identity"]:
-        from .stream import atomic_write
+    from . import provenance
+    from .stream import atomic_write
 
-        text = json.dumps(ident, indent=1, default=str) + "\n"
-        atomic_write(path, lambda f: f.write(text.encode()))
-        os.chmod(path, file_mode())
+    # the identity decides resumes; the provenance (of the latest run) is beside it, not hashed
+    text = json.dumps({**ident, "provenance": provenance.record()}, indent=1, default=str) + "\n"
+    atomic_write(path, lambda f: f.write(text.encode()))
+    os.chmod(path, file_mode())
     return ident
 
 
@@ -520,7 +528,7 @@ def _run(space: Space, out: Path, scheduler: str | None, workers: int | None, pr
     pts, dropped = points(space)
     results = out / "results.csv"
     done = read_done(results)
-    todo = [(s, p, space.width, space.height, space.area_source) for p in pts for s in space.scenes
+    todo = [(s, p, space.width, space.height, space.area_source, space.flip) for p in pts for s in space.scenes
             if (point_id(p), s) not in done]
     batches = [todo[i:i + space.batch] for i in range(0, len(todo), space.batch)]
     app = Appender(results)
@@ -626,6 +634,11 @@ def plots(pp, out: Path, error: str) -> None:
             ax.step(fr[cost], fr["error"], where="post", color="black", linewidth=1.2, label="Pareto front")
         ax.set_xlabel(label)
         ax.set_ylabel(("worst " if up else "lowest ") + error.replace("_", " "))
+        # points that lie close would otherwise read "+2.0147e5" beside offsets: plain numbers
+        from matplotlib.ticker import FuncFormatter
+
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}" if abs(v) >= 100 else f"{v:g}"))
+        ax.yaxis.get_major_formatter().set_useOffset(False)
         if cost == "cycles_total":
             secax = ax.secondary_xaxis("top", functions=(lambda c, k=pp: c / (k["design.clock_mhz"].iloc[0] * 1e3),
                                                          lambda t, k=pp: t * k["design.clock_mhz"].iloc[0] * 1e3))
@@ -664,8 +677,14 @@ def summarise(space: Space, out: Path, error: str = "max_abs_lsb") -> str:
     for _, r in fr.iterrows():
         lines.append(f"| {r['area_ge']:,.0f} | {r['cycles_total']:,.0f} | {r['error']:g} | "
                      + " | ".join(str(r[a]) for a in axes) + " |")
-    lines += ["", f"## Pareto front: {error} against cycles", "", f"{len(fr_cycles)} points; see pareto_error_vs_cycles.png.",
-              "", "## Best point per method", "", "| method | " + f"{error} | area (GE) | cycles |", "|---|---|---|---|"]
+    lines += ["", f"## Pareto front: {error} against cycles", "",
+              f"{len(fr_cycles)} points (pareto_error_vs_cycles.png):", "",
+              "| cycles | frame time (ms) | area (GE) | " + f"{error} | " + " | ".join(a[7:] for a in axes) + " |",
+              "|---|---|---|---|" + "---|" * len(axes)]
+    for _, r in fr_cycles.iterrows():
+        lines.append(f"| {r['cycles_total']:,.0f} | {r['frame_time_ms']:.3f} | {r['area_ge']:,.0f} | {r['error']:g} | "
+                     + " | ".join(str(r[a]) for a in axes) + " |")
+    lines += ["", "## Best point per method", "", "| method | " + f"{error} | area (GE) | cycles |", "|---|---|---|---|"]
     for m, grp in pp.groupby("method"):
         b = grp.sort_values(["error", "area_ge"], ascending=[up, True]).iloc[0]
         lines.append(f"| {m} | {b['error']:g} | {b['area_ge']:,.0f} | {b['cycles_total']:,.0f} |")
@@ -673,9 +692,20 @@ def summarise(space: Space, out: Path, error: str = "max_abs_lsb") -> str:
     if len(failed):
         lines += ["", "## Failed rows", ""] + [f"- {r.point_id} {Path(r.scene).stem}: {r.error}"
                                                for r in failed.head(20).itertuples()]
+    lines += _provenance_lines(out)
     md = "\n".join(lines) + "\n"
     atomic_write(out / "summary.md", lambda f: f.write(md.encode()))
     return md
+
+
+def _provenance_lines(out: Path) -> list[str]:
+    from . import provenance
+
+    try:
+        rec = json.loads((out / IDENTITY_FILE).read_text()).get("provenance")
+    except (OSError, json.JSONDecodeError):
+        rec = None
+    return ["", "## Provenance", ""] + provenance.markdown(rec or provenance.record())
 
 
 def _summarise_nothing(space: Space, out: Path, df) -> str:
@@ -709,6 +739,7 @@ def _summarise_nothing(space: Space, out: Path, df) -> str:
         missing = [Path(sc).stem for sc in space.scenes if sc not in ok_scenes]
         if missing:
             lines += ["", "Scenes with no completed row: " + ", ".join(missing) + "."]
+    lines += _provenance_lines(out)
     md = "\n".join(lines) + "\n"
     atomic_write(out / "summary.md", lambda f: f.write(md.encode()))
     return md
@@ -765,7 +796,7 @@ def fit(scene: str, budget_text: str, minimise: str = "area", space: Space | Non
             except (design_mod.DesignError, Exception) as e:  # an invalid combination is "does not hold"
                 cache[key] = (False, {"error": str(e)})
                 return cache[key]
-            m = frame_metrics(f)
+            m = frame_metrics(f, flip=False)
             e = budget_mod.errors(f)
             m.update(p999_abs_lsb=e["p999_abs_lsb"])
             cache[key] = (not budget_mod.meets(m, budget), m)
@@ -820,10 +851,17 @@ def _generosity(field_name: str):
 FIT_MARKER = "# design found by spanfx fit"
 
 
-def write_design_file(d: dict, path: Path) -> None:
+def write_design_file(d: dict, path: Path, about: dict | None = None) -> None:
+    """The fitted design as a design file: fit's marker line, what produced it (comments), the
+    fields."""
+    from . import provenance
     from .stream import atomic_write
 
-    lines = [FIT_MARKER]
+    rec = provenance.record()
+    lines = [FIT_MARKER, f"# spanfx {rec['version']}" + (f", commit {rec['commit']}" if rec["commit"] else "")
+             + f", {rec['date']}", f"# command: {rec['command']}"]
+    for k, v in (about or {}).items():
+        lines.append(f"# {k}: {v}")
     for k, v in d.items():
         lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {str(v).lower() if isinstance(v, bool) else v}")
     text = "\n".join(lines) + "\n"

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import __version__
 from . import design as design_mod
-from . import metrics, native
+from . import metrics, native, provenance
 from .geometry import guard_band, screen_primitives
 from .render import resolve_design
 from .scene import load_scene
@@ -91,11 +91,13 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
             "seed": seed,
             "level": level,
             "design": d,
+            "design_resolved": {k: v for k, v in provenance.resolved_design(d)["design"].items()
+                                if k in provenance.resolved_design(d)["auto_fields"]},
             "chip": chip,
             "files": files,
         }
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-        o.commit({"scene": scene.name})
+        o.commit({"provenance": provenance.record([scene], d)})
     return manifest
 
 

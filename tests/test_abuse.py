@@ -181,10 +181,10 @@ def test_fit_keeps_a_finished_result_when_the_write_fails(tmp_path, monkeypatch)
     real = sweep.write_design_file
     target = tmp_path / "d.toml"
 
-    def failing(d, path):
+    def failing(d, path, about=None):
         if Path(path) == target:
             raise OSError(28, "No space left on device")
-        real(d, path)
+        real(d, path, about)
 
     monkeypatch.setattr(sweep, "write_design_file", failing)
     with pytest.raises(OSError, match="the design found is in") as e:

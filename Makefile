@@ -100,6 +100,7 @@ tools:
 	command -v yosys >/dev/null 2>&1 || missing="$$missing yosys"; \
 	command -v clang >/dev/null 2>&1 || missing="$$missing clang"; \
 	command -v g++ >/dev/null 2>&1 || missing="$$missing g++"; \
+	command -v chromium >/dev/null 2>&1 || missing="$$missing chromium"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing$$missing (Debian packages)"; \
 	  (apt-get update -qq && apt-get install -y -qq $$missing >/dev/null) || \

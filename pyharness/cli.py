@@ -11,6 +11,7 @@ Examples:
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import tempfile
@@ -353,6 +354,37 @@ def cmd_area(args) -> int:
     return 0
 
 
+def cmd_ranges(args) -> int:
+    from . import ranges
+    from .outset import check_target
+
+    check_options(args)
+    if args.margin_bits < 0 or args.margin_bits > 4:
+        raise UsageError(f"--margin-bits {args.margin_bits}: expected 0 to 4")
+    if args.bound_lsb is not None and not (args.bound_lsb > 0 and math.isfinite(args.bound_lsb)):
+        raise UsageError(f"--bound-lsb {args.bound_lsb}: expected a positive number of output LSB")
+    overrides = _design_file(args)
+    for sc in args.scenes:
+        load_scene(sc)
+    out = check_target(args.out, "ranges", ranges.FILES)
+    r = ranges.run(args.scenes, overrides, args.width, args.height, args.margin_bits, args.bound_lsb,
+                   progress=_progress)
+    r["scenes_refs"] = args.scenes
+    ranges.write(r, out)
+    print(f"spanfx ranges: {len(r['registers'])} registers over {', '.join(r['scenes'])} -> {out}/ranges.md, "
+          f"ranges.json, proposal.toml")
+    rows = [(f, f"{r['design'][f]} -> {v['proposed']} (needs {v['needed']})") for f, v in r["integer_bits"].items()]
+    if r["fraction_bits"]["design"]:
+        rows += [(f, f"{r['design'][f]} -> {v}") for f, v in r["fraction_bits"]["design"].items() if v != r["design"][f]]
+    else:
+        rows.append(("fraction bits", r["fraction_bits"]["why"]))
+    rows += [(f"check {c['scene']}", f"max {c['max_abs_lsb']} LSB, bound {c['bound_max_lsb']}, silent "
+                                     f"{c['silent_error_pixels']}, wraps {sum(c['wraps'].values())}")
+             for c in r["check"]]
+    print(_table(rows))
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -493,6 +525,23 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
     a.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
     a.set_defaults(func=cmd_area)
+    rg = sub.add_parser("ranges", help="register ranges over scenes, and proposed integer and fraction bits",
+                        description="Record the minimum, maximum and log2 histogram of every register over the "
+                                    "scenes (wrap-around registers widened), the first events of each kind, and "
+                                    "propose integer bits (the range seen plus a margin) and fraction bits (the "
+                                    "narrowest whose a-priori bound stays within --bound-lsb); write the proposal "
+                                    "as a design file and check it by rendering.",
+                        epilog="example: spanfx ranges teapot teapot_phong --width 320 --height 180 --out out/ranges")
+    rg.add_argument("scenes", nargs="+", help="built-in scene names or scene .toml files")
+    rg.add_argument("--design", help="design file (TOML) to start from")
+    rg.add_argument("--out", default="out/ranges", help="output directory (default out/ranges)")
+    rg.add_argument("--margin-bits", type=int, default=1, help="integer bits added to the range seen (default 1)")
+    rg.add_argument("--bound-lsb", type=float,
+                    help="the a-priori bound the fraction bits must keep, in output LSB (default: the design's own "
+                         "largest bound on the first scene, so that the proposal keeps its guarantee)")
+    rg.add_argument("--width", type=int, help="frame width in pixels (default: each scene's)")
+    rg.add_argument("--height", type=int, help="frame height in pixels (default: each scene's)")
+    rg.set_defaults(func=cmd_ranges)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

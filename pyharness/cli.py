@@ -288,21 +288,48 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_fit(args) -> int:
+    import tomllib
+
+    from tqdm import tqdm
+
     from . import budget as budget_mod
     from . import sweep
-
+    from .inputs import TOML_MAX_BYTES, parse_toml, read_regular
     from .outset import check_file_target
 
     check_options(args, out="")
     budget_mod.parse_budget(args.budget)
-    out = check_file_target(args.out or f"out/fit/{Path(args.scene).stem}.toml", "fit", sweep.FIT_MARKER)
+    scenes, validate = list(args.scene), list(args.validate or [])
+    if args.suite:
+        doc, _ = parse_toml(read_regular(args.suite, "suite file", TOML_MAX_BYTES), args.suite)
+        unknown = set(doc) - {"fit", "validate"}
+        if unknown or not isinstance(doc.get("fit", []), list) or not isinstance(doc.get("validate", []), list):
+            raise UsageError(f"{args.suite}: a suite file has fit = [scenes] and validate = [scenes]"
+                             + (f"; unknown key(s) {', '.join(sorted(unknown))}" if unknown else ""))
+        base = Path(args.suite).parent
+        ref = lambda s: str(base / s) if s.endswith(".toml") else s
+        scenes += [ref(s) for s in doc.get("fit", [])]
+        validate += [ref(s) for s in doc.get("validate", [])]
+    if not scenes:
+        raise UsageError("fit: give SCENE... or --suite FILE with fit = [...]")
+    for sc in scenes + validate:
+        load_scene(sc)
+    out = check_file_target(args.out or f"out/fit/{Path(scenes[0]).stem}.toml", "fit", sweep.FIT_MARKER)
     space = sweep.load_space(args.space) if args.space else None
-    r = sweep.fit(args.scene, args.budget, args.minimise, space, args.width, args.height, progress=_progress)
+    with tqdm(desc="fit: renders", unit="design", file=sys.stderr, dynamic_ncols=True,
+              disable=not sys.stderr.isatty() and not os.environ.get("SPANFX_PROGRESS")) as bar:
+        r = sweep.fit(scenes, args.budget, args.minimise, space, args.width, args.height, progress=None,
+                      validate=validate, bar=bar)
     m = r["metrics"]
-    about = {"scene": args.scene, "budget": args.budget, "minimise": args.minimise,
-             "measured": f"max {m['max_abs_lsb']} LSB, exact {100 * m['exact_fraction']:.3f} %, "
-                         f"{m['area_ge']:,.0f} GE, {m['cycles_total']:,} cycles",
+    names = ", ".join(Path(s).stem for s in scenes)
+    about = {"fitted on": names, "validated on": ", ".join(Path(s).stem for s in validate) or "-",
+             "budget": args.budget, "minimise": args.minimise, "method": r["method"],
+             "worst over the fit scenes": f"max {m['max_abs_lsb']} LSB, exact {100 * m['exact_fraction']:.3f} %, "
+                                          f"{m['area_ge']:,.0f} GE, {m['cycles_total']:,} cycles",
              "renders": r["evaluations"]}
+    for v in r["validation"]:
+        about[f"validation {v['scene']}"] = (f"max {v['max_abs_lsb']} LSB, exact {100 * v['exact_fraction']:.3f} %"
+                                             + (f": breaks {'; '.join(v['breaks'])}" if v["breaks"] else ": meets it"))
     try:
         sweep.write_design_file(r["design"], out, about)
     except OSError as e:
@@ -310,12 +337,26 @@ def cmd_fit(args) -> int:
         keep = Path(tempfile.gettempdir()) / f"spanfx-fit-{os.getpid()}.toml"
         sweep.write_design_file(r["design"], keep, about)
         raise OSError(f"--out {out}: {e.strerror or e}; the design found is in {keep}") from e
-    m = r["metrics"]
-    print(f"spanfx fit: cheapest design for {args.budget!r} on {args.scene} (minimising {args.minimise}), "
+    print(f"spanfx fit: cheapest design for {args.budget!r} on {names} (minimising {args.minimise}), "
           f"{r['evaluations']} renders -> {out}")
     print(_table([(k, str(v)) for k, v in r["design"].items()]
-                 + [("max |error|", f"{m['max_abs_lsb']} LSB"), ("exact", f"{100 * m['exact_fraction']:.3f} %"),
-                    ("area", f"{m['area_ge']:,.0f} GE"), ("cycles", f"{m['cycles_total']:,}")]))
+                 + [("method", r["method"]), ("max |error| (worst scene)", f"{m['max_abs_lsb']} LSB"),
+                    ("exact (worst scene)", f"{100 * m['exact_fraction']:.3f} %"),
+                    ("area", f"{m['area_ge']:,.0f} GE"), ("cycles (sum)", f"{m['cycles_total']:,}")]))
+    if len(r["methods_tried"]) > 1:
+        print("  methods tried:")
+        for t in r["methods_tried"]:
+            print(f"    {t['method']:<20} " + (f"holds, {args.minimise} {t['area_ge' if args.minimise == 'area' else 'cycles_total']:,.0f}"
+                                              if t["holds"] else "breaks the budget at its most generous"))
+    rows = [("scene", "role", "max LSB", "RMS", "exact", "budget")]
+    for sc, pm in r["per_scene"].items():
+        rows.append((sc, "fit", str(pm["max_abs_lsb"]), f"{pm['rms_lsb']:.4f}", f"{100 * pm['exact_fraction']:.3f} %", "meets"))
+    for v in r["validation"]:
+        rows.append((v["scene"], "validate", str(v["max_abs_lsb"]), f"{v['rms_lsb']:.4f}",
+                     f"{100 * v['exact_fraction']:.3f} %", "meets" if not v["breaks"] else "BREAKS: " + "; ".join(v["breaks"])))
+    print("  per scene:")
+    for row in rows:
+        print("    " + " ".join(f"{c:<14}" for c in row))
     return 0
 
 
@@ -497,12 +538,17 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--error", choices=("max_abs_lsb", "rms_lsb", "psnr_db"), default="max_abs_lsb",
                     help="error figure of the Pareto fronts")
     sw.set_defaults(func=cmd_sweep)
-    ft = sub.add_parser("fit", help="the cheapest design that meets an error budget on a scene",
+    ft = sub.add_parser("fit", help="the cheapest design that meets an error budget on a suite of scenes",
                         description="Start from a generous design, shrink each width and table while the budget "
-                                    "holds, repeat until nothing can shrink; print the design and write it as a "
-                                    "design file for spanfx render.",
-                        epilog='example: spanfx fit highlight --budget "max_abs_lsb<=2" --minimise area')
-    ft.add_argument("scene", help="built-in scene name (see `spanfx scenes`) or a scene .toml file")
+                                    "holds on every fit scene, repeat until nothing can shrink; without --space, "
+                                    "for each normaliser and power method pair, keeping the cheapest. Check the "
+                                    "result on the --validate scenes; print the design and the per-scene table and "
+                                    "write it as a design file (with the scenes, budget and command) for spanfx render.",
+                        epilog='example: spanfx fit highlight teapot_phong --validate sphere_grid --budget "max_abs_lsb<=2"')
+    ft.add_argument("scene", nargs="*", help="the scenes to fit on (built-in names or .toml files): the budget "
+                                             "must hold on every one")
+    ft.add_argument("--validate", nargs="+", metavar="SCENE", help="scenes the result is checked on, not fitted to")
+    ft.add_argument("--suite", help="a suite file (TOML): fit = [scenes], validate = [scenes]")
     ft.add_argument("--budget", required=True,
                     help='conditions the design must meet, e.g. "max_abs_lsb<=2, exact_fraction>=0.99"')
     ft.add_argument("--minimise", choices=("area", "cycles"), default="area",

@@ -766,75 +766,145 @@ DEFAULT_FIT = {
 DEFAULT_FIT_BASE = {"norm_method": "lut_nr", "norm_nr_iterations": 2, "power_method": "lut_lerp"}
 
 
-def fit(scene: str, budget_text: str, minimise: str = "area", space: Space | None = None, width=None, height=None,
-        progress=None) -> dict:
-    """Coordinate descent from a generous design: shrink each field one step while the budget
-    holds (the field that saves most first), then repeat until no field can shrink. At the end
-    every field is at the last value of its list or one step lower breaks the budget."""
+# the method pairs fit tries when no --space names them: (norm_method, power_method), each a
+# different trade of table against multiplier
+FIT_METHODS = [("lut_nr", "lut_lerp"), ("lut_lerp", "lut_lerp"), ("taylor2", "lut"), ("lut", "lut")]
+
+
+def _worst(per: dict[str, dict]) -> dict:
+    """The figures of a design over a suite: the worst error of any scene, the largest area (one
+    chip serves them all), the summed cycles."""
+    ms = list(per.values())
+    out = dict(ms[0])
+    for k in ("max_abs_lsb", "rms_lsb", "mean_abs_lsb", "p999_abs_lsb", "coverage_mismatch_pixels"):
+        if all(k in m for m in ms):
+            out[k] = max(m[k] for m in ms)
+    for k in ("exact_fraction", "within_1lsb_fraction"):
+        if all(k in m for m in ms):
+            out[k] = min(m[k] for m in ms)
+    if all("psnr_db" in m for m in ms):
+        vals = [m["psnr_db"] for m in ms]
+        out["psnr_db"] = None if all(v is None for v in vals) else min(v for v in vals if v is not None)
+    out["area_ge"] = max(m["area_ge"] for m in ms)
+    out["cycles_total"] = sum(m["cycles_total"] for m in ms)
+    return out
+
+
+def fit(scenes, budget_text: str, minimise: str = "area", space: Space | None = None, width=None, height=None,
+        progress=None, validate=(), bar=None) -> dict:
+    """Coordinate descent from a generous design, over a suite of scenes (the budget must hold on
+    every one): shrink each field one step while the budget holds (the field that saves most
+    first), then repeat until no field can shrink. At the end every field is at the last value of
+    its list or one step lower breaks the budget. Without a space, each method pair of
+    FIT_METHODS is fitted (on a suite with Phong) and the cheapest that holds is the result. The
+    validation scenes are rendered at the result only."""
     from . import budget as budget_mod
     from .render import frame_metrics, render
 
+    scenes = [scenes] if isinstance(scenes, str) else list(scenes)
     say = progress or (lambda m: None)
     budget = budget_mod.parse_budget(budget_text)
-    if space is not None:
-        base = dict(space.base)
-        lists = {k: sorted(v, key=_generosity(k), reverse=True) for k, v in space.axes.items()}
-    else:
-        base = dict(DEFAULT_FIT_BASE)
-        lists = dict(DEFAULT_FIT)
-    idx = {k: 0 for k in lists}
     cache: dict[str, tuple[bool, dict]] = {}
-
-    def design_at(ix):
-        return {**base, **{k: lists[k][i] for k, i in ix.items()}}
+    cost_key = "area_ge" if minimise == "area" else "cycles_total"
 
     def measure(over):
         key = json.dumps(over, sort_keys=True)
         if key not in cache:
-            try:
-                f = render(scene, over, width, height)
-            except (design_mod.DesignError, Exception) as e:  # an invalid combination is "does not hold"
-                cache[key] = (False, {"error": str(e)})
-                return cache[key]
-            m = frame_metrics(f, flip=False)
-            e = budget_mod.errors(f)
-            m.update(p999_abs_lsb=e["p999_abs_lsb"])
-            cache[key] = (not budget_mod.meets(m, budget), m)
+            per = {}
+            for sc in scenes:
+                try:
+                    f = render(sc, over, width, height)
+                except (design_mod.DesignError, Exception) as e:  # an invalid combination: does not hold
+                    cache[key] = (False, {"error": str(e)})
+                    return cache[key]
+                m = frame_metrics(f, flip=False)
+                m.update(p999_abs_lsb=budget_mod.errors(f)["p999_abs_lsb"])
+                per[Path(sc).stem] = m
+                if budget_mod.meets(m, budget):
+                    break  # one scene breaks it: the suite does
+            m = _worst(per)
+            m["per_scene"] = {k: {x: v.get(x) for x in ("max_abs_lsb", "rms_lsb", "exact_fraction", "area_ge",
+                                                         "cycles_total")} for k, v in per.items()}
+            ok = len(per) == len(scenes) and not any(budget_mod.meets(v, budget) for v in per.values())
+            cache[key] = (ok, m)
+            if bar is not None:
+                bar.update(1)
         return cache[key]
 
-    ok, m = measure(design_at(idx))
-    if not ok:
-        raise ValueError(f"fit: even the most generous design breaks the budget {budget_text!r} "
-                         f"({m.get('error') or '; '.join(budget_mod.meets(m, budget))})")
-    cost_key = "area_ge" if minimise == "area" else "cycles_total"
-    changed = True
-    while changed:
-        changed = False
-        trials = []
+    def descend(base, lists):
+        idx = {k: 0 for k in lists}
+
+        def design_at(ix):
+            return {**base, **{k: lists[k][i] for k, i in ix.items()}}
+
+        ok, m = measure(design_at(idx))
+        if not ok:
+            return None, m, {}
+        changed = True
+        while changed:
+            changed = False
+            trials = []
+            for k in lists:
+                if idx[k] + 1 < len(lists[k]):
+                    t = dict(idx)
+                    t[k] += 1
+                    good, tm = measure(design_at(t))
+                    if good:
+                        trials.append((tm[cost_key], k, t))
+            if trials:
+                trials.sort(key=lambda x: x[0])
+                idx = trials[0][2]
+                changed = True
+                if bar is not None:
+                    bar.set_postfix_str(f"{base.get('norm_method', '')}/{base.get('power_method', '')} "
+                                        f"{cost_key} {trials[0][0]:,.0f}")
+        final = design_at(idx)
+        ok, m = measure(final)
+        neighbours = {}
         for k in lists:
             if idx[k] + 1 < len(lists[k]):
                 t = dict(idx)
                 t[k] += 1
-                good, tm = measure(design_at(t))
-                say(f"{k} -> {lists[k][t[k]]}: {'holds' if good else 'breaks'}")
-                if good:
-                    trials.append((tm[cost_key], k, t))
-        if trials:
-            trials.sort(key=lambda x: x[0])
-            idx = trials[0][2]
-            changed = True
-    final = design_at(idx)
-    ok, m = measure(final)
-    neighbours = {}
-    for k in lists:
-        if idx[k] + 1 < len(lists[k]):
-            t = dict(idx)
-            t[k] += 1
-            neighbours[k] = {"value": lists[k][t[k]], "holds": measure(design_at(t))[0]}
-        else:
-            neighbours[k] = {"value": None, "holds": None}
-    return {"scene": scene, "budget": budget_text, "minimise": minimise, "design": final, "metrics": m,
-            "one_step_leaner": neighbours, "evaluations": len(cache)}
+                neighbours[k] = {"value": lists[k][t[k]], "holds": measure(design_at(t))[0]}
+            else:
+                neighbours[k] = {"value": None, "holds": None}
+        return final, m, neighbours
+
+    if space is not None:
+        runs = [("space", dict(space.base), {k: sorted(v, key=_generosity(k), reverse=True)
+                                             for k, v in space.axes.items()})]
+    else:
+        from .scene import load_scene
+
+        phong = any(o.shading == "phong" for sc in scenes for o in load_scene(sc).objects)
+        pairs = FIT_METHODS if phong else FIT_METHODS[:1]
+        runs = [(f"{nm}/{pm}", {**DEFAULT_FIT_BASE, "norm_method": nm, "power_method": pm}, dict(DEFAULT_FIT))
+                for nm, pm in pairs]
+    tried, best = [], None
+    for label, base, lists in runs:
+        say(f"fit: {label}")
+        final, m, nb = descend(base, lists)
+        tried.append({"method": label, "holds": final is not None, cost_key: m.get(cost_key) if final else None,
+                      "max_abs_lsb": m.get("max_abs_lsb"), "error": m.get("error")})
+        if final is not None and (best is None or m[cost_key] < best[1][cost_key]):
+            best = (final, m, nb, label)
+    if best is None:
+        first = tried[0]
+        raise ValueError(f"fit: even the most generous design breaks the budget {budget_text!r} on "
+                         f"{', '.join(Path(s).stem for s in scenes)}"
+                         + (f" ({first['error']})" if first.get("error") else f" (max {first['max_abs_lsb']} LSB)"))
+    final, m, neighbours, label = best
+    validation = []
+    for sc in validate:
+        say(f"validate: {sc}")
+        f = render(sc, final, width, height)
+        vm = frame_metrics(f, flip=False)
+        vm.update(p999_abs_lsb=budget_mod.errors(f)["p999_abs_lsb"])
+        validation.append({"scene": Path(sc).stem, "max_abs_lsb": vm["max_abs_lsb"], "rms_lsb": vm["rms_lsb"],
+                           "exact_fraction": vm["exact_fraction"], "breaks": budget_mod.meets(vm, budget)})
+    return {"scene": scenes[0], "scenes": scenes, "budget": budget_text, "minimise": minimise, "design": final,
+            "method": label, "metrics": m, "per_scene": m.get("per_scene", {}), "methods_tried": tried,
+            "one_step_leaner": neighbours, "evaluations": len(cache), "validation": validation}
 
 
 def _generosity(field_name: str):

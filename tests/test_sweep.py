@@ -174,3 +174,42 @@ normal_dda_frac_bits = [20, 22]""").replace("width = 48\nheight = 48", "width = 
     space = sweep.load_space(write_space(tmp_path, text))
     pts, dropped = sweep.points(space)
     assert len(pts) == 2 and dropped == 0
+
+
+def test_fit_over_a_suite_holds_on_every_scene_and_validates_apart(tmp_path):
+    from pyharness.render import frame_metrics, render
+
+    space = tmp_path / "s.toml"
+    space.write_text('[space]\nscenes = ["sphere"]\n[base]\nnorm_method = "lut_nr"\n'
+                     '[axes]\ndda_frac_bits = [24, 16, 12, 8]\ncolor_frac_bits = [12, 10, 8, 6]\n')
+    sp = sweep.load_space(space)
+    r = sweep.fit(["sphere", "quad"], "max_abs_lsb<=2", "area", sp, 40, 40, validate=["teapot"])
+    assert set(r["per_scene"]) == {"sphere", "quad"} and [v["scene"] for v in r["validation"]] == ["teapot"]
+    for sc in ("sphere", "quad"):  # measured again here, apart from the fit's own figures
+        m = frame_metrics(render(sc, r["design"], 40, 40), flip=False)
+        assert m["max_abs_lsb"] <= 2
+        assert r["per_scene"][sc]["max_abs_lsb"] == m["max_abs_lsb"]
+    v = frame_metrics(render("teapot", r["design"], 40, 40), flip=False)
+    assert r["validation"][0]["max_abs_lsb"] == v["max_abs_lsb"]
+    assert r["validation"][0]["breaks"] == ([] if v["max_abs_lsb"] <= 2 else r["validation"][0]["breaks"])
+    # a suite is at least as demanding as one of its scenes
+    one = sweep.fit(["sphere"], "max_abs_lsb<=2", "area", sp, 40, 40)
+    assert one["metrics"]["area_ge"] <= r["metrics"]["area_ge"]
+
+
+def test_fit_writes_what_produced_it(tmp_path):
+    out = tmp_path / "d.toml"
+    suite = tmp_path / "suite.toml"
+    suite.write_text('fit = ["quad"]\nvalidate = ["sphere"]\n')
+    space = tmp_path / "s.toml"
+    space.write_text('[space]\nscenes = ["quad"]\n[axes]\ndda_frac_bits = [24, 16]\n')
+    r = subprocess.run([sys.executable, "-m", "pyharness", "fit", "--suite", str(suite), "--space", str(space),
+                        "--budget", "max_abs_lsb<=4", "--width", "32", "--height", "32", "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert text.startswith(sweep.FIT_MARKER)
+    for w in ("# fitted on: quad", "# validated on: sphere", "# budget: max_abs_lsb<=4", "# command: spanfx fit",
+              "# validation sphere:"):
+        assert w in text, w
+    assert "validate" in r.stdout and "per scene" in r.stdout

@@ -175,7 +175,8 @@ def test_fit_refuses_a_directory_or_a_foreign_file_before_the_search(tmp_path):
 def test_fit_keeps_a_finished_result_when_the_write_fails(tmp_path, monkeypatch):
     from pyharness import cli
 
-    monkeypatch.setattr(sweep, "fit", lambda *a, **k: {"design": {"out_bits": 8}, "evaluations": 1,
+    monkeypatch.setattr(sweep, "fit", lambda *a, **k: {"design": {"out_bits": 8}, "evaluations": 1, "method": "m",
+                                                       "methods_tried": [], "per_scene": {}, "validation": [],
                                                        "metrics": {"max_abs_lsb": 0, "exact_fraction": 1.0,
                                                                    "area_ge": 1.0, "cycles_total": 1}})
     real = sweep.write_design_file

@@ -426,6 +426,31 @@ def cmd_ranges(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from . import compare
+    from .outset import check_target
+
+    check_options(args)
+    a, b = design_mod.load_file(args.a), design_mod.load_file(args.b)
+    for sc in args.scenes:
+        load_scene(sc)
+    out = check_target(args.out, "compare", compare.FILES)
+    names = (Path(args.a).stem, Path(args.b).stem)
+    if names[0] == names[1]:
+        names = (str(args.a), str(args.b))
+    rows = compare.run(a, b, args.scenes, args.width, args.height, progress=_progress)
+    compare.write(rows, names, args.scenes, out)
+    print(f"spanfx compare: {names[0]} against {names[1]} on {len(rows)} scene(s) -> {out}/compare.md, compare.json, "
+          f"{', '.join(r['scene'] + '_diff.png' for r in rows)}")
+    for r in rows:
+        print(f"  {r['scene']}: frames differ at {r['pixels_differing']:,} of {r['pixels_drawn']:,} pixels, "
+              f"by up to {r['max_code_difference']:g} codes")
+        for k, label, fmt in compare.FIGURES:
+            show = lambda v: "-" if v is None else fmt.format(v)
+            print(f"    {label:<20} {show(r['a'][k]):>14} {show(r['b'][k]):>14}")
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -588,6 +613,18 @@ def build_parser() -> argparse.ArgumentParser:
     rg.add_argument("--width", type=int, help="frame width in pixels (default: each scene's)")
     rg.add_argument("--height", type=int, help="frame height in pixels (default: each scene's)")
     rg.set_defaults(func=cmd_ranges)
+    cp = sub.add_parser("compare", help="two designs side by side on scenes: figures, cycles, area, the frames' difference",
+                        description="Render each scene with design A and design B; give both designs' figures "
+                                    "against the reference, cycles and area side by side, and the difference "
+                                    "between their frames (count, largest, a picture per scene).",
+                        epilog="example: spanfx compare narrow.toml wide.toml teapot_phong highlight --out out/cmp")
+    cp.add_argument("a", help="design file A (TOML)")
+    cp.add_argument("b", help="design file B (TOML)")
+    cp.add_argument("scenes", nargs="+", help="built-in scene names or scene .toml files")
+    cp.add_argument("--out", default="out/compare", help="output directory (default out/compare)")
+    cp.add_argument("--width", type=int, help="frame width in pixels (default: each scene's)")
+    cp.add_argument("--height", type=int, help="frame height in pixels (default: each scene's)")
+    cp.set_defaults(func=cmd_compare)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

@@ -109,15 +109,21 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
     return [
         ("scene", f"{m['scene']['name']} ({m['scene']['width']}x{m['scene']['height']}, {m['scene']['primitives']} primitives)"),
         ("pixels shaded", f"{m['pixels_shaded']:,}"),
-        ("max |error|", f"{m['max_abs_lsb']} LSB"),
+        ("max |error|", f"{m['max_abs_lsb']} LSB" + (
+            f" (shading; visibility errors apart: {m['primitive_mismatch_pixels']:,} pixels up to "
+            f"{m['visibility_max_abs_lsb']} LSB)" if m.get("primitive_mismatch_pixels") and m["cycles_by_unit"]["depth"]
+            else "")),
         ("mean / rms |error|", f"{m['mean_abs_lsb']:.4f} / {m['rms_lsb']:.4f} LSB"),
         ("exact / within 1 LSB", f"{100 * m['exact_fraction']:.3f} % / {100 * m['within_1lsb_fraction']:.3f} %"),
         ("PSNR vs exact", psnr),
+        *([("FLIP", f"mean {m['flip_mean']:.5f}, max {m['flip_max']:.3f}")] if "flip_mean" in m else []),
         ("coverage mismatch", f"{m['coverage_mismatch_pixels']} pixels"),
-        *([("depth near-ties" if m["cycles_by_unit"]["depth"] else "primitive mismatch",
+        *([("visibility errors (z-buffer precision)" if m["cycles_by_unit"]["depth"] else "primitive mismatch",
             f"{m['primitive_mismatch_pixels']} pixels, max {m['visibility_max_abs_lsb']} LSB")]
           if m.get("primitive_mismatch_pixels") else []),
         *([("chip", chip_line(m))] if "datapaths" in m else []),
+        *([("auto fields", ", ".join(f"{k} = {m['design_resolved'][k]}" for k in m["design_auto_fields"]))]
+          if m.get("design_auto_fields") else []),
         *([("Gouraud vs Phong reference", f"max {m['gouraud_vs_phong_reference']['max_abs_lsb']} LSB, "
                                           f"rms {m['gouraud_vs_phong_reference']['rms_lsb']:.3f} LSB")]
           if "gouraud_vs_phong_reference" in m else []),

@@ -457,6 +457,25 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def cmd_trace(args) -> int:
+    import re
+
+    from . import trace
+
+    check_options(args)
+    m = re.fullmatch(r"\s*(\d+)\s*,\s*(\d+)\s*", args.pixel or "")
+    if not m:
+        raise UsageError(f"--pixel {args.pixel!r}: expected X,Y (pixel column and row from the top left)")
+    overrides = _design_file(args)
+    t = trace.trace(args.scene, overrides, int(m[1]), int(m[2]), args.width, args.height)
+    print(trace.text(t))
+    if args.json:
+        import json as json_mod
+
+        print(json_mod.dumps(t, indent=1))
+    return 0
+
+
 def cmd_design(args) -> int:
     """Prints the default design point as a design file, every field with its range."""
     d = design_mod.default()
@@ -631,6 +650,18 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--width", type=int, help="frame width in pixels (default: each scene's)")
     cp.add_argument("--height", type=int, help="frame height in pixels (default: each scene's)")
     cp.set_defaults(func=cmd_compare)
+    tr = sub.add_parser("trace", help="one pixel through every unit: fixed point beside double, and where they part",
+                        description="Print the value at one pixel after every unit (span DDA, normaliser, shader, "
+                                    "depth, output) in the model's fixed point and in double, each stage's "
+                                    "difference in output LSB, and the first stage where they part.",
+                        epilog="example: spanfx trace highlight --pixel 250,200 --width 512 --height 512")
+    tr.add_argument("scene", help="built-in scene name (see `spanfx scenes`) or a scene .toml file")
+    tr.add_argument("--pixel", required=True, help="X,Y: the pixel's column and row from the top left")
+    tr.add_argument("--design", help="design file (TOML) overriding fields of the default design point")
+    tr.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
+    tr.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
+    tr.add_argument("--json", action="store_true", help="also print the trace as JSON")
+    tr.set_defaults(func=cmd_trace)
     d = sub.add_parser("design", help="print the default design point as a design file",
                        epilog="example: spanfx design > my_design.toml")
     d.set_defaults(func=cmd_design)

@@ -621,3 +621,74 @@ def write(report: dict, pics: dict, out: Path) -> None:
             atomic_write(o.path / name, lambda f, d=data: f.write(d))
         atomic_write(o.path / "report.html", lambda f: f.write(page.encode()))
         o.commit({"provenance": report.get("provenance")})
+
+
+SUITE_FILES = ("suite.md", "suite.json")
+
+
+def suite_rows(reports: list[dict]) -> list[dict]:
+    """Per scene of a suite: the design's figures, its largest stage bound, the stage that adds
+    most error, and whether it meets the budget; the worst case is the suite's."""
+    rows = []
+    for r in reports:
+        d = r["runs"]["design"]
+        top = r["attribution"][0] if r["attribution"] else None
+        bounds = [a["bound_lsb"] for a in r["attribution"] if a["bound_lsb"] is not None]
+        rows.append({"scene": r["scene"]["name"], "max_abs_lsb": d["max_abs_lsb"], "rms_lsb": d["rms_lsb"],
+                     "exact_fraction": d["exact_fraction"], "visibility_pixels": d.get("visibility_pixels", 0),
+                     "flip_mean": d.get("flip_mean"), "largest_stage_bound_lsb": max(bounds) if bounds else None,
+                     "top_stage": top["stage"] if top else None, "silent_pixels": d["silent_pixels"],
+                     "breaks": r.get("budget", {}).get("design_breaks", []), "area_ge": r["cost"]["area_ge"],
+                     "cycles_total": r["cost"]["cycles_total"]})
+    return rows
+
+
+def suite_markdown(rows: list[dict], budget_text: str | None, prov: dict) -> str:
+    from . import provenance
+
+    worst = max(rows, key=lambda r: (r["max_abs_lsb"], r["rms_lsb"]))
+    out = [f"# Error budget over a suite: {', '.join(r['scene'] for r in rows)}", "",
+           f"Worst scene: {worst['scene']} (max {worst['max_abs_lsb']} LSB, RMS {worst['rms_lsb']:.4f})."
+           + (f" Budget {budget_text}: " + ("met on every scene." if not any(r["breaks"] for r in rows) else
+                                            "broken on " + ", ".join(r["scene"] for r in rows if r["breaks"]) + ".")
+              if budget_text else ""), "",
+           "| scene | max LSB | RMS | exact | visibility pixels | FLIP | largest stage bound | stage adding most | "
+           "silent | budget | area GE | cycles |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        fl = "-" if r["flip_mean"] is None else f"{r['flip_mean']:.5f}"
+        b = "-" if r["largest_stage_bound_lsb"] is None else f"{r['largest_stage_bound_lsb']:g}"
+        verdict = "-" if not budget_text else ("meets" if not r["breaks"] else "breaks: " + "; ".join(r["breaks"]))
+        out.append(f"| [{r['scene']}]({r['scene']}/report.md) | {r['max_abs_lsb']} | {r['rms_lsb']:.4f} | "
+                   f"{100 * r['exact_fraction']:.3f} % | {r['visibility_pixels']:,} | {fl} | {b} | {r['top_stage']} | "
+                   f"{r['silent_pixels']} | {verdict} | {r['area_ge']:,.0f} | {r['cycles_total']:,} |")
+    out += ["", "Each scene's full report is in its directory (report.md, report.html, report.json).", "",
+            "## Provenance", ""] + provenance.markdown(prov)
+    return "\n".join(out) + "\n"
+
+
+def write_suite(reports: list[dict], pics: list[dict], budget_text: str | None, out: Path) -> list[dict]:
+    """A suite's reports as one output set: a directory per scene, suite.md and suite.json."""
+    from . import provenance
+    from .outset import OutputSet
+
+    rows = suite_rows(reports)
+    prov = reports[0].get("provenance") or provenance.record()
+    prov = {**prov, "scenes": [s for r in reports for s in (r.get("provenance") or {}).get("scenes", [])]}
+    with OutputSet(out, "budget", SUITE_FILES) as o:
+        for rep, pic in zip(reports, pics):
+            sub = o.path / rep["scene"]["name"]
+            sub.mkdir()
+            text = json.dumps(rep, indent=1, default=float) + "\n"
+            atomic_write(sub / "report.json", lambda f: f.write(text.encode()))
+            md = markdown(rep, pic)
+            atomic_write(sub / "report.md", lambda f: f.write(md.encode()))
+            for name, data in pic.items():
+                atomic_write(sub / name, lambda f, d=data: f.write(d))
+            page = html_page(rep, pic)
+            atomic_write(sub / "report.html", lambda f: f.write(page.encode()))
+        js = json.dumps({"budget": budget_text, "scenes": rows, "provenance": prov}, indent=1, default=float) + "\n"
+        atomic_write(o.path / "suite.json", lambda f: f.write(js.encode()))
+        md = suite_markdown(rows, budget_text, prov)
+        atomic_write(o.path / "suite.md", lambda f: f.write(md.encode()))
+        o.commit({"provenance": prov})
+    return rows

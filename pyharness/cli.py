@@ -241,16 +241,36 @@ def cmd_budget(args) -> int:
     from .outset import check_target
 
     check_options(args)
-    check_target(args.out, "budget", budget.FILES)
+    scenes = list(args.scene)
+    check_target(args.out, "budget", budget.FILES if len(scenes) == 1 else budget.SUITE_FILES)
     overrides = _design_file(args)
     if args.budget:
         budget.parse_budget(args.budget)  # refuse a bad budget before any work
-    report, pics = budget.build(args.scene, overrides, args.budget, args.width, args.height, progress=_progress,
-                                area_source=args.area_source)
+    for sc in scenes:
+        load_scene(sc)
     out = Path(args.out)
+    if len(scenes) > 1:
+        reports, pics = [], []
+        for sc in scenes:
+            _progress(f"budget: {sc}")
+            rep, pic = budget.build(sc, overrides, args.budget, args.width, args.height, progress=_progress,
+                                    area_source=args.area_source)
+            reports.append(rep)
+            pics.append(pic)
+        srows = budget.write_suite(reports, pics, args.budget, out)
+        print(f"spanfx budget: wrote suite.md, suite.json and a report per scene ({', '.join(scenes)}) to {out}/")
+        print(_table([(r["scene"], f"max {r['max_abs_lsb']} LSB, rms {r['rms_lsb']:.4f}, stage adding most: "
+                                   f"{r['top_stage']}" + ("" if not args.budget else
+                                                         ("; meets the budget" if not r["breaks"] else
+                                                          "; breaks " + "; ".join(r["breaks"]))))
+                      for r in srows]))
+        return 0
+    report, pics = budget.build(scenes[0], overrides, args.budget, args.width, args.height, progress=_progress,
+                                area_source=args.area_source)
     budget.write(report, pics, out)
+    bound = lambda b: "no bound" if b is None else f"{b:g}"
     rows = [(f"{a['rank']}. {a['stage']}", f"alone: max {a['only_this_stage_approximate']['max_abs_lsb']} LSB, "
-             f"rms {a['only_this_stage_approximate']['rms_lsb']:.4f}; bound {a['bound_lsb']:g}"
+             f"rms {a['only_this_stage_approximate']['rms_lsb']:.4f}; bound {bound(a['bound_lsb'])}"
              + ("  ABOVE BOUND" if a["above_bound"] else "")) for a in report["attribution"]]
     print(f"spanfx budget: wrote report.html, report.md, report.json to {out}/")
     print(_table(rows))
@@ -559,7 +579,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "report.md and report.json (docs/reports.md).",
                        epilog='example: spanfx budget teapot_phong --budget "max_abs_lsb<=1, exact_fraction>=0.99" '
                               "--out out/budget")
-    b.add_argument("scene", help="built-in scene name (see `spanfx scenes`) or a scene .toml file")
+    b.add_argument("scene", nargs="+", help="built-in scene names or scene .toml files; several: a report per "
+                                            "scene and a suite summary (suite.md) with the worst case")
     b.add_argument("--design", help="design file (TOML)")
     b.add_argument("--budget", help='conditions on metrics figures, e.g. "max_abs_lsb<=1, exact_fraction>=0.99"')
     b.add_argument("--out", default="out/budget", help="output directory (default out/budget)")

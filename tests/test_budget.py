@@ -121,3 +121,21 @@ def test_cli_report_is_self_contained_and_documented(tmp_path):
     md = (tmp_path / "report.md").read_text()
     for img in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md):
         assert (tmp_path / img).is_file()
+
+
+def test_a_budget_over_a_suite(tmp_path):
+    out = tmp_path / "suite"
+    r = subprocess.run([sys.executable, "-m", "pyharness", "budget", "quad", "sphere", "--width", "40", "--height", "40",
+                        "--budget", "max_abs_lsb<=0", "--out", str(out)], cwd=ROOT, capture_output=True, text=True,
+                       timeout=900)
+    assert r.returncode == 0, r.stderr
+    suite = json.loads((out / "suite.json").read_text())
+    assert [s["scene"] for s in suite["scenes"]] == ["quad", "sphere"]
+    for s in suite["scenes"]:
+        rep = json.loads((out / s["scene"] / "report.json").read_text())
+        assert s["max_abs_lsb"] == rep["runs"]["design"]["max_abs_lsb"]
+        assert (s["breaks"] == []) == (rep["runs"]["design"]["max_abs_lsb"] <= 0)
+        assert (out / s["scene"] / "report.html").is_file()
+    md = (out / "suite.md").read_text()
+    worst = max(suite["scenes"], key=lambda s: (s["max_abs_lsb"], s["rms_lsb"]))
+    assert f"Worst scene: {worst['scene']}" in md and "## Provenance" in md

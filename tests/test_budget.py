@@ -139,3 +139,26 @@ def test_a_budget_over_a_suite(tmp_path):
     md = (out / "suite.md").read_text()
     worst = max(suite["scenes"], key=lambda s: (s["max_abs_lsb"], s["rms_lsb"]))
     assert f"Worst scene: {worst['scene']}" in md and "## Provenance" in md
+
+
+def test_visibility_errors_are_reported_apart_and_fixes_on_the_design(tmp_path):
+    d = tmp_path / "d.toml"
+    d.write_text("dda_frac_bits = 10\ncolor_frac_bits = 8\n")
+    out = tmp_path / "r"
+    r = subprocess.run([sys.executable, "-m", "pyharness", "budget", "two_spheres", "--design", str(d), "--width", "160",
+                        "--height", "120", "--budget", "max_abs_lsb<=2", "--out", str(out)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((out / "report.json").read_text())
+    dz = rep["runs"]["design"]
+    assert dz["visibility_pixels"] > 0 and dz["visibility_max_abs_lsb"] > dz["max_abs_lsb"]
+    assert (out / "visibility.png").is_file()
+    md = (out / "report.md").read_text()
+    assert "visibility (depth precision)" in md and f"{dz['visibility_pixels']:,} pixels" in md
+    assert "auto = 10" in md  # depth_bits, resolved, in the design table
+    b = rep["budget"]
+    for st in b["stages"]:
+        if st["fix"]:
+            assert "on_design" in st["fix"]
+    if "with_all_fixes" in b:
+        assert all(rep["design"][k] != v for k, v in b["with_all_fixes"]["fields"].items())

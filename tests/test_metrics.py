@@ -61,3 +61,16 @@ def test_reference_codes_round_half_to_even_after_clamping():
     assert exact.tolist()[:3] == [0.0, 127.5, 255.0] and code.tolist() == [0.0, 128.0, 255.0, 128.0]
     exact, code = metrics.reference_codes(np.array([0.5]), 10)
     assert code.tolist() == [512.0]  # 511.5 to even
+
+
+def test_flip_is_zero_for_identical_frames_and_grows_with_the_difference():
+    from pyharness import metrics
+
+    rng = np.random.default_rng(3)
+    ref = rng.random((48, 64, 3))
+    codes = np.rint(ref * 255).astype(np.uint16)
+    exact = metrics.flip_figures(codes, codes / 255.0, 8)
+    assert exact["flip_mean"] == 0.0 and exact["flip_max"] == 0.0
+    small = metrics.flip_figures(np.clip(codes.astype(int) + 2, 0, 255), codes / 255.0, 8)
+    large = metrics.flip_figures(np.clip(codes.astype(int) + 40, 0, 255), codes / 255.0, 8)
+    assert 0 < small["flip_mean"] < large["flip_mean"] <= 1

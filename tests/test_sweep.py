@@ -217,7 +217,7 @@ def test_fit_writes_what_produced_it(tmp_path):
 
 def test_a_sweep_can_carry_flip(tmp_path):
     space = tmp_path / "s.toml"
-    space.write_text('[space]\nscenes = ["quad"]\nwidth = 24\nheight = 24\nflip = true\n[axes]\ndda_frac_bits = [8, 24]\n')
+    space.write_text('[space]\nscenes = ["quad"]\nwidth = 24\nheight = 24\nflip = true\n[base]\ncolor_frac_bits = 8\n[axes]\ndda_frac_bits = [8, 24]\n')
     sweep.run(sweep.load_space(space), tmp_path / "o", workers=1, progress=False)
     df = sweep.load_results(tmp_path / "o").sort_values("design.dda_frac_bits")
     assert df.flip_mean.notna().all() and df.flip_mean.iloc[0] > df.flip_mean.iloc[1] >= 0

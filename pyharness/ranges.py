@@ -354,7 +354,7 @@ def markdown(r: dict, prov: dict) -> str:
     lo = [e for e in r.get("left_out", {}).get("setup_saturated", []) if e["primitives"]]
     if lo:
         out += ["", "Left out of the ranges: the values of primitives whose setup saturates even at the widest "
-                    "registers (a counted event: " + "; ".join(f"{e['scene']}: {e['primitives']} primitives, "
+                    "registers (a counted event: " + "; ".join(f"{e['scene']}: {e['primitives']} primitive{'s' if e['primitives'] != 1 else ''}, "
                                                             f"{e['drawing_pixels']} of them drawing a pixel" for e in lo) + ")."]
     out += ["", "## First events at the design as given", ""]
     if r["first_events"]:
@@ -369,9 +369,13 @@ def markdown(r: dict, prov: dict) -> str:
         out.append(f"| {f} | {r['design'][f]} | {v['proposed']} | needs {v['needed']} (+{r['margin_bits']} margin) |")
     fr = r["fraction_bits"]
     if fr["design"]:
-        for f, v in fr["design"].items():
-            out.append(f"| {f} | {r['design'][f]} | {v} | bounds at the proposal: "
-                       + ", ".join(f"{b:g}" for b in fr["bounds_per_scene"]) + " LSB |")
+        bounds = ", ".join(f"{b:g}" for b in fr["bounds_per_scene"]) + " LSB"
+        changed = {f: v for f, v in fr["design"].items() if v != r["design"][f]}
+        for f, v in changed.items():
+            out.append(f"| {f} | {r['design'][f]} | {v} | the bounds at the proposal: {bounds} |")
+        same = [f for f in fr["design"] if f not in changed]
+        if same:
+            out.append(f"| {', '.join(same)} | as the design | unchanged | one bit narrower breaks a scene's bound |")
     else:
         out.append(f"| fraction bits | - | - | {fr['why']} |")
     out += ["", "## Check: the proposal rendered", "",

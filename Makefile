@@ -20,7 +20,7 @@ SIM_SRC   = $(wildcard csrc/sim/*.c)
 HEADERS   = $(wildcard rtl_model/*.h rtl_model/*.inc csrc/*.h csrc/sim/*.h)
 C_TESTS   = $(patsubst tests/c/%.c,build/%,$(wildcard tests/c/test_*.c))
 
-.PHONY: all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak mutate rtl-test
+.PHONY: bench-tools all lib ctest test demo venv tools vectors sanitize fuzz clean bench soak mutate rtl-test
 
 all: lib
 
@@ -164,7 +164,17 @@ vectors: venv lib
 	$(VENV)/bin/spanfx vectors --golden
 
 # Throughput, scaling, the fixed-point Python peer and a 1,000-row sweep: bench/results.{json,md}.
-bench: venv lib build/libspanfx_nocount.so build/libspanfx_native.so build/libspanfx_portable.so build/bench_stages \
+# The benchmark's peer: Mesa llvmpipe (Debian packages) through moderngl (bench/requirements.txt)
+bench-tools: venv
+	@missing=""; for p in libegl1 libegl-mesa0 libgl1-mesa-dri; do \
+	  dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing$$missing (Debian packages)"; \
+	  (apt-get update -qq && apt-get install -y -qq $$missing >/dev/null) || \
+	  { echo "error: the benchmark's peer needs the Debian packages:$$missing" >&2; exit 1; }; fi
+	$(VPY) -m pip install --quiet -r bench/requirements.txt
+
+bench: venv bench-tools lib build/libspanfx_nocount.so build/libspanfx_native.so build/libspanfx_portable.so build/bench_stages \
        build/bench_stages_nocount
 	$(VPY) bench/bench.py
 

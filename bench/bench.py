@@ -1,5 +1,7 @@
 """spanfx benchmark (`make bench`): throughput of the bit-accurate model and of the reference,
-scaling with pixels and triangles, a fixed-point Python peer, and a 1,000-row sweep.
+against Mesa llvmpipe drawing the same stream on one thread (bench/peer_gl.py, the ratio per
+case, in the same run), scaling with pixels and triangles, a fixed-point Python peer, and a
+1,000-row sweep.
 
 Times are medians of several runs of the C calls alone (the stream is built and quantised
 before the clock starts), on one thread. Writes bench/results.json and bench/results.md and
@@ -86,7 +88,7 @@ def triangle_grid(n_tri: int, W: int, H: int) -> ScreenPrims:
                        np.tile([0, 0, 1.0], (3 * P, 1)))
 
 
-def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool = True) -> dict:
+def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool = True, peer: bool = False) -> dict:
     W, H = prims.width, prims.height
     d = design_mod.resolve(overrides, {"width": W, "height": H})
     ds = design_mod.to_struct(d)
@@ -113,6 +115,45 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
                          "reference")
             tr.append(time.perf_counter() - t0)
         out.update(reference_s=float(np.median(tr)), reference_mpix_s=shaded / np.median(tr) / 1e6)
+    if peer:
+        g = peer_gl(prims, reps)
+        img = g.pop("image", None)
+        if img is not None:
+            # the same work: the peer's frame against the model's, in 8-bit codes
+            model8 = np.rint(rgb.astype(np.float64) / (2 ** d["out_bits"] - 1) * 255)
+            diff = np.abs(model8 - img.astype(np.float64)).max(axis=2)
+            drawn = ids >= 0
+            g["agree_within_2_codes"] = float((diff[drawn] <= 2).mean()) if drawn.any() else 1.0
+        out["llvmpipe"] = g
+        if "error" not in g:
+            # the same stream drawn by both: the ratio of their frame times
+            out["ratio_to_llvmpipe"] = g["seconds"] / out["model_s"]
+    return out
+
+
+def peer_gl(prims: ScreenPrims, reps: int = REPS) -> dict:
+    """Mesa llvmpipe on one thread drawing the same screen-space stream (bench/peer_gl.py, run in
+    a process of its own so that its environment is set before Mesa loads)."""
+    P = prims.prim_offsets.size - 1
+    phong = bool(np.any(np.asarray(prims.prim_shading) == 2))
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "stream.npz"
+        np.savez(f, width=prims.width, height=prims.height, phong=phong, prim_offsets=np.asarray(prims.prim_offsets),
+                 x=np.asarray(prims.x, float), y=np.asarray(prims.y, float), z=np.asarray(prims.z, float),
+                 color=np.asarray(prims.color, float), normal=np.asarray(prims.normal, float),
+                 prim_material=np.asarray(prims.prim_material if prims.prim_material is not None else np.zeros(P)),
+                 mat_ambient=np.asarray(prims.mat_ambient), mat_diffuse=np.asarray(prims.mat_diffuse),
+                 mat_specular=np.asarray(prims.mat_specular), mat_shininess=np.asarray(prims.mat_shininess, float),
+                 light_dir=np.asarray(prims.light_dir), light_half=np.asarray(prims.light_half))
+        env = {**os.environ, "LP_NUM_THREADS": "1", "GALLIUM_DRIVER": "llvmpipe", "LIBGL_ALWAYS_SOFTWARE": "1"}
+        r = subprocess.run([sys.executable, str(ROOT / "bench" / "peer_gl.py"), str(f), str(reps)],
+                           capture_output=True, text=True, env=env, timeout=900)
+        img = np.load(f.with_suffix(".image.npy")) if r.returncode == 0 else None
+    if r.returncode != 0:
+        return {"error": (r.stderr.strip().splitlines() or ["llvmpipe peer failed"])[-1]}
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    out["image"] = img
+    out["mpix_s"] = out["fragments"] / out["seconds"] / 1e6
     return out
 
 
@@ -269,15 +310,17 @@ def main() -> int:
     res = {"machine": machine(), "cases": [], "scaling": {}, "notes": []}
     say = lambda m: print(f"  .. {m}", file=sys.stderr, flush=True)  # noqa: E731
     say("full-screen pair 1920x1080")
-    res["cases"].append({"case": "full-screen pair 1920x1080, Gouraud", **timed(full_screen(1920, 1080, 1), {})})
+    res["cases"].append({"case": "full-screen pair 1920x1080, Gouraud",
+                         **timed(full_screen(1920, 1080, 1), {}, peer=True)})
     for m in NORM_METHODS:
         res["cases"].append({"case": f"full-screen pair 1920x1080, Phong {m}, Blinn, power lut",
-                             **timed(full_screen(1920, 1080, 2), {"norm_method": m, "power_method": "lut"})})
-    say("teapot and bunny")
-    res["cases"].append({"case": "teapot 1920x1080, Gouraud", **timed(scene_prims("teapot", 1920, 1080), {})})
+                             **timed(full_screen(1920, 1080, 2), {"norm_method": m, "power_method": "lut"},
+                                     peer=m == "lut_nr")})
+    say("teapot and bunny, and llvmpipe beside each")
+    res["cases"].append({"case": "teapot 1920x1080, Gouraud", **timed(scene_prims("teapot", 1920, 1080), {}, peer=True)})
     res["cases"].append({"case": "teapot 1920x1080, Phong lut_nr, power lut",
-                         **timed(scene_prims("teapot_phong", 1920, 1080), {"power_method": "lut"})})
-    res["cases"].append({"case": "bunny 3840x2160, Gouraud", **timed(scene_prims("bunny", 3840, 2160), {})})
+                         **timed(scene_prims("teapot_phong", 1920, 1080), {"power_method": "lut"}, peer=True)})
+    res["cases"].append({"case": "bunny 3840x2160, Gouraud", **timed(scene_prims("bunny", 3840, 2160), {}, peer=True)})
     say("scaling with pixels")
     sizes = [(1280, 720), (1920, 1080), (3840, 2160)] + ([] if QUICK else [(7680, 4320)])
     px = [timed(full_screen(w, h, 1), {}, reps=3, reference=False) for w, h in sizes]
@@ -360,6 +403,32 @@ def markdown(r: dict) -> str:
             continue
         lines += [text, "", f"| case | default build Mpix/s | {other} Mpix/s |", "|---|---|---|"]
         lines += [f"| {name} | {c['with_mpix_s']:.1f} | {c['without_mpix_s']:.1f} |" for name, c in r[key].items()]
+        lines.append("")
+    peers = [c for c in r["cases"] if "llvmpipe" in c]
+    if peers:
+        g0 = next((c["llvmpipe"] for c in peers if "error" not in c["llvmpipe"]), None)
+        lines += ["## Against llvmpipe", "",
+                  "The same screen-space stream drawn by Mesa llvmpipe (" + (g0["renderer"] if g0 else "unavailable")
+                  + ", `LP_NUM_THREADS=1`, float, bench/peer_gl.py: Gouraud interpolates the colour, Phong "
+                    "normalises N and evaluates Blinn-Phong with the stream's lights, depth test on), in the same "
+                    "run, one thread each. The ratio is llvmpipe's frame time over the model's (counters on, "
+                    "bit-exact); the targets are the issue's.", "",
+                  "| case | model Mpix/s | llvmpipe Mpix/s | ratio | target | met | frames agree (within 2 codes) |",
+                  "|---|---|---|---|---|---|---|"]
+        targets = {"full-screen pair 1920x1080, Gouraud": 2.0,
+                   "full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut": 1.5,
+                   "teapot 1920x1080, Gouraud": 1.5, "teapot 1920x1080, Phong lut_nr, power lut": 1.5,
+                   "bunny 3840x2160, Gouraud": 1.5}
+        for c in peers:
+            g = c["llvmpipe"]
+            t = targets.get(c["case"])
+            if "error" in g:
+                lines.append(f"| {c['case']} | {c['model_mpix_s']:.1f} | {g['error']} | - | {t or '-'} | - | - |")
+                continue
+            ratio = c["ratio_to_llvmpipe"]
+            lines.append(f"| {c['case']} | {c['model_mpix_s']:.1f} | {g['mpix_s']:.1f} | {ratio:.2f} | "
+                         f"{'>= %.1f' % t if t else '-'} | {'yes' if t and ratio >= t else 'no' if t else '-'} | "
+                         f"{100 * g.get('agree_within_2_codes', 0):.2f} % |")
         lines.append("")
     by = {c["case"]: c for c in r["cases"]}
     g, ph = by["full-screen pair 1920x1080, Gouraud"], by["full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut"]

@@ -3,7 +3,8 @@ the model, through moderngl, on one thread.
 
 Run as a program (the environment must be set before Mesa loads, so bench.py starts it as a
 process): `python bench/peer_gl.py STREAM.npz REPS` prints a JSON line with the median time of a
-frame (draw and finish, the vertex buffer already uploaded), the fragments that passed the depth
+frame (clear, draw and finish, as the model's frame clears its buffers; the vertex buffer
+already uploaded), the fragments that passed the depth
 test (an occlusion query), and the renderer string. The stream's file holds screen positions,
 z, the per-vertex colours (Gouraud) or normals (Phong), the materials and the lights.
 
@@ -105,9 +106,10 @@ def main(path: str, reps: int) -> dict:
     q = ctx.query(samples=True)
     times = []
     for _ in range(reps + 1):  # the first frame compiles the shaders: not timed
-        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         ctx.finish()
+        # a frame from nothing, as the model's: the clear of colour and depth, then the draw
         t0 = time.perf_counter()
+        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         with q:
             vao.render(moderngl.TRIANGLES)
         ctx.finish()

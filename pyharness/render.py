@@ -191,13 +191,14 @@ def worst_pixels(f: Frame, fb: bounds_mod.FrameBounds, n: int = 5) -> list[dict]
     return out
 
 
-def frame_metrics(f: Frame, flip: bool = True) -> dict:
+def frame_metrics(f: Frame, flip: bool = True, worst: bool = True) -> dict:
     m = shading_error_of(f)
     if flip:
         m.update(metrics.flip_figures(f.model_rgb, f.ref_rgb, f.design["out_bits"]))
     fb = frame_bounds(f)
     m.update(bounds_mod.check(f, fb))
-    m["worst_pixels"] = worst_pixels(f, fb)
+    if worst:
+        m["worst_pixels"] = worst_pixels(f, fb)
     m["reference_visibility"] = "depth" if f.ref_depth else "stream order"
     m.update(metrics.cost_figures(f.counters, f.design))
     m.update(metrics.area_figures(design_mod.to_struct(f.design), f.stream))

@@ -296,7 +296,7 @@ def run_one(scene: str, over: dict, width, height, area_source: str = "model", f
     t0 = time.perf_counter()
     try:
         f = render(scene, over, width, height)
-        m = frame_metrics(f, flip=flip)
+        m = frame_metrics(f, flip=flip, worst=False)
         if area_source != "model":
             from . import synth
 
@@ -817,7 +817,7 @@ def fit(scenes, budget_text: str, minimise: str = "area", space: Space | None = 
                 except (design_mod.DesignError, Exception) as e:  # an invalid combination: does not hold
                     cache[key] = (False, {"error": str(e)})
                     return cache[key]
-                m = frame_metrics(f, flip=False)
+                m = frame_metrics(f, flip=False, worst=False)
                 m.update(p999_abs_lsb=budget_mod.errors(f)["p999_abs_lsb"])
                 per[Path(sc).stem] = m
                 if budget_mod.meets(m, budget):
@@ -898,7 +898,7 @@ def fit(scenes, budget_text: str, minimise: str = "area", space: Space | None = 
     for sc in validate:
         say(f"validate: {sc}")
         f = render(sc, final, width, height)
-        vm = frame_metrics(f, flip=False)
+        vm = frame_metrics(f, flip=False, worst=False)
         vm.update(p999_abs_lsb=budget_mod.errors(f)["p999_abs_lsb"])
         validation.append({"scene": Path(sc).stem, "max_abs_lsb": vm["max_abs_lsb"], "rms_lsb": vm["rms_lsb"],
                            "exact_fraction": vm["exact_fraction"], "breaks": budget_mod.meets(vm, budget)})

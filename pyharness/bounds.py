@@ -397,26 +397,35 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
 
 def check(f, fb: FrameBounds) -> dict:
     """The no-silent-error figures of a frame (docs/metrics.md): pixels above their bound that
-    no event of their primitive explains, the first of them, and what the bound left out."""
+    no event of their primitive explains, the first of them, and what the bound left out.
+    Computed on the measured pixels only (the bound is nan elsewhere), in raster order."""
     from . import metrics
 
     bits = f.design["out_bits"]
-    _, code = metrics.reference_codes(f.ref_rgb, bits)
-    err = np.abs(f.model_rgb.astype(np.float64) - code)
-    over = fb.measured[:, :, None] & (err > fb.bound + 1e-9)
-    silent = over & ~fb.excused[:, :, None]
-    pix = silent.any(axis=2)
-    ys, xs = np.nonzero(pix)
+    ys, xs = np.nonzero(fb.measured)
+    bnd = fb.bound[ys, xs]                                   # (n, 3)
+    _, code = metrics.reference_codes(f.ref_rgb[ys, xs], bits)
+    model = f.model_rgb[ys, xs]
+    err = np.abs(model.astype(np.float64) - code)
+    exc = fb.excused[ys, xs]
+    gate = fb.gate[ys, xs]
+    over = err > bnd + 1e-9
+    silent = over & ~exc[:, None]
+    pix = silent.any(axis=1)
     listed = []
-    for y, x in zip(ys[:SILENT_LISTED], xs[:SILENT_LISTED]):
-        ch = int(np.argmax(np.where(silent[y, x], err[y, x] - fb.bound[y, x], -np.inf)))
-        listed.append({"x": int(x), "y": int(y), "primitive": int(f.model_id[y, x]), "channel": "rgb"[ch],
-                       "model_code": int(f.model_rgb[y, x, ch]), "reference": float(f.ref_rgb[y, x, ch]),
-                       "error_lsb": int(err[y, x, ch]), "bound_lsb": round(float(fb.bound[y, x, ch]), 3)})
-    finite = fb.measured[:, :, None] & np.isfinite(fb.bound)
-    inside = fb.measured & ~fb.excused
-    b_in = np.where(inside[:, :, None] & np.isfinite(fb.bound), fb.bound, -np.inf)
-    unbounded = fb.measured & ~np.isfinite(fb.bound).all(axis=2)
+    for k in np.nonzero(pix)[0][:SILENT_LISTED]:
+        ch = int(np.argmax(np.where(silent[k], err[k] - bnd[k], -np.inf)))
+        y, x = int(ys[k]), int(xs[k])
+        listed.append({"x": x, "y": y, "primitive": int(f.model_id[y, x]), "channel": "rgb"[ch],
+                       "model_code": int(model[k, ch]), "reference": float(f.ref_rgb[y, x, ch]),
+                       "error_lsb": int(err[k, ch]), "bound_lsb": round(float(bnd[k, ch]), 3)})
+    fin = np.isfinite(bnd)
+    inside = ~exc
+    b_in = np.where(inside[:, None] & fin, bnd, -np.inf)
+    b_max = b_in.max(initial=-np.inf)
+    out_gate = inside & ~gate
+    b_og = np.where(out_gate[:, None], b_in, -np.inf).max(initial=-np.inf)
+    unbounded = ~fin.all(axis=1)
     names = {}
     for p in np.nonzero(fb.prim_excused)[0]:
         for n in event_names(int(fb.prim_events[p] & EXPLAINING)):
@@ -425,16 +434,15 @@ def check(f, fb: FrameBounds) -> dict:
         "silent_error_pixels": int(pix.sum()),
         "silent_errors": listed,
         "bound": {
-            "max_lsb": round(float(b_in.max()), 3) if np.isfinite(b_in.max()) else None,
-            "max_lsb_outside_gate": (round(float(np.where((inside & ~fb.gate)[:, :, None], b_in, -np.inf).max()), 3)
-                                     if (inside & ~fb.gate).any() else None),
+            "max_lsb": round(float(b_max), 3) if np.isfinite(b_max) else None,
+            "max_lsb_outside_gate": round(float(b_og), 3) if out_gate.any() else None,
             "pixels_checked": int(inside.sum()),
-            "pixels_unbounded": int((unbounded & ~fb.excused).sum()),
-            "gate_pixels": int((fb.gate & inside).sum()),
-            "excused_pixels": int(fb.excused.sum()),
+            "pixels_unbounded": int((unbounded & inside).sum()),
+            "gate_pixels": int((gate & inside).sum()),
+            "excused_pixels": int(exc.sum()),
             "excused_primitives": int(fb.prim_excused.sum()),
             "excused_by": names,
-            "above_bound_excused_pixels": int((over.any(axis=2) & fb.excused).sum()),
-            "finite_channels": int(finite.sum()),
+            "above_bound_excused_pixels": int((over.any(axis=1) & exc).sum()),
+            "finite_channels": int(fin.sum()),
         },
     }

@@ -611,16 +611,21 @@ def write(report: dict, pics: dict, out: Path) -> None:
     """The report as one output set (outset.py)."""
     from .outset import OutputSet
 
-    text = json.dumps(report, indent=1, default=float) + "\n"
-    md = markdown(report, pics)
-    page = html_page(report, pics)
     with OutputSet(out, "budget", FILES) as o:
-        atomic_write(o.path / "report.json", lambda f: f.write(text.encode()))
-        atomic_write(o.path / "report.md", lambda f: f.write(md.encode()))
-        for name, data in pics.items():
-            atomic_write(o.path / name, lambda f, d=data: f.write(d))
-        atomic_write(o.path / "report.html", lambda f: f.write(page.encode()))
-        o.commit({"provenance": report.get("provenance")})
+        _write_report(o.path, report, pics)
+        o.commit(report.get("provenance"))
+
+
+def _write_report(where: Path, report: dict, pics: dict) -> None:
+    """report.json, report.md, the pictures and report.html into a directory being written."""
+    text = json.dumps(report, indent=1, default=float) + "\n"
+    atomic_write(where / "report.json", lambda f: f.write(text.encode()))
+    md = markdown(report, pics)
+    atomic_write(where / "report.md", lambda f: f.write(md.encode()))
+    for name, data in pics.items():
+        atomic_write(where / name, lambda f, d=data: f.write(d))
+    page = html_page(report, pics)
+    atomic_write(where / "report.html", lambda f: f.write(page.encode()))
 
 
 SUITE_FILES = ("suite.md", "suite.json")
@@ -678,17 +683,10 @@ def write_suite(reports: list[dict], pics: list[dict], budget_text: str | None, 
         for rep, pic in zip(reports, pics):
             sub = o.path / rep["scene"]["name"]
             sub.mkdir()
-            text = json.dumps(rep, indent=1, default=float) + "\n"
-            atomic_write(sub / "report.json", lambda f: f.write(text.encode()))
-            md = markdown(rep, pic)
-            atomic_write(sub / "report.md", lambda f: f.write(md.encode()))
-            for name, data in pic.items():
-                atomic_write(sub / name, lambda f, d=data: f.write(d))
-            page = html_page(rep, pic)
-            atomic_write(sub / "report.html", lambda f: f.write(page.encode()))
+            _write_report(sub, rep, pic)
         js = json.dumps({"budget": budget_text, "scenes": rows, "provenance": prov}, indent=1, default=float) + "\n"
         atomic_write(o.path / "suite.json", lambda f: f.write(js.encode()))
         md = suite_markdown(rows, budget_text, prov)
         atomic_write(o.path / "suite.md", lambda f: f.write(md.encode()))
-        o.commit({"provenance": prov})
+        o.commit(prov)
     return rows

@@ -314,8 +314,6 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_fit(args) -> int:
-    import tomllib
-
     from tqdm import tqdm
 
     from . import budget as budget_mod

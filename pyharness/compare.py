@@ -79,4 +79,4 @@ def write(rows: list[dict], names: tuple[str, str], scenes, out: Path) -> None:
         atomic_write(o.path / "compare.json", lambda f: f.write(text.encode()))
         md = markdown(rows, names, prov)
         atomic_write(o.path / "compare.md", lambda f: f.write(md.encode()))
-        o.commit({"provenance": prov})
+        o.commit(prov)

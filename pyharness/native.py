@@ -137,6 +137,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_area_of_chip": (d, [p, p, p, p]),
         "spanfx_area_parts_of_chip": (i, [p, p, p, p]),
         "spanfx_component_ge_of": (d, [i, i, i, i]),
+        "spanfx_part_is_array": (i, [i]),
         "spanfx_coord_int_bits": (i, [p]),
         "spanfx_vector_file_count": (i, []),
         "spanfx_vector_file_info": (i, [p, i, ctypes.POINTER(cp), ctypes.POINTER(cp), ctypes.POINTER(cp),

@@ -197,7 +197,5 @@ def write(out: Path) -> list[dict]:
         atomic_write(o.path / "normtable.csv", lambda f: f.write(text.getvalue().encode()))
         atomic_write(o.path / "normtable.md", lambda f: f.write(summary_markdown(rows).encode()))
         plot(rows, o.path / "normtable.png")
-        from . import provenance
-
-        o.commit({"provenance": provenance.record()})
+        o.commit()
     return rows

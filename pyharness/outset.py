@@ -17,7 +17,6 @@ the temporary files' 0600 and the staging directory's 0700 do not survive into t
 from __future__ import annotations
 
 import ctypes
-import datetime
 import fnmatch
 import json
 import os
@@ -94,7 +93,7 @@ def _exchange(a: Path, b: Path) -> bool:
 
 
 class OutputSet:
-    """with OutputSet(target, kind, known) as s: write into s.path; s.commit(extra) at the end.
+    """with OutputSet(target, kind, known) as s: write into s.path; s.commit(provenance) at the end.
     Leaving the block without commit (an error, a signal) removes the staging directory and
     leaves the target as it was."""
 
@@ -110,9 +109,10 @@ class OutputSet:
         self.path = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.spanfx-new-", dir=parent))
         return self
 
-    def commit(self, record: dict | None = None) -> None:
-        """Sets the modes, writes the completion record and swaps the set into place."""
-        from . import __version__
+    def commit(self, provenance: dict | None = None) -> None:
+        """Sets the modes, writes the completion record (the kind of set, its files, and what
+        produced it: provenance.record()) and swaps the set into place."""
+        from . import provenance as provenance_mod
 
         assert self.path is not None and not self.done
         fm, dm = file_mode(), dir_mode()
@@ -121,11 +121,9 @@ class OutputSet:
                 os.chmod(os.path.join(root, f), fm)
             for d in dirs:
                 os.chmod(os.path.join(root, d), dm)
-        rec = {"tool": "spanfx", "version": __version__, "kind": self.kind,
-               "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-               "command": sys.argv[1:] if Path(sys.argv[0]).name in ("spanfx", "__main__.py") else [],
+        rec = {"kind": self.kind,
                "files": sorted(str(p.relative_to(self.path)) for p in self.path.rglob("*") if p.is_file()),
-               **(record or {})}
+               "provenance": provenance or provenance_mod.record()}
         with open(self.path / RECORD, "w") as f:
             f.write(json.dumps(rec, indent=1) + "\n")
             f.flush()

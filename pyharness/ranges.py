@@ -155,19 +155,17 @@ def measure_ranges(scenes: list[str], overrides: dict, width, height, progress=N
     return {k: r for k, r in regs.items()}, {"setup_saturated": excluded}
 
 
-def first_events(scenes: list[str], overrides: dict, width, height) -> list[dict]:
+def first_events(frames: list) -> list[dict]:
     """Per scene and unit with events at the design as given: the counts by kind and the first
     primitive with one, a pixel it drew, and the register."""
     from . import bounds as bounds_mod
-    from .render import render
 
     register = {"input": "the boundary formats (vertex colours, normals)", "setup": "plane origins and gradients",
                 "recip": "the reciprocal's mantissa", "span_dda": "the accumulators (wrap)",
                 "edge_walk": "edge values", "normalise": "N.N and N' (clamps)", "shader": "dot products and the sum",
                 "power": "x^n", "depth": "z", "output": "the output code (clamp)"}
     out = []
-    for sc in scenes:
-        f = render(sc, overrides, width, height)
+    for f in frames:
         units = bounds_mod.UNITS
         for k, u in enumerate(units):
             sat, wrap = int(f.counters["sat"].get(u, 0)), int(f.counters["wrap"].get(u, 0))
@@ -179,7 +177,7 @@ def first_events(scenes: list[str], overrides: dict, width, height) -> list[dict
             if p is not None:
                 ys, xs = np.nonzero(f.model_id == p)
                 pix = [int(xs[0]), int(ys[0])] if xs.size else None
-            out.append({"scene": Path(sc).stem, "unit": u, "saturations": sat, "wraps": wrap, "first_primitive": p,
+            out.append({"scene": f.scene.name, "unit": u, "saturations": sat, "wraps": wrap, "first_primitive": p,
                         "pixel": pix, "register": register.get(u, u)})
     return out
 
@@ -188,10 +186,8 @@ class _BoundEval:
     """The largest a-priori bound (outside the N.L = 0 gate) over the scenes for a design, on
     each scene's rendered visibility; the stream requantised when an input format changes."""
 
-    def __init__(self, scenes, overrides, width, height):
-        from .render import render
-
-        self.frames = [render(sc, overrides, width, height) for sc in scenes]
+    def __init__(self, frames):
+        self.frames = frames
         self.cache: dict[str, float] = {}
 
     def __call__(self, d: dict) -> float:
@@ -207,7 +203,6 @@ class _BoundEval:
             return self.cache[key]
         per = []
         for f in self.frames:
-            worst = 0.0
             dd = {**d, "width": f.design["width"], "height": f.design["height"]}
             dd = design_mod.resolve(dd)
             stream = f.stream
@@ -220,12 +215,13 @@ class _BoundEval:
             fb = bounds_mod.frame_bounds(dd, stream, f.model_id, f.ref_id, f.prim_events, f.shade_aux)
             ok = fb.measured & ~fb.excused & ~fb.gate
             b = fb.bound[ok]
-            per.append(max(worst, float(np.nanmax(b)) if b.size else 0.0))
+            per.append(float(np.nanmax(b)) if b.size else 0.0)
         self.cache[key] = per
         return per
 
 
-def propose_fractions(scenes, overrides, width, height, bound_lsb: float | None, start: dict, progress=None) -> dict:
+def propose_fractions(scenes, overrides, width, height, bound_lsb: float | None, start: dict, progress=None,
+                      frames=None) -> dict:
     """Bisection per field on the a-priori bound (module docstring, step 4). bound_lsb None: each
     scene keeps the bound it has at the start design."""
     from . import metrics
@@ -233,7 +229,9 @@ def propose_fractions(scenes, overrides, width, height, bound_lsb: float | None,
     from .scene import load_scene
 
     say = progress or (lambda m: None)
-    ev = _BoundEval(scenes, overrides, width, height)
+    from .render import render
+
+    ev = _BoundEval(frames or [render(sc, overrides, width, height) for sc in scenes])
     fields = design_mod.fields()
     cur = {k: int(fields[k].max) for k in FRAC_FIELDS}
     base = dict(start)
@@ -296,12 +294,16 @@ def propose_fractions(scenes, overrides, width, height, bound_lsb: float | None,
 
 def run(scenes: list[str], overrides: dict, width=None, height=None, margin_bits: int = 1, bound_lsb: float | None = None,
         progress=None) -> dict:
+    from . import metrics
     from .render import frame_metrics, render, resolve_design
     from .scene import load_scene
 
     say = progress or (lambda m: None)
     regs, left_out = measure_ranges(scenes, overrides, width, height, progress)
-    events = first_events(scenes, overrides, width, height)
+    # the design as given, rendered once: its events, the visibility the bounds are computed on,
+    # and the area the proposal is compared with
+    frames = [render(sc, overrides, width, height) for sc in scenes]
+    events = first_events(frames)
     # integer bits: the widest need of each field's registers, plus the margin
     ints = {}
     for kind, field in INT_FIELDS.items():
@@ -312,14 +314,14 @@ def run(scenes: list[str], overrides: dict, width=None, height=None, margin_bits
                            "registers": [r.name for r in regs.values() if r.kind == kind and r.n]}
     say("fraction bits from the bounds")
     fr = propose_fractions(scenes, overrides, width, height, bound_lsb,
-                           {**overrides, **{f: v["proposed"] for f, v in ints.items()}}, progress)
+                           {**overrides, **{f: v["proposed"] for f, v in ints.items()}}, progress, frames)
     proposal = dict(overrides)
     proposal.update({f: v["proposed"] for f, v in ints.items()})
     if fr["design"]:
         proposal.update(fr["design"])
     # the check: the proposal rendered on every scene
     check = []
-    for sc in scenes:
+    for sc, fd in zip(scenes, frames):
         say(f"check: {sc}")
         f = render(sc, proposal, width, height)
         m = frame_metrics(f, flip=False)
@@ -329,7 +331,7 @@ def run(scenes: list[str], overrides: dict, width=None, height=None, margin_bits
                       "wraps": {u: v for u, v in m["wrap_events"].items() if v},
                       "saturations": {u: v for u, v in m["saturation_events"].items() if v},
                       "area_ge": m["area_ge"], "cycles_total": m["cycles_total"],
-                      "design_area_ge": frame_metrics(render(sc, overrides, width, height), flip=False)["area_ge"]})
+                      "design_area_ge": metrics.area_figures(design_mod.to_struct(fd.design), fd.stream)["area_ge"]})
     d0 = resolve_design(load_scene(scenes[0]), overrides, width, height)
     return {"scenes": [Path(s).stem for s in scenes], "width": width, "height": height, "margin_bits": margin_bits,
             "bound_lsb_target": bound_lsb, "left_out": left_out, "registers": [r.to_json() for r in regs.values()], "first_events": events,
@@ -408,4 +410,4 @@ def write(r: dict, out: Path) -> None:
                            "integer margin": f"{r['margin_bits']} bit(s)",
                            "bound target": "each scene's own" if r["bound_lsb_target"] is None else
                            f"{r['bound_lsb_target']:g} LSB"})
-        o.commit({"provenance": prov})
+        o.commit(prov)

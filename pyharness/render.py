@@ -208,8 +208,8 @@ def frame_metrics(f: Frame, flip: bool = True, worst: bool = True) -> dict:
 
     # the values "auto" fields resolve to (coord_int_bits from the frame, depth_bits from the
     # accumulators): a reader of metrics.json should not have to derive them
-    m["design_resolved"] = provenance.resolved_design(f.design)["design"]
-    m["design_auto_fields"] = provenance.resolved_design(f.design)["auto_fields"]
+    r = provenance.resolved_design(f.design)
+    m["design_resolved"], m["design_auto_fields"] = r["design"], r["auto_fields"]
     m["scene"] = {
         "name": f.scene.name,
         "path": str(f.scene.path) if f.scene.path else None,
@@ -258,5 +258,5 @@ def write_outputs(f: Frame, out: str | Path) -> dict:
         f.stream.save_npz(o / "stream.npz")
         text = json.dumps(m, indent=2) + "\n"
         atomic_write(o / "metrics.json", lambda fh: fh.write(text.encode()))
-        s.commit({"provenance": m["provenance"]})
+        s.commit(m["provenance"])
     return m

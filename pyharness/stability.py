@@ -409,6 +409,4 @@ def write(rows: list[dict], out: Path) -> None:
     with OutputSet(out, "stability", FILES) as o:
         atomic_write(o.path / "stability.json", lambda f: f.write(text.encode()))
         atomic_write(o.path / "stability.md", lambda f: f.write(md.encode()))
-        from . import provenance
-
-        o.commit({"provenance": provenance.record()})
+        o.commit()

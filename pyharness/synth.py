@@ -537,7 +537,6 @@ def report(d: dict, c: Chip, with_synth: bool, workers: int | None = None, progr
 
 PART_KINDS = ("adder", "comparator", "register", "mux", "multiplier", "divider", "rom", "ram", "shifter",
               "array_divider", "range_check", "incrementer")
-ARRAY_KINDS = ("multiplier", "array_divider", "shifter")   # area.c: is_array
 SCALE_FILE = ROOT / "rtl_model" / "area_scale.inc"
 
 
@@ -557,7 +556,8 @@ def model_parts(d: dict, c: Chip) -> list[dict]:
     n = lib.spanfx_area_parts_of_chip(design_mod.to_struct(d), ints, out, what)
     return [{"unit": names[out[5 * k]], "kind": PART_KINDS[out[5 * k + 1]], "count": out[5 * k + 2],
              "a": out[5 * k + 3], "b": out[5 * k + 4], "what": what[k].decode(),
-             "component_ge": lib.spanfx_component_ge_of(*(out[5 * k + j] for j in range(1, 5)))} for k in range(n)]
+             "component_ge": lib.spanfx_component_ge_of(*(out[5 * k + j] for j in range(1, 5))),
+             "array": bool(lib.spanfx_part_is_array(out[5 * k + 1]))} for k in range(n)]
 
 
 def fit_rows(data: dict | None = None):
@@ -574,8 +574,8 @@ def fit_rows(data: dict | None = None):
             if s["missing"] or s["ge"] <= 0:
                 continue
             mine = [p for p in parts if p["unit"] == u]
-            rows.append([sum(p["component_ge"] for p in mine if p["kind"] in ARRAY_KINDS),
-                         sum(p["component_ge"] for p in mine if p["kind"] not in ARRAY_KINDS)])
+            rows.append([sum(p["component_ge"] for p in mine if p["array"]),
+                         sum(p["component_ge"] for p in mine if not p["array"])])
             ys.append(s["ge"])
             tags.append((pt["name"], u))
     return np.array(rows), np.array(ys), tags

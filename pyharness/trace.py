@@ -61,8 +61,8 @@ def trace(scene: str, overrides: dict, x: int, y: int, width=None, height=None) 
             return int(q.split(".")[1]) if "." in q else 0
 
         a, b = int(s.prim_offsets[p]), int(s.prim_offsets[p + 1])
-        xs = s.x[a:b].astype(np.float64) / 1.0
-        ys = s.y[a:b].astype(np.float64) / 1.0
+        xs = s.x[a:b].astype(np.float64)
+        ys = s.y[a:b].astype(np.float64)
         lam = _bary(x + 0.5, y + 0.5, xs, ys) if b - a == 3 else None
         stages = out["stages"]
         # the span DDA: the accumulators at this pixel

@@ -82,6 +82,7 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
                 "records": data.count(b"\n"), "record_bits": lay["record_bits"], "hex_digits": lay["hex_digits"],
                 "sha256": hashlib.sha256(data).hexdigest(), "fields": lay["fields"],
             }
+        resolved = provenance.resolved_design(d)
         manifest = {
             "format_version": FORMAT_VERSION,
             "generator": f"spanfx {__version__}",
@@ -91,13 +92,12 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
             "seed": seed,
             "level": level,
             "design": d,
-            "design_resolved": {k: v for k, v in provenance.resolved_design(d)["design"].items()
-                                if k in provenance.resolved_design(d)["auto_fields"]},
+            "design_resolved": {k: resolved["design"][k] for k in resolved["auto_fields"]},
             "chip": chip,
             "files": files,
         }
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
-        o.commit({"provenance": provenance.record([scene], d)})
+        o.commit(provenance.record([scene], d))
     return manifest
 
 

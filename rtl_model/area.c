@@ -348,7 +348,7 @@ double spanfx_component_ge(const spanfx_part *q)
     }
 }
 
-static int is_array(int kind)
+int spanfx_part_is_array(int kind)
 {
     return kind == SPANFX_PART_MULTIPLIER || kind == SPANFX_PART_ARRAY_DIVIDER || kind == SPANFX_PART_SHIFTER;
 }
@@ -357,7 +357,7 @@ double spanfx_part_ge(const spanfx_part *q)
 {
     double scale[2];
     spanfx_unit_scale(q->unit, scale);
-    return spanfx_component_ge(q) * scale[is_array(q->kind) ? 0 : 1];
+    return spanfx_component_ge(q) * scale[spanfx_part_is_array(q->kind) ? 0 : 1];
 }
 
 double spanfx_area(const spanfx_design *d, const spanfx_presence *p, double by_unit[SPANFX_UNIT_COUNT])

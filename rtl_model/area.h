@@ -88,6 +88,10 @@ double spanfx_component_ge(const spanfx_part *part);
 /* GE of one part: its components' figure times its unit's calibration factor. */
 double spanfx_part_ge(const spanfx_part *part);
 
+/* Whether a part kind is an array (multiplier, array divider, shifter): scaled by its unit's
+ * first factor; every other kind by the second. */
+int spanfx_part_is_array(int kind);
+
 /* A unit's calibration factors {arrays, rest} (1 and 1 for a unit without RTL). */
 void spanfx_unit_scale(int unit, double scale[2]);
 

@@ -221,7 +221,7 @@ def test_a_second_sweep_into_the_same_directory_is_refused(tmp_path):
     ("[axes]\ndda_frac_bits = [20, 24]\n", "SceneError"),
 ])
 def test_a_space_where_nothing_completes_says_why(tmp_path, body, why):
-    sp = space_file(tmp_path, body.replace("", "") if "constraints" in body else body)
+    sp = space_file(tmp_path, body)
     if why == "SceneError":
         sp.write_text(sp.read_text().replace('scenes = ["quad"]', 'scenes = ["no_such_scene"]'))
     out = tmp_path / "out"

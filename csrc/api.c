@@ -133,7 +133,11 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
     const double hi = ldexp((double)fx_max(f), -f.frac_bits), lo = ldexp((double)fx_min(f), -f.frac_bits);
     for (int64_t i = 0; i < n; i++) {
         const double v = in[i];
-        char where[64];
+        if (isfinite(v) && v >= lo && v <= hi) {
+            out[i] = fx_narrow(round_scaled(v, f.frac_bits, rnd), 0, f, FX_TRUNC, FX_SAT, sat);
+            continue;
+        }
+        char where[64]; /* named only when the value is refused or clamped: formatting costs more than quantising */
         if (cols > 1) snprintf(where, sizeof where, "%s[%lld][%lld]", what, (long long)(i / cols), (long long)(i % cols));
         else snprintf(where, sizeof where, "%s[%lld]", what, (long long)i);
         if (!isfinite(v)) {
@@ -152,7 +156,6 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
             out[i] = v < lo ? fx_min(f) : fx_max(f);
             continue;
         }
-        out[i] = fx_narrow(round_scaled(v, f.frac_bits, rnd), 0, f, FX_TRUNC, FX_SAT, sat);
     }
     return 0;
 }

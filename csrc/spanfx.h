@@ -169,4 +169,23 @@ typedef struct spanfx_reference_aux {
 int spanfx_reference_aux(const spanfx_design *d, const spanfx_stream *s, const spanfx_stream_float *f, double *rgb,
                          int32_t *prim_id, spanfx_reference_info *aux, char *err, size_t errlen);
 
+/* The shading-error figures of a frame (pyharness/metrics.py, docs/metrics.md): pixels both
+ * sides cover, those only one covers, those where another primitive won (and their largest
+ * error), and over the measured channels (those both cover, less the other-primitive pixels
+ * when depth_unit) the histogram of |model - code| for code = rint(clamp(ref, 0, 1) (2^n - 1))
+ * in hist[SPANFX_ERROR_HIST], the sums of the signed error and its square (exact integers), the
+ * sum of squares and the largest |error| against the unrounded value. over[] (room for n_pix)
+ * receives, in raster order, the pixels both drew with the same primitive whose largest
+ * channel error exceeds over_lsb: the only pixels a bound of at least over_lsb can fail. */
+#define SPANFX_ERROR_HIST 65536
+typedef struct spanfx_frame_error_figures {
+    int64_t pixels_covered, coverage_mismatch, primitive_mismatch, visibility_max, channels_measured;
+    int64_t sum_err, sum_err2, hist_len, n_over;
+    double sum_exact2, max_exact;
+} spanfx_frame_error_figures;
+
+int spanfx_frame_errors(int64_t n_pix, const uint16_t *model, const int32_t *model_id, const double *ref,
+                        const int32_t *ref_id, int out_bits, int depth_unit, double over_lsb, int64_t *hist,
+                        int64_t *over, spanfx_frame_error_figures *st, char *err, size_t errlen);
+
 #endif

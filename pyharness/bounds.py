@@ -287,21 +287,38 @@ class FrameBounds:
 def frame_bounds(d: dict, stream, model_id: np.ndarray, ref_id: np.ndarray, prim_events: np.ndarray,
                  shade_aux: np.ndarray | None) -> FrameBounds:
     """Per-pixel bound of design d on this stream (docstring of this module)."""
-    a = stream.arrays
     H, W = model_id.shape
-    S = float(2 ** d["out_bits"] - 1)
-    ev = prim_events.astype(np.int64) | np.where(input_events(d, stream), EV_INPUT, 0)
-    prim_excused = (ev & EXPLAINING) != 0
+    ev, prim_excused = _events(d, stream, prim_events)
     measured = (model_id >= 0) & (model_id == ref_id)
     bound = np.full((H, W, 3), np.nan)
     gate = np.zeros((H, W), bool)
     ys, xs = np.nonzero(measured)
-    prim = model_id[ys, xs]
+    bound[ys, xs], gate[ys, xs] = pixel_bounds(d, stream, ys, xs, model_id[ys, xs], shade_aux)
+    excused = measured & prim_excused[np.maximum(model_id, 0)] if prim_excused.size else np.zeros_like(measured)
+    return FrameBounds(bound, measured, excused, gate, prim_excused, ev)
+
+
+def _events(d: dict, stream, prim_events: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(event masks with input saturation added, which primitives an event explains)."""
+    ev = prim_events.astype(np.int64) | np.where(input_events(d, stream), EV_INPUT, 0)
+    return ev, (ev & EXPLAINING) != 0
+
+
+def min_bound(d: dict) -> float:
+    """What every pixel's bound is at least: the output's rounding and the rounded reference's."""
+    return (1.0 if d["out_round"] == "trunc" else 0.5) + 0.5
+
+
+def pixel_bounds(d: dict, stream, ys: np.ndarray, xs: np.ndarray, prim: np.ndarray,
+                 shade_aux: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 3) bound in LSB, inf where the design has none; (n,) uncertain specular gate) of the
+    pixels (ys, xs), drawn by primitives prim."""
+    a = stream.arrays
+    S = float(2 ** d["out_bits"] - 1)
     px, py = xs + 0.5, ys + 0.5
     shading = a["prim_shading"][prim]
-    out_err = 1.0 if d["out_round"] == "trunc" else 0.5
-    tail = out_err + 0.5  # the output's rounding and the rounded reference's
     col = np.zeros((prim.size, 3))
+    gate = np.zeros(prim.size, bool)
     q_col = q_round(d["color_frac_bits"], d["color_round"])
     # flat: the flat colour's code; depth interpolates it with zero gradients, exactly
     col[shading == 0] = q_col
@@ -311,14 +328,10 @@ def frame_bounds(d: dict, stream, model_id: np.ndarray, ref_id: np.ndarray, prim
         col[g] = q_col + _interp_at(t, prim[g], px[g], py[g])
     ph = shading == 2
     if ph.any():
-        e, gpix = _phong(d, stream, prim[ph], px[ph], py[ph], shade_aux[ys[ph], xs[ph]] if shade_aux is not None
-                         else None)
-        col[ph] = e
-        gate[ys[ph][gpix], xs[ph][gpix]] = True
+        col[ph], gate[ph] = _phong(d, stream, prim[ph], px[ph], py[ph],
+                                   shade_aux[ys[ph], xs[ph]] if shade_aux is not None else None)
     col = np.where(np.isnan(col), np.inf, col)
-    bound[ys, xs] = col * S + tail
-    excused = measured & prim_excused[np.maximum(model_id, 0)] if prim_excused.size else np.zeros_like(measured)
-    return FrameBounds(bound, measured, excused, gate, prim_excused, ev)
+    return col * S + min_bound(d), gate
 
 
 def _mul(c: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -399,26 +412,11 @@ def check(f, fb: FrameBounds) -> dict:
     """The no-silent-error figures of a frame (docs/metrics.md): pixels above their bound that
     no event of their primitive explains, the first of them, and what the bound left out.
     Computed on the measured pixels only (the bound is nan elsewhere), in raster order."""
-    from . import metrics
-
-    bits = f.design["out_bits"]
     ys, xs = np.nonzero(fb.measured)
     bnd = fb.bound[ys, xs]                                   # (n, 3)
-    _, code = metrics.reference_codes(f.ref_rgb[ys, xs], bits)
-    model = f.model_rgb[ys, xs]
-    err = np.abs(model.astype(np.float64) - code)
     exc = fb.excused[ys, xs]
     gate = fb.gate[ys, xs]
-    over = err > bnd + 1e-9
-    silent = over & ~exc[:, None]
-    pix = silent.any(axis=1)
-    listed = []
-    for k in np.nonzero(pix)[0][:SILENT_LISTED]:
-        ch = int(np.argmax(np.where(silent[k], err[k] - bnd[k], -np.inf)))
-        y, x = int(ys[k]), int(xs[k])
-        listed.append({"x": x, "y": y, "primitive": int(f.model_id[y, x]), "channel": "rgb"[ch],
-                       "model_code": int(model[k, ch]), "reference": float(f.ref_rgb[y, x, ch]),
-                       "error_lsb": int(err[k, ch]), "bound_lsb": round(float(bnd[k, ch]), 3)})
+    silent, over = _silent(f, ys, xs, bnd, exc)
     fin = np.isfinite(bnd)
     inside = ~exc
     b_in = np.where(inside[:, None] & fin, bnd, -np.inf)
@@ -431,8 +429,7 @@ def check(f, fb: FrameBounds) -> dict:
         for n in event_names(int(fb.prim_events[p] & EXPLAINING)):
             names[n] = names.get(n, 0) + 1
     return {
-        "silent_error_pixels": int(pix.sum()),
-        "silent_errors": listed,
+        **silent,
         "bound": {
             "max_lsb": round(float(b_max), 3) if np.isfinite(b_max) else None,
             "max_lsb_outside_gate": round(float(b_og), 3) if out_gate.any() else None,
@@ -442,7 +439,44 @@ def check(f, fb: FrameBounds) -> dict:
             "excused_pixels": int(exc.sum()),
             "excused_primitives": int(fb.prim_excused.sum()),
             "excused_by": names,
-            "above_bound_excused_pixels": int((over.any(axis=1) & exc).sum()),
+            "above_bound_excused_pixels": int((over & exc).sum()),
             "finite_channels": int(fin.sum()),
         },
     }
+
+
+def _silent(f, ys: np.ndarray, xs: np.ndarray, bnd: np.ndarray, exc: np.ndarray) -> tuple[dict, np.ndarray]:
+    """The silent-error figures of the pixels (ys, xs) in raster order, with bounds bnd (n, 3)
+    and excused exc (n,); and which of them are above their bound."""
+    from . import metrics
+
+    bits = f.design["out_bits"]
+    _, code = metrics.reference_codes(f.ref_rgb[ys, xs], bits)
+    model = f.model_rgb[ys, xs]
+    err = np.abs(model.astype(np.float64) - code)
+    over = err > bnd + 1e-9
+    silent = over & ~exc[:, None]
+    pix = silent.any(axis=1)
+    listed = []
+    for k in np.nonzero(pix)[0][:SILENT_LISTED]:
+        ch = int(np.argmax(np.where(silent[k], err[k] - bnd[k], -np.inf)))
+        y, x = int(ys[k]), int(xs[k])
+        listed.append({"x": x, "y": y, "primitive": int(f.model_id[y, x]), "channel": "rgb"[ch],
+                       "model_code": int(model[k, ch]), "reference": float(f.ref_rgb[y, x, ch]),
+                       "error_lsb": int(err[k, ch]), "bound_lsb": round(float(bnd[k, ch]), 3)})
+    return {"silent_error_pixels": int(pix.sum()), "silent_errors": listed}, over.any(axis=1)
+
+
+def silent_errors(f, candidates: np.ndarray) -> dict:
+    """The silent-error figures of check(), with the bound evaluated only at `candidates`: the
+    flat indices, in raster order, of every measured pixel whose error exceeds min_bound(design)
+    (metrics.frame_errors gives them). No other pixel can be above its bound, so the figures
+    are check()'s, at a fraction of the cost where errors are small (what a sweep row needs)."""
+    d = f.design
+    W = f.model_id.shape[1]
+    ys, xs = np.divmod(np.asarray(candidates, np.int64), W)
+    prim = f.model_id[ys, xs]
+    _, prim_excused = _events(d, f.stream, f.prim_events)
+    bnd, _ = pixel_bounds(d, f.stream, ys, xs, prim, f.shade_aux)
+    exc = prim_excused[prim] if prim_excused.size else np.zeros(prim.size, bool)
+    return _silent(f, ys, xs, bnd, exc)[0]

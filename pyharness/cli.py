@@ -309,7 +309,10 @@ def cmd_sweep(args) -> int:
           f"pareto.csv, pareto_error_vs_cycles.png, pareto_error_vs_area.png, summary.md")
     print(_table([("rows run now", str(counts["rows_run"])), ("rows already done", str(counts["rows_skipped"])),
                   ("rows failed now", str(counts["rows_failed_now"])),
-                  ("where", scheduler or f"{args.workers or os.cpu_count()} local worker processes")]))
+                  ("where", scheduler or f"{args.workers or os.cpu_count()} local worker processes")]
+                 + ([("rows per minute", f"{counts['rows_per_minute']:,.0f}"),
+                     ("a row's time (ms)", ", ".join(f"{k} {v * 1e3:.1f}" for k, v in counts["row_seconds"].items()))]
+                    if counts["rows_per_minute"] else [])))
     return 0
 
 

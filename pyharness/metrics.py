@@ -24,48 +24,66 @@ CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "normalise", "shader", 
 def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.ndarray]:
     """(exact value in code units, correctly rounded code) of a reference image."""
     scale = float((1 << out_bits) - 1)
-    exact = np.clip(ref_rgb, 0.0, 1.0) * scale
+    exact = np.clip(ref_rgb, 0.0, 1.0)
+    exact *= scale
     return exact, np.rint(exact)  # rint rounds half to even
 
 
-def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int, depth_unit: bool = False) -> dict:
-    covered_m, covered_r = model_id >= 0, ref_id >= 0
-    drawn = covered_m & covered_r
-    other = drawn & (model_id != ref_id)
-    both = drawn & ~other if depth_unit else drawn
-    exact, code = reference_codes(ref_rgb, out_bits)
-    m = model_rgb[both].astype(np.float64)
-    err = m - code[both]
-    err_exact = m - exact[both]
-    a = np.abs(err).astype(np.int64).ravel()
-    n = a.size
+def frame_errors(model_rgb, model_id, ref_rgb, ref_id, out_bits: int, depth_unit: bool = False,
+                 over_lsb: float = math.inf) -> tuple[dict, np.ndarray]:
+    """The shading-error figures (the module's docstring), and the flat indices of the pixels
+    both drew with the same primitive whose largest channel error exceeds over_lsb (what a bound
+    of at least over_lsb needs to look at). One pass in C (csrc/metrics.c)."""
+    from . import native
+
+    m = np.ascontiguousarray(model_rgb, np.uint16)
+    mi = np.ascontiguousarray(model_id, np.int32)
+    r = np.ascontiguousarray(ref_rgb, np.float64)
+    ri = np.ascontiguousarray(ref_id, np.int32)
+    n_pix = mi.size
+    if m.size != 3 * n_pix or r.size != 3 * n_pix or ri.size != n_pix:
+        raise ValueError("frame errors: the model's and the reference's images differ in size")
+    hist = np.empty(native.ERROR_HIST, np.int64)
+    over = np.empty(n_pix if math.isfinite(over_lsb) else 0, np.int64)
+    st = native.FrameErrorFigures()
+    err = native.errbuf()
+    native.check(native.lib().spanfx_frame_errors(
+        n_pix, native.ptr(m), native.ptr(mi), native.ptr(r), native.ptr(ri), int(out_bits), int(bool(depth_unit)),
+        float(over_lsb) if math.isfinite(over_lsb) else 1e300, native.ptr(hist), over.ctypes.data, st, err,
+        len(err)), err, "metrics")
+    n = int(st.channels_measured)
     scale = float((1 << out_bits) - 1)
     out = {
-        "pixels_covered": int(drawn.sum()),
-        "coverage_mismatch_pixels": int((covered_m ^ covered_r).sum()),
-        "primitive_mismatch_pixels": int(other.sum()),
-        "visibility_max_abs_lsb": int(np.abs(model_rgb[other].astype(np.float64) - code[other]).max(initial=0)),
-        "channels_measured": int(n),
+        "pixels_covered": int(st.pixels_covered),
+        "coverage_mismatch_pixels": int(st.coverage_mismatch),
+        "primitive_mismatch_pixels": int(st.primitive_mismatch),
+        "visibility_max_abs_lsb": int(st.visibility_max),
+        "channels_measured": n,
     }
     if n == 0:
         out.update(max_abs_lsb=0, mean_abs_lsb=0.0, rms_lsb=0.0, psnr_db=None, exact_fraction=1.0,
                    within_1lsb_fraction=1.0, error_histogram=[], max_abs_lsb_vs_exact=0.0, rms_lsb_vs_exact=0.0,
                    mean_signed_lsb=0.0)
-        return out
-    mse_exact = float(np.mean(err_exact ** 2))
-    out.update(
-        max_abs_lsb=int(a.max()),
-        mean_abs_lsb=float(a.mean()),
-        rms_lsb=float(math.sqrt(np.mean(err ** 2))),
-        mean_signed_lsb=float(err.mean()),
-        exact_fraction=float(np.mean(a == 0)),
-        within_1lsb_fraction=float(np.mean(a <= 1)),
-        error_histogram=[int(c) for c in np.bincount(a)],
-        max_abs_lsb_vs_exact=float(np.abs(err_exact).max()),
-        rms_lsb_vs_exact=float(math.sqrt(mse_exact)),
-        psnr_db=None if mse_exact == 0 else float(10.0 * math.log10(scale * scale / mse_exact)),
-    )
-    return out
+    else:
+        h = hist[:st.hist_len]
+        mse_exact = st.sum_exact2 / n
+        out.update(
+            max_abs_lsb=int(st.hist_len - 1),
+            mean_abs_lsb=int(np.dot(h, np.arange(h.size))) / n,
+            rms_lsb=math.sqrt(st.sum_err2 / n),
+            mean_signed_lsb=st.sum_err / n,
+            exact_fraction=int(h[0]) / n,
+            within_1lsb_fraction=int(h[:2].sum()) / n,
+            error_histogram=[int(c) for c in h],
+            max_abs_lsb_vs_exact=float(st.max_exact),
+            rms_lsb_vs_exact=math.sqrt(mse_exact),
+            psnr_db=None if mse_exact == 0 else 10.0 * math.log10(scale * scale / mse_exact),
+        )
+    return out, over[:st.n_over]
+
+
+def shading_error(model_rgb, model_id, ref_rgb, ref_id, out_bits: int, depth_unit: bool = False) -> dict:
+    return frame_errors(model_rgb, model_id, ref_rgb, ref_id, out_bits, depth_unit)[0]
 
 
 def error_lsb_map(model_rgb, model_id, ref_rgb, ref_id, out_bits: int) -> np.ndarray:

@@ -132,6 +132,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_power": (i, [p, i, i64, p, p, p, sz]),
         "spanfx_vectors_write": (i, [p, ctypes.POINTER(Stream), cp, ctypes.c_uint64, i, p, i, p, sz]),
         "spanfx_area_estimate": (d, [p, ctypes.POINTER(Stream), p, p]),
+        "spanfx_frame_errors": (i, [i64, p, p, p, p, i, i, d, p, p, ctypes.POINTER(FrameErrorFigures), p, sz]),
         "spanfx_chip_summary": (None, [p, ctypes.POINTER(Stream), p]),
         "spanfx_chip_units": (None, [p, ctypes.POINTER(Stream), p]),
         "spanfx_area_of_chip": (d, [p, p, p, p]),
@@ -153,6 +154,18 @@ def load(path: str | Path) -> ctypes.CDLL:
     if L.spanfx_counters_size() != expect:
         raise SpanfxError(f"native library ABI mismatch: counters are {L.spanfx_counters_size()} bytes, expected {expect}")
     return L
+
+
+class FrameErrorFigures(ctypes.Structure):
+    """Mirror of spanfx_frame_error_figures (csrc/spanfx.h)."""
+
+    _fields_ = [(n, ctypes.c_int64) for n in ("pixels_covered", "coverage_mismatch", "primitive_mismatch",
+                                              "visibility_max", "channels_measured", "sum_err", "sum_err2",
+                                              "hist_len", "n_over")] + [("sum_exact2", ctypes.c_double),
+                                                                        ("max_exact", ctypes.c_double)]
+
+
+ERROR_HIST = 65536
 
 
 def errbuf() -> ctypes.Array:

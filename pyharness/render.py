@@ -48,29 +48,99 @@ def resolve_design(scene: Scene, overrides: dict | None = None, width: int | Non
 
 
 def render(scene: Scene | str, overrides: dict | None = None, width: int | None = None,
-           height: int | None = None, progress=None) -> Frame:
+           height: int | None = None, progress=None, cache: "FrameCache | None" = None,
+           gouraud: bool = True) -> Frame:
+    """One frame of the scene under the design. `cache` reuses what another frame with the same
+    scene, size and boundary formats computed (a sweep's rows); `gouraud` False leaves out the
+    Gouraud-shaded comparison image of a Phong scene."""
     say = progress or (lambda msg: None)
     if not isinstance(scene, Scene):
-        scene = load_scene(scene)
+        scene = cache.scene(scene) if cache else load_scene(scene)
     d = resolve_design(scene, overrides, width, height)
     ds = design_mod.to_struct(d)
     W, H = d["width"], d["height"]
-    L = native.lib()
     t0 = time.perf_counter()
     say(f"geometry: {scene.name} at {W}x{H}")
-    prims = screen_primitives(scene, W, H, guard_band(d))
+    guard = guard_band(d)
+    prims = cache.prims(scene, W, H, guard) if cache else screen_primitives(scene, W, H, guard)
     stream = quantise(d, prims, ds)
     t1 = time.perf_counter()
     say(f"model: {stream.n_prims} primitives")
-    r = run_both(ds, stream, W, H)
-    gouraud = None
-    if np.any(stream.prim_shading == 2):
+    r = run_both(ds, stream, W, H, cache)
+    g = None
+    if gouraud and np.any(stream.prim_shading == 2):
         say("model, Gouraud-shaded for comparison")
-        gouraud = gouraud_instead(ds, stream, W, H)
+        g = gouraud_instead(ds, stream, W, H)
     return Frame(scene, d, stream, r.rgb, r.ids, r.ref, r.ref_ids, r.counters,
                  {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref},
-                 dict(prims.stats, polygons_split=stream.polygons_split), gouraud,
+                 dict(prims.stats, polygons_split=stream.polygons_split), g,
                  r.prim_events, r.shade_aux, r.ref_depth)
+
+
+class FrameCache:
+    """What frames of many designs on the same scenes share, computed once per process: the
+    scenes, their screen-space primitives per size and guard band, and the reference per input.
+
+    The reference is looked up by a digest of everything it reads (REFERENCE_INPUTS, the design
+    fields and stream arrays csrc/reference.c takes), so a design that moves a vertex's code, or
+    asks for another depth function, gets its own. Cached arrays are read-only: a caller that
+    wrote into one would change every later frame."""
+
+    def __init__(self, max_references: int = 4):
+        self._scenes: dict = {}
+        self._prims: dict = {}
+        self._refs: dict = {}
+        self.max_references = max_references
+
+    def scene(self, name: str) -> Scene:
+        if name not in self._scenes:
+            self._scenes[name] = load_scene(name)
+        return self._scenes[name]
+
+    def prims(self, scene: Scene, W: int, H: int, guard: float):
+        key = (id(scene), W, H, guard)
+        if key not in self._prims:
+            p = screen_primitives(scene, W, H, guard)
+            for v in vars(p).values():
+                if isinstance(v, np.ndarray):
+                    v.flags.writeable = False
+            self._prims[key] = (scene, p)  # the scene kept alive: its id stays its own
+        return self._prims[key][1]
+
+    def reference(self, ds, stream: EngineStream, compute):
+        key = reference_digest(ds, stream)
+        hit = self._refs.pop(key, None)
+        if hit is None:
+            hit = compute()
+            for v in hit:
+                if isinstance(v, np.ndarray):
+                    v.flags.writeable = False
+            if len(self._refs) >= self.max_references:
+                self._refs.pop(next(iter(self._refs)))
+        self._refs[key] = hit  # most recently used last
+        return hit
+
+
+# What csrc/reference.c reads: these design fields, these stream code arrays, and the float
+# side of the stream (StreamFloat). tests/test_render_cache.py changes everything else and finds
+# the reference unchanged.
+REFERENCE_DESIGN_FIELDS = ("width", "height", "subpixel_bits", "depth_test", "depth_func", "shade_model")
+REFERENCE_CODE_ARRAYS = ("prim_offsets", "prim_shading", "xq", "yq", "prim_material", "light_interp",
+                         "mat_shininess")
+REFERENCE_FLOAT_ARRAYS = ("color", "flat_color", "normal", "mat_ambient", "mat_diffuse", "mat_specular",
+                          "light_dir", "light_half", "vlight", "vhalf", "z")
+
+
+def reference_digest(ds, stream: EngineStream) -> str:
+    import hashlib
+
+    d = design_mod.from_struct(ds)
+    h = hashlib.blake2b(repr([(k, d[k]) for k in REFERENCE_DESIGN_FIELDS]).encode(), digest_size=20)
+    for k in REFERENCE_CODE_ARRAYS + REFERENCE_FLOAT_ARRAYS:
+        v = stream.arrays[k]
+        h.update(f"{k}{v.dtype.str}{v.shape}".encode())
+        h.update(np.ascontiguousarray(v).data)
+    return h.hexdigest()
 
 
 def run_model(ds, stream: EngineStream, W: int, H: int, what: str = "model", events: bool = False):
@@ -107,28 +177,34 @@ class Run:
     ref_depth: bool
 
 
-def run_both(ds, stream: EngineStream, W: int, H: int) -> Run:
+def run_both(ds, stream: EngineStream, W: int, H: int, cache: FrameCache | None = None) -> Run:
     """Runs the model (with its per-primitive events) and the reference (with the shading inputs
-    of Phong pixels, which the per-pixel bound reads) on a stream."""
-    L = native.lib()
-    view = stream.c_view()
-    err = native.errbuf()
+    of Phong pixels, which the per-pixel bound reads) on a stream; the reference from `cache`
+    when it holds one for the same inputs (then its time is 0)."""
     t0 = time.perf_counter()
     rgb, ids, raw, ev = run_model(ds, stream, W, H, events=True)
     t1 = time.perf_counter()
+    compute = lambda: _reference(ds, stream, W, H)  # noqa: E731
+    ref, ref_ids, aux, depth = cache.reference(ds, stream, compute) if cache else compute()
+    t2 = time.perf_counter()
+    counters = native.counters_to_dict(raw)
+    counters["sat"]["input"] += stream.input_saturations
+    return Run(rgb, ids, ref, ref_ids, counters, t1 - t0, t2 - t1, ev, aux, depth)
+
+
+def _reference(ds, stream: EngineStream, W: int, H: int) -> tuple:
+    L = native.lib()
+    err = native.errbuf()
     ref = np.empty((H, W, 3), np.float64)
     ref_ids = np.empty((H, W), np.int32)
-    fview = stream.c_float_view()
     aux = None
     if np.any(stream.prim_shading == 2):
         aux = np.empty((H, W, 1 + 4 * stream.arrays["light_dir"].shape[0]), np.float32)
     info = native.ReferenceInfo(native.ptr(aux) if aux is not None else None, 0)
+    view, fview = stream.c_view(), stream.c_float_view()
     native.check(L.spanfx_reference_aux(ds, view, fview, native.ptr(ref), native.ptr(ref_ids), ctypes.byref(info),
                                         err, len(err)), err, "reference")
-    t2 = time.perf_counter()
-    counters = native.counters_to_dict(raw)
-    counters["sat"]["input"] += stream.input_saturations
-    return Run(rgb, ids, ref, ref_ids, counters, t1 - t0, t2 - t1, ev, aux, bool(info.depth))
+    return ref, ref_ids, aux, bool(info.depth)
 
 
 def model_and_reference(ds, stream: EngineStream, W: int, H: int):
@@ -189,6 +265,21 @@ def worst_pixels(f: Frame, fb: bounds_mod.FrameBounds, n: int = 5) -> list[dict]
                     "bound_lsb": None if not np.isfinite(b) else round(float(b), 3),
                     "events": bounds_mod.event_names(ev)})
     return out
+
+
+def row_metrics(f: Frame, flip: bool = False) -> dict:
+    """The figures of a sweep row: the shading error and the no-silent-error count (its bound
+    evaluated only where an error could exceed it: bounds.silent_errors), the cycles and the
+    area. frame_metrics gives the whole of metrics.json."""
+    d = f.design
+    m, over = metrics.frame_errors(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id, d["out_bits"],
+                                   depth_unit=f.counters["busy"]["depth"] > 0, over_lsb=bounds_mod.min_bound(d))
+    if flip:
+        m.update(metrics.flip_figures(f.model_rgb, f.ref_rgb, d["out_bits"]))
+    m.update(bounds_mod.silent_errors(f, over))
+    m.update(metrics.cost_figures(f.counters, d))
+    m.update(metrics.area_figures(design_mod.to_struct(d), f.stream))
+    return m
 
 
 def frame_metrics(f: Frame, flip: bool = True, worst: bool = True) -> dict:

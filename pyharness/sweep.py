@@ -19,6 +19,7 @@ import json
 import math
 import os
 import random
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -269,34 +270,53 @@ def point_id(over: dict) -> str:
 # ---------------------------------------------------------------------------------------------
 # rows
 
+ROW_SECONDS = ("geometry", "model", "reference", "metrics")
+TIMING_COLUMNS = ["seconds"] + [f"seconds.{k}" for k in ROW_SECONDS]  # the columns that differ between runs
+
+
 def columns() -> list[str]:
     from . import native
 
     units = [u for u in native.unit_names() if u != "input"]
     scal = ["max_abs_lsb", "mean_abs_lsb", "rms_lsb", "psnr_db", "exact_fraction", "within_1lsb_fraction",
-            "max_abs_lsb_vs_exact", "rms_lsb_vs_exact", "flip_mean", "coverage_mismatch_pixels", "pixels_covered",
+            "max_abs_lsb_vs_exact", "rms_lsb_vs_exact", "flip_mean", "silent_error_pixels",
+            "coverage_mismatch_pixels", "pixels_covered",
             "pixels_shaded", "cycles_total", "clock_mhz", "frame_time_ms", "area_ge", "norm_degenerate_pixels"]
     return (["point_id", "scene", "status", "error", "method", "units_present"] + scal
             + [f"cycles.{u}" for u in units] + [f"area.{u}" for u in units]
             + [f"sat.{u}" for u in native.unit_names()] + [f"design.{k}" for k in design_mod.fields()]
-            + ["seconds", "area_source"])
+            + TIMING_COLUMNS + ["area_source"])
 
 
 def method_of(d: dict, phong: bool) -> str:
     return f"{d['norm_method']}/{d['power_method']}" if phong else f"recip {d['recip_method']}"
 
 
+
+_CACHE = None
+
+
+def worker_cache():
+    """The process's FrameCache (render.py): the scenes, their primitives and their references,
+    shared by every row this process measures."""
+    global _CACHE
+    if _CACHE is None:
+        from .render import FrameCache
+
+        _CACHE = FrameCache()
+    return _CACHE
+
+
 def run_one(scene: str, over: dict, width, height, area_source: str = "model", flip: bool = False) -> dict:
     """One (point, scene) measurement as a flat row; errors become a failed row."""
-    import time
-
-    from .render import frame_metrics, render
+    from .render import render, row_metrics
 
     row = {"point_id": point_id(over), "scene": scene, "area_source": area_source}
     t0 = time.perf_counter()
     try:
-        f = render(scene, over, width, height)
-        m = frame_metrics(f, flip=flip, worst=False)
+        f = render(scene, over, width, height, cache=worker_cache(), gouraud=False)
+        t1 = time.perf_counter()
+        m = row_metrics(f, flip=flip)
         if area_source != "model":
             from . import synth
 
@@ -314,6 +334,9 @@ def run_one(scene: str, over: dict, width, height, area_source: str = "model", f
             row[f"sat.{u}"] = v
         for k, v in f.design.items():
             row[f"design.{k}"] = v
+        for k in ROW_SECONDS[:3]:
+            row[f"seconds.{k}"] = round(f.seconds[k], 5)
+        row["seconds.metrics"] = round(time.perf_counter() - t1, 5)
     except Exception as e:  # a failing point is a row, and the sweep goes on
         row.update(status="failed", error=f"{type(e).__name__}: {e}")
         for k, v in over.items():
@@ -379,6 +402,7 @@ class Appender:
                 raise SpaceError(f"{path}: its columns are not this spanfx's (written by another version); "
                                  f"give another --out, nothing was written")
         self.fh = open(path, "a", newline="")
+        self.seconds = 0.0  # spent writing and syncing rows
         self.w = csv.DictWriter(self.fh, fieldnames=self.cols, extrasaction="ignore", lineterminator="\n")
         if new:
             self.w.writeheader()
@@ -534,6 +558,20 @@ def _run(space: Space, out: Path, scheduler: str | None, workers: int | None, pr
     app = Appender(results)
     bar = tqdm(total=len(todo), unit="row", disable=not progress, desc="sweep", dynamic_ncols=True)
     failed = 0
+    spent = dict.fromkeys(ROW_SECONDS, 0.0)
+    t_start = time.perf_counter()
+
+    def take(rows):
+        nonlocal failed
+        for r in rows:
+            for k in ROW_SECONDS:
+                spent[k] += r.get(f"seconds.{k}") or 0.0
+        t = time.perf_counter()
+        app.add(rows)
+        app.seconds += time.perf_counter() - t
+        failed += sum(r["status"] != "ok" for r in rows)
+        bar.update(len(rows))
+
     try:
         if scheduler:
             from distributed import Client, as_completed as dask_completed
@@ -541,10 +579,7 @@ def _run(space: Space, out: Path, scheduler: str | None, workers: int | None, pr
             with Client(scheduler) as client:
                 futures = client.map(run_batch, batches, pure=False)
                 for fut in dask_completed(futures):
-                    rows = fut.result()
-                    app.add(rows)
-                    failed += sum(r["status"] != "ok" for r in rows)
-                    bar.update(len(rows))
+                    take(fut.result())
         else:
             import multiprocessing as mp
 
@@ -552,16 +587,18 @@ def _run(space: Space, out: Path, scheduler: str | None, workers: int | None, pr
             with ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn")) as pool:
                 futures = [pool.submit(run_batch, b) for b in batches]
                 for fut in as_completed(futures):
-                    rows = fut.result()
-                    app.add(rows)
-                    failed += sum(r["status"] != "ok" for r in rows)
-                    bar.update(len(rows))
+                    take(fut.result())
     finally:
         bar.close()
         app.close()
+    wall = time.perf_counter() - t_start
     write_parquet(out)
+    n = max(len(todo), 1)
     return {"points": len(pts), "dropped_by_constraints": dropped, "rows_run": len(todo), "rows_skipped": len(done),
-            "rows_failed_now": failed}
+            "rows_failed_now": failed, "seconds": wall,
+            "rows_per_minute": len(todo) / wall * 60 if todo and wall > 0 else None,
+            # a row's time in the worker by stage, and the main process's writing of it
+            "row_seconds": {**{k: v / n for k, v in spent.items()}, "writing": app.seconds / n}}
 
 
 def load_results(out: Path):

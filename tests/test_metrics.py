@@ -74,3 +74,50 @@ def test_flip_is_zero_for_identical_frames_and_grows_with_the_difference():
     small = metrics.flip_figures(np.clip(codes.astype(int) + 2, 0, 255), codes / 255.0, 8)
     large = metrics.flip_figures(np.clip(codes.astype(int) + 40, 0, 255), codes / 255.0, 8)
     assert 0 < small["flip_mean"] < large["flip_mean"] <= 1
+
+
+def test_the_pixels_a_bound_must_look_at():
+    # over 1 LSB: (0,0) at 2 and (1,1) at 5; (1,2) is another primitive's, (1,0) exact
+    _, over = metrics.frame_errors(MODEL, MODEL_ID, REF, REF_ID, 8, over_lsb=1.0)
+    assert over.tolist() == [0, 4]
+    _, over = metrics.frame_errors(MODEL, MODEL_ID, REF, REF_ID, 8, over_lsb=4.5)
+    assert over.tolist() == [4]
+    _, over = metrics.frame_errors(MODEL, MODEL_ID, REF, REF_ID, 8)
+    assert over.size == 0
+
+
+def test_a_reference_that_is_not_a_number_is_refused():
+    from pyharness import native
+
+    ref = REF.copy()
+    ref[1, 0, 2] = np.nan
+    with pytest.raises(native.SpanfxError, match="pixel 3 channel 2"):
+        metrics.shading_error(MODEL, MODEL_ID, ref, REF_ID, 8)
+    ref[1, 0, 2] = 0.0
+    ref[0, 2, 0] = np.nan  # the reference's alone: not measured
+    metrics.shading_error(MODEL, MODEL_ID, ref, REF_ID, 8)
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("depth_unit", [False, True])
+def test_figures_of_random_frames_against_whole_frame_arrays(seed, depth_unit):
+    rng = np.random.default_rng(seed)
+    H, W, bits = 17, 23, [8, 10, 12, 5][seed]
+    S = 2 ** bits - 1
+    mid = rng.integers(-1, 3, (H, W)).astype(np.int32)
+    rid = np.where(rng.random((H, W)) < 0.8, mid, rng.integers(-1, 3, (H, W))).astype(np.int32)
+    ref = rng.random((H, W, 3)) * 1.2 - 0.1
+    model = np.clip(np.rint(np.clip(ref, 0, 1) * S) + rng.integers(-3, 4, (H, W, 3)), 0, S).astype(np.uint16)
+    m = metrics.shading_error(model, mid, ref, rid, bits, depth_unit)
+    drawn = (mid >= 0) & (rid >= 0)
+    keep = drawn & ~((mid != rid) & depth_unit)
+    exact = np.clip(ref, 0, 1) * S
+    e = (model.astype(float) - np.rint(exact))[keep].ravel()
+    ex = (model.astype(float) - exact)[keep].ravel()
+    assert m["pixels_covered"] == drawn.sum() and m["channels_measured"] == e.size
+    assert m["coverage_mismatch_pixels"] == ((mid >= 0) != (rid >= 0)).sum()
+    assert m["error_histogram"] == np.bincount(np.abs(e).astype(int)).tolist()
+    assert m["rms_lsb"] == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-12)
+    assert m["mean_signed_lsb"] == pytest.approx(e.mean(), abs=1e-12)
+    assert m["rms_lsb_vs_exact"] == pytest.approx(np.sqrt(np.mean(ex ** 2)), rel=1e-12)
+    assert m["max_abs_lsb_vs_exact"] == pytest.approx(np.abs(ex).max(), rel=1e-12)

@@ -37,7 +37,7 @@ def write_space(tmp_path, text=SPACE, name="space.toml"):
 
 
 def comparable(out: Path) -> pd.DataFrame:
-    df = pd.read_csv(out / "results.csv").drop(columns=["seconds"])
+    df = pd.read_csv(out / "results.csv").drop(columns=sweep.TIMING_COLUMNS)
     return df.sort_values(["point_id", "scene"]).reset_index(drop=True)
 
 

@@ -303,7 +303,8 @@ expr = "dda_frac_bits >= color_frac_bits"
         counts = sweep.run(space, Path(tmp) / "out", progress=False)
         dt = time.perf_counter() - t0
     return {"rows": counts["rows_run"], "points": counts["points"], "seconds": dt,
-            "rows_per_minute": counts["rows_run"] / dt * 60, "workers": os.cpu_count(), "frame": "1280x720"}
+            "rows_per_minute": counts["rows_run"] / dt * 60, "workers": os.cpu_count(), "frame": "1280x720",
+            "row_seconds": counts["row_seconds"]}
 
 
 def main() -> int:
@@ -455,7 +456,10 @@ def markdown(r: dict) -> str:
     s = r["sweep"]
     lines += ["", f"Sweep: {s['rows']} rows ({s['points']} design points x 2 scenes, teapot Gouraud and Phong at "
                   f"{s['frame']}) in {s['seconds']:.1f} s on {s['workers']} worker processes: "
-                  f"{s['rows_per_minute']:.0f} rows per minute.", ""]
+                  f"{s['rows_per_minute']:.0f} rows per minute (target >= 3,000: "
+                  f"{'met' if s['rows_per_minute'] >= 3000 else 'not met'}). A row's mean time by stage, in the "
+                  "worker (the main process's writing apart): "
+                  + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in s.get("row_seconds", {}).items()) + ".", ""]
     lines += [f"Note: {n}." for n in r["notes"]]
     return "\n".join(lines) + "\n"
 

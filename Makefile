@@ -36,7 +36,7 @@ build/obj/%.o: %.c $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -c -o $@ $<
 
 build/libspanfx.so: $(LIB_OBJ)
-	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_OBJ) -lm
+	$(CC) $(ALL_CFLAGS) -shared -o $@ $(LIB_OBJ) -lm -pthread
 
 # The same model with the counters compiled out (rtl_model/counters.h), for the benchmark's
 # cost-of-counting figures and the test that it draws the same images.
@@ -47,7 +47,7 @@ build/obj_nocount/%.o: %.c $(HEADERS)
 	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -c -o $@ $<
 
 build/libspanfx_nocount.so: $(NOCOUNT_OBJ)
-	$(CC) $(ALL_CFLAGS) -shared -o $@ $(NOCOUNT_OBJ) -lm
+	$(CC) $(ALL_CFLAGS) -shared -o $@ $(NOCOUNT_OBJ) -lm -pthread
 
 # The model as `make CFLAGS=-march=native` builds it (one version of the stage loops, compiled
 # and tuned for this machine: SPANFX_VECTORISED in rtl_model/fixed.h): the benchmark's comparison
@@ -55,26 +55,26 @@ build/libspanfx_nocount.so: $(NOCOUNT_OBJ)
 # tests/test_bitexact.py).
 build/libspanfx_native.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
-	$(CC) $(WARN) -O3 -falign-loops=32 -march=native -fPIC $(CFLAGS) -shared -o $@ $(LIB_SRC) -lm
+	$(CC) $(WARN) -O3 -falign-loops=32 -march=native -fPIC $(CFLAGS) -shared -o $@ $(LIB_SRC) -lm -pthread
 
 # The model with only the baseline version of the stage loops (-DSPANFX_PORTABLE, no per-level
 # versions): the benchmark's figure of what the vector versions give.
 build/libspanfx_portable.so: $(LIB_SRC) $(HEADERS)
 	@mkdir -p build
-	$(CC) $(ALL_CFLAGS) -DSPANFX_PORTABLE -shared -o $@ $(LIB_SRC) -lm
+	$(CC) $(ALL_CFLAGS) -DSPANFX_PORTABLE -shared -o $@ $(LIB_SRC) -lm -pthread
 
 # The Phong stage units alone, with counters and without, for the benchmark (bench/stages.c).
 build/bench_stages: bench/stages.c $(LIB_OBJ) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) -Irtl_model -o $@ $< $(LIB_OBJ) -lm
+	$(CC) $(ALL_CFLAGS) -Irtl_model -o $@ $< $(LIB_OBJ) -lm -pthread
 
 build/bench_stages_nocount: bench/stages.c $(NOCOUNT_OBJ) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -Irtl_model -o $@ $< $(NOCOUNT_OBJ) -lm
+	$(CC) $(ALL_CFLAGS) -DSPANFX_NO_COUNTERS -Irtl_model -o $@ $< $(NOCOUNT_OBJ) -lm -pthread
 
 build/spanfx-sim: $(SIM_SRC) $(LIB_OBJ) $(HEADERS)
-	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_OBJ) -lm
+	$(CC) $(ALL_CFLAGS) -o $@ $(SIM_SRC) $(LIB_OBJ) -lm -pthread
 
 build/test_%: tests/c/test_%.c $(LIB_OBJ) $(HEADERS) $(wildcard tests/c/*.h)
-	$(CC) $(ALL_CFLAGS) -o $@ $< $(LIB_OBJ) -lm
+	$(CC) $(ALL_CFLAGS) -o $@ $< $(LIB_OBJ) -lm -pthread
 
 ctest: $(C_TESTS)
 	@for t in $(C_TESTS); do ./$$t || exit 1; done
@@ -117,13 +117,13 @@ build/san/obj/%.o: %.c $(HEADERS)
 	$(CC) $(SAN_FLAGS) -fPIC -c -o $@ $<
 
 build/san/test_%: tests/c/test_%.c $(SAN_OBJ) $(HEADERS) $(wildcard tests/c/*.h)
-	$(CC) $(SAN_FLAGS) -o $@ $< $(SAN_OBJ) -lm
+	$(CC) $(SAN_FLAGS) -o $@ $< $(SAN_OBJ) -lm -pthread
 
 build/san/spanfx-sim: $(SIM_SRC) $(SAN_OBJ) $(HEADERS)
-	$(CC) $(SAN_FLAGS) -o $@ $(SIM_SRC) $(SAN_OBJ) -lm
+	$(CC) $(SAN_FLAGS) -o $@ $(SIM_SRC) $(SAN_OBJ) -lm -pthread
 
 build/san/libspanfx.so: $(SAN_OBJ)
-	$(CC) $(SAN_FLAGS) -shared -o $@ $(SAN_OBJ) -lm
+	$(CC) $(SAN_FLAGS) -shared -o $@ $(SAN_OBJ) -lm -pthread
 
 sanitize: venv $(SAN_TESTS) build/san/spanfx-sim build/san/libspanfx.so
 	@for t in $(SAN_TESTS); do ./$$t || exit 1; done
@@ -137,7 +137,7 @@ FUZZ_SECONDS ?= 60
 fuzz: tools
 	@mkdir -p build/fuzz-corpus
 	clang -std=c11 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-	  -o build/fuzz_vectors tests/fuzz/fuzz_vectors.c csrc/sim/json.c $(LIB_SRC) -lm
+	  -o build/fuzz_vectors tests/fuzz/fuzz_vectors.c csrc/sim/json.c $(LIB_SRC) -lm -pthread
 	./build/fuzz_vectors -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 build/fuzz-corpus tests/fuzz/corpus
 
 # The randomized corpus of frames against the no-silent-error invariant (pyharness/corpus.py), for

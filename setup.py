@@ -29,6 +29,7 @@ if not os.environ.get("SPANFX_SKIP_NATIVE"):
             sources=sorted(glob("rtl_model/*.c")) + sorted(glob("csrc/*.c")),
             extra_compile_args=["-std=c11", "-O3", "-falign-loops=32"],
             libraries=["m"],
+            extra_link_args=["-pthread"],
         )
     )
 

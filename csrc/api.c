@@ -186,6 +186,12 @@ int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_
     return spanfx_engine_run(d, s, rgb, prim_id, c, NULL, prim_events, err, errlen);
 }
 
+int spanfx_render_threads(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                          spanfx_counters *c, uint16_t *prim_events, int threads, char *err, size_t errlen)
+{
+    return spanfx_engine_run_threads(d, s, rgb, prim_id, c, NULL, prim_events, threads, err, errlen);
+}
+
 void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const int64_t *xq, const int64_t *yq,
                             uint8_t *convex)
 {

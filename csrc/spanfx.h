@@ -79,6 +79,10 @@ int spanfx_render_traced(const spanfx_design *d, const spanfx_stream *s, uint16_
 /* The same, with each primitive's events (n_prims masks, caller-owned; SPANFX_EV_* in engine.h). */
 int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                          spanfx_counters *c, uint16_t *prim_events, char *err, size_t errlen);
+/* spanfx_render_events on `threads` threads (1 to SPANFX_MAX_THREADS, engine.h): the same frame,
+ * ids, events and counters bit for bit. prim_events may be NULL. */
+int spanfx_render_threads(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                          spanfx_counters *c, uint16_t *prim_events, int threads, char *err, size_t errlen);
 
 /* Area estimate (rtl_model/area.h) of the chip this stream needs under design d: total GE, and
  * GE per unit into by_unit (SPANFX_UNIT_COUNT entries). omitted (SPANFX_UNIT_COUNT entries)

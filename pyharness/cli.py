@@ -29,6 +29,9 @@ class UsageError(ValueError):
     """A command-line value out of range; the message names the option."""
 
 
+MAX_THREADS = 64  # SPANFX_MAX_THREADS, rtl_model/engine.h
+
+
 def check_options(args, out: str | Path | None = None) -> None:
     """Checks --width, --height, --seed and the output directory before any work is done."""
     f = design_mod.fields()
@@ -37,6 +40,10 @@ def check_options(args, out: str | Path | None = None) -> None:
         if v is not None and not (f[opt].min <= v <= f[opt].max):
             raise UsageError(f"--{opt} {v}: expected an integer from {f[opt].min:g} to {f[opt].max:g} "
                              f"(frame {opt} in pixels)")
+    threads = getattr(args, "threads", None)
+    if threads is not None and not (1 <= threads <= MAX_THREADS):
+        raise UsageError(f"--threads {threads}: expected an integer from 1 to {MAX_THREADS} (the model's threads; "
+                         f"the frame is the same on any number)")
     seed = getattr(args, "seed", None)
     if seed is not None and not (0 <= seed < 2**64):
         raise UsageError(f"--seed {seed}: expected an integer from 0 to {2**64 - 1}")
@@ -146,7 +153,7 @@ def cmd_render(args) -> int:
     check_options(args, out)
     check_target(out, "render", RENDER_FILES)
     t0 = time.perf_counter()
-    frame = render(scene, overrides, args.width, args.height, progress=_progress)
+    frame = render(scene, overrides, args.width, args.height, progress=_progress, threads=args.threads)
     _progress(f"writing {out}/")
     m = write_outputs(frame, out)
     written = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
@@ -539,6 +546,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="output directory (default out/SCENE)")
     r.add_argument("--width", type=int, help="frame width in pixels (default: the scene's)")
     r.add_argument("--height", type=int, help="frame height in pixels (default: the scene's)")
+    r.add_argument("--threads", type=int, default=1,
+                   help="threads the model draws the frame on, in bands of rows (default 1): the same frame, ids "
+                        "and counters on any number")
     r.set_defaults(func=cmd_render)
     s = sub.add_parser("scenes", help="list the built-in scenes", epilog="example: spanfx scenes")
     s.set_defaults(func=cmd_scenes)

@@ -123,6 +123,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_reference_aux": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p,
                                      ctypes.POINTER(ReferenceInfo), p, sz]),
         "spanfx_render_events": (i, [p, ctypes.POINTER(Stream), p, p, p, p, p, sz]),
+        "spanfx_render_threads": (i, [p, ctypes.POINTER(Stream), p, p, p, p, i, p, sz]),
         "spanfx_polygons_convex": (None, [i64, p, p, p, p]),
         "spanfx_render_traced": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
         "spanfx_unit_table": (i64, [p, i, i, p, i64, p, sz]),

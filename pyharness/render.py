@@ -49,10 +49,11 @@ def resolve_design(scene: Scene, overrides: dict | None = None, width: int | Non
 
 def render(scene: Scene | str, overrides: dict | None = None, width: int | None = None,
            height: int | None = None, progress=None, cache: "FrameCache | None" = None,
-           gouraud: bool = True) -> Frame:
+           gouraud: bool = True, threads: int = 1) -> Frame:
     """One frame of the scene under the design. `cache` reuses what another frame with the same
     scene, size and boundary formats computed (a sweep's rows); `gouraud` False leaves out the
-    Gouraud-shaded comparison image of a Phong scene."""
+    Gouraud-shaded comparison image of a Phong scene; `threads` is the model's (the same bits
+    on any number)."""
     say = progress or (lambda msg: None)
     if not isinstance(scene, Scene):
         scene = cache.scene(scene) if cache else load_scene(scene)
@@ -66,11 +67,11 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     stream = quantise(d, prims, ds)
     t1 = time.perf_counter()
     say(f"model: {stream.n_prims} primitives")
-    r = run_both(ds, stream, W, H, cache)
+    r = run_both(ds, stream, W, H, cache, threads)
     g = None
     if gouraud and np.any(stream.prim_shading == 2):
         say("model, Gouraud-shaded for comparison")
-        g = gouraud_instead(ds, stream, W, H)
+        g = gouraud_instead(ds, stream, W, H, threads)
     return Frame(scene, d, stream, r.rgb, r.ids, r.ref, r.ref_ids, r.counters,
                  {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref},
                  dict(prims.stats, polygons_split=stream.polygons_split), g,
@@ -143,22 +144,20 @@ def reference_digest(ds, stream: EngineStream) -> str:
     return h.hexdigest()
 
 
-def run_model(ds, stream: EngineStream, W: int, H: int, what: str = "model", events: bool = False):
+def run_model(ds, stream: EngineStream, W: int, H: int, what: str = "model", events: bool = False,
+              threads: int = 1):
     """The model alone on a stream: (codes, primitive ids, raw counters), and with `events` each
-    primitive's event mask (rtl_model/engine.h) as a fourth item."""
+    primitive's event mask (rtl_model/engine.h) as a fourth item. `threads` draws the frame on
+    that many threads, to the same bits."""
     L = native.lib()
     rgb = np.empty((H, W, 3), np.uint16)
     ids = np.empty((H, W), np.int32)
     raw = native.new_counters()
     err = native.errbuf()
-    if not events:
-        native.check(L.spanfx_render(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
-                                     len(err)), err, what)
-        return rgb, ids, raw
     ev = np.zeros(max(stream.n_prims, 1), np.uint16)
-    native.check(L.spanfx_render_events(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw),
-                                        native.ptr(ev), err, len(err)), err, what)
-    return rgb, ids, raw, ev[:stream.n_prims]
+    native.check(L.spanfx_render_threads(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw),
+                                         native.ptr(ev) if events else None, int(threads), err, len(err)), err, what)
+    return (rgb, ids, raw, ev[:stream.n_prims]) if events else (rgb, ids, raw)
 
 
 @dataclass
@@ -177,12 +176,12 @@ class Run:
     ref_depth: bool
 
 
-def run_both(ds, stream: EngineStream, W: int, H: int, cache: FrameCache | None = None) -> Run:
+def run_both(ds, stream: EngineStream, W: int, H: int, cache: FrameCache | None = None, threads: int = 1) -> Run:
     """Runs the model (with its per-primitive events) and the reference (with the shading inputs
     of Phong pixels, which the per-pixel bound reads) on a stream; the reference from `cache`
     when it holds one for the same inputs (then its time is 0)."""
     t0 = time.perf_counter()
-    rgb, ids, raw, ev = run_model(ds, stream, W, H, events=True)
+    rgb, ids, raw, ev = run_model(ds, stream, W, H, events=True, threads=threads)
     t1 = time.perf_counter()
     compute = lambda: _reference(ds, stream, W, H)  # noqa: E731
     ref, ref_ids, aux, depth = cache.reference(ds, stream, compute) if cache else compute()
@@ -214,12 +213,12 @@ def model_and_reference(ds, stream: EngineStream, W: int, H: int):
     return r.rgb, r.ids, r.ref, r.ref_ids, r.counters, r.t_model, r.t_ref
 
 
-def gouraud_instead(ds, stream: EngineStream, W: int, H: int) -> np.ndarray:
+def gouraud_instead(ds, stream: EngineStream, W: int, H: int, threads: int = 1) -> np.ndarray:
     """The model's image of the same stream with every Phong primitive Gouraud-shaded (vertex
     colours lit by the host): what a Gouraud engine would show of a Phong scene."""
     alt = EngineStream(stream.width, stream.height, dict(stream.arrays), stream.formats)
     alt.arrays["prim_shading"] = np.where(stream.prim_shading == 2, 1, stream.prim_shading).astype(np.uint8)
-    return run_model(ds, alt, W, H, "model (Gouraud comparison)")[0]
+    return run_model(ds, alt, W, H, "model (Gouraud comparison)", threads=threads)[0]
 
 
 def shading_error_of(f: Frame) -> dict:

@@ -5,16 +5,26 @@
 
 #include "fixed.h"
 
-int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d)
+int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d)
 {
     const int64_t npix = (int64_t)d->width * d->height;
     u->width = d->width;
     u->bits = spanfx_depth_bits(d);
     u->func = d->depth_func;
     u->zbuf = malloc((size_t)npix * sizeof *u->zbuf);
-    if (!u->zbuf) return -1;
+    return u->zbuf ? 0 : -1;
+}
+
+void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1)
+{
     const int32_t clear = u->func == 2 || u->func == 3 ? -1 : INT32_C(1) << u->bits;
-    for (int64_t k = 0; k < npix; k++) u->zbuf[k] = clear;
+    for (int64_t k = j0 * u->width; k < j1 * u->width; k++) u->zbuf[k] = clear;
+}
+
+int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d)
+{
+    if (spanfx_depth_alloc(u, d) != 0) return -1;
+    spanfx_depth_clear(u, 0, d->height);
     return 0;
 }
 

@@ -35,6 +35,12 @@ typedef struct spanfx_depth_unit {
 /* Allocates and clears the buffer for the design's frame. 0, or -1 when memory runs out. */
 int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d);
 
+/* Allocates the buffer without clearing it (the engine's threads clear their own rows). */
+int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d);
+
+/* Clears rows [j0, j1) of the buffer. */
+void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1);
+
 void spanfx_depth_free(spanfx_depth_unit *u);
 
 /* Tests the m fragments of row j from column i0 with z accumulators z (reg_frac fraction bits):

@@ -1,6 +1,7 @@
 /* engine.c: the span engine pipeline (contract in engine.h, cycle model in cycles.h). */
 #include "engine.h"
 
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -233,7 +234,20 @@ typedef struct raster_ctx {
     const spanfx_depth_unit *depth;    /* the depth unit, or NULL without one */
     int zch;                           /* depth channel of the current primitive, or -1 */
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
+    /* Rows of the frame this thread draws: blocks of SPANFX_BAND_ROWS rows dealt round-robin
+     * to the threads. Work on another thread's rows (a primitive's setup, the edge walk down to
+     * this thread's first row) is done again here but counted into `scratch`, so that every
+     * event, busy cycle and pixel is counted once, by the thread that owns it. */
+    int t, nt;
+    spanfx_counters *own, *scratch;
 } raster_ctx;
+
+#define SPANFX_BAND_ROWS 32
+
+static inline int row_owned(const raster_ctx *x, int64_t j)
+{
+    return x->nt == 1 || (int)((j / SPANFX_BAND_ROWS) % x->nt) == x->t;
+}
 
 static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
                            int ncol);
@@ -450,14 +464,15 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     if (r0 < 0) r0 = 0;
     if (r1 > H) r1 = H;
     if (r0 >= r1) return 0;
-    spanfx_counters *c = x->c;
     uint64_t cyc = 0;
     if (left_fresh || lw->e != le) {
+        const int own = row_owned(x, r0);
+        spanfx_counters *c0 = own ? x->own : x->scratch;
         spanfx_walk_init(lw, le, r0, d->subpixel_bits);
-        spanfx_setup_start(x->su, o, lw->i, r0, cl, c);
+        spanfx_setup_start(x->su, o, lw->i, r0, cl, c0);
         uint64_t load = 1u + (uint64_t)o->nch;
-        SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], load);
-        cyc += load;
+        SPANFX_COUNT(c0->busy[SPANFX_UNIT_EDGE_WALK], load);
+        if (own) cyc += load;
     }
     if (rw->e != re) spanfx_walk_init(rw, re, r0, d->subpixel_bits);
     int64_t step_a[SPANFX_MAX_CHANNELS], step_b[SPANFX_MAX_CHANNELS];
@@ -466,24 +481,44 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
         step_b[ch] = fx_add_wrap(step_a[ch], o->gx[ch], x->reg);
     }
     const uint64_t walk = (uint64_t)d->scanline_cycles;
-    for (int64_t j = r0; j < r1; j++) {
-        if (x->tr) {
-            int64_t r[4] = {x->prim, j, lw->i, rw->i};
-            spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
-            for (int ch = 0; ch < span_channels(x, o); ch++) {
-                int64_t e[4] = {x->prim, j, ch, cl[ch]};
-                spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
-            }
+    spanfx_counters *c = x->own;
+    x->c = c;
+    for (int64_t j = r0; j < r1;) {
+        const int64_t band_end = (j / SPANFX_BAND_ROWS + 1) * SPANFX_BAND_ROWS, end = band_end < r1 ? band_end : r1;
+        if (!row_owned(x, j)) {
+            /* Another thread's rows: the registers at row `end` without walking there. The
+             * walker's registers are those of a fresh initialisation (edgewalk.h); the start
+             * values advanced by step_a a row and gx a carry, in the same modular adder, are
+             * the sum of the steps. */
+            const int64_t i0 = lw->i, k = end - j;
+            spanfx_walk_init(lw, le, end, d->subpixel_bits);
+            spanfx_walk_init(rw, re, end, d->subpixel_bits);
+            const int64_t carries = lw->i - i0 - k * le->qs;
+            for (int ch = 0; ch < o->nch; ch++)
+                cl[ch] = fx_add_wrap(fx_add_wrap(cl[ch], fx_mul_wrap(step_a[ch], k, x->reg), x->reg),
+                                     fx_mul_wrap(o->gx[ch], carries, x->reg), x->reg);
+            j = end;
+            continue;
         }
-        uint64_t sc = span(x, o, j, lw->i, rw->i, cl, prim);
-        cyc += sc > walk ? sc : walk;
-        SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
-        SPANFX_COUNT(c->scanlines, 1);
-        /* Stepping past the last row leaves a continuing edge ready for the next segment. */
-        int carry = spanfx_walk_step(lw);
-        spanfx_walk_step(rw);
-        for (int ch = 0; ch < o->nch; ch++)
-            cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], x->reg);
+        for (; j < end; j++) {
+            if (x->tr) {
+                int64_t r[4] = {x->prim, j, lw->i, rw->i};
+                spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
+                for (int ch = 0; ch < span_channels(x, o); ch++) {
+                    int64_t e[4] = {x->prim, j, ch, cl[ch]};
+                    spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
+                }
+            }
+            uint64_t sc = span(x, o, j, lw->i, rw->i, cl, prim);
+            cyc += sc > walk ? sc : walk;
+            SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
+            SPANFX_COUNT(c->scanlines, 1);
+            /* Stepping past the last row leaves a continuing edge ready for the next segment. */
+            int carry = spanfx_walk_step(lw);
+            spanfx_walk_step(rw);
+            for (int ch = 0; ch < o->nch; ch++)
+                cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], x->reg);
+        }
     }
     return cyc;
 }
@@ -527,6 +562,7 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
         SPANFX_COUNT(c->prims_degenerate, 1);
         return 0;
     }
+    c = x->own;
     const int64_t H = d->height;
     int64_t r0 = po.row_top < 0 ? 0 : po.row_top, r1 = po.row_end > H ? H : po.row_end;
     int li = 0, ri = 0;
@@ -536,20 +572,32 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
     view.nch = po.nch;
     for (int k = 0; k < SPANFX_MAX_CHANNELS; k++) view.gx[k] = 0;
     const uint64_t walk = (uint64_t)d->scanline_cycles + (interp ? recip + (uint64_t)nch : 0);
-    uint64_t cyc = 0, spans_before = c->spans;
+    uint64_t cyc = 0;
     for (int64_t j = r0; j < r1; j++) {
         while (li < po.left.n && po.left.edge[li].row_end <= j) li++;
         while (ri < po.right.n && po.right.edge[ri].row_end <= j) ri++;
         if (li >= po.left.n || ri >= po.right.n) break;
         const spanfx_poly_edge *le = &po.left.edge[li], *re = &po.right.edge[ri];
+        const int own = row_owned(x, j);
+        spanfx_counters *cj = own ? c : x->scratch;
         if (lw.e != &le->e) {
             spanfx_walk_init(&lw, &le->e, j, d->subpixel_bits);
-            spanfx_poly_edge_values(x->su, le, po.nch, j, fl, c);
+            spanfx_poly_edge_values(x->su, le, po.nch, j, fl, cj);
         }
         if (rw.e != &re->e) {
             spanfx_walk_init(&rw, &re->e, j, d->subpixel_bits);
-            spanfx_poly_edge_values(x->su, re, po.nch, j, fr, c);
+            spanfx_poly_edge_values(x->su, re, po.nch, j, fr, cj);
         }
+        if (!own) {
+            spanfx_walk_step(&lw);
+            spanfx_walk_step(&rw);
+            for (int k = 0; k < po.nch; k++) {
+                fl[k] = fx_add_wrap(fl[k], le->gy[k], x->reg);
+                fr[k] = fx_add_wrap(fr[k], re->gy[k], x->reg);
+            }
+            continue;
+        }
+        x->c = c;
         uint64_t sc = 0;
         if (x->tr) {
             int64_t r[4] = {x->prim, j, lw.i, rw.i};
@@ -582,7 +630,6 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
             fr[k] = fx_add_wrap(fr[k], re->gy[k], x->reg);
         }
     }
-    if (c->spans > spans_before) SPANFX_COUNT(c->prims_drawn, 1);
     return cyc;
 }
 
@@ -722,71 +769,116 @@ static uint16_t events_since(const spanfx_counters *before, const spanfx_counter
     return (uint16_t)m;
 }
 
-int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
-                      spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, char *err, size_t errlen)
+/* Runs fn on each of n items (stride bytes apart): item 0 on the calling thread, the others on
+ * threads of their own. A thread that cannot be had runs its item here after the others: the
+ * frame is the same whoever draws which rows. */
+static void spanfx_threads_run(void *(*fn)(void *), void *items, size_t stride, int n)
 {
-    memset(c, 0, sizeof *c);
-    if (spanfx_design_check(d, err, errlen) != 0) return -1;
-    if (spanfx_stream_check(d, s, err, errlen) != 0) return -1;
-    spanfx_presence pr;
-    spanfx_chip_presence(d, s, &pr);
-    if (spanfx_stream_check_depth(d, s, &pr, err, errlen) != 0) return -1;
-    const int64_t npix = (int64_t)d->width * d->height;
-    memset(rgb, 0, (size_t)npix * 3 * sizeof *rgb);
-    for (int64_t k = 0; k < npix; k++) prim_id[k] = -1;
+    pthread_t tid[SPANFX_MAX_THREADS];
+    int started[SPANFX_MAX_THREADS] = {0};
+    for (int t = 1; t < n; t++) started[t] = pthread_create(&tid[t], NULL, fn, (char *)items + (size_t)t * stride) == 0;
+    fn(items);
+    for (int t = 1; t < n; t++) {
+        if (started[t])
+            pthread_join(tid[t], NULL);
+        else
+            fn((char *)items + (size_t)t * stride);
+    }
+}
 
-    spanfx_setup_unit su_color, su_normal;
-    spanfx_setup_init(&su_color, d, fx_sq(d->dda_int_bits, d->dda_frac_bits), d->color_frac_bits);
-    spanfx_setup_init(&su_normal, d, fx_sq(d->normal_dda_int_bits, d->normal_dda_frac_bits), d->normal_frac_bits);
+/* What every thread of a frame reads, and the per-primitive setup cycles each primitive's
+ * owner writes. */
+typedef struct engine_shared {
+    const spanfx_design *d;
+    const spanfx_stream *s;
+    uint16_t *rgb;
+    int32_t *prim_id;
+    spanfx_trace *tr;
+    const spanfx_presence *pr;
+    const spanfx_setup_unit *su_color, *su_normal;
+    const phong_ctx *ph;              /* NULL without Phong primitives */
+    const spanfx_material_regs *mats;
+    const spanfx_depth_unit *depth;   /* NULL without a depth unit */
+    uint64_t *setup_cycles;           /* n_prims */
+    int nt;
+} engine_shared;
+
+typedef struct engine_thread {
+    const engine_shared *sh;
+    int t;
+    spanfx_counters own, scratch;
+    uint64_t *raster;                 /* n_prims: raster cycles of this thread's rows */
+    uint8_t *drew;                    /* n_prims: a span on this thread's rows */
+    uint16_t *events;                 /* n_prims, or NULL */
+} engine_thread;
+
+/* 1 when one of rows [j0, j1] is this thread's. */
+static int rows_owned(const raster_ctx *x, int64_t j0, int64_t j1)
+{
+    if (x->nt == 1) return 1;
+    for (int64_t b = j0 / SPANFX_BAND_ROWS; b <= j1 / SPANFX_BAND_ROWS; b++)
+        if ((int)(b % x->nt) == x->t) return 1;
+    return 0;
+}
+
+/* One thread's share of the frame: its rows cleared, then every primitive that may reach them
+ * (or whose setup it counts) in stream order. */
+static void *engine_thread_run(void *arg)
+{
+    engine_thread *w = arg;
+    const engine_shared *sh = w->sh;
+    const spanfx_design *d = sh->d;
+    const spanfx_stream *s = sh->s;
+    const int64_t W = d->width, H = d->height;
+    memset(&w->own, 0, sizeof w->own);
     raster_ctx x;
     x.d = d;
-    x.rgb = rgb;
-    x.prim_id = prim_id;
-    x.c = c;
+    x.rgb = sh->rgb;
+    x.prim_id = sh->prim_id;
+    x.t = w->t;
+    x.nt = sh->nt;
+    x.own = &w->own;
+    x.scratch = &w->scratch;
+    x.c = x.own;
     x.ph = NULL;
-    x.tr = tr;
+    x.tr = sh->tr;
     x.norm_in = x.norm_out = NULL;
-    x.ncol = pr.color_channels;
+    x.ncol = sh->pr->color_channels;
+    x.depth = sh->depth;
     spanfx_quant_init(&x.q, d->dda_frac_bits, d->out_bits, (fx_round)d->out_round);
-    if (tr) trace_frame(tr, s);
-
-    int any_phong = 0;
-    for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
+    for (int64_t j0 = 0; j0 < H; j0 += SPANFX_BAND_ROWS) {
+        if (!row_owned(&x, j0)) continue;
+        const int64_t j1 = j0 + SPANFX_BAND_ROWS < H ? j0 + SPANFX_BAND_ROWS : H;
+        memset(x.rgb + j0 * W * 3, 0, (size_t)((j1 - j0) * W * 3) * sizeof *x.rgb);
+        for (int64_t k = j0 * W; k < j1 * W; k++) x.prim_id[k] = -1;
+        if (x.depth) spanfx_depth_clear(x.depth, j0, j1);
+    }
     phong_ctx ph;
+    if (sh->ph) ph = *sh->ph;
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
-    spanfx_depth_unit du = {NULL, 0, 0, 0};
-    x.depth = NULL;
-    if (pr.depth) {
-        if (spanfx_depth_init(&du, d) != 0) {
-            snprintf(err, errlen, "engine: out of memory for a %dx%d depth buffer", d->width, d->height);
-            return -1;
-        }
-        x.depth = &du;
-    }
-    spanfx_material_regs *mats = NULL;
-    ph.power = NULL;
-    if (any_phong && phong_begin(&ph, d, s, x.ncol, &mats) != 0) {
-        free(ph.power);
-        free(mats);
-        spanfx_depth_free(&du);
-        snprintf(err, errlen, "engine: out of memory for %lld materials", (long long)s->n_materials);
-        return -1;
-    }
-
-    spanfx_cycle_acc acc;
-    spanfx_cycles_begin(&acc, d);
-    c->prims_in = (uint64_t)s->n_prims;
-
-    spanfx_counters before = *c;
+    spanfx_counters before = w->own;
     for (int64_t p = 0; p < s->n_prims; p++) {
-        if (prim_events) {
-            if (p > 0) prim_events[p - 1] = events_since(&before, c);
-            before = *c;
-        }
         const int64_t v = s->prim_offsets[p];
         const int nv = (int)(s->prim_offsets[p + 1] - v);
+        /* The rows the primitive may reach (a superset: pixel centres lie within its y extent),
+         * and the thread that counts its setup: the owner of the first of them on screen. */
+        int64_t ymin = s->yq[v], ymax = s->yq[v];
+        for (int k = 1; k < nv; k++) {
+            ymin = s->yq[v + k] < ymin ? s->yq[v + k] : ymin;
+            ymax = s->yq[v + k] > ymax ? s->yq[v + k] : ymax;
+        }
+        int64_t jlo = fx_floor_shr(ymin, d->subpixel_bits) - 1, jhi = fx_floor_shr(ymax, d->subpixel_bits) + 1;
+        const int64_t jown = jlo < 0 ? 0 : jlo >= H ? H - 1 : jlo;
+        const int setup_own = row_owned(&x, jown);
+        jlo = jlo < 0 ? 0 : jlo;
+        jhi = jhi >= H ? H - 1 : jhi;
+        if (!setup_own && (jlo > jhi || !rows_owned(&x, jlo, jhi))) continue;
+        if (w->events) before = w->own;
+        const uint64_t spans_before = w->own.spans;
+        spanfx_counters *cs = setup_own ? x.own : x.scratch;
+        x.c = cs;
         const int mode = s->prim_shading[p];
         x.prim = p;
         const int64_t *attr = NULL;
@@ -803,7 +895,7 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             attr = phong_rows;
             nch = ph.nch;
         }
-        if (pr.depth) {
+        if (x.depth) {
             /* depth is one more channel, last; a flat primitive interpolates its constant colour */
             const int nc = x.ncol;
             for (int k = 0; k < nv; k++) {
@@ -817,12 +909,12 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             attr = depth_rows;
         }
         x.zch = zch;
-        x.su = mode == SPANFX_SHADE_PHONG ? &su_normal : &su_color;
+        x.su = mode == SPANFX_SHADE_PHONG ? sh->su_normal : sh->su_color;
         x.reg = x.su->reg;
         x.ph = NULL;
         if (mode == SPANFX_SHADE_PHONG) {
             const int32_t m = s->prim_material[p];
-            ph.mat = &mats[m];
+            ph.mat = &sh->mats[m];
             ph.pw = &ph.power[m];
             ph.material = m;
             ph.ii_power = ph.mat->has_specular ? spanfx_power_cycles(ph.pw, d->power_pipelined) : 0;
@@ -830,47 +922,147 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
             if (ph.ii < 1) ph.ii = 1;
             x.ph = &ph;
         }
+        uint64_t setup = 0, raster = 0;
         if (nv > 3) {
-            if (tr) trace_setup_in(tr, s, p, attr, nch, x.ncol);
-            uint64_t setup = 0, raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3,
-                                                 (int32_t)p, &setup);
-            SPANFX_COUNT(c->busy[SPANFX_UNIT_SETUP], setup);
-            spanfx_cycles_add(&acc, setup, raster);
-            continue;
-        }
-        spanfx_setup_out o;
-        int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, c);
-        if (tr) trace_setup(tr, s, p, attr, nch, x.ncol, ok, &o);
-        /* The reciprocal and gradient products run only for interpolated triangles with an area. */
-        uint64_t setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
-        SPANFX_COUNT(c->busy[SPANFX_UNIT_SETUP], setup);
-        if (!ok) {
-            SPANFX_COUNT(c->prims_degenerate, 1);
-            spanfx_cycles_add(&acc, setup, 0);
-            continue;
-        }
-        const spanfx_edge *L0, *R0, *L1, *R1;
-        if (o.long_is_left) {
-            L0 = L1 = &o.edge[0];
-            R0 = &o.edge[1];
-            R1 = &o.edge[2];
+            if (x.tr) trace_setup_in(x.tr, s, p, attr, nch, x.ncol);
+            raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3, (int32_t)p, &setup);
+            SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
         } else {
-            R0 = R1 = &o.edge[0];
-            L0 = &o.edge[1];
-            L1 = &o.edge[2];
+            spanfx_setup_out o;
+            int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, cs);
+            if (x.tr) trace_setup(x.tr, s, p, attr, nch, x.ncol, ok, &o);
+            /* The reciprocal and gradient products run only for interpolated triangles with an area. */
+            setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
+            SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
+            if (!ok) {
+                SPANFX_COUNT(cs->prims_degenerate, 1);
+            } else {
+                const spanfx_edge *L0, *R0, *L1, *R1;
+                if (o.long_is_left) {
+                    L0 = L1 = &o.edge[0];
+                    R0 = &o.edge[1];
+                    R1 = &o.edge[2];
+                } else {
+                    R0 = R1 = &o.edge[0];
+                    L0 = &o.edge[1];
+                    L1 = &o.edge[2];
+                }
+                spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
+                int64_t cl[SPANFX_MAX_CHANNELS] = {0};
+                raster = segment(&x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
+                raster += segment(&x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
+            }
         }
-        spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
-        int64_t cl[SPANFX_MAX_CHANNELS] = {0};
-        uint64_t spans_before = c->spans;
-        uint64_t raster = segment(&x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
-        raster += segment(&x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
-        if (c->spans > spans_before) SPANFX_COUNT(c->prims_drawn, 1);
-        spanfx_cycles_add(&acc, setup, raster);
+        if (setup_own) sh->setup_cycles[p] = setup;
+        w->raster[p] = raster;
+        w->drew[p] = w->own.spans > spans_before;
+        if (w->events) w->events[p] = events_since(&before, &w->own);
     }
-    if (prim_events && s->n_prims > 0) prim_events[s->n_prims - 1] = events_since(&before, c);
+    return NULL;
+}
+
+int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                      spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, char *err, size_t errlen)
+{
+    return spanfx_engine_run_threads(d, s, rgb, prim_id, c, tr, prim_events, 1, err, errlen);
+}
+
+int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
+                              spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, int threads, char *err,
+                              size_t errlen)
+{
+    memset(c, 0, sizeof *c);
+    if (threads < 1 || threads > SPANFX_MAX_THREADS) {
+        snprintf(err, errlen, "engine: threads = %d; expected 1 to %d", threads, SPANFX_MAX_THREADS);
+        return -1;
+    }
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    if (spanfx_stream_check(d, s, err, errlen) != 0) return -1;
+    spanfx_presence pr;
+    spanfx_chip_presence(d, s, &pr);
+    if (spanfx_stream_check_depth(d, s, &pr, err, errlen) != 0) return -1;
+    /* a trace is one ordered record of the frame: drawn on one thread */
+    const int nt = tr ? 1 : threads;
+    const int64_t np = s->n_prims > 0 ? s->n_prims : 1;
+
+    spanfx_setup_unit su_color, su_normal;
+    spanfx_setup_init(&su_color, d, fx_sq(d->dda_int_bits, d->dda_frac_bits), d->color_frac_bits);
+    spanfx_setup_init(&su_normal, d, fx_sq(d->normal_dda_int_bits, d->normal_dda_frac_bits), d->normal_frac_bits);
+    if (tr) trace_frame(tr, s);
+
+    int any_phong = 0;
+    for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
+    phong_ctx ph;
+    spanfx_depth_unit du = {NULL, 0, 0, 0};
+    spanfx_material_regs *mats = NULL;
+    ph.power = NULL;
+    uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
+    engine_thread *w = calloc((size_t)nt, sizeof *w);
+    int rc = -1;
+    if (!setup_cycles || !w) {
+        snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
+        goto done;
+    }
+    if (pr.depth && spanfx_depth_alloc(&du, d) != 0) {
+        snprintf(err, errlen, "engine: out of memory for a %dx%d depth buffer", d->width, d->height);
+        goto done;
+    }
+    if (any_phong && phong_begin(&ph, d, s, pr.color_channels, &mats) != 0) {
+        snprintf(err, errlen, "engine: out of memory for %lld materials", (long long)s->n_materials);
+        goto done;
+    }
+    engine_shared sh = {d, s, rgb, prim_id, tr, &pr, &su_color, &su_normal, any_phong ? &ph : NULL, mats,
+                        pr.depth ? &du : NULL, setup_cycles, nt};
+    for (int t = 0; t < nt; t++) {
+        w[t].sh = &sh;
+        w[t].t = t;
+        w[t].raster = calloc((size_t)np, sizeof *w[t].raster);
+        w[t].drew = calloc((size_t)np, sizeof *w[t].drew);
+        w[t].events = prim_events ? (t == 0 ? prim_events : calloc((size_t)np, sizeof *w[t].events)) : NULL;
+        if (!w[t].raster || !w[t].drew || (prim_events && !w[t].events)) {
+            snprintf(err, errlen, "engine: out of memory for %lld primitives on %d threads", (long long)s->n_prims,
+                     nt);
+            goto done;
+        }
+    }
+    if (prim_events) memset(prim_events, 0, (size_t)s->n_prims * sizeof *prim_events);
+    spanfx_threads_run(engine_thread_run, w, sizeof *w, nt);
+
+    /* Every count was made once, by the thread owning it: the frame's are their sums. The
+     * cycles compose in stream order, each primitive's raster cycles summed over the threads. */
+    uint64_t *sum = (uint64_t *)c;
+    for (int t = 0; t < nt; t++) {
+        const uint64_t *part = (const uint64_t *)&w[t].own;
+        for (size_t k = 0; k < sizeof *c / sizeof *sum; k++) sum[k] += part[k];
+    }
+    c->prims_in = (uint64_t)s->n_prims;
+    c->prims_drawn = 0;
+    spanfx_cycle_acc acc;
+    spanfx_cycles_begin(&acc, d);
+    for (int64_t p = 0; p < s->n_prims; p++) {
+        uint64_t raster = 0;
+        int drew = 0;
+        for (int t = 0; t < nt; t++) {
+            raster += w[t].raster[p];
+            drew |= w[t].drew[p];
+            if (prim_events && t > 0) prim_events[p] |= w[t].events[p];
+        }
+        SPANFX_COUNT(c->prims_drawn, (uint64_t)drew);
+        spanfx_cycles_add(&acc, setup_cycles[p], raster);
+    }
     c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));
+    rc = 0;
+done:
+    if (w)
+        for (int t = 0; t < nt; t++) {
+            free(w[t].raster);
+            free(w[t].drew);
+            if (t > 0) free(w[t].events);
+        }
+    free(w);
+    free(setup_cycles);
     free(ph.power);
     free(mats);
     spanfx_depth_free(&du);
-    return 0;
+    return rc;
 }

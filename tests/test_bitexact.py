@@ -40,7 +40,7 @@ PROBE = (
     "import hashlib, sys, pyharness.render as r\n"
     "h = hashlib.sha256()\n"
     "for scene, design, w, hh in {cases!r}:\n"
-    "    f = r.render(scene, design, width=w, height=hh)\n"
+    "    f = r.render(scene, design, width=w, height=hh, threads=int(sys.argv[1]))\n"
     "    h.update(f.model_rgb.tobytes() + f.model_id.tobytes() + repr(sorted(f.counters.items())).encode())\n"
     "    h.update(f.ref_rgb.tobytes() + f.ref_id.tobytes())\n"
     "print(h.hexdigest())\n"
@@ -65,14 +65,14 @@ def build(tmp: Path, flags: list[str]) -> Path:
     cc = os.environ.get("CC") or shutil.which("cc") or "gcc"
     out = tmp / ("lib" + "_".join(f.strip("-=").replace("=", "_") for f in flags) + ".so")
     src = sorted(str(p) for p in (ROOT / "rtl_model").glob("*.c")) + sorted(str(p) for p in (ROOT / "csrc").glob("*.c"))
-    subprocess.run([cc, "-std=c11", *flags, "-fPIC", "-shared", "-o", str(out), *src, "-lm"], check=True)
+    subprocess.run([cc, "-std=c11", *flags, "-fPIC", "-shared", "-o", str(out), *src, "-lm", "-pthread"], check=True)
     return out
 
 
-def digest(lib: Path) -> str:
+def digest(lib: Path, threads: int = 1) -> str:
     env = dict(os.environ, SPANFX_LIB=str(lib))
-    r = subprocess.run([sys.executable, "-c", PROBE.format(cases=CASES)], cwd=ROOT, env=env, capture_output=True,
-                       text=True)
+    r = subprocess.run([sys.executable, "-c", PROBE.format(cases=CASES), str(threads)], cwd=ROOT, env=env,
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return r.stdout.strip()
 
@@ -85,9 +85,11 @@ def test_same_frames_from_every_build(tmp_path):
     base = built.pop("-O0 baseline")
     want = digest(base)
     assert want == digest(base), "repeated run differs"
+    assert digest(base, threads=3) == want, "3 threads differ"
     libs = {"default build (per-level versions, picked at load)": ROOT / "build" / "libspanfx.so", **built}
     for name, lib in libs.items():
         assert digest(lib) == want, name
+    assert digest(libs["-O3 -march=native"], threads=2) == want, "-march=native on 2 threads"
 
 
 

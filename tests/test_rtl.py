@@ -125,7 +125,7 @@ def test_vectors_of_an_altered_c_rounding_fail_against_the_rtl(tmp_path):
     norm.write_text(text.replace("bias[p] = fx_round_bias(sh[p], rnd);", "bias[p] = 0;"))
     lib = tmp_path / "libspanfx.so"
     files = sorted(str(p) for p in (src / "rtl_model").glob("*.c")) + sorted(str(p) for p in (src / "csrc").glob("*.c"))
-    subprocess.run(["cc", "-std=c11", "-O1", "-fPIC", "-shared", "-o", str(lib), *files, "-lm"], check=True)
+    subprocess.run(["cc", "-std=c11", "-O1", "-fPIC", "-shared", "-o", str(lib), *files, "-lm", "-pthread"], check=True)
     out = tmp_path / "vec"
     env = dict(os.environ, SPANFX_LIB=str(lib))
     r = subprocess.run([sys.executable, "-m", "pyharness", "vectors", "highlight", "--out", str(out), "--width", "32",

@@ -172,7 +172,7 @@ def test_golden_vectors_across_compilers(tmp_path, cc, flags):
     src = sorted(str(p) for p in (ROOT / "csrc" / "sim").glob("*.c")) + sorted(
         str(p) for p in (ROOT / "rtl_model").glob("*.c")) + sorted(str(p) for p in (ROOT / "csrc").glob("*.c"))
     assert shutil.which(cc), f"{cc} is needed (make tools installs it)"
-    subprocess.run([cc, "-std=c11", *flags, "-o", str(exe), *src, "-lm"], check=True)
+    subprocess.run([cc, "-std=c11", *flags, "-o", str(exe), *src, "-lm", "-pthread"], check=True)
     for d in sorted((ROOT / "vectors").glob("*/manifest.json")):
         r = subprocess.run([str(exe), "--quiet", str(d.parent)], capture_output=True, text=True)
         assert r.returncode == 0, f"{cc} {flags} {d.parent.name}: {r.stdout}{r.stderr}"

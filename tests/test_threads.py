@@ -1,0 +1,95 @@
+"""One frame on many threads (spanfx_render_threads, `spanfx render --threads`): the frame,
+the primitive ids, every primitive's events and every counter are those of one thread."""
+
+import numpy as np
+import pytest
+
+from pyharness import design, native, render
+from pyharness.corpus import RngDraw, draw_design, draw_prims, draw_scene
+from pyharness.geometry import guard_band, screen_primitives
+from pyharness.scene import load_scene
+from pyharness.stream import quantise
+
+
+def _same_on_threads(d: dict, stream, W: int, H: int, threads=(2, 3, 4, 7)) -> None:
+    ds = design.to_struct(d)
+    rgb, ids, raw, ev = render.run_model(ds, stream, W, H, events=True)
+    for t in threads:
+        rgb_t, ids_t, raw_t, ev_t = render.run_model(ds, stream, W, H, events=True, threads=t)
+        assert np.array_equal(rgb, rgb_t), f"{t} threads: another frame"
+        assert np.array_equal(ids, ids_t), f"{t} threads: other primitive ids"
+        assert np.array_equal(ev, ev_t), f"{t} threads: other events"
+        one, many = native.counters_to_dict(raw), native.counters_to_dict(raw_t)
+        assert one == many, f"{t} threads: counters differ: " + ", ".join(
+            k for k in one if one[k] != many[k])
+
+
+@pytest.mark.parametrize("scene_name,over", [
+    ("teapot_phong", {"depth_test": "on"}),
+    ("teapot", {}),
+    ("suzanne", {"depth_test": "on"}),
+    ("sphere_grid", {"norm_method": "lut", "power_method": "squaring"}),
+    ("overlap", {"depth_test": "on", "depth_func": "greater"}),
+    ("mach_bands", {"pixels_per_clock": 2}),
+    ("point_light", {}),
+])
+def test_a_scene_draws_the_same_on_any_number_of_threads(scene_name, over):
+    scene = load_scene(scene_name)
+    W, H = 320, 200
+    d = render.resolve_design(scene, over, W, H)
+    stream = quantise(d, screen_primitives(scene, W, H, guard_band(d)), design.to_struct(d))
+    _same_on_threads(d, stream, W, H)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_random_frames_draw_the_same_on_any_number_of_threads(seed):
+    """The corpus's designs and streams: slivers, polygons past the frame, saturating and
+    wrapping designs, frames from 16 rows (one band) to 120, every shading."""
+    draw = RngDraw(1000 + seed)
+    W, H = draw.integer(16, 160), draw.integer(16, 120)
+    d = draw_design(draw, W, H)
+    ds = design.to_struct(d)
+    prims = draw_prims(draw, W, H, guard_band(d)) if seed % 2 else screen_primitives(
+        draw_scene(draw, W, H), W, H, guard_band(d))
+    if prims.prim_offsets.size <= 1:
+        return
+    try:
+        stream = quantise(d, prims, ds)
+        render.run_model(ds, stream, W, H)
+    except native.SpanfxError as e:
+        assert "depth_bits" in str(e)  # a depth unit narrower than the stream needs: refused alike
+        return
+    _same_on_threads(d, stream, W, H, threads=(2, 3))
+
+
+def test_thread_counts_outside_the_range_are_refused():
+    scene = load_scene("quad")
+    d = render.resolve_design(scene, {}, 64, 48)
+    ds = design.to_struct(d)
+    stream = quantise(d, screen_primitives(scene, 64, 48, guard_band(d)), ds)
+    for t in (0, -1, 65):
+        with pytest.raises(native.SpanfxError, match="threads"):
+            render.run_model(ds, stream, 64, 48, threads=t)
+
+
+def test_the_render_command_on_threads_writes_the_same_frame(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "pyharness", "render", "teapot_phong", "--width", "200",
+                               "--height", "120", *args], cwd=root, capture_output=True, text=True)
+
+    for t in ("1", "3"):
+        r = run("--threads", t, "--out", str(tmp_path / t))
+        assert r.returncode == 0, r.stderr
+    a, b = (json.loads((tmp_path / t / "metrics.json").read_text()) for t in ("1", "3"))
+    for k in ("max_abs_lsb", "error_histogram", "cycles_total", "cycles_by_unit", "saturation_events", "pixels_shaded"):
+        assert a[k] == b[k], k
+    assert (tmp_path / "1" / "fixed.png").read_bytes() == (tmp_path / "3" / "fixed.png").read_bytes()
+    bad = run("--threads", "0", "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and "--threads 0" in bad.stderr and not (tmp_path / "bad").exists()

@@ -131,6 +131,32 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
     return out
 
 
+def thread_speedup(prims: ScreenPrims, overrides: dict, threads: int = 2, reps: int = 4 * REPS + 1) -> dict:
+    """One thread against `threads` on the same stream (spanfx_render_threads), calls interleaved
+    so that both see the same machine; medians, and whether the frames and counters agree."""
+    W, H = prims.width, prims.height
+    d = design_mod.resolve(overrides, {"width": W, "height": H})
+    ds = design_mod.to_struct(d)
+    s = quantise(d, prims, ds)
+    L = native.lib()
+    view = s.c_view()
+    out_rgb = {t: np.empty((H, W, 3), np.uint16) for t in (1, threads)}
+    out_ids = {t: np.empty((H, W), np.int32) for t in (1, threads)}
+    raw = {t: native.new_counters() for t in (1, threads)}
+    err = native.errbuf()
+    tm = {1: [], threads: []}
+    for _ in range(reps):
+        for t in (1, threads):
+            t0 = time.perf_counter()
+            native.check(L.spanfx_render_threads(ds, view, native.ptr(out_rgb[t]), native.ptr(out_ids[t]),
+                                                 native.ptr(raw[t]), None, t, err, len(err)), err, "model")
+            tm[t].append(time.perf_counter() - t0)
+    one, many = float(np.median(tm[1])), float(np.median(tm[threads]))
+    same = (np.array_equal(out_rgb[1], out_rgb[threads]) and np.array_equal(out_ids[1], out_ids[threads])
+            and np.array_equal(raw[1], raw[threads]))
+    return {"threads": threads, "one_thread_s": one, "threads_s": many, "speedup": one / many, "identical": same}
+
+
 def peer_gl(prims: ScreenPrims, reps: int = REPS) -> dict:
     """Mesa llvmpipe on one thread drawing the same screen-space stream (bench/peer_gl.py, run in
     a process of its own so that its environment is set before Mesa loads)."""
@@ -322,6 +348,11 @@ def main() -> int:
     res["cases"].append({"case": "teapot 1920x1080, Phong lut_nr, power lut",
                          **timed(scene_prims("teapot_phong", 1920, 1080), {"power_method": "lut"}, peer=True)})
     res["cases"].append({"case": "bunny 3840x2160, Gouraud", **timed(scene_prims("bunny", 3840, 2160), {}, peer=True)})
+    say("two threads")
+    res["threads"] = {"teapot 1920x1080, Gouraud": thread_speedup(scene_prims("teapot", 1920, 1080), {}),
+                      "teapot 1920x1080, Phong lut_nr, power lut": thread_speedup(
+                          scene_prims("teapot_phong", 1920, 1080), {"power_method": "lut"}),
+                      "bunny 3840x2160, Gouraud": thread_speedup(scene_prims("bunny", 3840, 2160), {})}
     say("scaling with pixels")
     sizes = [(1280, 720), (1920, 1080), (3840, 2160)] + ([] if QUICK else [(7680, 4320)])
     px = [timed(full_screen(w, h, 1), {}, reps=3, reference=False) for w, h in sizes]
@@ -430,6 +461,18 @@ def markdown(r: dict) -> str:
             lines.append(f"| {c['case']} | {c['model_mpix_s']:.1f} | {g['mpix_s']:.1f} | {ratio:.2f} | "
                          f"{'>= %.1f' % t if t else '-'} | {'yes' if t and ratio >= t else 'no' if t else '-'} | "
                          f"{100 * g.get('agree_within_2_codes', 0):.2f} % |")
+        lines.append("")
+    if "threads" in r:
+        lines += ["## Threads", "", "One frame on two threads (`spanfx render --threads 2`, spanfx_render_threads: "
+                  "32-row bands dealt round-robin) against one, calls interleaved, medians; the frames, ids and "
+                  "counters of the two compared bit for bit:", "",
+                  "| case | 1 thread ms | 2 threads ms | speed-up | target | identical |", "|---|---|---|---|---|---|"]
+        for name, t in r["threads"].items():
+            want = 1.8 if name.startswith("teapot 1920x1080, Gouraud") else None
+            lines.append(f"| {name} | {t['one_thread_s'] * 1e3:.2f} | {t['threads_s'] * 1e3:.2f} | "
+                         f"{t['speedup']:.2f}x | {'>= %.1fx' % want if want else '-'}"
+                         f"{(' (met)' if t['speedup'] >= want else ' (not met)') if want else ''} | "
+                         f"{'yes' if t['identical'] else 'NO'} |")
         lines.append("")
     by = {c["case"]: c for c in r["cases"]}
     g, ph = by["full-screen pair 1920x1080, Gouraud"], by["full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut"]

@@ -44,3 +44,10 @@ def test_stage_units_with_and_without_counters():
     s = bench.stage_costs(rounds=1)
     assert set(s) == {"normaliser", "shader", "quantiser"}
     assert all(c["with_ns"] > 0 and c["without_ns"] > 0 for c in s.values())
+
+
+def test_thread_speedup_compares_the_two_frames():
+    t = bench.thread_speedup(bench.scene_prims("teapot", 320, 180), {}, threads=2, reps=3)
+    assert t["identical"] is True and t["threads"] == 2
+    assert t["one_thread_s"] > 0 and t["threads_s"] > 0
+    assert t["speedup"] == pytest.approx(t["one_thread_s"] / t["threads_s"])

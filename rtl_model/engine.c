@@ -240,7 +240,21 @@ typedef struct raster_ctx {
      * event, busy cycle and pixel is counted once, by the thread that owns it. */
     int t, nt;
     spanfx_counters *own, *scratch;
+    struct frag_block *blk;            /* Phong fragments waiting for the per-pixel units, or NULL */
 } raster_ctx;
+
+/* The fragments of a primitive's spans gathered into one block for the normaliser, shader and
+ * quantiser: a short span keeps the units' loops at a few pixels, and their fixed cost per call
+ * would be paid per span. The units are per-pixel functions, so the codes are those of a span at
+ * a time; the block is drawn (depth test and writes in fragment order, that is stream order)
+ * when full and at the end of its primitive, before the primitive's events are read. Traced
+ * frames draw span by span, so that the records keep their order. */
+typedef struct frag_block {
+    int64_t n;
+    int nseg;
+    struct { int64_t j, i0, n; } seg[SPAN_CHUNK];
+    int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
+} frag_block;
 
 #define SPANFX_BAND_ROWS 32
 
@@ -355,6 +369,33 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
     return (uint64_t)written;
 }
 
+/* Draws the gathered fragments of primitive `prim` (frag_block). */
+static void flush_block(raster_ctx *x, int32_t prim)
+{
+    frag_block *b = x->blk;
+    if (!b || b->n == 0) return;
+    spanfx_counters *c = x->own;
+    x->c = c;
+    uint16_t codes[SPAN_CHUNK * 3];
+    phong_chunk(x, b->vals, b->n, codes);
+    const int64_t W = x->d->width;
+    int64_t off = 0;
+    for (int k = 0; k < b->nseg; k++) {
+        const int64_t j = b->seg[k].j, i0 = b->seg[k].i0, m = b->seg[k].n;
+        if (x->depth) {
+            const uint64_t written = depth_test(x, b->vals[x->zch] + off, m, j, i0, codes + off * 3, prim);
+            SPANFX_COUNT(c->pixels_shaded, written);
+            SPANFX_COUNT(c->depth_failed, (uint64_t)m - written);
+        } else {
+            memcpy(x->rgb + (j * W + i0) * 3, codes + off * 3, (size_t)(m * 3) * sizeof *codes);
+            SPANFX_COUNT(c->pixels_shaded, (uint64_t)m);
+        }
+        off += m;
+    }
+    b->n = 0;
+    b->nseg = 0;
+}
+
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
  * (Gouraud, flat) or the Phong units. Returns the span's cycles. */
 static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_t il, int64_t ir,
@@ -387,12 +428,26 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
      * trace or without: records observe the adder, they never choose the path that makes the
      * codes, so golden vectors hold what every render draws */
     const int fused = !x->ph;
+    frag_block *blk = x->ph && !x->tr ? x->blk : NULL;
+    for (int64_t k0 = 0; blk && k0 < n;) {
+        const int64_t m = n - k0 < SPAN_CHUNK - blk->n ? n - k0 : SPAN_CHUNK - blk->n;
+        for (int ch = 0; ch < nv; ch++)
+            spanfx_span_run(fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg), o->gx[ch], m, x->reg,
+                            blk->vals[ch] + blk->n);
+        blk->seg[blk->nseg].j = j;
+        blk->seg[blk->nseg].i0 = a + k0;
+        blk->seg[blk->nseg].n = m;
+        blk->nseg++;
+        blk->n += m;
+        k0 += m;
+        if (blk->n == SPAN_CHUNK) flush_block(x, prim);
+    }
     if (fused && !depth) {
         for (int ch = 0; ch < x->ncol; ch++)
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         if (x->ncol == 1) grey_to_rgb(row, n);
     }
-    for (int64_t k0 = 0; k0 < ((x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
+    for (int64_t k0 = 0; k0 < (!blk && (x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
         /* the adder outputs: z, the Phong units' input, and the records */
@@ -442,12 +497,10 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     }
     SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
     SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
-    if (depth) {
-        SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
-        SPANFX_COUNT(c->depth_failed, (uint64_t)n - written);
-    }
+    if (depth) SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
+    if (depth && !blk) SPANFX_COUNT(c->depth_failed, (uint64_t)n - written);
     SPANFX_COUNT(c->spans, 1);
-    SPANFX_COUNT(c->pixels_shaded, depth ? written : (uint64_t)n);
+    if (!blk) SPANFX_COUNT(c->pixels_shaded, depth ? written : (uint64_t)n); /* a block counts them when drawn */
     return cyc;
 }
 
@@ -854,7 +907,12 @@ static void *engine_thread_run(void *arg)
         if (x.depth) spanfx_depth_clear(x.depth, j0, j1);
     }
     phong_ctx ph;
-    if (sh->ph) ph = *sh->ph;
+    x.blk = NULL;
+    if (sh->ph) {
+        ph = *sh->ph;
+        x.blk = malloc(sizeof *x.blk); /* without it, span by span: the same frame, more slowly */
+        if (x.blk) x.blk->n = x.blk->nseg = 0;
+    }
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
@@ -953,11 +1011,13 @@ static void *engine_thread_run(void *arg)
                 raster += segment(&x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
             }
         }
+        flush_block(&x, (int32_t)p);
         if (setup_own) sh->setup_cycles[p] = setup;
         w->raster[p] = raster;
         w->drew[p] = w->own.spans > spans_before;
         if (w->events) w->events[p] = events_since(&before, &w->own);
     }
+    free(x.blk);
     return NULL;
 }
 

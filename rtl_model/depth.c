@@ -65,3 +65,49 @@ int64_t spanfx_depth_run(const spanfx_depth_unit *u, const int64_t *z, int reg_f
     default: return depth_loop(u, 4, z, reg_frac, m, zb, zc, old, pass, sat);
     }
 }
+
+/* The fused loop of one compare function. z is rounded and clamped without counting; only a
+ * run whose codes reach 0 or the largest code (what a clamp gives) is counted value by value,
+ * so the count is that of one per value. */
+FX_ALWAYS_INLINE int64_t depth_write_loop(const spanfx_depth_unit *u, int func, const int64_t *z, int reg_frac,
+                                          int64_t m, int32_t *zb, const uint16_t *codes, int32_t prim, uint16_t *rgb,
+                                          int32_t *ids, uint64_t *sat)
+{
+    const fx_fmt zf = fx_uq(0, u->bits);
+    const int shift = reg_frac - u->bits;
+    int64_t passed = 0, cmin = INT64_MAX, cmax = -1;
+    for (int64_t k = 0; k < m; k++) {
+        const int64_t c = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, NULL), o = zb[k];
+        const int p = func == 0 ? c < o : func == 1 ? c <= o : func == 2 ? c > o : func == 3 ? c >= o : 1;
+        cmin = c < cmin ? c : cmin;
+        cmax = c > cmax ? c : cmax;
+        if (p) {
+            zb[k] = (int32_t)c;
+            ids[k] = prim;
+            rgb[3 * k] = codes[3 * k];
+            rgb[3 * k + 1] = codes[3 * k + 1];
+            rgb[3 * k + 2] = codes[3 * k + 2];
+        }
+        passed += p;
+    }
+    if (m > 0 && (cmin == 0 || cmax == fx_max(zf))) {
+        uint64_t events = 0;
+        for (int64_t k = 0; k < m; k++) (void)fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, &events);
+        *sat += events;
+    }
+    return passed;
+}
+
+int64_t spanfx_depth_write(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j,
+                           int64_t i0, const uint16_t *codes, int32_t prim, uint16_t *rgb, int32_t *ids,
+                           uint64_t *sat)
+{
+    int32_t *zb = u->zbuf + j * u->width + i0;
+    switch (u->func) {
+    case 0: return depth_write_loop(u, 0, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
+    case 1: return depth_write_loop(u, 1, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
+    case 2: return depth_write_loop(u, 2, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
+    case 3: return depth_write_loop(u, 3, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
+    default: return depth_write_loop(u, 4, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
+    }
+}

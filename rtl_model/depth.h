@@ -49,4 +49,13 @@ void spanfx_depth_free(spanfx_depth_unit *u);
 int64_t spanfx_depth_run(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j, int64_t i0,
                          int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat);
 
+/* spanfx_depth_run and the engine's writes in one pass, for frames without a trace: the m
+ * fragments of row j from column i0 are tested, and each passing one writes its three colour
+ * codes (codes[3k..3k+2]) to rgb[3k..] and prim to ids[k] (rgb and ids at pixel (i0, j) of the
+ * frame). Returns the number that passed; saturations add to *sat. The outcome, buffer, frame
+ * and count, is spanfx_depth_run's followed by the writes (tests/c/test_depth.c). */
+int64_t spanfx_depth_write(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j,
+                           int64_t i0, const uint16_t *codes, int32_t prim, uint16_t *rgb, int32_t *ids,
+                           uint64_t *sat);
+
 #endif

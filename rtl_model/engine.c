@@ -347,6 +347,10 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
                            int32_t prim)
 {
     const int64_t W = x->d->width;
+    if (!x->tr)
+        return (uint64_t)spanfx_depth_write(x->depth, z, x->reg.frac_bits, m, j, i0, codes, prim,
+                                            x->rgb + (j * W + i0) * 3, x->prim_id + j * W + i0,
+                                            &x->c->sat[SPANFX_UNIT_DEPTH]);
     int64_t zc[SPAN_CHUNK], old[SPAN_CHUNK];
     uint8_t pass[SPAN_CHUNK];
     const int64_t written = spanfx_depth_run(x->depth, z, x->reg.frac_bits, m, j, i0, zc, old, pass,

@@ -87,9 +87,60 @@ static void rounding_and_saturation(void)
     spanfx_depth_free(&u);
 }
 
+/* The fused test-and-write of untraced frames against the test followed by the writes, on
+ * runs of fragments with z across the whole register (saturating at both ends), for every
+ * compare function, over a buffer that already holds earlier fragments. */
+static void fused_write_is_run_then_writes(void)
+{
+    uint64_t state = 12345;
+    for (int f = LESS; f <= ALWAYS; f++)
+        for (int bits = 4; bits <= 24; bits += 10) {
+            spanfx_design d;
+            spanfx_design_set_default(&d);
+            d.width = 64;
+            d.height = 2;
+            d.depth_bits = bits;
+            d.depth_func = f;
+            spanfx_depth_unit a, b;
+            CHECK(spanfx_depth_init(&a, &d) == 0 && spanfx_depth_init(&b, &d) == 0, "init");
+            uint16_t rgb_a[64 * 3] = {0}, rgb_b[64 * 3] = {0};
+            int32_t ids_a[64], ids_b[64];
+            for (int k = 0; k < 64; k++) ids_a[k] = ids_b[k] = -1;
+            for (int round = 0; round < 40; round++) {
+                const int reg_frac = 26, m = 1 + (int)(state % 40), i0 = (int)((state >> 8) % (uint64_t)(64 - m + 1));
+                int64_t z[64], zc[64], old[64];
+                uint16_t codes[64 * 3];
+                uint8_t pass[64];
+                for (int k = 0; k < m; k++) {
+                    state = state * 6364136223846793005u + 1442695040888963407u;
+                    /* mostly inside [0, 1), some beyond either end; ties to even at the buffer's bits */
+                    z[k] = (int64_t)(state >> 36) - (INT64_C(1) << 26) / 16;
+                    for (int ch = 0; ch < 3; ch++) codes[3 * k + ch] = (uint16_t)(state >> (8 * ch));
+                }
+                uint64_t sa = 0, sb = 0;
+                const int64_t na = spanfx_depth_run(&a, z, reg_frac, m, 1, i0, zc, old, pass, &sa);
+                for (int k = 0; k < m; k++)
+                    if (pass[k]) {
+                        ids_a[i0 + k] = round;
+                        for (int ch = 0; ch < 3; ch++) rgb_a[3 * (i0 + k) + ch] = codes[3 * k + ch];
+                    }
+                const int64_t nb = spanfx_depth_write(&b, z, reg_frac, m, 1, i0, codes, round, rgb_b + 3 * i0,
+                                                      ids_b + i0, &sb);
+                CHECK(na == nb && sa == sb, "func %d bits %d: %lld passed, %llu saturated; fused %lld, %llu", f, bits,
+                      (long long)na, (unsigned long long)sa, (long long)nb, (unsigned long long)sb);
+            }
+            CHECK(memcmp(a.zbuf, b.zbuf, 128 * sizeof *a.zbuf) == 0, "func %d bits %d: buffers differ", f, bits);
+            CHECK(memcmp(rgb_a, rgb_b, sizeof rgb_a) == 0 && memcmp(ids_a, ids_b, sizeof ids_a) == 0,
+                  "func %d bits %d: frames differ", f, bits);
+            spanfx_depth_free(&a);
+            spanfx_depth_free(&b);
+        }
+}
+
 int main(void)
 {
     compare_table();
     rounding_and_saturation();
+    fused_write_is_run_then_writes();
     return check_report("test_depth");
 }

@@ -5,10 +5,11 @@
 
 #include "fixed.h"
 
-int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d)
+int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t rows)
 {
-    const int64_t npix = (int64_t)d->width * d->height;
+    const int64_t npix = (int64_t)d->width * rows;
     u->width = d->width;
+    u->row0 = 0;
     u->bits = spanfx_depth_bits(d);
     u->func = d->depth_func;
     u->zbuf = malloc((size_t)npix * sizeof *u->zbuf);
@@ -18,12 +19,12 @@ int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d)
 void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1)
 {
     const int32_t clear = u->func == 2 || u->func == 3 ? -1 : INT32_C(1) << u->bits;
-    for (int64_t k = j0 * u->width; k < j1 * u->width; k++) u->zbuf[k] = clear;
+    for (int64_t k = (j0 - u->row0) * u->width; k < (j1 - u->row0) * u->width; k++) u->zbuf[k] = clear;
 }
 
 int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d)
 {
-    if (spanfx_depth_alloc(u, d) != 0) return -1;
+    if (spanfx_depth_alloc(u, d, d->height) != 0) return -1;
     spanfx_depth_clear(u, 0, d->height);
     return 0;
 }
@@ -56,7 +57,7 @@ FX_ALWAYS_INLINE int64_t depth_loop(const spanfx_depth_unit *u, int func, const 
 int64_t spanfx_depth_run(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j, int64_t i0,
                          int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat)
 {
-    int32_t *zb = u->zbuf + j * u->width + i0;
+    int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0;
     switch (u->func) {
     case 0: return depth_loop(u, 0, z, reg_frac, m, zb, zc, old, pass, sat);
     case 1: return depth_loop(u, 1, z, reg_frac, m, zb, zc, old, pass, sat);
@@ -102,7 +103,7 @@ int64_t spanfx_depth_write(const spanfx_depth_unit *u, const int64_t *z, int reg
                            int64_t i0, const uint16_t *codes, int32_t prim, uint16_t *rgb, int32_t *ids,
                            uint64_t *sat)
 {
-    int32_t *zb = u->zbuf + j * u->width + i0;
+    int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0;
     switch (u->func) {
     case 0: return depth_write_loop(u, 0, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
     case 1: return depth_write_loop(u, 1, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);

@@ -26,19 +26,21 @@
 #include "design.h"
 
 typedef struct spanfx_depth_unit {
-    int32_t *zbuf;     /* width x height codes 0..2^24, or the clear values; owned */
+    int32_t *zbuf;     /* width x rows codes 0..2^24, or the clear values; owned */
     int64_t width;
     int bits;          /* spanfx_depth_bits */
     int func;          /* depth_func */
+    int64_t row0;      /* the frame row of the buffer's first: a buffer may hold one band of rows */
 } spanfx_depth_unit;
 
 /* Allocates and clears the buffer for the design's frame. 0, or -1 when memory runs out. */
 int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d);
 
-/* Allocates the buffer without clearing it (the engine's threads clear their own rows). */
-int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d);
+/* Allocates a buffer of `rows` rows (row0 = 0) without clearing it: the engine keeps one band
+ * of rows per thread, set to each band in turn (row0) and cleared for it. */
+int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t rows);
 
-/* Clears rows [j0, j1) of the buffer. */
+/* Clears frame rows [j0, j1), which the buffer holds. */
 void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1);
 
 void spanfx_depth_free(spanfx_depth_unit *u);

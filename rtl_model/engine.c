@@ -234,11 +234,10 @@ typedef struct raster_ctx {
     const spanfx_depth_unit *depth;    /* the depth unit, or NULL without one */
     int zch;                           /* depth channel of the current primitive, or -1 */
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
-    /* Rows of the frame this thread draws: blocks of SPANFX_BAND_ROWS rows dealt round-robin
-     * to the threads. Work on another thread's rows (a primitive's setup, the edge walk down to
-     * this thread's first row) is done again here but counted into `scratch`, so that every
-     * event, busy cycle and pixel is counted once, by the thread that owns it. */
-    int t, nt;
+    /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
+     * primitive's setup, the edge walk down to the band) is done again here but counted into
+     * `scratch`, so that every event, busy cycle and pixel is counted once, in its band. */
+    int64_t y0, y1;
     spanfx_counters *own, *scratch;
     struct frag_block *blk;            /* Phong fragments waiting for the per-pixel units, or NULL */
 } raster_ctx;
@@ -256,11 +255,14 @@ typedef struct frag_block {
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
 } frag_block;
 
+/* Rows of a band: the frame is drawn a band at a time, each band's primitives in stream order,
+ * so that the band's colours, ids and z (860 KB at 1920 pixels a row) stay in cache while its
+ * primitives are drawn; the threads take bands in turn. A traced frame is one band. */
 #define SPANFX_BAND_ROWS 32
 
 static inline int row_owned(const raster_ctx *x, int64_t j)
 {
-    return x->nt == 1 || (int)((j / SPANFX_BAND_ROWS) % x->nt) == x->t;
+    return j >= x->y0 && j < x->y1;
 }
 
 static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
@@ -520,7 +522,7 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     int64_t H = d->height;
     if (r0 < 0) r0 = 0;
     if (r1 > H) r1 = H;
-    if (r0 >= r1) return 0;
+    if (r0 >= r1 || r0 >= x->y1) return 0; /* nothing of the segment in this band, nor of what follows */
     uint64_t cyc = 0;
     if (left_fresh || lw->e != le) {
         const int own = row_owned(x, r0);
@@ -540,42 +542,41 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     const uint64_t walk = (uint64_t)d->scanline_cycles;
     spanfx_counters *c = x->own;
     x->c = c;
-    for (int64_t j = r0; j < r1;) {
-        const int64_t band_end = (j / SPANFX_BAND_ROWS + 1) * SPANFX_BAND_ROWS, end = band_end < r1 ? band_end : r1;
-        if (!row_owned(x, j)) {
-            /* Another thread's rows: the registers at row `end` without walking there. The
-             * walker's registers are those of a fresh initialisation (edgewalk.h); the start
-             * values advanced by step_a a row and gx a carry, in the same modular adder, are
-             * the sum of the steps. */
-            const int64_t i0 = lw->i, k = end - j;
-            spanfx_walk_init(lw, le, end, d->subpixel_bits);
-            spanfx_walk_init(rw, re, end, d->subpixel_bits);
-            const int64_t carries = lw->i - i0 - k * le->qs;
-            for (int ch = 0; ch < o->nch; ch++)
-                cl[ch] = fx_add_wrap(fx_add_wrap(cl[ch], fx_mul_wrap(step_a[ch], k, x->reg), x->reg),
-                                     fx_mul_wrap(o->gx[ch], carries, x->reg), x->reg);
-            j = end;
-            continue;
-        }
-        for (; j < end; j++) {
-            if (x->tr) {
-                int64_t r[4] = {x->prim, j, lw->i, rw->i};
-                spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
-                for (int ch = 0; ch < span_channels(x, o); ch++) {
-                    int64_t e[4] = {x->prim, j, ch, cl[ch]};
-                    spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
-                }
+    int64_t j = r0;
+    if (j < x->y0) {
+        /* Rows above the band: the registers at its first row without walking there. The
+         * walker's registers are those of a fresh initialisation (edgewalk.h); the start values,
+         * advanced by step_a a row and gx a carry in the same modular adder, are the sum of the
+         * steps. */
+        const int64_t to = r1 < x->y0 ? r1 : x->y0, i0 = lw->i, k = to - j;
+        spanfx_walk_init(lw, le, to, d->subpixel_bits);
+        spanfx_walk_init(rw, re, to, d->subpixel_bits);
+        const int64_t carries = lw->i - i0 - k * le->qs;
+        for (int ch = 0; ch < o->nch; ch++)
+            cl[ch] = fx_add_wrap(fx_add_wrap(cl[ch], fx_mul_wrap(step_a[ch], k, x->reg), x->reg),
+                                 fx_mul_wrap(o->gx[ch], carries, x->reg), x->reg);
+        j = to;
+    }
+    /* a segment reaching below the band stops at its end: the next segment lies below too */
+    const int64_t end = r1 < x->y1 ? r1 : x->y1;
+    for (; j < end; j++) {
+        if (x->tr) {
+            int64_t r[4] = {x->prim, j, lw->i, rw->i};
+            spanfx_trace_emit(x->tr, SPANFX_TR_EDGE, r);
+            for (int ch = 0; ch < span_channels(x, o); ch++) {
+                int64_t e[4] = {x->prim, j, ch, cl[ch]};
+                spanfx_trace_emit(x->tr, SPANFX_TR_EDGE_ATTR, e);
             }
-            uint64_t sc = span(x, o, j, lw->i, rw->i, cl, prim);
-            cyc += sc > walk ? sc : walk;
-            SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
-            SPANFX_COUNT(c->scanlines, 1);
-            /* Stepping past the last row leaves a continuing edge ready for the next segment. */
-            int carry = spanfx_walk_step(lw);
-            spanfx_walk_step(rw);
-            for (int ch = 0; ch < o->nch; ch++)
-                cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], x->reg);
         }
+        uint64_t sc = span(x, o, j, lw->i, rw->i, cl, prim);
+        cyc += sc > walk ? sc : walk;
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk);
+        SPANFX_COUNT(c->scanlines, 1);
+        /* Stepping past the last row leaves a continuing edge ready for the next segment. */
+        int carry = spanfx_walk_step(lw);
+        spanfx_walk_step(rw);
+        for (int ch = 0; ch < o->nch; ch++)
+            cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], x->reg);
     }
     return cyc;
 }
@@ -634,6 +635,7 @@ static uint64_t polygon(raster_ctx *x, const int64_t *px, const int64_t *py, int
         while (li < po.left.n && po.left.edge[li].row_end <= j) li++;
         while (ri < po.right.n && po.right.edge[ri].row_end <= j) ri++;
         if (li >= po.left.n || ri >= po.right.n) break;
+        if (j >= x->y1) break; /* the rest is other bands' */
         const spanfx_poly_edge *le = &po.left.edge[li], *re = &po.right.edge[ri];
         const int own = row_owned(x, j);
         spanfx_counters *cj = own ? c : x->scratch;
@@ -855,9 +857,13 @@ typedef struct engine_shared {
     const spanfx_setup_unit *su_color, *su_normal;
     const phong_ctx *ph;              /* NULL without Phong primitives */
     const spanfx_material_regs *mats;
-    const spanfx_depth_unit *depth;   /* NULL without a depth unit */
+    int depth;                        /* the chip has a depth unit */
     uint64_t *setup_cycles;           /* n_prims */
     int nt;
+    int64_t band_rows, n_bands;
+    const int64_t *bin_start;         /* n_bands + 1: band b's primitives are bin[bin_start[b] ..) */
+    const int64_t *bin;               /* primitive indices, in stream order within each band */
+    const int64_t *setup_band;        /* n_prims: the band that counts the primitive's setup */
 } engine_shared;
 
 typedef struct engine_thread {
@@ -866,34 +872,139 @@ typedef struct engine_thread {
     spanfx_counters own, scratch;
     uint64_t *raster;                 /* n_prims: raster cycles of this thread's rows */
     uint8_t *drew;                    /* n_prims: a span on this thread's rows */
+    spanfx_depth_unit depth;          /* a band of rows of z-buffer, when the chip has the unit */
     uint16_t *events;                 /* n_prims, or NULL */
 } engine_thread;
 
-/* 1 when one of rows [j0, j1] is this thread's. */
-static int rows_owned(const raster_ctx *x, int64_t j0, int64_t j1)
+/* The rows [jlo, jhi] primitive p may reach, within the frame (a superset: pixel centres lie
+ * within its y extent; jlo > jhi when none), and the row whose band counts its setup: the first
+ * of them, or the frame's edge row nearest a primitive wholly outside. */
+static void prim_rows(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t *jlo, int64_t *jhi,
+                      int64_t *jown)
 {
-    if (x->nt == 1) return 1;
-    for (int64_t b = j0 / SPANFX_BAND_ROWS; b <= j1 / SPANFX_BAND_ROWS; b++)
-        if ((int)(b % x->nt) == x->t) return 1;
-    return 0;
+    const int64_t v = s->prim_offsets[p], nv = s->prim_offsets[p + 1] - v, H = d->height;
+    int64_t ymin = s->yq[v], ymax = s->yq[v];
+    for (int64_t k = 1; k < nv; k++) {
+        ymin = s->yq[v + k] < ymin ? s->yq[v + k] : ymin;
+        ymax = s->yq[v + k] > ymax ? s->yq[v + k] : ymax;
+    }
+    const int64_t lo = fx_floor_shr(ymin, d->subpixel_bits) - 1, hi = fx_floor_shr(ymax, d->subpixel_bits) + 1;
+    *jown = lo < 0 ? 0 : lo >= H ? H - 1 : lo;
+    *jlo = lo < 0 ? 0 : lo;
+    *jhi = hi >= H ? H - 1 : hi;
 }
 
-/* One thread's share of the frame: its rows cleared, then every primitive that may reach them
- * (or whose setup it counts) in stream order. */
+/* One thread's share of the frame: bands t, t + nt, ..., each cleared, then its primitives
+ * drawn in stream order. */
+/* Primitive p on the rows of the current band: setup (counted here when setup_own), the edge
+ * walk and its spans; then its raster cycles, whether it drew, and its events, added to the
+ * thread's. */
+static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p, int setup_own)
+{
+    const engine_shared *sh = w->sh;
+    const spanfx_design *d = sh->d;
+    const spanfx_stream *s = sh->s;
+    int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
+    int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
+    int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
+    const spanfx_counters before = w->own; /* the events of this visit are what changes from here */
+    const int64_t v = s->prim_offsets[p];
+    const int nv = (int)(s->prim_offsets[p + 1] - v);
+    const uint64_t spans_before = w->own.spans;
+    spanfx_counters *cs = setup_own ? x->own : x->scratch;
+    x->c = cs;
+    const int mode = s->prim_shading[p];
+    x->prim = p;
+    const int64_t *attr = NULL;
+    int nch = 0, zch = -1;
+    if (mode == SPANFX_SHADE_GOURAUD && x->ncol == 1) {
+        for (int k = 0; k < nv; k++) grey_rows[k] = s->color_q[(v + k) * 3];
+        attr = grey_rows;
+        nch = 1;
+    } else if (mode == SPANFX_SHADE_GOURAUD) {
+        attr = s->color_q + v * 3;
+        nch = 3;
+    } else if (mode == SPANFX_SHADE_PHONG) {
+        phong_attr(ph, s, v, nv, phong_rows);
+        attr = phong_rows;
+        nch = ph->nch;
+    }
+    if (x->depth) {
+        /* depth is one more channel, last; a flat primitive interpolates its constant colour */
+        const int nc = x->ncol;
+        for (int k = 0; k < nv; k++) {
+            for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + (nch ? 1 : nc + 1)) + ch] = attr[k * nch + ch];
+            if (!nch)
+                for (int ch = 0; ch < nc; ch++) depth_rows[k * (nc + 1) + ch] = s->flat_q[p * 3 + ch];
+        }
+        if (!nch) nch = nc;
+        for (int k = 0; k < nv; k++) depth_rows[k * (nch + 1) + nch] = s->zq[v + k];
+        zch = nch++;
+        attr = depth_rows;
+    }
+    x->zch = zch;
+    x->su = mode == SPANFX_SHADE_PHONG ? sh->su_normal : sh->su_color;
+    x->reg = x->su->reg;
+    x->ph = NULL;
+    if (mode == SPANFX_SHADE_PHONG) {
+        const int32_t m = s->prim_material[p];
+        ph->mat = &sh->mats[m];
+        ph->pw = &ph->power[m];
+        ph->material = m;
+        ph->ii_power = ph->mat->has_specular ? spanfx_power_cycles(ph->pw, d->power_pipelined) : 0;
+        ph->ii = ph->ii_vectors > ph->ii_power ? ph->ii_vectors : ph->ii_power;
+        if (ph->ii < 1) ph->ii = 1;
+        x->ph = ph;
+    }
+    uint64_t setup = 0, raster = 0;
+    if (nv > 3) {
+        if (x->tr) trace_setup_in(x->tr, s, p, attr, nch, x->ncol);
+        raster = polygon(x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3, (int32_t)p, &setup);
+        SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
+    } else {
+        spanfx_setup_out o;
+        int ok = spanfx_setup_triangle(x->su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, cs);
+        if (x->tr) trace_setup(x->tr, s, p, attr, nch, x->ncol, ok, &o);
+        /* The reciprocal and gradient products run only for interpolated triangles with an area. */
+        setup = spanfx_cycles_setup(d, &x->su->recip, attr && ok ? nch : 0);
+        SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
+        if (!ok) {
+            SPANFX_COUNT(cs->prims_degenerate, 1);
+        } else {
+            const spanfx_edge *L0, *R0, *L1, *R1;
+            if (o.long_is_left) {
+                L0 = L1 = &o.edge[0];
+                R0 = &o.edge[1];
+                R1 = &o.edge[2];
+            } else {
+                R0 = R1 = &o.edge[0];
+                L0 = &o.edge[1];
+                L1 = &o.edge[2];
+            }
+            spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
+            int64_t cl[SPANFX_MAX_CHANNELS] = {0};
+            raster = segment(x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
+            raster += segment(x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
+        }
+    }
+    flush_block(x, (int32_t)p);
+    if (setup_own) sh->setup_cycles[p] = setup;
+    w->raster[p] += raster;
+    w->drew[p] |= w->own.spans > spans_before;
+    if (w->events) w->events[p] |= events_since(&before, &w->own);
+}
+
 static void *engine_thread_run(void *arg)
 {
     engine_thread *w = arg;
     const engine_shared *sh = w->sh;
     const spanfx_design *d = sh->d;
-    const spanfx_stream *s = sh->s;
     const int64_t W = d->width, H = d->height;
     memset(&w->own, 0, sizeof w->own);
     raster_ctx x;
     x.d = d;
     x.rgb = sh->rgb;
     x.prim_id = sh->prim_id;
-    x.t = w->t;
-    x.nt = sh->nt;
     x.own = &w->own;
     x.scratch = &w->scratch;
     x.c = x.own;
@@ -901,15 +1012,8 @@ static void *engine_thread_run(void *arg)
     x.tr = sh->tr;
     x.norm_in = x.norm_out = NULL;
     x.ncol = sh->pr->color_channels;
-    x.depth = sh->depth;
+    x.depth = sh->depth ? &w->depth : NULL;
     spanfx_quant_init(&x.q, d->dda_frac_bits, d->out_bits, (fx_round)d->out_round);
-    for (int64_t j0 = 0; j0 < H; j0 += SPANFX_BAND_ROWS) {
-        if (!row_owned(&x, j0)) continue;
-        const int64_t j1 = j0 + SPANFX_BAND_ROWS < H ? j0 + SPANFX_BAND_ROWS : H;
-        memset(x.rgb + j0 * W * 3, 0, (size_t)((j1 - j0) * W * 3) * sizeof *x.rgb);
-        for (int64_t k = j0 * W; k < j1 * W; k++) x.prim_id[k] = -1;
-        if (x.depth) spanfx_depth_clear(x.depth, j0, j1);
-    }
     phong_ctx ph;
     x.blk = NULL;
     if (sh->ph) {
@@ -917,109 +1021,17 @@ static void *engine_thread_run(void *arg)
         x.blk = malloc(sizeof *x.blk); /* without it, span by span: the same frame, more slowly */
         if (x.blk) x.blk->n = x.blk->nseg = 0;
     }
-    int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
-    int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
-    int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
-    spanfx_counters before = w->own;
-    for (int64_t p = 0; p < s->n_prims; p++) {
-        const int64_t v = s->prim_offsets[p];
-        const int nv = (int)(s->prim_offsets[p + 1] - v);
-        /* The rows the primitive may reach (a superset: pixel centres lie within its y extent),
-         * and the thread that counts its setup: the owner of the first of them on screen. */
-        int64_t ymin = s->yq[v], ymax = s->yq[v];
-        for (int k = 1; k < nv; k++) {
-            ymin = s->yq[v + k] < ymin ? s->yq[v + k] : ymin;
-            ymax = s->yq[v + k] > ymax ? s->yq[v + k] : ymax;
-        }
-        int64_t jlo = fx_floor_shr(ymin, d->subpixel_bits) - 1, jhi = fx_floor_shr(ymax, d->subpixel_bits) + 1;
-        const int64_t jown = jlo < 0 ? 0 : jlo >= H ? H - 1 : jlo;
-        const int setup_own = row_owned(&x, jown);
-        jlo = jlo < 0 ? 0 : jlo;
-        jhi = jhi >= H ? H - 1 : jhi;
-        if (!setup_own && (jlo > jhi || !rows_owned(&x, jlo, jhi))) continue;
-        if (w->events) before = w->own;
-        const uint64_t spans_before = w->own.spans;
-        spanfx_counters *cs = setup_own ? x.own : x.scratch;
-        x.c = cs;
-        const int mode = s->prim_shading[p];
-        x.prim = p;
-        const int64_t *attr = NULL;
-        int nch = 0, zch = -1;
-        if (mode == SPANFX_SHADE_GOURAUD && x.ncol == 1) {
-            for (int k = 0; k < nv; k++) grey_rows[k] = s->color_q[(v + k) * 3];
-            attr = grey_rows;
-            nch = 1;
-        } else if (mode == SPANFX_SHADE_GOURAUD) {
-            attr = s->color_q + v * 3;
-            nch = 3;
-        } else if (mode == SPANFX_SHADE_PHONG) {
-            phong_attr(&ph, s, v, nv, phong_rows);
-            attr = phong_rows;
-            nch = ph.nch;
-        }
+    for (int64_t band = w->t; band < sh->n_bands; band += sh->nt) {
+        x.y0 = band * sh->band_rows;
+        x.y1 = x.y0 + sh->band_rows < H ? x.y0 + sh->band_rows : H;
+        memset(x.rgb + x.y0 * W * 3, 0, (size_t)((x.y1 - x.y0) * W * 3) * sizeof *x.rgb);
+        for (int64_t k = x.y0 * W; k < x.y1 * W; k++) x.prim_id[k] = -1;
         if (x.depth) {
-            /* depth is one more channel, last; a flat primitive interpolates its constant colour */
-            const int nc = x.ncol;
-            for (int k = 0; k < nv; k++) {
-                for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + (nch ? 1 : nc + 1)) + ch] = attr[k * nch + ch];
-                if (!nch)
-                    for (int ch = 0; ch < nc; ch++) depth_rows[k * (nc + 1) + ch] = s->flat_q[p * 3 + ch];
-            }
-            if (!nch) nch = nc;
-            for (int k = 0; k < nv; k++) depth_rows[k * (nch + 1) + nch] = s->zq[v + k];
-            zch = nch++;
-            attr = depth_rows;
+            w->depth.row0 = x.y0;
+            spanfx_depth_clear(x.depth, x.y0, x.y1);
         }
-        x.zch = zch;
-        x.su = mode == SPANFX_SHADE_PHONG ? sh->su_normal : sh->su_color;
-        x.reg = x.su->reg;
-        x.ph = NULL;
-        if (mode == SPANFX_SHADE_PHONG) {
-            const int32_t m = s->prim_material[p];
-            ph.mat = &sh->mats[m];
-            ph.pw = &ph.power[m];
-            ph.material = m;
-            ph.ii_power = ph.mat->has_specular ? spanfx_power_cycles(ph.pw, d->power_pipelined) : 0;
-            ph.ii = ph.ii_vectors > ph.ii_power ? ph.ii_vectors : ph.ii_power;
-            if (ph.ii < 1) ph.ii = 1;
-            x.ph = &ph;
-        }
-        uint64_t setup = 0, raster = 0;
-        if (nv > 3) {
-            if (x.tr) trace_setup_in(x.tr, s, p, attr, nch, x.ncol);
-            raster = polygon(&x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3, (int32_t)p, &setup);
-            SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
-        } else {
-            spanfx_setup_out o;
-            int ok = spanfx_setup_triangle(x.su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, cs);
-            if (x.tr) trace_setup(x.tr, s, p, attr, nch, x.ncol, ok, &o);
-            /* The reciprocal and gradient products run only for interpolated triangles with an area. */
-            setup = spanfx_cycles_setup(d, &x.su->recip, attr && ok ? nch : 0);
-            SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
-            if (!ok) {
-                SPANFX_COUNT(cs->prims_degenerate, 1);
-            } else {
-                const spanfx_edge *L0, *R0, *L1, *R1;
-                if (o.long_is_left) {
-                    L0 = L1 = &o.edge[0];
-                    R0 = &o.edge[1];
-                    R1 = &o.edge[2];
-                } else {
-                    R0 = R1 = &o.edge[0];
-                    L0 = &o.edge[1];
-                    L1 = &o.edge[2];
-                }
-                spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
-                int64_t cl[SPANFX_MAX_CHANNELS] = {0};
-                raster = segment(&x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
-                raster += segment(&x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
-            }
-        }
-        flush_block(&x, (int32_t)p);
-        if (setup_own) sh->setup_cycles[p] = setup;
-        w->raster[p] = raster;
-        w->drew[p] = w->own.spans > spans_before;
-        if (w->events) w->events[p] = events_since(&before, &w->own);
+        for (int64_t bi = sh->bin_start[band]; bi < sh->bin_start[band + 1]; bi++)
+            draw_prim(&x, &ph, w, sh->bin[bi], sh->setup_band[sh->bin[bi]] == band);
     }
     free(x.blk);
     return NULL;
@@ -1057,18 +1069,14 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     int any_phong = 0;
     for (int64_t p = 0; p < s->n_prims; p++) any_phong |= s->prim_shading[p] == SPANFX_SHADE_PHONG;
     phong_ctx ph;
-    spanfx_depth_unit du = {NULL, 0, 0, 0};
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
+    int64_t *bin_start = NULL, *bin = NULL, *setup_band = NULL;
     engine_thread *w = calloc((size_t)nt, sizeof *w);
     int rc = -1;
     if (!setup_cycles || !w) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
-        goto done;
-    }
-    if (pr.depth && spanfx_depth_alloc(&du, d) != 0) {
-        snprintf(err, errlen, "engine: out of memory for a %dx%d depth buffer", d->width, d->height);
         goto done;
     }
     if (any_phong && phong_begin(&ph, d, s, pr.color_channels, &mats) != 0) {
@@ -1076,13 +1084,19 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         goto done;
     }
     engine_shared sh = {d, s, rgb, prim_id, tr, &pr, &su_color, &su_normal, any_phong ? &ph : NULL, mats,
-                        pr.depth ? &du : NULL, setup_cycles, nt};
+                        pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL};
+    sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : SPANFX_BAND_ROWS;
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
         w[t].t = t;
         w[t].raster = calloc((size_t)np, sizeof *w[t].raster);
         w[t].drew = calloc((size_t)np, sizeof *w[t].drew);
         w[t].events = prim_events ? (t == 0 ? prim_events : calloc((size_t)np, sizeof *w[t].events)) : NULL;
+        if (pr.depth && spanfx_depth_alloc(&w[t].depth, d, sh.band_rows) != 0) {
+            snprintf(err, errlen, "engine: out of memory for a %dx%lld depth buffer", d->width,
+                     (long long)sh.band_rows);
+            goto done;
+        }
         if (!w[t].raster || !w[t].drew || (prim_events && !w[t].events)) {
             snprintf(err, errlen, "engine: out of memory for %lld primitives on %d threads", (long long)s->n_prims,
                      nt);
@@ -1090,6 +1104,38 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         }
     }
     if (prim_events) memset(prim_events, 0, (size_t)s->n_prims * sizeof *prim_events);
+    /* each band's primitives, by a counting sort on the bands each may reach */
+    sh.n_bands = (d->height + sh.band_rows - 1) / sh.band_rows;
+    bin_start = calloc((size_t)sh.n_bands + 2, sizeof *bin_start);
+    setup_band = malloc((size_t)np * sizeof *setup_band);
+    if (!bin_start || !setup_band) {
+        snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
+        goto done;
+    }
+    for (int64_t p = 0; p < s->n_prims; p++) {
+        int64_t jlo, jhi, jown;
+        prim_rows(d, s, p, &jlo, &jhi, &jown);
+        const int64_t b0 = jlo <= jhi ? jlo / sh.band_rows : jown / sh.band_rows;
+        const int64_t b1 = jlo <= jhi ? jhi / sh.band_rows : b0;
+        setup_band[p] = jown / sh.band_rows;
+        for (int64_t b = b0; b <= b1; b++) bin_start[b + 2]++;
+    }
+    for (int64_t b = 0; b < sh.n_bands; b++) bin_start[b + 2] += bin_start[b + 1];
+    bin = malloc((size_t)(bin_start[sh.n_bands + 1] > 0 ? bin_start[sh.n_bands + 1] : 1) * sizeof *bin);
+    if (!bin) {
+        snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
+        goto done;
+    }
+    for (int64_t p = 0; p < s->n_prims; p++) {
+        int64_t jlo, jhi, jown;
+        prim_rows(d, s, p, &jlo, &jhi, &jown);
+        const int64_t b0 = jlo <= jhi ? jlo / sh.band_rows : jown / sh.band_rows;
+        const int64_t b1 = jlo <= jhi ? jhi / sh.band_rows : b0;
+        for (int64_t b = b0; b <= b1; b++) bin[bin_start[b + 1]++] = p;
+    }
+    sh.bin_start = bin_start;
+    sh.bin = bin;
+    sh.setup_band = setup_band;
     spanfx_threads_run(engine_thread_run, w, sizeof *w, nt);
 
     /* Every count was made once, by the thread owning it: the frame's are their sums. The
@@ -1121,12 +1167,15 @@ done:
         for (int t = 0; t < nt; t++) {
             free(w[t].raster);
             free(w[t].drew);
+            spanfx_depth_free(&w[t].depth);
             if (t > 0) free(w[t].events);
         }
     free(w);
     free(setup_cycles);
+    free(bin_start);
+    free(bin);
+    free(setup_band);
     free(ph.power);
     free(mats);
-    spanfx_depth_free(&du);
     return rc;
 }

@@ -37,6 +37,7 @@ from pyharness.stream import quantise  # noqa: E402
 
 QUICK = os.environ.get("SPANFX_BENCH_QUICK") == "1"
 REPS = 3 if QUICK else 5
+PEER_ROUNDS = 1 if QUICK else 3
 NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
 
 
@@ -97,12 +98,16 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
     view, fview = s.c_view(), s.c_float_view()
     rgb, ids = np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32)
     raw, err = native.new_counters(), native.errbuf()
-    tm = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)),
-                     err, "model")
-        tm.append(time.perf_counter() - t0)
+    def model_times(n):
+        out = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)),
+                         err, "model")
+            out.append(time.perf_counter() - t0)
+        return out
+
+    tm = model_times(reps)
     shaded = native.counters_to_dict(raw)["pixels_shaded"]
     out = {"pixels_shaded": shaded, "primitives": s.n_prims, "model_s": float(np.median(tm)),
            "model_mpix_s": shaded / np.median(tm) / 1e6, "model_best_mpix_s": shaded / min(tm) / 1e6}
@@ -116,7 +121,18 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
             tr.append(time.perf_counter() - t0)
         out.update(reference_s=float(np.median(tr)), reference_mpix_s=shaded / np.median(tr) / 1e6)
     if peer:
+        # the machine's speed drifts over seconds (a shared host): the model and the peer take
+        # turns, and the ratio is the median of the rounds' ratios
         g = peer_gl(prims, reps)
+        rounds = [g.get("seconds", math.nan) / float(np.median(tm))]
+        for _ in range(PEER_ROUNDS - 1):
+            if "error" in g:
+                break
+            t_round = float(np.median(model_times(reps)))
+            g2 = peer_gl(prims, reps)
+            if "error" in g2:
+                break
+            rounds.append(g2["seconds"] / t_round)
         img = g.pop("image", None)
         if img is not None:
             # the same work: the peer's frame against the model's, in 8-bit codes
@@ -127,7 +143,8 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
         out["llvmpipe"] = g
         if "error" not in g:
             # the same stream drawn by both: the ratio of their frame times
-            out["ratio_to_llvmpipe"] = g["seconds"] / out["model_s"]
+            out["ratio_to_llvmpipe"] = float(np.median(rounds))
+            out["ratio_rounds"] = rounds
     return out
 
 
@@ -444,7 +461,8 @@ def markdown(r: dict) -> str:
                   + ", `LP_NUM_THREADS=1`, float, bench/peer_gl.py: Gouraud interpolates the colour, Phong "
                     "normalises N and evaluates Blinn-Phong with the stream's lights, depth test on), in the same "
                     "run, one thread each. The ratio is llvmpipe's frame time over the model's (counters on, "
-                    "bit-exact); the targets are the issue's.", "",
+                    "bit-exact), the median of rounds in which the two take turns (the machine's speed drifts "
+                    "between seconds); the targets are the issue's.", "",
                   "| case | model Mpix/s | llvmpipe Mpix/s | ratio | target | met | frames agree (within 2 codes) |",
                   "|---|---|---|---|---|---|---|"]
         targets = {"full-screen pair 1920x1080, Gouraud": 2.0,

@@ -105,13 +105,19 @@ def test_the_row_figures_are_the_frame_figures(seed):
         assert row[k] == full[k], k
 
 
-def test_a_silent_error_is_found_where_only_the_candidates_are_bounded():
-    f = render.render("teapot_phong", {}, W, H, gouraud=False)
+@pytest.mark.parametrize("scene_name,wrong", [("teapot_phong", None), ("teapot", 2)])
+def test_a_silent_error_is_found_where_only_the_candidates_are_bounded(scene_name, wrong):
+    """A pixel made wrong: by half the range on a Phong pixel, and by 2 LSB on a Gouraud pixel
+    (whose bound is about 1 LSB: an error just past the least bound a pixel can have)."""
+    f = render.render(scene_name, {}, W, H, gouraud=False)
     ys, xs = np.nonzero(f.model_id >= 0)
     y, x = ys[len(ys) // 2], xs[len(xs) // 2]
     f.model_rgb = f.model_rgb.copy()
-    f.model_rgb[y, x, 1] = 255 - f.model_rgb[y, x, 1]
+    v = int(f.model_rgb[y, x, 1])
+    f.model_rgb[y, x, 1] = 255 - v if wrong is None else (v + wrong if v + wrong <= 255 else v - wrong)
+    full = bounds.check(f, render.frame_bounds(f))
+    assert full["silent_error_pixels"] == 1
     row = render.row_metrics(f)
     assert row["silent_error_pixels"] == 1
     assert (row["silent_errors"][0]["x"], row["silent_errors"][0]["y"]) == (x, y)
-    assert row["silent_errors"] == bounds.check(f, render.frame_bounds(f))["silent_errors"]
+    assert row["silent_errors"] == full["silent_errors"]

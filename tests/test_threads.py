@@ -11,9 +11,23 @@ from pyharness.scene import load_scene
 from pyharness.stream import quantise
 
 
+def _traced(ds, stream, W: int, H: int):
+    """The frame of a traced render: the whole frame as one band, span by span."""
+    L = native.lib()
+    rgb, ids, raw, err = np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32), native.new_counters(), \
+        native.errbuf()
+    native.check(L.spanfx_render_traced(ds, stream.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
+                                        len(err)), err, "traced")
+    return rgb, ids, raw
+
+
 def _same_on_threads(d: dict, stream, W: int, H: int, threads=(2, 3, 4, 7)) -> None:
     ds = design.to_struct(d)
     rgb, ids, raw, ev = render.run_model(ds, stream, W, H, events=True)
+    # bands and blocks against one band span by span
+    rgb_1, ids_1, raw_1 = _traced(ds, stream, W, H)
+    assert np.array_equal(rgb, rgb_1) and np.array_equal(ids, ids_1), "bands draw another frame than one band"
+    assert native.counters_to_dict(raw) == native.counters_to_dict(raw_1), "bands count otherwise than one band"
     for t in threads:
         rgb_t, ids_t, raw_t, ev_t = render.run_model(ds, stream, W, H, events=True, threads=t)
         assert np.array_equal(rgb, rgb_t), f"{t} threads: another frame"

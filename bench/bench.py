@@ -108,8 +108,9 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
         return out
 
     tm = model_times(reps)
-    shaded = native.counters_to_dict(raw)["pixels_shaded"]
-    out = {"pixels_shaded": shaded, "primitives": s.n_prims, "model_s": float(np.median(tm)),
+    cnt = native.counters_to_dict(raw)
+    shaded = cnt["pixels_shaded"]
+    out = {"pixels_shaded": shaded, "primitives": s.n_prims, "spans": cnt["spans"], "model_s": float(np.median(tm)),
            "model_mpix_s": shaded / np.median(tm) / 1e6, "model_best_mpix_s": shaded / min(tm) / 1e6}
     if reference:
         ref, rids = np.empty((H, W, 3)), np.empty((H, W), np.int32)
@@ -423,6 +424,15 @@ def markdown(r: dict) -> str:
               "|---|" + "---|" * len(st["triangles"]),
               "| model s | " + " | ".join(f"{t:.4f}" for t in st["model_s"]) + " |", "",
               f"Time against triangle count at fixed covered area: exponent {st['exponent']:.3f}.", ""]
+    pe, te = sp["exponent"], st["exponent"]
+    lines += [f"Targets: the pixel exponent within 1.00 +/- 0.1 ({'met' if abs(pe - 1) <= 0.1 else 'not met'}), the "
+              f"triangle exponent at most 1 ({'met' if te <= 1 else 'not met'}). At {st['triangles'][-1]:,} triangles "
+              f"a triangle costs {st['model_s'][-1] / st['triangles'][-1] * 1e9:.0f} ns (the frame's time over its "
+              f"triangles)."]
+    spans = [c for c in r["cases"] if c["case"].startswith("teapot") and c.get("spans")]
+    lines += [f"{c['case']}: {c['spans']:,} spans of {c['pixels_shaded'] / c['spans']:.1f} pixels on average, "
+              f"{c['model_s'] / c['spans'] * 1e9:.0f} ns a span (the frame's time over its spans)." for c in spans]
+    lines.append("")
     lines += ["## Counters", "", "Full-screen pair at 1920x1080, the model with its counters and built without them "
               "(`build/libspanfx_nocount.so`, `-DSPANFX_NO_COUNTERS`), calls interleaved within each of several "
               "fresh processes; medians over the processes, and the range of the cost among them:", "",

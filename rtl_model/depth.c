@@ -35,12 +35,6 @@ void spanfx_depth_free(spanfx_depth_unit *u)
     u->zbuf = NULL;
 }
 
-/* The compare of depth_func `func` (a constant in each loop below): does code c pass old o? */
-FX_ALWAYS_INLINE int depth_pass(int func, int64_t c, int64_t o)
-{
-    return func == 0 ? c < o : func == 1 ? c <= o : func == 2 ? c > o : func == 3 ? c >= o : 1;
-}
-
 /* The loop of one compare function; each caller below passes a constant. */
 FX_ALWAYS_INLINE int64_t depth_loop(const spanfx_depth_unit *u, int func, const int64_t *z, int reg_frac, int64_t m,
                                     int32_t *zb, int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat)
@@ -50,7 +44,7 @@ FX_ALWAYS_INLINE int64_t depth_loop(const spanfx_depth_unit *u, int func, const 
     int64_t passed = 0;
     for (int64_t k = 0; k < m; k++) {
         const int64_t c = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, sat), o = zb[k];
-        const int p = depth_pass(func, c, o);
+        const int p = spanfx_depth_pass(func, c, o);
         zc[k] = c;
         old[k] = o;
         pass[k] = (uint8_t)p;
@@ -85,7 +79,7 @@ FX_ALWAYS_INLINE int64_t depth_write_loop(const spanfx_depth_unit *u, int func, 
     int64_t passed = 0, cmin = INT64_MAX, cmax = -1;
     for (int64_t k = 0; k < m; k++) {
         const int64_t c = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, NULL), o = zb[k];
-        const int p = depth_pass(func, c, o);
+        const int p = spanfx_depth_pass(func, c, o);
         cmin = c < cmin ? c : cmin;
         cmax = c > cmax ? c : cmax;
         if (p) {

@@ -51,6 +51,12 @@ void spanfx_depth_free(spanfx_depth_unit *u);
 int64_t spanfx_depth_run(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, int64_t m, int64_t j, int64_t i0,
                          int64_t *zc, int64_t *old, uint8_t *pass, uint64_t *sat);
 
+/* The compare of depth_func `func` (0 less .. 4 always): does code c pass the buffer's o? */
+static inline int spanfx_depth_pass(int func, int64_t c, int64_t o)
+{
+    return func == 0 ? c < o : func == 1 ? c <= o : func == 2 ? c > o : func == 3 ? c >= o : 1;
+}
+
 /* spanfx_depth_run and the engine's writes in one pass, for frames without a trace: the m
  * fragments of row j from column i0 are tested, and each passing one writes its three colour
  * codes (codes[3k..3k+2]) to rgb[3k..] and prim to ids[k] (rgb and ids at pixel (i0, j) of the

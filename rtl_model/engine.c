@@ -402,6 +402,76 @@ static void flush_block(raster_ctx *x, int32_t prim)
     b->nseg = 0;
 }
 
+/* A Gouraud or flat span with a depth unit, untraced, whose adders neither wrap nor clamp at
+ * the quantiser (a mesh's usual span): the z adder, the quantiser's closed form, the depth test
+ * and the writes in one pass over the span, rounding mode and compare function constant. The
+ * same z codes, colour codes, writes and counts as the chunked path (spanfx_span_run,
+ * spanfx_quant_span, spanfx_depth_write): with no wrap the adder's values are c + k g exactly,
+ * and the codes are the closed form's (tests/test_threads.py, tests/test_vectors_path.py
+ * compare the frames with the traced path's). Returns the fragments written. */
+FX_ALWAYS_INLINE uint64_t gouraud_depth_loop(raster_ctx *x, fx_round rnd, int func, const int64_t *start,
+                                             const int64_t *gx, int64_t n, int64_t j, int64_t a, int32_t prim)
+{
+    const spanfx_depth_unit *u = x->depth;
+    const int64_t W = x->d->width, max = x->q.max_code;
+    const int f = x->q.frac_bits, nc = x->ncol, zch = x->zch;
+    uint64_t t[3] = {0, 0, 0}, G[3] = {0, 0, 0};
+    for (int ch = 0; ch < nc; ch++) {
+        t[ch] = (uint64_t)start[ch] * (uint64_t)max;
+        G[ch] = (uint64_t)gx[ch] * (uint64_t)max;
+    }
+    int32_t *zb = u->zbuf + (j - u->row0) * u->width + a;
+    uint16_t *rgb = x->rgb + (j * W + a) * 3;
+    int32_t *ids = x->prim_id + j * W + a;
+    const fx_fmt zf = fx_uq(0, u->bits);
+    const int shift = x->reg.frac_bits - u->bits;
+    const int64_t z0 = start[zch], gz = gx[zch];
+    int64_t zv = z0, cmin = INT64_MAX, cmax = -1;
+    uint64_t passed = 0;
+    for (int64_t k = 0; k < n; k++, zv += gz) {
+        const int64_t c = fx_narrow(zv, shift, zf, FX_HALF_EVEN, FX_SAT, NULL), o = zb[k];
+        const int p = spanfx_depth_pass(func, c, o);
+        cmin = c < cmin ? c : cmin;
+        cmax = c > cmax ? c : cmax;
+        if (p) {
+            zb[k] = (int32_t)c;
+            ids[k] = prim;
+            const uint16_t r = spanfx_quant_code(t[0], f, rnd);
+            rgb[3 * k] = r;
+            rgb[3 * k + 1] = nc > 1 ? spanfx_quant_code(t[1], f, rnd) : r;
+            rgb[3 * k + 2] = nc > 1 ? spanfx_quant_code(t[2], f, rnd) : r;
+        }
+        for (int ch = 0; ch < 3; ch++) t[ch] += G[ch];
+        passed += (uint64_t)p;
+    }
+    if (n > 0 && (cmin == 0 || cmax == fx_max(zf))) { /* a clamp's code: counted value by value */
+        uint64_t events = 0;
+        zv = z0;
+        for (int64_t k = 0; k < n; k++, zv += gz) (void)fx_narrow(zv, shift, zf, FX_HALF_EVEN, FX_SAT, &events);
+        SPANFX_COUNT(x->c->sat[SPANFX_UNIT_DEPTH], events);
+    }
+    return passed;
+}
+
+static uint64_t gouraud_depth_span(raster_ctx *x, const int64_t *start, const int64_t *gx, int64_t n, int64_t j,
+                                   int64_t a, int32_t prim)
+{
+#define GD_FUNCS(R)                                                                  \
+    switch (x->depth->func) {                                                        \
+    case 0: return gouraud_depth_loop(x, R, 0, start, gx, n, j, a, prim);            \
+    case 1: return gouraud_depth_loop(x, R, 1, start, gx, n, j, a, prim);            \
+    case 2: return gouraud_depth_loop(x, R, 2, start, gx, n, j, a, prim);            \
+    case 3: return gouraud_depth_loop(x, R, 3, start, gx, n, j, a, prim);            \
+    default: return gouraud_depth_loop(x, R, 4, start, gx, n, j, a, prim);           \
+    }
+    switch (x->q.rnd) {
+    case FX_TRUNC: GD_FUNCS(FX_TRUNC)
+    case FX_HALF_UP: GD_FUNCS(FX_HALF_UP)
+    default: GD_FUNCS(FX_HALF_EVEN)
+    }
+#undef GD_FUNCS
+}
+
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
  * (Gouraud, flat) or the Phong units. Returns the span's cycles. */
 static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_t il, int64_t ir,
@@ -417,9 +487,12 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     int64_t start[SPANFX_MAX_CHANNELS];
     const int nv = span_channels(x, o);
     int64_t *tspan = NULL;
+    uint64_t wraps = 0;
     for (int ch = 0; ch < nv; ch++) {
         start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
-        SPANFX_COUNT(c->wrap[SPANFX_UNIT_SPAN_DDA], spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg));
+        const uint64_t w = spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg);
+        wraps += w;
+        SPANFX_COUNT(c->wrap[SPANFX_UNIT_SPAN_DDA], w);
         if (x->tr) {
             int64_t r[8] = {x->prim, j, a, n, ch, fx_width(x->reg), start[ch], o->gx[ch]};
             spanfx_trace_emit(x->tr, SPANFX_TR_SPAN_IN, r);
@@ -448,12 +521,16 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         k0 += m;
         if (blk->n == SPAN_CHUNK) flush_block(x, prim);
     }
+    int one_pass = fused && depth && !x->tr && wraps == 0;
+    for (int ch = 0; one_pass && ch < x->ncol; ch++)
+        one_pass = spanfx_quant_linear_fits(&x->q, start[ch], o->gx[ch], n, x->reg);
+    if (one_pass) written = gouraud_depth_span(x, start, o->gx, n, j, a, prim);
     if (fused && !depth) {
         for (int ch = 0; ch < x->ncol; ch++)
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         if (x->ncol == 1) grey_to_rgb(row, n);
     }
-    for (int64_t k0 = 0; k0 < (!blk && (x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
+    for (int64_t k0 = 0; k0 < (!blk && !one_pass && (x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
         /* the adder outputs: z, the Phong units' input, and the records */

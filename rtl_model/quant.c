@@ -131,14 +131,13 @@ static void quant_span_linear(const spanfx_quant_unit *q, int64_t c, int64_t g, 
     const int64_t m = b - a;
     switch (q->rnd) {
     case FX_TRUNC:
-        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = (uint16_t)(t >> f);
+        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = spanfx_quant_code(t, f, FX_TRUNC);
         break;
     case FX_HALF_UP:
-        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = (uint16_t)((t + (uint64_t)half) >> f);
+        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = spanfx_quant_code(t, f, FX_HALF_UP);
         break;
     default:
-        for (int64_t k = 0; k < m; k++, t += step)
-            o[k * stride] = (uint16_t)((t + (uint64_t)half - 1u + ((t >> f) & 1u)) >> f);
+        for (int64_t k = 0; k < m; k++, t += step) o[k * stride] = spanfx_quant_code(t, f, FX_HALF_EVEN);
         break;
     }
 }

@@ -33,6 +33,30 @@ static inline void spanfx_quant_init(spanfx_quant_unit *q, int frac_bits, int ou
     q->max_code = (INT64_C(1) << out_bits) - 1;
 }
 
+/* The closed form of a span that neither wraps nor clamps (quant.c): pixel k's code is
+ * spanfx_quant_code(t0 + k G) with t0 = c (2^n - 1) and G = g (2^n - 1), in modular uint64
+ * arithmetic, whose result is exact for such a span. spanfx_quant_linear_fits says whether the
+ * span c + k g, k < n, of register reg is one. */
+FX_ALWAYS_INLINE uint16_t spanfx_quant_code(uint64_t t, int f, fx_round rnd)
+{
+    const uint64_t half = UINT64_C(1) << (f - 1);
+    return rnd == FX_TRUNC ? (uint16_t)(t >> f)
+           : rnd == FX_HALF_UP ? (uint16_t)((t + half) >> f)
+                               : (uint16_t)((t + half - 1u + ((t >> f) & 1u)) >> f);
+}
+
+static inline int spanfx_quant_linear_fits(const spanfx_quant_unit *q, int64_t c, int64_t g, int64_t n, fx_fmt reg)
+{
+    const int f = q->frac_bits;
+    const int64_t max = q->max_code, half = INT64_C(1) << (f - 1);
+    const int64_t cs = fx_wrap(c, reg), gs = fx_wrap(g, reg), end = cs + (n - 1) * gs;
+    if (end < fx_min(reg) || end > fx_max(reg)) return 0;
+    const int64_t lo = q->rnd == FX_TRUNC ? 0 : -half;
+    const int64_t hi = (int64_t)((uint64_t)(max + 1) << f) - (q->rnd == FX_TRUNC ? 0 : half);
+    const int64_t t0 = cs * max, tend = t0 + (n - 1) * gs * max;
+    return t0 >= lo && t0 < hi && tend >= lo && tend < hi;
+}
+
 /* Quantises the span DDA's sequence c + k g (mod 2^w of reg), k = 0..n-1, straight to codes:
  * the adder and the quantiser fused, for spans that need no per-pixel record. A span that never
  * wraps goes by the closed form (quant.c: its clamped ends found by division, a shift per pixel

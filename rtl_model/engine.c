@@ -2,6 +2,7 @@
 #include "engine.h"
 
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -941,6 +942,7 @@ typedef struct engine_shared {
     const int64_t *bin_start;         /* n_bands + 1: band b's primitives are bin[bin_start[b] ..) */
     const int64_t *bin;               /* primitive indices, in stream order within each band */
     const int64_t *setup_band;        /* n_prims: the band that counts the primitive's setup */
+    atomic_llong *next_band;          /* the next band a thread takes */
 } engine_shared;
 
 typedef struct engine_thread {
@@ -1098,7 +1100,9 @@ static void *engine_thread_run(void *arg)
         x.blk = malloc(sizeof *x.blk); /* without it, span by span: the same frame, more slowly */
         if (x.blk) x.blk->n = x.blk->nseg = 0;
     }
-    for (int64_t band = w->t; band < sh->n_bands; band += sh->nt) {
+    /* the bands in the order the threads come for them: whichever thread draws a band, its
+     * counts are the same, and they are summed */
+    for (int64_t band; (band = (int64_t)atomic_fetch_add(sh->next_band, 1)) < sh->n_bands;) {
         x.y0 = band * sh->band_rows;
         x.y1 = x.y0 + sh->band_rows < H ? x.y0 + sh->band_rows : H;
         memset(x.rgb + x.y0 * W * 3, 0, (size_t)((x.y1 - x.y0) * W * 3) * sizeof *x.rgb);
@@ -1161,7 +1165,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         goto done;
     }
     engine_shared sh = {d, s, rgb, prim_id, tr, &pr, &su_color, &su_normal, any_phong ? &ph : NULL, mats,
-                        pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL};
+                        pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL, NULL};
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : SPANFX_BAND_ROWS;
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
@@ -1213,6 +1217,9 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.bin_start = bin_start;
     sh.bin = bin;
     sh.setup_band = setup_band;
+    atomic_llong next_band;
+    atomic_init(&next_band, 0);
+    sh.next_band = &next_band;
     spanfx_threads_run(engine_thread_run, w, sizeof *w, nt);
 
     /* Every count was made once, by the thread owning it: the frame's are their sums. The

@@ -492,7 +492,7 @@ def markdown(r: dict) -> str:
         lines.append("")
     if "threads" in r:
         lines += ["## Threads", "", "One frame on two threads (`spanfx render --threads 2`, spanfx_render_threads: "
-                  "32-row bands dealt round-robin) against one, calls interleaved, medians; the frames, ids and "
+                  "bands of rows taken by the threads as they come) against one, calls interleaved, medians; the frames, ids and "
                   "counters of the two compared bit for bit:", "",
                   "| case | 1 thread ms | 2 threads ms | speed-up | target | identical |", "|---|---|---|---|---|---|"]
         for name, t in r["threads"].items():

@@ -257,9 +257,20 @@ typedef struct frag_block {
 } frag_block;
 
 /* Rows of a band: the frame is drawn a band at a time, each band's primitives in stream order,
- * so that the band's colours, ids and z (860 KB at 1920 pixels a row) stay in cache while its
- * primitives are drawn; the threads take bands in turn. A traced frame is one band. */
-#define SPANFX_BAND_ROWS 32
+ * so that the band's colours, ids and z stay in cache while its primitives are drawn; the threads
+ * take bands in turn. A band is the power of two of rows, 8 to 64, that keeps it within
+ * SPANFX_BAND_PIXELS (1.7 MB of colour, id and z: a core's L2 on the machines measured; 64 rows
+ * at 1920 pixels, 32 at 3840). A primitive reaching several bands is set up in each, so taller
+ * bands set up less. The frame is the same for any band (tests/test_threads.py). A traced
+ * frame is one band. */
+#define SPANFX_BAND_PIXELS (INT64_C(1) << 17)
+
+static int64_t band_rows(const spanfx_design *d)
+{
+    int64_t rows = 64;
+    while (rows > 8 && rows * d->width > SPANFX_BAND_PIXELS) rows /= 2;
+    return rows;
+}
 
 static inline int row_owned(const raster_ctx *x, int64_t j)
 {
@@ -1166,7 +1177,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     }
     engine_shared sh = {d, s, rgb, prim_id, tr, &pr, &su_color, &su_normal, any_phong ? &ph : NULL, mats,
                         pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL, NULL};
-    sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : SPANFX_BAND_ROWS;
+    sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
         w[t].t = t;

@@ -58,9 +58,10 @@ def test_a_scene_draws_the_same_on_any_number_of_threads(scene_name, over):
 @pytest.mark.parametrize("seed", range(40))
 def test_random_frames_draw_the_same_on_any_number_of_threads(seed):
     """The corpus's designs and streams: slivers, polygons past the frame, saturating and
-    wrapping designs, frames from 16 rows (one band) to 120, every shading."""
+    wrapping designs, frames from 16 rows (one band) to 300, every shading."""
     draw = RngDraw(1000 + seed)
-    W, H = draw.integer(16, 160), draw.integer(16, 120)
+    # up to 5 bands of 64 rows; the widest frames take bands of 32 rows (band_rows in engine.c)
+    W, H = draw.integer(16, 400) if seed % 5 else draw.integer(2000, 4500), draw.integer(16, 300)
     d = draw_design(draw, W, H)
     ds = design.to_struct(d)
     prims = draw_prims(draw, W, H, guard_band(d)) if seed % 2 else screen_primitives(

@@ -81,11 +81,11 @@ enum { SPANFX_EV_DEGENERATE = 1 << SPANFX_UNIT_COUNT };
 int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                       spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, char *err, size_t errlen);
 
-/* spanfx_engine_run on `threads` threads (1 to SPANFX_MAX_THREADS), each drawing blocks of 32
- * rows dealt round-robin: the same frame, primitive ids, events and counters as one thread,
- * bit for bit (every count is made once, by the thread owning the row or, for a primitive's
- * setup, the owner of its first row; the cycles compose in stream order after the threads
- * join). A trace is drawn on one thread whatever `threads` says. */
+/* spanfx_engine_run on `threads` threads (1 to SPANFX_MAX_THREADS), each taking bands of rows
+ * (engine.c) as it comes for them: the same frame, primitive ids, events and counters as one
+ * thread, bit for bit (every count is made once, in the band owning its row or, for a
+ * primitive's setup, the band of its first row; the cycles compose in stream order after the
+ * threads join). A trace is drawn on one thread whatever `threads` says. */
 #define SPANFX_MAX_THREADS 64
 int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                               spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, int threads, char *err,

@@ -502,7 +502,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     uint64_t wraps = 0;
     for (int ch = 0; ch < nv; ch++) {
         start[ch] = fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
-        const uint64_t w = spanfx_span_wraps(start[ch], o->gx[ch], n, x->reg);
+        const uint64_t w = spanfx_span_wraps_inline(start[ch], o->gx[ch], n, x->reg);
         wraps += w;
         SPANFX_COUNT(c->wrap[SPANFX_UNIT_SPAN_DDA], w);
         if (x->tr) {

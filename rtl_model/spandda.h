@@ -27,4 +27,14 @@ void spanfx_span_run(int64_t c, int64_t g, int64_t n, fx_fmt reg, int64_t *out);
 /* Pixels k in [0, n) whose unwrapped value c + k g lies outside the range of reg. */
 uint64_t spanfx_span_wraps(int64_t c, int64_t g, int64_t n, fx_fmt reg);
 
+/* spanfx_span_wraps with a span's usual case, its last value inside the register, decided
+ * without a call (a span is a dozen pixels on a mesh; the count is the same). */
+static inline uint64_t spanfx_span_wraps_inline(int64_t c, int64_t g, int64_t n, fx_fmt reg)
+{
+    if (n <= 0 || g == 0) return 0;
+    const int64_t end = c + (n - 1) * g;
+    if (end >= fx_min(reg) && end <= fx_max(reg)) return 0;
+    return spanfx_span_wraps(c, g, n, reg);
+}
+
 #endif

@@ -62,7 +62,7 @@ uint64_t spanfx_cycles_setup(const spanfx_design *d, const spanfx_recip_unit *r,
 
 static inline uint64_t spanfx_cycles_span(int64_t n, int lanes)
 {
-    return (uint64_t)((n + lanes - 1) / lanes);
+    return lanes == 1 ? (uint64_t)n : (uint64_t)((n + lanes - 1) / lanes); /* a divide costs a dozen pixels' adds */
 }
 
 void spanfx_cycles_begin(spanfx_cycle_acc *a, const spanfx_design *d);

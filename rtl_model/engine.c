@@ -438,13 +438,11 @@ FX_ALWAYS_INLINE uint64_t gouraud_depth_loop(raster_ctx *x, fx_round rnd, int fu
     const fx_fmt zf = fx_uq(0, u->bits);
     const int shift = x->reg.frac_bits - u->bits;
     const int64_t z0 = start[zch], gz = gx[zch];
-    int64_t zv = z0, cmin = INT64_MAX, cmax = -1;
+    int64_t zv = z0;
     uint64_t passed = 0;
     for (int64_t k = 0; k < n; k++, zv += gz) {
         const int64_t c = fx_narrow(zv, shift, zf, FX_HALF_EVEN, FX_SAT, NULL), o = zb[k];
         const int p = spanfx_depth_pass(func, c, o);
-        cmin = c < cmin ? c : cmin;
-        cmax = c > cmax ? c : cmax;
         if (p) {
             zb[k] = (int32_t)c;
             ids[k] = prim;
@@ -456,7 +454,12 @@ FX_ALWAYS_INLINE uint64_t gouraud_depth_loop(raster_ctx *x, fx_round rnd, int fu
         for (int ch = 0; ch < 3; ch++) t[ch] += G[ch];
         passed += (uint64_t)p;
     }
-    if (n > 0 && (cmin == 0 || cmax == fx_max(zf))) { /* a clamp's code: counted value by value */
+    /* z is linear along the span and its narrowing monotone, so the codes' extremes are those of
+     * the ends; a run reaching a clamp's code is counted value by value */
+    const int64_t c0 = fx_narrow(z0, shift, zf, FX_HALF_EVEN, FX_SAT, NULL);
+    const int64_t c1 = n > 0 ? fx_narrow(z0 + (n - 1) * gz, shift, zf, FX_HALF_EVEN, FX_SAT, NULL) : c0;
+    const int64_t cmin = c0 < c1 ? c0 : c1, cmax = c0 < c1 ? c1 : c0;
+    if (n > 0 && (cmin == 0 || cmax == fx_max(zf))) {
         uint64_t events = 0;
         zv = z0;
         for (int64_t k = 0; k < n; k++, zv += gz) (void)fx_narrow(zv, shift, zf, FX_HALF_EVEN, FX_SAT, &events);

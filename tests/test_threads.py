@@ -108,3 +108,28 @@ def test_the_render_command_on_threads_writes_the_same_frame(tmp_path):
     assert (tmp_path / "1" / "fixed.png").read_bytes() == (tmp_path / "3" / "fixed.png").read_bytes()
     bad = run("--threads", "0", "--out", str(tmp_path / "bad"))
     assert bad.returncode == 2 and "--threads 0" in bad.stderr and not (tmp_path / "bad").exists()
+
+
+def test_depth_saturation_counts_alike_in_bands_and_in_one():
+    """Two overlapping triangles whose z reaches 0 and 1: the depth unit's narrowing clamps at
+    both ends, and the one-pass spans count it as the span-by-span path does."""
+    from pyharness.geometry import ScreenPrims
+
+    W, H = 300, 260
+    # vertices on pixel centres, where the interpolated z is the vertex's own to within rounding
+    x = np.array([10.5, 290.5, 150.5, 10.5, 290.5, 150.5])
+    y = np.array([10.5, 20.5, 250.5, 240.5, 245.5, 5.5])
+    z = np.array([0.0, 1.0, 0.5, 1.0, 0.0, 0.999999])
+    col = np.array([[0.1, 0.5, 0.9], [0.9, 0.2, 0.1], [0.4, 0.4, 0.4]] * 2)
+    prims = ScreenPrims(W, H, np.array([0, 3, 6], np.int64), np.array([1, 1], np.uint8), x, y, z, col,
+                        np.full((2, 3), 0.5), np.tile([0.0, 0.0, 1.0], (6, 1)))
+    sat = []
+    for bits, frac, rnd in ((8, 10, "trunc"), (8, 12, "half_up"), (10, 10, "trunc")):
+        d = design.resolve({"width": W, "height": H, "depth_test": "on", "depth_bits": bits, "dda_frac_bits": frac,
+                            "color_frac_bits": 8, "grad_round": rnd})
+        ds = design.to_struct(d)
+        stream = quantise(d, prims, ds)
+        _, _, raw = render.run_model(ds, stream, W, H)
+        sat.append(native.counters_to_dict(raw)["sat"]["depth"])
+        _same_on_threads(d, stream, W, H, threads=(2, 3))
+    assert min(sat) > 0, sat

@@ -961,7 +961,6 @@ typedef struct engine_shared {
 
 typedef struct engine_thread {
     const engine_shared *sh;
-    int t;
     spanfx_counters own, scratch;
     uint64_t *raster;                 /* n_prims: raster cycles of this thread's rows */
     uint8_t *drew;                    /* n_prims: a span on this thread's rows */
@@ -1183,7 +1182,6 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
-        w[t].t = t;
         w[t].raster = calloc((size_t)np, sizeof *w[t].raster);
         w[t].drew = calloc((size_t)np, sizeof *w[t].drew);
         w[t].events = prim_events ? (t == 0 ? prim_events : calloc((size_t)np, sizeof *w[t].events)) : NULL;

@@ -468,6 +468,34 @@ FX_ALWAYS_INLINE uint64_t gouraud_depth_loop(raster_ctx *x, fx_round rnd, int fu
     return passed;
 }
 
+/* An RGB Gouraud span without a depth unit that neither wraps nor clamps: the three channels'
+ * closed-form codes (spanfx_quant_code, as spanfx_quant_span gives them) written a pixel at a
+ * time, in one pass over the row. */
+FX_ALWAYS_INLINE void gouraud_loop(const raster_ctx *x, fx_round rnd, const int64_t *start, const int64_t *gx,
+                                   int64_t n, uint16_t *row)
+{
+    const int64_t max = x->q.max_code;
+    const int f = x->q.frac_bits;
+    uint64_t t0 = (uint64_t)start[0] * (uint64_t)max, t1 = (uint64_t)start[1] * (uint64_t)max,
+             t2 = (uint64_t)start[2] * (uint64_t)max;
+    const uint64_t g0 = (uint64_t)gx[0] * (uint64_t)max, g1 = (uint64_t)gx[1] * (uint64_t)max,
+                   g2 = (uint64_t)gx[2] * (uint64_t)max;
+    for (int64_t k = 0; k < n; k++, t0 += g0, t1 += g1, t2 += g2) {
+        row[3 * k] = spanfx_quant_code(t0, f, rnd);
+        row[3 * k + 1] = spanfx_quant_code(t1, f, rnd);
+        row[3 * k + 2] = spanfx_quant_code(t2, f, rnd);
+    }
+}
+
+static void gouraud_span(const raster_ctx *x, const int64_t *start, const int64_t *gx, int64_t n, uint16_t *row)
+{
+    switch (x->q.rnd) {
+    case FX_TRUNC: gouraud_loop(x, FX_TRUNC, start, gx, n, row); break;
+    case FX_HALF_UP: gouraud_loop(x, FX_HALF_UP, start, gx, n, row); break;
+    default: gouraud_loop(x, FX_HALF_EVEN, start, gx, n, row); break;
+    }
+}
+
 static uint64_t gouraud_depth_span(raster_ctx *x, const int64_t *start, const int64_t *gx, int64_t n, int64_t j,
                                    int64_t a, int32_t prim)
 {
@@ -540,7 +568,12 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     for (int ch = 0; one_pass && ch < x->ncol; ch++)
         one_pass = spanfx_quant_linear_fits(&x->q, start[ch], o->gx[ch], n, x->reg);
     if (one_pass) written = gouraud_depth_span(x, start, o->gx, n, j, a, prim);
-    if (fused && !depth) {
+    int linear = fused && !depth && !x->tr && wraps == 0 && x->ncol == 3;
+    for (int ch = 0; linear && ch < 3; ch++)
+        linear = spanfx_quant_linear_fits(&x->q, start[ch], o->gx[ch], n, x->reg);
+    if (linear) {
+        gouraud_span(x, start, o->gx, n, row);
+    } else if (fused && !depth) {
         for (int ch = 0; ch < x->ncol; ch++)
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         if (x->ncol == 1) grey_to_rgb(row, n);

@@ -487,7 +487,8 @@ FX_ALWAYS_INLINE void gouraud_loop(const raster_ctx *x, fx_round rnd, const int6
     }
 }
 
-static void gouraud_span(const raster_ctx *x, const int64_t *start, const int64_t *gx, int64_t n, uint16_t *row)
+SPANFX_VECTORISED static void gouraud_span(const raster_ctx *x, const int64_t *start, const int64_t *gx, int64_t n,
+                                           uint16_t *row)
 {
     switch (x->q.rnd) {
     case FX_TRUNC: gouraud_loop(x, FX_TRUNC, start, gx, n, row); break;
@@ -496,8 +497,8 @@ static void gouraud_span(const raster_ctx *x, const int64_t *start, const int64_
     }
 }
 
-static uint64_t gouraud_depth_span(raster_ctx *x, const int64_t *start, const int64_t *gx, int64_t n, int64_t j,
-                                   int64_t a, int32_t prim)
+SPANFX_VECTORISED static uint64_t gouraud_depth_span(raster_ctx *x, const int64_t *start, const int64_t *gx,
+                                                     int64_t n, int64_t j, int64_t a, int32_t prim)
 {
 #define GD_FUNCS(R)                                                                  \
     switch (x->depth->func) {                                                        \

@@ -217,7 +217,8 @@ static inline int fx_bitlen(uint64_t x)
 #endif
 }
 
-/* The per-pixel stage loops (span DDA, normaliser, shader, quantiser, the reference's rows)
+/* The per-pixel stage loops (span DDA, normaliser, shader, quantiser, the engine's one-pass
+ * Gouraud spans, the reference's rows)
  * are written so that a compiler vectorises them; SPANFX_VECTORISED builds each such entry point
  * once per x86-64 level (baseline, v3 = AVX2, v4 = AVX-512) and picks one when the library is
  * loaded. Integer code (and, in the reference, IEEE operations without contraction), so every

@@ -547,9 +547,10 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     x->row = j;
     const int depth = x->depth != NULL;
     uint64_t written = 0;
-    /* Gouraud and flat: the adder and the quantiser fused (the closed form of quant.h), with a
-     * trace or without: records observe the adder, they never choose the path that makes the
-     * codes, so golden vectors hold what every render draws */
+    /* Gouraud and flat: the adder and the quantiser fused (the closed form of quant.h). An
+     * untraced span that neither wraps nor clamps takes a one-pass kernel instead, with the same
+     * codes: tests/test_threads.py and tests/test_vectors_path.py hold the untraced frames to the
+     * traced ones, so golden vectors hold what every render draws */
     const int fused = !x->ph;
     frag_block *blk = x->ph && !x->tr ? x->blk : NULL;
     for (int64_t k0 = 0; blk && k0 < n;) {

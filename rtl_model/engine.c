@@ -1003,11 +1003,12 @@ typedef struct engine_thread {
     uint16_t *events;                 /* n_prims, or NULL */
 } engine_thread;
 
-/* The rows [jlo, jhi] primitive p may reach, within the frame (a superset: pixel centres lie
- * within its y extent; jlo > jhi when none), and the row whose band counts its setup: the first
- * of them, or the frame's edge row nearest a primitive wholly outside. */
-static void prim_rows(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t *jlo, int64_t *jhi,
-                      int64_t *jown)
+/* The bands [*b0, *b1] primitive p may reach (rows of a superset: pixel centres lie within its
+ * y extent), and the band that counts its setup, *bown: that of the first of those rows within
+ * the frame, or of the frame's edge row nearest a primitive wholly outside (then the primitive is
+ * binned in that band alone). */
+static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t rows, int64_t *b0,
+                       int64_t *b1, int64_t *bown)
 {
     const int64_t v = s->prim_offsets[p], nv = s->prim_offsets[p + 1] - v, H = d->height;
     int64_t ymin = s->yq[v], ymax = s->yq[v];
@@ -1016,9 +1017,10 @@ static void prim_rows(const spanfx_design *d, const spanfx_stream *s, int64_t p,
         ymax = s->yq[v + k] > ymax ? s->yq[v + k] : ymax;
     }
     const int64_t lo = fx_floor_shr(ymin, d->subpixel_bits) - 1, hi = fx_floor_shr(ymax, d->subpixel_bits) + 1;
-    *jown = lo < 0 ? 0 : lo >= H ? H - 1 : lo;
-    *jlo = lo < 0 ? 0 : lo;
-    *jhi = hi >= H ? H - 1 : hi;
+    const int64_t jown = lo < 0 ? 0 : lo >= H ? H - 1 : lo, jlo = lo < 0 ? 0 : lo, jhi = hi >= H ? H - 1 : hi;
+    *bown = jown / rows;
+    *b0 = jlo <= jhi ? jlo / rows : *bown;
+    *b1 = jlo <= jhi ? jhi / rows : *bown;
 }
 
 /* One thread's share of the frame: bands t, t + nt, ..., each cleared, then its primitives
@@ -1241,11 +1243,8 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         goto done;
     }
     for (int64_t p = 0; p < s->n_prims; p++) {
-        int64_t jlo, jhi, jown;
-        prim_rows(d, s, p, &jlo, &jhi, &jown);
-        const int64_t b0 = jlo <= jhi ? jlo / sh.band_rows : jown / sh.band_rows;
-        const int64_t b1 = jlo <= jhi ? jhi / sh.band_rows : b0;
-        setup_band[p] = jown / sh.band_rows;
+        int64_t b0, b1;
+        prim_bands(d, s, p, sh.band_rows, &b0, &b1, &setup_band[p]);
         for (int64_t b = b0; b <= b1; b++) bin_start[b + 2]++;
     }
     for (int64_t b = 0; b < sh.n_bands; b++) bin_start[b + 2] += bin_start[b + 1];
@@ -1255,10 +1254,8 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         goto done;
     }
     for (int64_t p = 0; p < s->n_prims; p++) {
-        int64_t jlo, jhi, jown;
-        prim_rows(d, s, p, &jlo, &jhi, &jown);
-        const int64_t b0 = jlo <= jhi ? jlo / sh.band_rows : jown / sh.band_rows;
-        const int64_t b1 = jlo <= jhi ? jhi / sh.band_rows : b0;
+        int64_t b0, b1, bown;
+        prim_bands(d, s, p, sh.band_rows, &b0, &b1, &bown);
         for (int64_t b = b0; b <= b1; b++) bin[bin_start[b + 1]++] = p;
     }
     sh.bin_start = bin_start;

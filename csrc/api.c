@@ -127,10 +127,16 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
     case SPANFX_FMT_NORMAL: f = fx_sq(1, d->normal_frac_bits); break;
     case SPANFX_FMT_UNIT: f = fx_sq(1, d->unit_frac_bits); break;
     case SPANFX_FMT_DEPTH: f = fx_uq(0, spanfx_depth_bits(d)); rnd = FX_HALF_EVEN; break;
+    case SPANFX_FMT_INVW: f = fx_uq(1, d->persp_frac_bits); rnd = FX_HALF_EVEN; break;
     default: snprintf(err, errlen, "quantize: unknown format %d", format); return -1;
     }
     if (cols < 1) cols = 1;
-    const double hi = ldexp((double)fx_max(f), -f.frac_bits), lo = ldexp((double)fx_min(f), -f.frac_bits);
+    /* 1/w, normalised per primitive, lies in (0, 1]: its codes run from one LSB (never zero, the
+     * divisor) to 1 exactly */
+    const int invw = format == SPANFX_FMT_INVW;
+    const double hi = invw ? 1.0 : ldexp((double)fx_max(f), -f.frac_bits);
+    const double lo = invw ? ldexp(1.0, -f.frac_bits) : ldexp((double)fx_min(f), -f.frac_bits);
+    const int64_t code_lo = invw ? 1 : fx_min(f), code_hi = invw ? INT64_C(1) << f.frac_bits : fx_max(f);
     for (int64_t i = 0; i < n; i++) {
         const double v = in[i];
         if (isfinite(v) && v >= lo && v <= hi) {
@@ -153,7 +159,7 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
             }
             /* Clamp before scaling so that the scaled value stays exact. */
             (*sat)++;
-            out[i] = v < lo ? fx_min(f) : fx_max(f);
+            out[i] = v < lo ? code_lo : code_hi;
             continue;
         }
     }

@@ -10,6 +10,11 @@
  * exact z against a double z-buffer when the design asks for a depth test, or when (depth_test
  * auto) two primitives cover a common pixel centre by this file's coverage; later primitives
  * overwrite earlier ones otherwise.
+ *
+ * Interpolation. Affine in screen space (interp = affine): the weights are the screen-space ones.
+ * Perspective-correct (interp = perspective): each vertex's attributes are weighted by its float
+ * 1/w as well and the sum divided by the same combination of the 1/w, so that an attribute is
+ * linear in eye space; depth is not (window z is affine in screen space).
  */
 #include "spanfx.h"
 
@@ -21,7 +26,8 @@
 /* The design point's encodings this file reads (design.h's field table): depth_test 0 off,
  * 1 on, 2 auto; depth_func 0 less .. 4 always; shade_model 1 Phong (R.V)^n, else Blinn. */
 enum { REF_DEPTH_OFF = 0, REF_DEPTH_ON = 1, REF_DEPTH_AUTO = 2 };
-enum { REF_MAX_LIGHTS = 4, REF_MAX_VERTS = 16, REF_MAX_ATTR = 4 + 6 * REF_MAX_LIGHTS };
+enum { REF_MAX_LIGHTS = 4, REF_MAX_VERTS = 16, REF_MAX_ATTR = 5 + 6 * REF_MAX_LIGHTS };
+enum { REF_INTERP_PERSPECTIVE = 1 };
 
 #if defined(__GNUC__) || defined(__clang__)
 #define REF_INLINE static inline __attribute__((always_inline))
@@ -83,6 +89,7 @@ typedef struct ref_frame {
     double *zbuf;              /* NULL: stream order */
     float *aux;                /* NULL, or per pixel the shading inputs (spanfx_reference_info) */
     int aux_stride;
+    int persp;                 /* perspective-correct: prim_attributes weights by 1/w, slot nat + 1 */
 } ref_frame;
 
 /* Phong shading of a unit normal n (the model of shader.h, in double, exact power); pl, ph:
@@ -384,7 +391,9 @@ static void shade_pixel(const ref_frame *fr, int64_t p, const double *val, int64
 }
 
 /* Per vertex of primitive p, its attribute vector (colour, or the normal then L and H of each
- * light for Phong) and z last: A[k][0 .. nat), A[k][nat]. Returns nat. */
+ * light for Phong) and z: A[k][0 .. nat), A[k][nat]. Perspective-correct, the attributes are
+ * multiplied by the vertex's 1/w and A[k][nat + 1] holds the 1/w: after interpolation,
+ * persp_divide turns the sums back into attributes. Returns nat. */
 static int prim_attributes(const ref_frame *fr, int64_t p, double A[REF_MAX_VERTS][REF_MAX_ATTR])
 {
     const spanfx_stream *s = fr->s;
@@ -403,8 +412,21 @@ static int prim_attributes(const ref_frame *fr, int64_t p, double A[REF_MAX_VERT
                 A[k][6 + 6 * l + i] = s->light_interp[l] ? f->vhalf[(vk * nl + l) * 3 + i] : 0.0;
             }
         A[k][nat] = fr->zbuf ? f->z[vk] : 0.0;
+        A[k][nat + 1] = 1.0;
+        if (fr->persp && mode != SPANFX_SHADE_FLAT) {
+            const double q = f->invw[vk];
+            for (int i = 0; i < nat; i++) A[k][i] *= q;
+            A[k][nat + 1] = q;
+        }
     }
     return nat;
+}
+
+/* The interpolated attributes of a pixel, from their 1/w-weighted sums (slot nat + 1: the 1/w). */
+static void persp_divide(const ref_frame *fr, double *val, int nat)
+{
+    if (!fr->persp) return;
+    for (int i = 0; i < nat; i++) val[i] /= val[nat + 1];
 }
 
 /* A convex polygon by the scanline (bilinear) definition: at each scanline the attributes at
@@ -414,7 +436,7 @@ static void reference_polygon(const ref_frame *fr, int64_t p, const ref_prim *g)
     const int64_t W = fr->W, h = fr->h;
     const int n = g->n;
     double A[REF_MAX_VERTS][REF_MAX_ATTR];
-    const int nat = prim_attributes(fr, p, A), nz = nat + 1;
+    const int nat = prim_attributes(fr, p, A), nz = nat + 2;
     for (int64_t j = g->j0; j <= g->j1; j++) {
         int64_t lo, hi;
         row_span(fr, g, j, &lo, &hi);
@@ -439,6 +461,7 @@ static void reference_polygon(const ref_frame *fr, int64_t p, const ref_prim *g)
             const double t = cx[R] > cx[L] ? (px - cx[L]) / (cx[R] - cx[L]) : 0.0;
             double val[REF_MAX_ATTR];
             for (int q = 0; q < nz; q++) val[q] = cv[L][q] + t * (cv[R][q] - cv[L][q]);
+            persp_divide(fr, val, nat);
             if (!depth_pass(fr, val[nat], j * W + i)) continue;
             shade_pixel(fr, p, val, j * W + i);
             fr->ids[j * W + i] = (int32_t)p;
@@ -475,7 +498,7 @@ static void reference_triangle(const ref_frame *fr, int64_t p, const ref_prim *g
         if (hi < lo) continue;
         int64_t ev[3];
         for (int k = 0; k < 3; k++) ev[k] = edge_eval(&e[k], (2 * lo + 1) * h, py);
-        if ((mode == SPANFX_SHADE_GOURAUD || rm_ok) && !fr->zbuf) {
+        if ((mode == SPANFX_SHADE_GOURAUD || rm_ok) && !fr->zbuf && !fr->persp) {
             const double ev0[3] = {(double)ev[0], (double)ev[1], (double)ev[2]};
             const double step[3] = {(double)(2 * h * e[0].dy), (double)(2 * h * e[1].dy), (double)(2 * h * e[2].dy)};
             if (mode == SPANFX_SHADE_GOURAUD)
@@ -493,11 +516,12 @@ static void reference_triangle(const ref_frame *fr, int64_t p, const ref_prim *g
             double w[3]; /* barycentric weights */
             for (int k = 0; k < 3; k++) w[k] = (double)ev[k] * inv_area;
             double val[REF_MAX_ATTR];
-            for (int q = 0; q <= nat; q++) {
+            for (int q = 0; q <= nat + 1; q++) {
                 double acc = 0.0;
                 for (int k = 0; k < 3; k++) acc += w[k] * Av[idx[k]][q];
                 val[q] = acc;
             }
+            persp_divide(fr, val, nat);
             if (!depth_pass(fr, val[nat], j * W + i)) continue;
             shade_pixel(fr, p, val, j * W + i);
             fr->ids[j * W + i] = (int32_t)p;
@@ -551,7 +575,17 @@ int spanfx_reference_aux(const spanfx_design *d, const spanfx_stream *s, const s
                          int32_t *prim_id, spanfx_reference_info *aux, char *err, size_t errlen)
 {
     if (ref_check(d, s, err, errlen) != 0) return -1;
-    ref_frame fr = {d, s, f, d->width, d->height, INT64_C(1) << d->subpixel_bits, rgb, prim_id, NULL, NULL, 0};
+    ref_frame fr = {d, s, f, d->width, d->height, INT64_C(1) << d->subpixel_bits, rgb, prim_id, NULL, NULL, 0,
+                    d->interp == REF_INTERP_PERSPECTIVE};
+    if (fr.persp && !f->invw && s->n_verts > 0) {
+        snprintf(err, errlen, "stream: no vertex 1/w (invw) for interp = perspective");
+        return -1;
+    }
+    for (int64_t v = 0; fr.persp && v < s->n_verts; v++)
+        if (!(f->invw[v] > 0.0) || !isfinite(f->invw[v])) {
+            snprintf(err, errlen, "stream: invw[%lld] = %g; 1/w must be positive and finite", (long long)v, f->invw[v]);
+            return -1;
+        }
     const int64_t npix = fr.W * fr.H;
     if (aux && aux->shade) {
         fr.aux = aux->shade;

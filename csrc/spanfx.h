@@ -41,9 +41,11 @@ int spanfx_unit_count(void);
  * a value outside the format is an error), SPANFX_FMT_COLOR (uQ(color_int_bits).(color_frac_bits),
  * color_round, saturating), SPANFX_FMT_NORMAL (sQ1.(normal_frac_bits), color_round, saturating),
  * SPANFX_FMT_UNIT (sQ1.(unit_frac_bits), color_round, saturating), SPANFX_FMT_DEPTH (uQ0.(depth_bits),
- * round half even, saturating). NaN or infinity is an error
+ * round half even, saturating), SPANFX_FMT_INVW (a vertex's 1/w over its primitive's largest,
+ * uQ1.(persp_frac_bits) codes 1 to 2^persp_frac_bits, round half even, saturating). NaN or infinity is an error
  * naming `what` and the index (row and column for `cols` > 1). Saturations are added to *sat. */
-enum { SPANFX_FMT_POSITION = 0, SPANFX_FMT_COLOR = 1, SPANFX_FMT_NORMAL = 2, SPANFX_FMT_UNIT = 3, SPANFX_FMT_DEPTH = 4 };
+enum { SPANFX_FMT_POSITION = 0, SPANFX_FMT_COLOR = 1, SPANFX_FMT_NORMAL = 2, SPANFX_FMT_UNIT = 3, SPANFX_FMT_DEPTH = 4,
+       SPANFX_FMT_INVW = 5 };
 int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
                     uint64_t *sat, const char *what, char *err, size_t errlen);
 
@@ -61,6 +63,7 @@ typedef struct spanfx_stream_float {
     const double *vlight;       /* n_verts x n_lights x 3: per-vertex L of interpolated lights */
     const double *vhalf;        /* n_verts x n_lights x 3: per-vertex H */
     const double *z;            /* n_verts: window depth in [0, 1] */
+    const double *invw;         /* n_verts: 1/w (clip w), read under interp = perspective (may be NULL otherwise) */
 } spanfx_stream_float;
 
 /* Per primitive of a stream's positions (n_prims + 1 offsets, vertex codes): 1 when the engine

@@ -291,6 +291,7 @@ class ScreenPrims:
     light_interp: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (K,) L, H vary per vertex
     vlight: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))    # (V, K, 3) per-vertex unit L
     vhalf: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))     # (V, K, 3) per-vertex unit H
+    invw: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (V,) 1/w of clip space; 1 orthographic, absent: 1
 
 
 def frame_lights(scene, view: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -333,7 +334,7 @@ def _convex_mask(sx, sy, offsets, corner_v) -> np.ndarray:
 
 
 def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarray, scene, width: int, height: int,
-                  guard: float, stats: dict):
+                  guard: float, stats: dict, interp: str = "affine"):
     """Screen primitives of one object (unsorted): dict of per-prim / per-corner arrays."""
     M = model_matrix(obj.translate, obj.rotate_deg, obj.scale)
     MV = view @ M
@@ -375,6 +376,7 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
     safe_w = np.where(before_near, 1.0, w)
     ndc = clip[:, :3] / safe_w[:, None]
     sx, sy, sz = viewport(ndc, width, height)
+    sq = 1.0 / safe_w  # 1/w: affine in screen space, the weight of perspective-correct interpolation
 
     # --- primitives (corner lists)
     offs = mesh.face_offsets
@@ -419,6 +421,7 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
             nx_, ny_, _ = viewport(ch[:, :3] / ch[:, 3:4], width, height)
             nz_ = np.zeros(nv.shape[0])  # on the near plane: window depth 0 exactly
             sx, sy, sz = np.concatenate([sx, nx_]), np.concatenate([sy, ny_]), np.concatenate([sz, nz_])
+            sq = np.concatenate([sq, 1.0 / ch[:, 3]])
             eye3 = np.vstack([eye3, nv])
             n_eye = np.vstack([n_eye, new_verts["normal"]])
             vcol = np.vstack([vcol, new_verts["color"]])
@@ -483,6 +486,7 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         "corner_x": sx[kv],
         "corner_y": sy[kv],
         "corner_z": sz[kv],
+        "corner_invw": sq[kv],
         "corner_color": vcol[kv],
         "corner_normal": n_eye[kv],
         "corner_vlight": vL[kv],
@@ -491,18 +495,22 @@ def _object_prims(index: int, obj, mesh: Mesh, view: np.ndarray, proj: np.ndarra
         "depth": depth,
         "shading": np.full(keep.size, SHADING_CODES[obj.shading], dtype=np.uint8),
     }
-    return _clip_guard(part, guard, obj.keep_polygons, stats)
+    return _clip_guard(part, guard, obj.keep_polygons, stats, interp)
 
 
-_CORNER_KEYS = ("corner_x", "corner_y", "corner_z", "corner_color", "corner_normal", "corner_vlight", "corner_vhalf")
+_CORNER_KEYS = ("corner_x", "corner_y", "corner_z", "corner_invw", "corner_color", "corner_normal", "corner_vlight",
+                "corner_vhalf")
+# what is affine in screen space whatever the interpolation: positions, window depth and 1/w
+_SCREEN_AFFINE = ("corner_x", "corner_y", "corner_z", "corner_invw")
 _PRIM_KEYS = ("flat_color", "depth", "shading")
 
 
-def _clip_guard(part: dict, guard: float, keep_polygons: bool, stats: dict) -> dict:
+def _clip_guard(part: dict, guard: float, keep_polygons: bool, stats: dict, interp: str = "affine") -> dict:
     """Clips the primitives of `part` that reach the guard band (a vertex with |x| or |y| at or
     beyond `guard`) to the band less a pixel, in screen space (pyharness/polygons.py: every
-    attribute interpolated with its screen position, so the pieces draw what the whole primitive
-    drew inside the band). The pieces stay in the primitive's place and share its flat colour
+    attribute interpolated as the engine interpolates it, so the pieces draw what the whole
+    primitive drew inside the band: with its screen position for `interp` affine; for
+    perspective, weighted by 1/w as well, which is affine in screen space). The pieces stay in the primitive's place and share its flat colour
     and depth key; a clipped polygon is fan-triangulated (convex: the band is convex) unless the
     object keeps polygons and it has at most 16 vertices. `clipped_guard` counts the clipped
     primitives, `guard_extra` the primitives their pieces added."""
@@ -533,10 +541,15 @@ def _clip_guard(part: dict, guard: float, keep_polygons: bool, stats: dict) -> d
         m = w.shape[0]
         pieces = [np.arange(m)] if keep_polygons and m <= 16 else [np.array([0, k, k + 1]) for k in range(1, m - 1)]
         added += len(pieces) - 1
+        q = part["corner_invw"][a:b]
         for pc in pieces:
+            wq = w[pc] * q[None, :] if interp == "perspective" else None
             for k in _CORNER_KEYS:
                 v = part[k][a:b]
-                new_rows[k].append(np.tensordot(w[pc], v, axes=(1, 0)))
+                if wq is None or k in _SCREEN_AFFINE:
+                    new_rows[k].append(np.tensordot(w[pc], v, axes=(1, 0)))
+                else:
+                    new_rows[k].append(np.tensordot(wq / wq.sum(axis=1, keepdims=True), v, axes=(1, 0)))
             src.append(p)
     stats["clipped_guard"] = stats.get("clipped_guard", 0) + clipped
     stats["guard_extra"] = stats.get("guard_extra", 0) + added
@@ -685,13 +698,14 @@ def _prim_any(flags: np.ndarray, offsets: np.ndarray, corner_v: np.ndarray | Non
 
 
 def screen_primitives(scene, width: int | None = None, height: int | None = None,
-                      guard: float | None = None) -> ScreenPrims:
+                      guard: float | None = None, interp: str = "affine") -> ScreenPrims:
     """Build the engine's screen-space primitive stream for ``scene`` (a :class:`pyharness.scene.Scene`).
 
     ``width`` / ``height`` override the scene's image size (the aspect ratio
     follows the override).  ``guard`` is the guard band in pixels; by default
     the edge of the default design's position range at this size
-    (:func:`guard_band`).
+    (:func:`guard_band`).  ``interp`` is the engine's interpolation (the design's field): the
+    guard band's clipped vertices take their attributes as the engine would interpolate them.
     """
     width = int(scene.width if width is None else width)
     height = int(scene.height if height is None else height)
@@ -705,7 +719,7 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
     stats = {"faces_in": 0, "culled_backface": 0, "culled_near": 0, "clipped_near": 0, "clip_extra": 0,
              "culled_outside": 0, "clipped_guard": 0, "guard_extra": 0, "prims_out": 0}
     parts = [
-        _object_prims(i, obj, object_mesh(obj), view, proj, scene, width, height, float(guard), stats)
+        _object_prims(i, obj, object_mesh(obj), view, proj, scene, width, height, float(guard), stats, interp)
         for i, obj in enumerate(scene.objects)
     ]
     if not parts:
@@ -737,6 +751,7 @@ def screen_primitives(scene, width: int | None = None, height: int | None = None
         x=cat["corner_x"][sel].astype(np.float64),
         y=cat["corner_y"][sel].astype(np.float64),
         z=cat["corner_z"][sel].astype(np.float64),
+        invw=cat["corner_invw"][sel].astype(np.float64),
         color=cat["corner_color"][sel].astype(np.float64).reshape(-1, 3),
         flat_color=cat["flat_color"][order].astype(np.float64).reshape(-1, 3),
         normal=cat["corner_normal"][sel].astype(np.float64).reshape(-1, 3),

@@ -66,6 +66,7 @@ class Stream(ctypes.Structure):
         ("vlight_q", ctypes.c_void_p),
         ("vhalf_q", ctypes.c_void_p),
         ("zq", ctypes.c_void_p),
+        ("invw_q", ctypes.c_void_p),
     ]
 
 
@@ -74,7 +75,7 @@ class StreamFloat(ctypes.Structure):
 
     _fields_ = [(name, ctypes.c_void_p) for name in
                 ("color", "flat", "normal", "mat_ambient", "mat_diffuse", "mat_specular", "light", "half",
-                 "vlight", "vhalf", "z")]
+                 "vlight", "vhalf", "z", "invw")]
 
 
 class ReferenceInfo(ctypes.Structure):
@@ -84,7 +85,7 @@ class ReferenceInfo(ctypes.Structure):
 
 
 # boundary formats of spanfx_quantize
-FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT, FMT_DEPTH = 0, 1, 2, 3, 4
+FMT_POSITION, FMT_COLOR, FMT_NORMAL, FMT_UNIT, FMT_DEPTH, FMT_INVW = 0, 1, 2, 3, 4, 5
 
 
 @lru_cache(maxsize=1)

@@ -63,7 +63,7 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     t0 = time.perf_counter()
     say(f"geometry: {scene.name} at {W}x{H}")
     guard = guard_band(d)
-    prims = cache.prims(scene, W, H, guard) if cache else screen_primitives(scene, W, H, guard)
+    prims = cache.prims(scene, W, H, guard, d["interp"]) if cache else screen_primitives(scene, W, H, guard, d["interp"])
     stream = quantise(d, prims, ds)
     t1 = time.perf_counter()
     say(f"model: {stream.n_prims} primitives")
@@ -98,10 +98,10 @@ class FrameCache:
             self._scenes[name] = load_scene(name)
         return self._scenes[name]
 
-    def prims(self, scene: Scene, W: int, H: int, guard: float):
-        key = (id(scene), W, H, guard)
+    def prims(self, scene: Scene, W: int, H: int, guard: float, interp: str = "affine"):
+        key = (id(scene), W, H, guard, interp)
         if key not in self._prims:
-            p = screen_primitives(scene, W, H, guard)
+            p = screen_primitives(scene, W, H, guard, interp)
             for v in vars(p).values():
                 if isinstance(v, np.ndarray):
                     v.flags.writeable = False
@@ -125,11 +125,11 @@ class FrameCache:
 # What csrc/reference.c reads: these design fields, these stream code arrays, and the float
 # side of the stream (StreamFloat). tests/test_render_cache.py changes everything else and finds
 # the reference unchanged.
-REFERENCE_DESIGN_FIELDS = ("width", "height", "subpixel_bits", "depth_test", "depth_func", "shade_model")
+REFERENCE_DESIGN_FIELDS = ("width", "height", "subpixel_bits", "depth_test", "depth_func", "shade_model", "interp")
 REFERENCE_CODE_ARRAYS = ("prim_offsets", "prim_shading", "xq", "yq", "prim_material", "light_interp",
                          "mat_shininess")
 REFERENCE_FLOAT_ARRAYS = ("color", "flat_color", "normal", "mat_ambient", "mat_diffuse", "mat_specular",
-                          "light_dir", "light_half", "vlight", "vhalf", "z")
+                          "light_dir", "light_half", "vlight", "vhalf", "z", "invw")
 
 
 def reference_digest(ds, stream: EngineStream) -> str:

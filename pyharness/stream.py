@@ -37,9 +37,10 @@ _QUANTISED = (
     ("vlight", "vlight_q", native.FMT_NORMAL),
     ("vhalf", "vhalf_q", native.FMT_NORMAL),
     ("z", "zq", native.FMT_DEPTH),
+    ("invw_norm", "invw_q", native.FMT_INVW),
 )
-ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "mat_shininess", "light_interp") + tuple(
-    a for pair in _QUANTISED for a in pair[:2])
+ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "mat_shininess", "light_interp", "invw") + tuple(
+    a for pair in _QUANTISED for a in pair[:2] if a != "invw_norm")
 
 
 @dataclass
@@ -72,13 +73,14 @@ class EngineStream:
                              P(a["yq"]), P(a["color_q"]), P(a["flat_q"]), P(a["normal_q"]), P(a["prim_material"]),
                              a["mat_ambient"].shape[0], a["light_dir"].shape[0], P(a["mat_ambient_q"]),
                              P(a["mat_diffuse_q"]), P(a["mat_specular_q"]), P(a["mat_shininess"]), P(a["light_q"]),
-                             P(a["half_q"]), P(a["light_interp"]), P(a["vlight_q"]), P(a["vhalf_q"]), P(a["zq"]))
+                             P(a["half_q"]), P(a["light_interp"]), P(a["vlight_q"]), P(a["vhalf_q"]), P(a["zq"]),
+                             P(a["invw_q"]))
 
     def c_float_view(self) -> native.StreamFloat:
         a, P = self.arrays, native.ptr
         return native.StreamFloat(P(a["color"]), P(a["flat_color"]), P(a["normal"]), P(a["mat_ambient"]),
                                   P(a["mat_diffuse"]), P(a["mat_specular"]), P(a["light_dir"]), P(a["light_half"]),
-                                  P(a["vlight"]), P(a["vhalf"]), P(a["z"]))
+                                  P(a["vlight"]), P(a["vhalf"]), P(a["z"]), P(a["invw"]))
 
     def save_npz(self, path: str | Path) -> None:
         arrays = dict(self.arrays)
@@ -143,8 +145,20 @@ def triangulate_nonconvex(design_struct, prims: ScreenPrims) -> tuple[ScreenPrim
         else prims.prim_material,
         mat_ambient=prims.mat_ambient, mat_diffuse=prims.mat_diffuse, mat_specular=prims.mat_specular,
         mat_shininess=prims.mat_shininess, light_dir=prims.light_dir, light_half=prims.light_half,
-        light_interp=prims.light_interp, vlight=per_vertex(prims.vlight), vhalf=per_vertex(prims.vhalf))
+        light_interp=prims.light_interp, vlight=per_vertex(prims.vlight), vhalf=per_vertex(prims.vhalf),
+        invw=per_vertex(prims.invw))
     return out, int(bad.size)
+
+
+def invw_normalised(invw: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Each vertex's 1/w over the largest of its primitive's (its nearest vertex has 1): the
+    engine divides a/w by 1/w, which any common scale leaves alone, and so q stays in (0, 1]
+    however deep the scene (rtl_model/persp.h). A NaN stays one, for the quantiser to name."""
+    if invw.size == 0:
+        return invw.copy()
+    top = np.maximum.reduceat(invw, offsets[:-1]) if offsets.size > 1 else np.ones(0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.ascontiguousarray(invw / np.repeat(top, np.diff(offsets)))
 
 
 def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
@@ -173,6 +187,9 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
         "vlight": f64(prims.vlight if np.asarray(prims.vlight).size == V * K * 3 else np.zeros((V, K, 3)), (V, K, 3)),
         "vhalf": f64(prims.vhalf if np.asarray(prims.vhalf).size == V * K * 3 else np.zeros((V, K, 3)), (V, K, 3)),
     }
+    invw = np.asarray(prims.invw, dtype=np.float64).reshape(-1)
+    a["invw"] = f64(invw if invw.size == V else np.ones(V), V)
+    a["invw_norm"] = invw_normalised(a["invw"], a["prim_offsets"])
     shin = np.asarray(prims.mat_shininess, dtype=np.float64).reshape(M)
     bad = np.nonzero(~np.isfinite(shin) | (np.rint(shin) < 1) | (np.rint(shin) > MAX_SHININESS))[0]
     if bad.size:
@@ -188,11 +205,13 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
         native.check(L.spanfx_quantize(design_struct, fmt, v.size, cols, native.ptr(v), native.ptr(out),
                                        native.ptr(sat), src.encode(), err, len(err)), err, "engine boundary")
         a[dst] = out
+    del a["invw_norm"]
     formats = {
         "position_format": f"sQ{design_mod.coord_int_bits(design)}.{design['subpixel_bits']}",
         "color_format": f"uQ{design['color_int_bits']}.{design['color_frac_bits']}",
         "normal_format": f"sQ1.{design['normal_frac_bits']}",
         "unit_format": f"sQ1.{design['unit_frac_bits']}",
+        "invw_format": f"uQ1.{design['persp_frac_bits']}",
         "position_round": design["pos_round"],
         "color_round": design["color_round"],
     }

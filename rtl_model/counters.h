@@ -20,6 +20,7 @@ typedef enum spanfx_unit {
     SPANFX_UNIT_POWER,       /* specular power x^n (Phong) */
     SPANFX_UNIT_DEPTH,       /* z compare and z-buffer write (depth.h) */
     SPANFX_UNIT_OUTPUT,      /* output quantiser */
+    SPANFX_UNIT_PERSP,       /* perspective divider: a/w over 1/w per pixel (persp.h) */
     SPANFX_UNIT_COUNT
 } spanfx_unit;
 

@@ -59,6 +59,13 @@ static const spanfx_field fields[] = {
     F(force_normalise, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep the normaliser and shader in the chip even when no primitive is Phong (for comparison)"),
     F(force_power, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep the specular power unit in the chip even when no material has a specular colour (for comparison)"),
     F(force_rgb, SPANFX_FIELD_BOOL, 0, 1, NULL, "keep three colour channels in the chip even for a grey scene (for comparison)"),
+    F(interp, SPANFX_FIELD_ENUM, 0, 1, "affine,perspective", "attribute interpolation: affine in screen space, or perspective-correct (a/w and 1/w interpolated, divided per pixel)"),
+    F(persp_method, SPANFX_FIELD_ENUM, 0, 2, "exact,recip,subdivide", "perspective division: correctly rounded divider, reciprocal table + Newton-Raphson and a multiply, or exact every persp_span pixels and affine between"),
+    F(persp_frac_bits, SPANFX_FIELD_INT, 8, 24, NULL, "fraction bits of the vertex 1/w at the boundary uQ1.f, normalised to 1 at each primitive's nearest vertex (<= the accumulators' fraction bits)"),
+    F(persp_span, SPANFX_FIELD_INT, 2, 64, "2,4,8,16,32,64", "pixels between exact divisions (persp_method subdivide)"),
+    F(persp_recip_frac_bits, SPANFX_FIELD_INT, 8, 28, NULL, "fraction bits of the perspective reciprocal mantissa uQ1.f (persp_method recip)"),
+    F(persp_recip_seed_bits, SPANFX_FIELD_INT, 2, 10, NULL, "index bits of the perspective reciprocal's seed table (persp_method recip)"),
+    F(persp_recip_iterations, SPANFX_FIELD_INT, 0, 4, NULL, "Newton-Raphson steps of the perspective reciprocal (persp_method recip)"),
 };
 
 const spanfx_field *spanfx_design_fields(int *count)
@@ -117,6 +124,13 @@ void spanfx_design_set_default(spanfx_design *d)
     d->force_normalise = 0;
     d->force_power = 0;
     d->force_rgb = 0;
+    d->interp = SPANFX_INTERP_AFFINE;
+    d->persp_method = SPANFX_PERSP_EXACT;
+    d->persp_frac_bits = 16;
+    d->persp_span = 16;
+    d->persp_recip_frac_bits = 20;
+    d->persp_recip_seed_bits = 6;
+    d->persp_recip_iterations = 1;
 }
 
 int spanfx_coord_int_bits(const spanfx_design *d)
@@ -226,6 +240,18 @@ int spanfx_design_check(const spanfx_design *d, char *err, size_t errlen)
         snprintf(err, errlen, "design field depth_bits = %d must be <= dda_frac_bits = %d and normal_dda_frac_bits = %d "
                  "(z rides in the attribute accumulators)", spanfx_depth_bits(d), (int)d->dda_frac_bits,
                  (int)d->normal_dda_frac_bits);
+        return -1;
+    }
+    if (d->interp == SPANFX_INTERP_PERSPECTIVE &&
+        (d->persp_frac_bits > d->dda_frac_bits || d->persp_frac_bits > d->normal_dda_frac_bits)) {
+        snprintf(err, errlen, "design field persp_frac_bits = %d must be <= dda_frac_bits = %d and normal_dda_frac_bits = %d "
+                 "(1/w rides in the attribute accumulators)", (int)d->persp_frac_bits, (int)d->dda_frac_bits,
+                 (int)d->normal_dda_frac_bits);
+        return -1;
+    }
+    if (d->persp_recip_seed_bits > d->persp_recip_frac_bits) {
+        snprintf(err, errlen, "design field persp_recip_seed_bits = %d must be <= persp_recip_frac_bits = %d",
+                 (int)d->persp_recip_seed_bits, (int)d->persp_recip_frac_bits);
         return -1;
     }
     /* The prestep product (gradient x offset in half-subpixel units, two terms summed) must

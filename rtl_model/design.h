@@ -22,6 +22,12 @@
 #include "fixed.h"
 
 typedef enum spanfx_recip_method { SPANFX_RECIP_EXACT = 0, SPANFX_RECIP_NR = 1 } spanfx_recip_method;
+typedef enum spanfx_interp_mode { SPANFX_INTERP_AFFINE = 0, SPANFX_INTERP_PERSPECTIVE = 1 } spanfx_interp_mode;
+typedef enum spanfx_persp_method {
+    SPANFX_PERSP_EXACT = 0,
+    SPANFX_PERSP_RECIP = 1,
+    SPANFX_PERSP_SUBDIVIDE = 2
+} spanfx_persp_method;
 
 typedef struct spanfx_design {
     /* frame */
@@ -85,6 +91,15 @@ typedef struct spanfx_design {
     int32_t force_normalise;   /* 1: normaliser and shader present without Phong primitives */
     int32_t force_power;       /* 1: power unit present without a specular material */
     int32_t force_rgb;         /* 1: three colour channels for a grey stream */
+    /* attribute interpolation (persp.h): affine in screen space, or perspective-correct: a/w
+     * and 1/w through the span DDA and a per-pixel division */
+    int32_t interp;                  /* spanfx_interp_mode */
+    int32_t persp_method;            /* spanfx_persp_method */
+    int32_t persp_frac_bits;         /* 8..24: vertex 1/w at the boundary, uQ1.f, normalised per primitive */
+    int32_t persp_span;              /* 2..64, a power of two: pixels between exact divisions (subdivide) */
+    int32_t persp_recip_frac_bits;   /* 8..28: the divider's reciprocal mantissa uQ1.f (recip) */
+    int32_t persp_recip_seed_bits;   /* 2..10: its seed table index bits (recip) */
+    int32_t persp_recip_iterations;  /* 0..4: its Newton-Raphson steps (recip) */
 } spanfx_design;
 
 /* SPANFX_FIELD_AUTO: an integer in [min, max], or 0 for "auto", a value the model derives from the

@@ -12,6 +12,7 @@
 #include "depth.h"
 #include "edgewalk.h"
 #include "normalise.h"
+#include "persp.h"
 #include "polygon.h"
 #include "power.h"
 #include "presence.h"
@@ -27,7 +28,8 @@
 const char *spanfx_unit_name(int unit)
 {
     static const char *const names[SPANFX_UNIT_COUNT] = {"input",     "setup",  "recip", "edge_walk", "span_dda",
-                                                         "normalise", "shader", "power", "depth", "output"};
+                                                         "normalise", "shader", "power", "depth", "output",
+                                                         "persp"};
     return unit >= 0 && unit < SPANFX_UNIT_COUNT ? names[unit] : NULL;
 }
 
@@ -48,6 +50,14 @@ uint64_t spanfx_pipeline_fill(const spanfx_design *d, const spanfx_presence *p)
                                               : spanfx_power_cycles(&pw, 0));
     }
     if (p->depth) fill += SPANFX_DEPTH_DEPTH;
+    if (p->persp) {
+        /* the divider of the wider accumulators sets the depth of the pixel pipeline */
+        spanfx_persp_unit pc, pn;
+        spanfx_persp_init(&pc, d, fx_sq(d->dda_int_bits, d->dda_frac_bits));
+        spanfx_persp_init(&pn, d, fx_sq(d->normal_dda_int_bits, d->normal_dda_frac_bits));
+        const int lc = spanfx_persp_latency(&pc), ln = p->phong ? spanfx_persp_latency(&pn) : 0;
+        fill += (uint64_t)(lc > ln ? lc : ln);
+    }
     return fill;
 }
 
@@ -182,6 +192,20 @@ int spanfx_stream_check(const spanfx_design *d, const spanfx_stream *s, char *er
         check_range(s->flat_q, s->n_prims, 3, col, "flat_q", err, errlen))
         return -1;
     if (any_phong && check_phong(d, s, err, errlen) != 0) return -1;
+    if (d->interp == SPANFX_INTERP_PERSPECTIVE) {
+        if (!s->invw_q && s->n_verts > 0) {
+            snprintf(err, errlen, "stream: no vertex 1/w (invw_q) for interp = perspective");
+            return -1;
+        }
+        const fx_fmt qf = fx_uq(1, d->persp_frac_bits);
+        for (int64_t v = 0; v < s->n_verts; v++)
+            if (s->invw_q[v] < 1 || s->invw_q[v] > (INT64_C(1) << d->persp_frac_bits)) {
+                snprintf(err, errlen, "stream: invw_q[%lld] = %lld outside [1, %lld]: 1/w as uQ%d.%d, normalised to 1 at "
+                         "its primitive's nearest vertex", (long long)v, (long long)s->invw_q[v],
+                         (long long)(INT64_C(1) << d->persp_frac_bits), qf.int_bits, qf.frac_bits);
+                return -1;
+            }
+    }
     return 0;
 }
 
@@ -234,6 +258,10 @@ typedef struct raster_ctx {
     int64_t *norm_in, *norm_out;       /* reserved normaliser records of the current chunk */
     const spanfx_depth_unit *depth;    /* the depth unit, or NULL without one */
     int zch;                           /* depth channel of the current primitive, or -1 */
+    /* the perspective divider of the current primitive's attribute set, or NULL (affine, flat):
+     * channels [0, na) carry a q, channel qch carries q (persp.h) */
+    const spanfx_persp_unit *pu;
+    int na, qch;
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
@@ -551,13 +579,18 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
      * untraced span that neither wraps nor clamps takes a one-pass kernel instead, with the same
      * codes: tests/test_threads.py and tests/test_vectors_path.py hold the untraced frames to the
      * traced ones, so golden vectors hold what every render draws */
-    const int fused = !x->ph;
+    const int fused = !x->ph && !x->pu;
     frag_block *blk = x->ph && !x->tr ? x->blk : NULL;
     for (int64_t k0 = 0; blk && k0 < n;) {
         const int64_t m = n - k0 < SPAN_CHUNK - blk->n ? n - k0 : SPAN_CHUNK - blk->n;
         for (int ch = 0; ch < nv; ch++)
             spanfx_span_run(fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg), o->gx[ch], m, x->reg,
                             blk->vals[ch] + blk->n);
+        if (x->pu) {
+            int64_t *pout[SPANFX_MAX_CHANNELS];
+            for (int ch = 0; ch < x->na; ch++) pout[ch] = blk->vals[ch] + blk->n;
+            spanfx_persp_span(x->pu, start, o->gx, x->na, x->qch, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
+        }
         blk->seg[blk->nseg].j = j;
         blk->seg[blk->nseg].i0 = a + k0;
         blk->seg[blk->nseg].n = m;
@@ -580,7 +613,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
             spanfx_quant_span(&x->q, start[ch], o->gx[ch], n, x->reg, row + ch, 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         if (x->ncol == 1) grey_to_rgb(row, n);
     }
-    for (int64_t k0 = 0; k0 < (!blk && !one_pass && (x->ph || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
+    for (int64_t k0 = 0; k0 < (!blk && !one_pass && (x->ph || x->pu || x->tr || depth) ? n : 0); k0 += SPAN_CHUNK) {
         int64_t m = n - k0 < SPAN_CHUNK ? n - k0 : SPAN_CHUNK;
         x->x0 = a + k0;
         /* the adder outputs: z, the Phong units' input, and the records */
@@ -598,9 +631,20 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
                     r[4] = vals[ch][k];
                 }
         }
+        /* the divider's a = A / Q replace the adders' A for the units after it; the records above
+         * are the adders' */
+        if (x->pu) {
+            int64_t *pout[SPANFX_MAX_CHANNELS];
+            for (int ch = 0; ch < x->na; ch++) pout[ch] = vals[ch];
+            spanfx_persp_span(x->pu, start, o->gx, x->na, x->qch, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
+        }
         uint16_t chunk[SPAN_CHUNK * 3];
         if (x->ph) {
             phong_chunk(x, vals, m, depth ? chunk : row + k0 * 3);
+        } else if (x->pu) {
+            const int g = x->ncol > 1;
+            const int64_t *const v3[3] = {vals[0], vals[g], vals[2 * g]};
+            spanfx_quant_rgb(&x->q, v3, x->ncol, m, depth ? chunk : row + k0 * 3, &c->sat[SPANFX_UNIT_OUTPUT]);
         } else if (depth) {
             for (int ch = 0; ch < x->ncol; ch++) {
                 int64_t s0 = fx_add_wrap(start[ch], fx_mul_wrap(o->gx[ch], k0, x->reg), x->reg);
@@ -627,6 +671,11 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         SPANFX_COUNT(c->busy[SPANFX_UNIT_NORMALISE], lanes * (uint64_t)ph->ii_vectors);
         SPANFX_COUNT(c->busy[SPANFX_UNIT_SHADER], lanes);
         if (ph->mat->has_specular) SPANFX_COUNT(c->busy[SPANFX_UNIT_POWER], lanes * (uint64_t)ph->ii_power);
+    }
+    if (x->pu) {
+        const uint64_t pc = spanfx_persp_span_cycles(x->pu, n, x->d->pixels_per_clock);
+        SPANFX_COUNT(c->busy[SPANFX_UNIT_PERSP], pc);
+        if (pc > cyc) cyc = pc;
     }
     SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
     SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
@@ -992,6 +1041,10 @@ typedef struct engine_shared {
     const int64_t *bin;               /* primitive indices, in stream order within each band */
     const int64_t *setup_band;        /* n_prims: the band that counts the primitive's setup */
     atomic_llong *next_band;          /* the next band a thread takes */
+    /* interp = perspective (persp.h): setup taking premultiplied codes in the accumulator
+     * format, and the dividers; NULL when affine */
+    const spanfx_setup_unit *su_pcolor, *su_pnormal;
+    const spanfx_persp_unit *pu_color, *pu_normal;
 } engine_shared;
 
 typedef struct engine_thread {
@@ -1074,6 +1127,31 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     x->zch = zch;
     x->su = mode == SPANFX_SHADE_PHONG ? sh->su_normal : sh->su_color;
     x->reg = x->su->reg;
+    x->pu = NULL;
+    int64_t persp_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
+    int premul = 0;
+    if (sh->pu_color && mode != SPANFX_SHADE_FLAT) {
+        /* a q per channel on setup's multiplier, q itself as one more channel before z */
+        const int na = zch >= 0 ? nch - 1 : nch, in = x->su->cf, f = x->reg.frac_bits, pf = d->persp_frac_bits;
+        const int wp = nch + 1;
+        for (int k = 0; k < nv; k++) {
+            const int64_t q = s->invw_q[v + k];
+            for (int ch = 0; ch < na; ch++)
+                persp_rows[k * wp + ch] = fx_narrow(attr[k * nch + ch] * q, in + pf - f, x->reg, (fx_round)d->grad_round,
+                                                   FX_SAT, &cs->sat[SPANFX_UNIT_SETUP]);
+            persp_rows[k * wp + na] = q * (INT64_C(1) << (f - pf));
+            if (zch >= 0) persp_rows[k * wp + na + 1] = attr[k * nch + zch];
+        }
+        x->na = na;
+        x->qch = na;
+        if (zch >= 0) zch = na + 1;
+        x->zch = zch;
+        nch = wp;
+        attr = persp_rows;
+        premul = na * nv;
+        x->su = mode == SPANFX_SHADE_PHONG ? sh->su_pnormal : sh->su_pcolor;
+        x->pu = mode == SPANFX_SHADE_PHONG ? sh->pu_normal : sh->pu_color;
+    }
     x->ph = NULL;
     if (mode == SPANFX_SHADE_PHONG) {
         const int32_t m = s->prim_material[p];
@@ -1089,13 +1167,14 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     if (nv > 3) {
         if (x->tr) trace_setup_in(x->tr, s, p, attr, nch, x->ncol);
         raster = polygon(x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3, (int32_t)p, &setup);
+        setup += (uint64_t)premul;
         SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
     } else {
         spanfx_setup_out o;
         int ok = spanfx_setup_triangle(x->su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, cs);
         if (x->tr) trace_setup(x->tr, s, p, attr, nch, x->ncol, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
-        setup = spanfx_cycles_setup(d, &x->su->recip, attr && ok ? nch : 0);
+        setup = spanfx_cycles_setup(d, &x->su->recip, attr && ok ? nch : 0) + (uint64_t)premul;
         SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
         if (!ok) {
             SPANFX_COUNT(cs->prims_degenerate, 1);
@@ -1195,6 +1274,12 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     spanfx_setup_unit su_color, su_normal;
     spanfx_setup_init(&su_color, d, fx_sq(d->dda_int_bits, d->dda_frac_bits), d->color_frac_bits);
     spanfx_setup_init(&su_normal, d, fx_sq(d->normal_dda_int_bits, d->normal_dda_frac_bits), d->normal_frac_bits);
+    spanfx_setup_unit su_pcolor = su_color, su_pnormal = su_normal;
+    su_pcolor.cf = su_color.reg.frac_bits;
+    su_pnormal.cf = su_normal.reg.frac_bits;
+    spanfx_persp_unit pu_color, pu_normal;
+    spanfx_persp_init(&pu_color, d, su_color.reg);
+    spanfx_persp_init(&pu_normal, d, su_normal.reg);
     if (tr) trace_frame(tr, s);
 
     int any_phong = 0;
@@ -1215,7 +1300,13 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         goto done;
     }
     engine_shared sh = {d, s, rgb, prim_id, tr, &pr, &su_color, &su_normal, any_phong ? &ph : NULL, mats,
-                        pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL, NULL};
+                        pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    if (pr.persp) {
+        sh.su_pcolor = &su_pcolor;
+        sh.su_pnormal = &su_pnormal;
+        sh.pu_color = &pu_color;
+        sh.pu_normal = &pu_normal;
+    }
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;

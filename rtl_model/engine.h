@@ -43,6 +43,8 @@ typedef struct spanfx_stream {
     const int64_t *vlight_q;      /* n_verts x n_lights x 3, per-vertex unit L, sQ1.(normal_frac_bits) */
     const int64_t *vhalf_q;       /* n_verts x n_lights x 3, per-vertex unit H, same format */
     const int64_t *zq;            /* n_verts, window depth uQ0.(depth_bits); read by the depth unit (may be NULL without one) */
+    const int64_t *invw_q;        /* n_verts, 1/w normalised per primitive, uQ1.(persp_frac_bits) in [1, 2^pf]; read
+                                   * under interp = perspective (may be NULL otherwise) */
 } spanfx_stream;
 
 /* Pipeline fill cycles of the chip the stream needs (presence.h, cycles.h). */

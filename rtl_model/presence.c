@@ -121,6 +121,8 @@ void spanfx_chip_presence(const spanfx_design *d, const spanfx_stream *s, spanfx
         p->overlap = o != 0;
     }
     p->depth = d->depth_test == SPANFX_DEPTH_ON || (d->depth_test == SPANFX_DEPTH_AUTO && p->overlap);
+    /* only an interpolated colour or normal is divided: flat colours are constants and z is affine */
+    p->persp = d->interp == SPANFX_INTERP_PERSPECTIVE && p->interpolated;
     /* z is interpolated on every primitive, flat ones included: the reciprocal divides its gradients */
     if (p->depth) p->interpolated = 1;
     /* the power unit sits in the shader, so forcing it brings the Phong path with it */

@@ -11,6 +11,7 @@
  *                              vertex colours of Gouraud, flat colours of flat and materials of
  *                              Phong primitives), else 3; force_rgb keeps 3
  *   position bits              spanfx_coord_int_bits (design.h): from the resolution when auto
+ *   perspective divider        interp = perspective and Gouraud or Phong primitives (persp.h)
  * Area (area.h), cycles (cycles.h) and the engine all read this one description, so a unit the
  * stream does not need costs nothing, and the reference resolves visibility by exact depth when,
  * and only when, the chip has a depth unit. A forced unit never changes an image (tests/test_area.py).
@@ -34,6 +35,7 @@ typedef struct spanfx_presence {
     int overlap;         /* depth_test auto: 1 when primitives overlap, 0 when not; -1 not asked */
     int color_channels;  /* 1 (grey stream) or 3 */
     int grey;            /* the stream carries only grey colours */
+    int persp;           /* interp = perspective with interpolated primitives: the divider and the 1/w channel */
 } spanfx_presence;
 
 /* Fills p for the stream and design. The stream must have passed spanfx_stream_check. */

@@ -3,10 +3,15 @@
 
 void spanfx_recip_init(spanfx_recip_unit *u, const spanfx_design *d)
 {
-    u->method = d->recip_method;
-    u->frac_bits = d->recip_frac_bits;
-    u->seed_bits = d->recip_seed_bits;
-    u->iterations = d->recip_iterations;
+    spanfx_recip_init_with(u, d->recip_method, d->recip_frac_bits, d->recip_seed_bits, d->recip_iterations);
+}
+
+void spanfx_recip_init_with(spanfx_recip_unit *u, int method, int frac_bits, int seed_bits, int iterations)
+{
+    u->method = method;
+    u->frac_bits = frac_bits;
+    u->seed_bits = seed_bits;
+    u->iterations = iterations;
     /* Entry i covers m in [1 + i/2^k, 1 + (i+1)/2^k); it holds round(2^rf / midpoint)
      * = round(2^(rf+k+1) / (2^(k+1) + 2i + 1)), computed as floor((2N + D) / 2D). */
     int k = u->seed_bits, rf = u->frac_bits;

@@ -52,6 +52,8 @@ typedef struct spanfx_recip {
 } spanfx_recip;
 
 void spanfx_recip_init(spanfx_recip_unit *u, const spanfx_design *d);
+/* The same unit with its method and widths given (the perspective divider's own, persp.h). */
+void spanfx_recip_init_with(spanfx_recip_unit *u, int method, int frac_bits, int seed_bits, int iterations);
 
 /* Reciprocal of a (1 <= a < 2^62). Adds the unit's busy cycles to c (may be null). */
 spanfx_recip spanfx_recip_eval(const spanfx_recip_unit *u, uint64_t a, spanfx_counters *c);

@@ -30,6 +30,12 @@ LSB rounding to nearest, one LSB truncating):
   power      the method's error at the pixel's x (power.h), and the slope of x^n times x's error
   shader     the narrowings of N.L and x to the power input, and of the colour sum (shader.h)
   output     the quantiser's rounding (quant.h), and the rounded reference's half LSB
+Under interp = perspective (rtl_model/persp.h) a channel's interp stage is instead: the relative
+error of each vertex's 1/w code (its weight), times the channel's range over the primitive; the
+premultiplied codes' rounding and the DDA's terms of a q and of q, through the division,
+(eA + |a| eQ) / (Q - eQ) at the pixel's Q; and the divider's own error (half an LSB; recip's
+relative error times |a|; subdivide's chord, at most N^2/8 max|a''| and never more than the
+channel's range, with the DDA terms taken N pixels further).
 The unit normal's error composes the normal's absolute error dN (input and interp) at the
 pixel's interpolated length |N| as dN / (|N| - dN) (scaling to a ball of radius min(|N|,
 |N_model|) is non-expansive), then the normaliser's relative error. N.L's error is
@@ -49,13 +55,15 @@ import numpy as np
 from . import design as design_mod
 
 # bits of the per-primitive event mask (rtl_model/engine.h): units by index, then degenerate
-UNITS = ("input", "setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output")
+UNITS = ("input", "setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output",
+         "persp")
 EV_DEGENERATE = 1 << len(UNITS)
 EV_INPUT = 1 << UNITS.index("input")
 # the events whose true value lies outside the register: they may explain any error of their
 # primitive. A degenerate normal is not among them: it happens only where N.N truncates to zero,
 # and there the bound itself has no finite value (the pixels are counted as unbounded)
-EXPLAINING = EV_INPUT | (1 << UNITS.index("setup")) | (1 << UNITS.index("recip")) | (1 << UNITS.index("span_dda"))
+EXPLAINING = (EV_INPUT | (1 << UNITS.index("setup")) | (1 << UNITS.index("recip")) | (1 << UNITS.index("span_dda"))
+              | (1 << UNITS.index("persp")))
 POLY_XF = 16  # rtl_model/polygon.h SPANFX_POLY_XF: fraction bits of edge offsets (doubled units)
 SILENT_LISTED = 8  # how many silent pixels metrics.json lists
 
@@ -196,10 +204,127 @@ def _interp_terms(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int, 
     return _Interp(c, ax, ay, x0, y0)
 
 
-def _interp_at(t: _Interp, prim: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-    """(M, C) error of the channels at pixel centres (px, py) of primitives prim."""
-    return (t.c[prim] + t.ax[prim] * np.abs(px - t.x0[prim])[:, None]
+def _interp_at(t: _Interp, prim: np.ndarray, px: np.ndarray, py: np.ndarray, reach=0.0) -> np.ndarray:
+    """(M, C) error of the channels at pixel centres (px, py) of primitives prim, or anywhere
+    within `reach` pixels of them along the row."""
+    return (t.c[prim] + t.ax[prim] * (np.abs(px - t.x0[prim]) + reach)[:, None]
             + t.ay[prim] * np.abs(py - t.y0[prim])[:, None])
+
+
+def _per_prim(v: np.ndarray, offs: np.ndarray, op) -> np.ndarray:
+    """(P, ...) op.reduceat of per-vertex values over each primitive's vertices."""
+    return op.reduceat(v, offs[:-1], axis=0) if offs.size > 1 else np.zeros((0,) + v.shape[1:])
+
+
+def _plane(d: dict, stream, prim: np.ndarray, px: np.ndarray, py: np.ndarray, v: np.ndarray):
+    """Per pixel of a triangle, the plane through its vertices' values v (V, C) at (px, py) and
+    its gradient in x; nan for polygons (their values come from the scanline method)."""
+    a = stream.arrays
+    offs = a["prim_offsets"]
+    sp = 2.0 ** d["subpixel_bits"]
+    i0 = offs[prim]
+    tri = (offs[prim + 1] - i0) == 3
+    j = np.where(tri, i0, 0)
+    x = [a["xq"][j + k] / sp for k in range(3)]
+    y = [a["yq"][j + k] / sp for k in range(3)]
+    area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
+    safe = np.where(area == 0, 1.0, area)
+    w1 = ((px - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (py - y[0])) / safe
+    w2 = ((x[1] - x[0]) * (py - y[0]) - (px - x[0]) * (y[1] - y[0])) / safe
+    f = [v[j + k] for k in range(3)]
+    val = f[0] + w1[:, None] * (f[1] - f[0]) + w2[:, None] * (f[2] - f[0])
+    gx = ((f[1] - f[0]) * (y[2] - y[0])[:, None] - (f[2] - f[0]) * (y[1] - y[0])[:, None]) / safe[:, None]
+    bad = ~tri | (area == 0)
+    return np.where(bad[:, None], np.nan, val), np.where(bad[:, None], np.nan, gx)
+
+
+def _row_width(d: dict, stream, prim: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """Per pixel, the width in pixels of its triangle at the pixel's row centre (the span is at
+    most one pixel longer); inf for polygons."""
+    a = stream.arrays
+    offs = a["prim_offsets"]
+    sp = 2.0 ** d["subpixel_bits"]
+    i0 = offs[prim]
+    tri = (offs[prim + 1] - i0) == 3
+    j = np.where(tri, i0, 0)
+    lo = np.full(prim.size, np.inf)
+    hi = np.full(prim.size, -np.inf)
+    for k in range(3):
+        xa, ya = a["xq"][j + k] / sp, a["yq"][j + k] / sp
+        xb, yb = a["xq"][j + (k + 1) % 3] / sp, a["yq"][j + (k + 1) % 3] / sp
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (py - ya) / (yb - ya)
+        on = (t >= 0) & (t <= 1) & (ya != yb)
+        xc = xa + np.where(on, t, 0.0) * (xb - xa)
+        lo = np.where(on, np.minimum(lo, xc), lo)
+        hi = np.where(on, np.maximum(hi, xc), hi)
+    return np.where(tri, np.maximum(hi - lo, 0.0), np.inf)
+
+
+def _channel_error(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int, dda_int: int, q_in: float,
+                   prim: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """(M, C) error, in channel units, of interpolated channels `codes` (V, C, boundary fraction
+    bits `frac`, rounding error q_in) at the pixels: boundary and interpolation stages, affine or
+    through the perspective divider (module docstring)."""
+    if d["interp"] != "perspective":
+        t = _interp_terms(d, stream, codes, frac, dda_frac, dda_int)
+        return q_in + _interp_at(t, prim, px, py)
+    a = stream.arrays
+    offs = a["prim_offsets"]
+    pf = d["persp_frac_bits"]
+    v = codes.astype(np.float64) / 2.0 ** frac
+    qh = a["invw_q"].astype(np.float64) / 2.0 ** pf
+    from .stream import invw_normalised
+
+    qt = invw_normalised(a["invw"], offs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_q = np.where(qt > 0, np.abs(qh - qt) / qt, np.inf)
+    dmax = _per_prim(rel_q, offs, np.maximum)
+    rng = _per_prim(v, offs, np.maximum) - _per_prim(v, offs, np.minimum) + 2 * q_in
+    amax = _per_prim(np.abs(v), offs, np.maximum) + q_in
+    qmin = _per_prim(qh, offs, np.minimum)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weights = np.where(dmax < 1, dmax / (1 - dmax), np.inf)
+    inp = q_in + weights[:, None] * rng
+    # subdivide: the exact points lie within a segment of at most N pixels, and within the span
+    N = np.minimum(float(d["persp_span"]), _row_width(d, stream, prim, py) + 1.0) if d["persp_method"] == "subdivide" \
+        else np.zeros(prim.size)
+    premul = v * qh[:, None]
+    tA = _interp_terms(d, stream, premul, 0, dda_frac, dda_int)
+    tQ = _interp_terms(d, stream, qh[:, None], 0, dda_frac, dda_int)
+    eA = q_round(dda_frac, d["grad_round"]) + _interp_at(tA, prim, px, py, N)
+    eQ = _interp_at(tQ, prim, px, py, N)[:, 0]
+    Qp, gQ = _plane(d, stream, prim, px, py, qh[:, None])
+    Qp, gQ = Qp[:, 0], gQ[:, 0]
+    Q = np.where(np.isnan(Qp), qmin[prim], np.maximum(Qp, qmin[prim]))
+    lsb = 2.0 ** -(dda_frac + 1)
+    am = amax[prim]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Qlo = Q - eQ
+        if d["persp_method"] == "subdivide":
+            # the exact points lie up to N pixels away: Q there (linear along the row, at least the
+            # vertices' least inside the primitive)
+            Qn = np.where(np.isnan(Qp), qmin[prim], np.maximum(qmin[prim], np.minimum(Qp - N * np.abs(gQ),
+                                                                                       Qp + N * np.abs(gQ))))
+            Qlo = Qn - eQ
+        div = np.where((Qlo > 0)[:, None], (eA + am * eQ[:, None]) / Qlo[:, None], np.inf)
+    m = d["persp_method"]
+    if m == "exact":
+        method = np.full_like(div, lsb)
+    elif m == "recip":
+        rel = recip_rel({"recip_method": "nr", "recip_frac_bits": d["persp_recip_frac_bits"],
+                         "recip_seed_bits": d["persp_recip_seed_bits"],
+                         "recip_iterations": d["persp_recip_iterations"]})
+        method = am * rel + lsb
+    else:
+        _, gA = _plane(d, stream, prim, px, py, premul)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Qs = np.maximum(Qlo, 0.0)[:, None]
+            slope = (np.abs(gA) + am * np.abs(gQ)[:, None]) / Qs
+            chord = (N * N / 8 * 2 * np.abs(gQ) / Qs[:, 0])[:, None] * slope
+        chord = np.where(np.isnan(chord), np.inf, chord)
+        method = 2 * lsb + np.minimum(chord, rng[prim])
+    return inp[prim] + div + method
 
 
 def _norm_rel(d: dict, s_lo: np.ndarray, s_hi: np.ndarray) -> np.ndarray:
@@ -324,8 +449,8 @@ def pixel_bounds(d: dict, stream, ys: np.ndarray, xs: np.ndarray, prim: np.ndarr
     col[shading == 0] = q_col
     g = shading == 1
     if g.any():
-        t = _interp_terms(d, stream, a["color_q"], d["color_frac_bits"], d["dda_frac_bits"], d["dda_int_bits"])
-        col[g] = q_col + _interp_at(t, prim[g], px[g], py[g])
+        col[g] = _channel_error(d, stream, a["color_q"], d["color_frac_bits"], d["dda_frac_bits"], d["dda_int_bits"],
+                                q_col, prim[g], px[g], py[g])
     ph = shading == 2
     if ph.any():
         col[ph], gate[ph] = _phong(d, stream, prim[ph], px[ph], py[ph],
@@ -352,8 +477,8 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
     q_pf = q_round(pf, d["shade_round"]) if 2 * fu > pf else 0.0
     q_o = q_round(fo, d["shade_round"])
     vec = lambda e3: np.sqrt(np.sum(e3 * e3, axis=1))
-    t = _interp_terms(d, stream, a["normal_q"], nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"])
-    dN = vec(q_n + _interp_at(t, prim, px, py))
+    nd = (nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"], q_n)
+    dN = vec(_channel_error(d, stream, a["normal_q"], *nd, prim, px, py))
     nlen = aux[:, 0].astype(np.float64)
     eN = _unit_error(d, nlen, dN)
     interp = a["light_interp"].astype(bool)
@@ -370,10 +495,8 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
         if interp[k]:
             lq = np.ascontiguousarray(a["vlight_q"].reshape(V, K, 3)[:, k])
             hq = np.ascontiguousarray(a["vhalf_q"].reshape(V, K, 3)[:, k])
-            tl = _interp_terms(d, stream, lq, nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"])
-            th = _interp_terms(d, stream, hq, nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"])
-            eL = _unit_error(d, aux[:, 3 + 4 * k].astype(np.float64), vec(q_n + _interp_at(tl, prim, px, py)))
-            eH = _unit_error(d, aux[:, 4 + 4 * k].astype(np.float64), vec(q_n + _interp_at(th, prim, px, py)))
+            eL = _unit_error(d, aux[:, 3 + 4 * k].astype(np.float64), vec(_channel_error(d, stream, lq, *nd, prim, px, py)))
+            eH = _unit_error(d, aux[:, 4 + 4 * k].astype(np.float64), vec(_channel_error(d, stream, hq, *nd, prim, px, py)))
         else:
             eL = eH = np.full(M, q_unit)
         dd_raw = eN + eL + eN * eL

@@ -1051,16 +1051,19 @@ def cube(size: float = 2.0) -> Mesh:
 
 
 def quad_grid(nx: int = 8, ny: int = 8, size: float = 2.0, jitter: float = 0.0, seed: int = 0,
-              tilt_deg: float = 0.0) -> Mesh:
-    """A square of side ``size`` in the z = 0 plane, centred on the origin and facing +z, cut
-    into ``nx`` x ``ny`` quads (cells of size/nx by size/ny).
+              tilt_deg: float = 0.0, aspect: float = 1.0, checker_deg: float = 0.0) -> Mesh:
+    """A rectangle ``size`` wide and ``size * aspect`` high in the z = 0 plane, centred on the
+    origin and facing +z, cut into ``nx`` x ``ny`` quads (cells of size/nx by size aspect/ny).
 
     ``jitter`` (0 .. 0.45) moves every interior vertex by a random amount of up to that fraction
     of a cell in x and in y (uniform, from ``numpy.random.default_rng(seed)``; the border stays
     straight); the quads stay simple, and a quad that becomes non-convex starts at its reflex
     vertex so that fan triangulation stays inside it.  Normals: +z, unless ``tilt_deg`` is
     non-zero: then the normal at (x, y) is normalize(x / h tan t, y / h tan t, 1), h = size / 2,
-    t = tilt_deg (a patch cut from a dome: t at the middle of each side, more at the corners).
+    t = tilt_deg (a patch cut from a dome: t at the middle of each side, more at the corners),
+    h the half width or half height.  ``checker_deg`` turns the normal of every other vertex
+    (column + row odd) by that angle about the y axis: lit, the vertex colours form a
+    checkerboard, which shows how the interpolation between vertices bends.
     """
     nx = _check_int("quad_grid", "nx", nx, 1)
     ny = _check_int("quad_grid", "ny", ny, 1)
@@ -1071,9 +1074,12 @@ def quad_grid(nx: int = 8, ny: int = 8, size: float = 2.0, jitter: float = 0.0, 
     seed = _check_int("quad_grid", "seed", seed, 0)
     if not (math.isfinite(tilt_deg) and abs(tilt_deg) < 90.0):
         raise ValueError(f"quad_grid: tilt_deg must be in (-90, 90), got {tilt_deg}")
-    h = 0.5 * size
-    cx, cy = size / nx, size / ny
-    gx, gy = np.meshgrid(np.arange(nx + 1) * cx - h, np.arange(ny + 1) * cy - h)  # (ny+1, nx+1)
+    if not (math.isfinite(checker_deg) and abs(checker_deg) < 90.0):
+        raise ValueError(f"quad_grid: checker_deg must be in (-90, 90), got {checker_deg}")
+    aspect = _check_pos("quad_grid", "aspect", aspect)
+    h, hy = 0.5 * size, 0.5 * size * aspect
+    cx, cy = size / nx, size * aspect / ny
+    gx, gy = np.meshgrid(np.arange(nx + 1) * cx - h, np.arange(ny + 1) * cy - hy)  # (ny+1, nx+1)
     if jitter > 0 and nx > 1 and ny > 1:
         rng = np.random.default_rng(seed)
         d = rng.uniform(-jitter, jitter, size=(ny - 1, nx - 1, 2))
@@ -1095,8 +1101,14 @@ def quad_grid(nx: int = 8, ny: int = 8, size: float = 2.0, jitter: float = 0.0, 
     reflex = turn < 0
     start = np.where(reflex.any(axis=1), np.argmax(reflex, axis=1), 0)
     q = np.take_along_axis(q, (start[:, None] + np.arange(4)[None, :]) % 4, axis=1)
-    k = math.tan(math.radians(tilt_deg)) / h
-    nrm = np.stack([pos[:, 0] * k, pos[:, 1] * k, np.ones(pos.shape[0])], axis=1)
+    t = math.tan(math.radians(tilt_deg))
+    nrm = np.stack([pos[:, 0] * t / h, pos[:, 1] * t / hy, np.ones(pos.shape[0])], axis=1)
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    if checker_deg != 0.0:
+        odd = ((np.arange(nx + 1)[None, :] + np.arange(ny + 1)[:, None]) % 2 == 1).reshape(-1)
+        c, s_ = math.cos(math.radians(checker_deg)), math.sin(math.radians(checker_deg))
+        x0, z0 = nrm[odd, 0].copy(), nrm[odd, 2].copy()
+        nrm[odd, 0] = c * x0 + s_ * z0
+        nrm[odd, 2] = -s_ * x0 + c * z0
     return Mesh(positions=pos, face_offsets=np.arange(0, 4 * q.shape[0] + 1, 4), face_indices=q.reshape(-1),
                 normals=nrm, name="quad_grid")

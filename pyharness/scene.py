@@ -130,7 +130,7 @@ SHAPES: dict[str, dict[str, tuple[type, Any]]] = {
     "cylinder": {"segments": (int, 32), "radius": (float, 1.0), "height": (float, 2.0), "caps": (bool, True)},
     "cube": {"size": (float, 2.0)},
     "quad_grid": {"nx": (int, 8), "ny": (int, 8), "size": (float, 2.0), "jitter": (float, 0.0), "seed": (int, 0),
-                  "tilt_deg": (float, 0.0)},
+                  "tilt_deg": (float, 0.0), "aspect": (float, 1.0), "checker_deg": (float, 0.0)},
 }
 # integer arguments: (lowest, highest); float arguments not listed here are positive numbers
 SHAPE_INT_RANGES: dict[tuple[str, str], tuple[int, int]] = {
@@ -147,6 +147,7 @@ SHAPE_INT_RANGES: dict[tuple[str, str], tuple[int, int]] = {
 # float arguments with a closed or open range: (low, high, open) -- open: strictly between
 SHAPE_FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
     "tilt_deg": (-90.0, 90.0, True),
+    "checker_deg": (-90.0, 90.0, True),
     "jitter": (0.0, 0.45, False),
 }
 MAX_CREASE = 180.0

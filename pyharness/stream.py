@@ -211,10 +211,11 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
         "color_format": f"uQ{design['color_int_bits']}.{design['color_frac_bits']}",
         "normal_format": f"sQ1.{design['normal_frac_bits']}",
         "unit_format": f"sQ1.{design['unit_frac_bits']}",
-        "invw_format": f"uQ1.{design['persp_frac_bits']}",
         "position_round": design["pos_round"],
         "color_round": design["color_round"],
     }
+    if design.get("interp") == "perspective":
+        formats["invw_format"] = f"uQ1.{design['persp_frac_bits']}"
     return EngineStream(prims.width, prims.height, a, formats, int(sat[0]), split)
 
 

@@ -134,6 +134,9 @@ def summary_rows(m: dict) -> list[tuple[str, str]]:
         *([("Gouraud vs Phong reference", f"max {m['gouraud_vs_phong_reference']['max_abs_lsb']} LSB, "
                                           f"rms {m['gouraud_vs_phong_reference']['rms_lsb']:.3f} LSB")]
           if "gouraud_vs_phong_reference" in m else []),
+        *([("Affine vs perspective reference", f"max {m['affine_vs_perspective']['max_abs_lsb']} LSB, "
+                                               f"rms {m['affine_vs_perspective']['rms_lsb']:.3f} LSB")]
+          if "affine_vs_perspective" in m else []),
         ("saturation / wrap events", f"{sat} / {wrap}"),
         *([("silent error pixels", silent_line(m))] if "silent_error_pixels" in m else []),
         ("cycles", f"{m['cycles_total']:,}"),

@@ -104,6 +104,13 @@ DESIGN_CHOICES = {
     "depth_test": ["off", "on", "auto"],
     "depth_bits": ["auto", 12, 16],
     "depth_func": ["less", "lequal", "greater", "gequal", "always"],
+    "interp": ["affine", "perspective"],
+    "persp_method": ["exact", "recip", "subdivide"],
+    "persp_frac_bits": [8, 12, 16, 20],
+    "persp_span": [2, 4, 16, 64],
+    "persp_recip_frac_bits": [10, 16, 20, 24],
+    "persp_recip_seed_bits": [3, 6, 8],
+    "persp_recip_iterations": [0, 1, 2],
 }
 
 
@@ -122,6 +129,8 @@ def draw_design(draw, width: int, height: int) -> dict:
     full["recip_seed_bits"] = min(full["recip_seed_bits"], full["recip_frac_bits"])
     if full["depth_bits"] != "auto":
         full["depth_bits"] = min(full["depth_bits"], full["dda_frac_bits"], full["normal_dda_frac_bits"])
+    if full["interp"] == "perspective":
+        full["persp_frac_bits"] = min(full["persp_frac_bits"], full["dda_frac_bits"], full["normal_dda_frac_bits"])
     return design_mod.resolve(full)
 
 
@@ -223,6 +232,8 @@ def draw_prims(draw, width: int, height: int, guard: float) -> ScreenPrims:
     Hh /= np.linalg.norm(Hh, axis=1, keepdims=True)
     shading = np.array([draw.integer(0, 2) for _ in range(P)], np.uint8)
     spec = draw.real(0, 0.6)
+    # 1/w of each vertex: up to a ratio of 20 within a primitive, as a receding surface has
+    invw = np.array([math.exp(draw.real(-3.0, 0.0)) for _ in range(V)])
     return ScreenPrims(
         width, height, np.array(offs, np.int64), shading, np.array(xs), np.array(ys),
         np.array([draw.real(0.02, 0.98) for _ in range(V)]), np.array(cols),
@@ -232,7 +243,7 @@ def draw_prims(draw, width: int, height: int, guard: float) -> ScreenPrims:
         mat_specular=np.array([[[spec] * 3 for _ in range(K)]]),
         mat_shininess=np.array([float(draw.choice([1, 2, 5, 16, 40, 200, 1024]))]),
         light_dir=L, light_half=Hh, light_interp=np.zeros(K, bool), vlight=np.zeros((V, K, 3)),
-        vhalf=np.zeros((V, K, 3)))
+        vhalf=np.zeros((V, K, 3)), invw=invw)
 
 
 @dataclass

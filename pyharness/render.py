@@ -34,6 +34,12 @@ class Frame:
     prim_events: np.ndarray | None = None  # (P,) uint16 event masks of the model (rtl_model/engine.h)
     shade_aux: np.ndarray | None = None    # (H, W, 1 + 4 K) float32: the reference's Phong shading inputs
     ref_depth: bool | None = None          # the reference resolved visibility by exact depth
+    # a perspective scene: the model's image interpolated affinely and the perspective-correct
+    # reference (affine_vs_perspective), one of each the frame's own when the design asks for it
+    affine_rgb: np.ndarray | None = None
+    affine_id: np.ndarray | None = None
+    persp_ref: np.ndarray | None = None
+    persp_ref_id: np.ndarray | None = None
 
 
 def resolve_design(scene: Scene, overrides: dict | None = None, width: int | None = None,
@@ -72,10 +78,37 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     if gouraud and np.any(stream.prim_shading == 2):
         say("model, Gouraud-shaded for comparison")
         g = gouraud_instead(ds, stream, W, H, threads)
-    return Frame(scene, d, stream, r.rgb, r.ids, r.ref, r.ref_ids, r.counters,
-                 {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref},
-                 dict(prims.stats, polygons_split=stream.polygons_split), g,
-                 r.prim_events, r.shade_aux, r.ref_depth)
+    f = Frame(scene, d, stream, r.rgb, r.ids, r.ref, r.ref_ids, r.counters,
+              {"geometry": t1 - t0, "model": r.t_model, "reference": r.t_ref},
+              dict(prims.stats, polygons_split=stream.polygons_split), g,
+              r.prim_events, r.shade_aux, r.ref_depth)
+    if gouraud and perspective_scene(stream):
+        say("the other interpolation, for comparison")
+        affine_against_perspective(f, threads)
+    return f
+
+
+def perspective_scene(stream: EngineStream) -> bool:
+    """Whether interpolating the stream's attributes affinely and perspective-correctly differ:
+    some primitive's vertices have different 1/w."""
+    a = stream.arrays
+    return bool(np.any((a["invw"] != 1.0) & (a["prim_shading"][np.repeat(np.arange(stream.n_prims),
+                                                                          np.diff(a["prim_offsets"]))] != 0)))
+
+
+def affine_against_perspective(f: Frame, threads: int = 1) -> None:
+    """Fills the frame's affine image and perspective-correct reference: the design's own where it
+    has one, else the model (or the reference) on the same stream with the other `interp`."""
+    W, H = f.design["width"], f.design["height"]
+    if f.design["interp"] == "affine":
+        f.affine_rgb, f.affine_id = f.model_rgb, f.model_id
+        # the reference reads no width of the divider; the one given fits any accumulators
+        alt = design_mod.to_struct(dict(f.design, interp="perspective", persp_frac_bits=8))
+        f.persp_ref, f.persp_ref_id = _reference(alt, f.stream, W, H)[:2]
+    else:
+        alt = design_mod.to_struct(dict(f.design, interp="affine"))
+        f.affine_rgb, f.affine_id = run_model(alt, f.stream, W, H, "model (affine comparison)", threads=threads)[:2]
+        f.persp_ref, f.persp_ref_id = f.ref_rgb, f.ref_id
 
 
 class FrameCache:
@@ -309,16 +342,23 @@ def frame_metrics(f: Frame, flip: bool = True, worst: bool = True) -> dict:
         "primitives": f.stream.n_prims,
         "geometry": f.geometry_stats,
     }
+    keys = ("max_abs_lsb", "mean_abs_lsb", "rms_lsb", "psnr_db", "exact_fraction", "within_1lsb_fraction")
     if f.gouraud_rgb is not None:
         g = metrics.shading_error(f.gouraud_rgb, f.model_id, f.ref_rgb, f.ref_id, f.design["out_bits"])
-        m["gouraud_vs_phong_reference"] = {k: g[k] for k in ("max_abs_lsb", "mean_abs_lsb", "rms_lsb", "psnr_db",
-                                                             "exact_fraction", "within_1lsb_fraction")}
+        m["gouraud_vs_phong_reference"] = {k: g[k] for k in keys}
+    if f.affine_rgb is not None:
+        # what affine interpolation costs on this scene: the model's affine image against the
+        # perspective-correct reference (and, for the same design, the perspective model's error)
+        a = metrics.shading_error(f.affine_rgb, f.affine_id, f.persp_ref, f.persp_ref_id, f.design["out_bits"],
+                                  depth_unit=f.counters["busy"]["depth"] > 0)
+        m["affine_vs_perspective"] = {k: a[k] for k in keys}
+        m["affine_vs_perspective"]["interp"] = f.design["interp"]
     m["error_map_legend"] = images.legend()
     return m
 
 
 RENDER_FILES = ("fixed.png", "fixed.tif", "reference.exr", "reference.png", "error.png", "gouraud.png", "gouraud_error.png",
-                "stream.npz", "metrics.json")
+                "affine.png", "affine_error.png", "stream.npz", "metrics.json")
 
 
 def write_outputs(f: Frame, out: str | Path) -> dict:
@@ -345,6 +385,10 @@ def write_outputs(f: Frame, out: str | Path) -> dict:
             images.write_codes(o / "gouraud.png", f.gouraud_rgb, bits)
             images.write_error_map(o / "gouraud_error.png",
                                    metrics.error_lsb_map(f.gouraud_rgb, f.model_id, f.ref_rgb, f.ref_id, bits))
+        if f.affine_rgb is not None:
+            images.write_codes(o / "affine.png", f.affine_rgb, bits)
+            images.write_error_map(o / "affine_error.png",
+                                   metrics.error_lsb_map(f.affine_rgb, f.affine_id, f.persp_ref, f.persp_ref_id, bits))
         f.stream.save_npz(o / "stream.npz")
         text = json.dumps(m, indent=2) + "\n"
         atomic_write(o / "metrics.json", lambda fh: fh.write(text.encode()))

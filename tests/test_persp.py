@@ -1,0 +1,231 @@
+"""Perspective-correct interpolation (interp = "perspective", rtl_model/persp.h): the stream's 1/w,
+the divider's methods against the perspective-correct reference and their bounds, affine's cost
+on the scenes that show it, and the frame the same on any number of threads."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyharness import bounds, design, native, render
+from pyharness.geometry import guard_band, screen_primitives
+from pyharness.scene import load_scene
+from pyharness.stream import invw_normalised, quantise
+
+ROOT = Path(__file__).resolve().parent.parent
+PERSP = {"interp": "perspective"}
+METHODS = {
+    "exact": PERSP,
+    "recip": dict(PERSP, persp_method="recip"),
+    "subdivide": dict(PERSP, persp_method="subdivide"),
+}
+
+
+def _frame(scene: str, over: dict, W: int = 480, H: int = 270):
+    return render.render(scene, dict(over, width=W, height=H))
+
+
+def _check(f) -> dict:
+    return bounds.check(f, render.frame_bounds(f))
+
+
+def _errors(model_rgb, model_id, ref_rgb, ref_id, bits=8):
+    m = (model_id >= 0) & (model_id == ref_id)
+    code = np.rint(np.clip(ref_rgb, 0, 1) * (2 ** bits - 1))
+    return np.abs(model_rgb.astype(np.float64) - code)[m]
+
+
+@pytest.mark.parametrize("scene", ["rotated_quad", "sphere_grid"])
+def test_orthographic_scenes_draw_the_same_either_way(scene):
+    # every vertex has w = 1: a q of 1 divides exactly, so the exact divider changes no bit
+    a, p = _frame(scene, {}), _frame(scene, PERSP)
+    assert np.all(p.stream.arrays["invw"] == 1.0)
+    assert np.all(p.stream.arrays["invw_q"] == 2 ** p.design["persp_frac_bits"])
+    assert np.array_equal(a.model_rgb, p.model_rgb) and np.array_equal(a.model_id, p.model_id)
+    # the reference's other path (a weighted sum over a sum of weights) rounds otherwise in the
+    # last place
+    assert np.array_equal(a.ref_id, p.ref_id) and np.allclose(a.ref_rgb, p.ref_rgb, rtol=0, atol=1e-12)
+    assert p.counters["busy"]["persp"] > 0 and a.counters["busy"]["persp"] == 0
+    assert p.counters["cycles_total"] > a.counters["cycles_total"]  # the divider's pipeline depth
+
+
+def test_the_stream_carries_one_over_w_normalised_per_primitive():
+    f = _frame("floor", PERSP)
+    a = f.stream.arrays
+    offs, pf = a["prim_offsets"], f.design["persp_frac_bits"]
+    assert a["invw"].shape == a["x"].shape and np.all(a["invw"] > 0)
+    top = np.maximum.reduceat(a["invw_q"], offs[:-1])
+    assert np.all(top == 2 ** pf)  # each primitive's nearest vertex is 1 exactly
+    q = invw_normalised(a["invw"], offs)
+    assert np.all(np.abs(a["invw_q"] / 2.0 ** pf - q) <= 2.0 ** -(pf + 1))
+    # the floor recedes: its primitives' vertices are far apart in w
+    ratio = np.maximum.reduceat(a["invw"], offs[:-1]) / np.minimum.reduceat(a["invw"], offs[:-1])
+    assert ratio.max() > 3
+
+
+def test_the_reference_is_perspective_correct():
+    """The reference's colour at a pixel centre against the definition, evaluated here from the
+    float stream: screen-space barycentrics on the position codes, each weighted by its 1/w (and
+    without the weights, the affine reference)."""
+    f, g = _frame("floor", PERSP, 240, 135), _frame("floor", {}, 240, 135)
+    a = f.stream.arrays
+    sp = 2.0 ** f.design["subpixel_bits"]
+    ys, xs = np.nonzero(f.ref_id >= 0)
+    pick = np.linspace(0, ys.size - 1, 200).astype(int)
+    far = 0
+    for y, x in zip(ys[pick], xs[pick]):
+        p = f.ref_id[y, x]
+        v = slice(a["prim_offsets"][p], a["prim_offsets"][p + 1])
+        X, Y = a["xq"][v] / sp, a["yq"][v] / sp
+        cx, cy = x + 0.5, y + 0.5
+        area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
+        b1 = ((cx - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (cy - Y[0])) / area
+        b2 = ((X[1] - X[0]) * (cy - Y[0]) - (cx - X[0]) * (Y[1] - Y[0])) / area
+        b = np.array([1 - b1 - b2, b1, b2])
+        w = b * a["invw"][v]
+        want = (w[:, None] * a["color"][v]).sum(axis=0) / w.sum()
+        assert np.allclose(f.ref_rgb[y, x], want, rtol=0, atol=1e-9), (x, y)
+        affine = (b[:, None] * a["color"][v]).sum(axis=0)
+        assert g.ref_id[y, x] == p and np.allclose(g.ref_rgb[y, x], affine, rtol=0, atol=1e-9), (x, y)
+        far += np.abs(want - affine).max() > 0.05
+    assert far > 20  # the two definitions differ on this scene
+
+
+@pytest.mark.parametrize("scene", ["floor", "corridor"])
+def test_exact_is_within_its_bound_and_affine_is_not_close(scene):
+    p = _frame(scene, PERSP)
+    c = _check(p)
+    assert c["silent_error_pixels"] == 0, c["silent_errors"]
+    assert c["bound"]["pixels_unbounded"] == 0
+    e = _errors(p.model_rgb, p.model_id, p.ref_rgb, p.ref_id)
+    assert e.max() <= 3
+    # the affine design against the perspective-correct reference: what the scene shows
+    a = _frame(scene, {})
+    m = render.frame_metrics(a, flip=False, worst=False)
+    av = m["affine_vs_perspective"]
+    assert av["interp"] == "affine" and av["max_abs_lsb"] >= (30 if scene == "floor" else 60)
+    assert av["max_abs_lsb"] > 10 * e.max()
+    # the same figure from the perspective design's side: its affine twin on the same stream
+    mp = render.frame_metrics(p, flip=False, worst=False)
+    assert mp["affine_vs_perspective"]["interp"] == "perspective"
+    assert mp["affine_vs_perspective"]["max_abs_lsb"] >= av["max_abs_lsb"] - 2
+
+
+def test_the_bound_under_perspective_is_tight_enough_to_catch_an_error():
+    f = _frame("floor", PERSP)
+    fb = render.frame_bounds(f)
+    ys, xs = np.nonzero(fb.measured)
+    assert np.nanmax(fb.bound[ys, xs]) < 2.0  # the exact divider's bound: a little over 1 LSB
+    bad = f.model_rgb.copy()
+    k = ys.size // 2
+    bad[ys[k], xs[k], 1] = (int(bad[ys[k], xs[k], 1]) + 3) % 256
+    g = render.Frame(**{**f.__dict__, "model_rgb": bad})
+    c = bounds.check(g, fb)
+    assert c["silent_error_pixels"] == 1 and c["silent_errors"][0]["x"] == xs[k]
+
+
+@pytest.mark.parametrize("scene", ["floor", "corridor", "teapot_phong", "point_light"])
+@pytest.mark.parametrize("method", ["recip", "subdivide"])
+def test_recip_and_subdivide_follow_their_bounds(scene, method):
+    f = _frame(scene, METHODS[method], 320, 180)
+    c = _check(f)
+    assert c["silent_error_pixels"] == 0, c["silent_errors"]
+    assert c["bound"]["pixels_unbounded"] == 0
+
+
+def test_cheaper_dividers_cost_error_and_subdivide_costs_cycles():
+    coarse = dict(PERSP, persp_method="recip", persp_recip_iterations=0, persp_recip_seed_bits=3)
+    mean = lambda f: _errors(f.model_rgb, f.model_id, f.ref_rgb, f.ref_id).mean()  # noqa: E731
+    # Gouraud colours carry the reciprocal's relative error (2^-4 here) into the codes
+    g_exact, g_coarse = _frame("floor", PERSP, 320, 180), _frame("floor", coarse, 320, 180)
+    assert _check(g_coarse)["silent_error_pixels"] == 0
+    assert mean(g_coarse) > 10 * mean(g_exact)
+    # a Phong vector's common scale is the normaliser's to remove: the same reciprocal on N, L and
+    # H of a pixel leaves their directions alone
+    exact_norm = {"norm_method": "exact"}
+    p_exact = _frame("corridor", dict(PERSP, **exact_norm), 320, 180)
+    p_coarse = _frame("corridor", dict(coarse, **exact_norm), 320, 180)
+    assert _check(p_coarse)["silent_error_pixels"] == 0
+    assert mean(p_coarse) < mean(p_exact) + 0.05
+    f = {m: _frame("corridor", o, 320, 180) for m, o in METHODS.items()}
+    # a division a span on short spans waits for the divider; exact and recip keep the lanes' rate
+    cyc = {k: v.counters["cycles_total"] for k, v in f.items()}
+    assert cyc["subdivide"] > 1.5 * cyc["exact"]
+    assert abs(cyc["recip"] - cyc["exact"]) < 0.01 * cyc["exact"]
+    busy = {k: v.counters["busy"]["persp"] for k, v in f.items()}
+    assert busy["exact"] == busy["recip"] == f["exact"].counters["busy"]["span_dda"]
+
+
+def test_a_perspective_frame_is_the_same_on_any_number_of_threads():
+    from tests.test_threads import _same_on_threads
+
+    for scene, over in (("corridor", {"depth_test": "on"}), ("floor", {"persp_method": "subdivide"}),
+                        ("teapot_phong", {"persp_method": "recip"})):
+        s = load_scene(scene)
+        d = render.resolve_design(s, dict(PERSP, **over), 320, 200)
+        stream = quantise(d, screen_primitives(s, 320, 200, guard_band(d), d["interp"]), design.to_struct(d))
+        _same_on_threads(d, stream, 320, 200, threads=(2, 3))
+
+
+def test_guard_band_pieces_take_their_attributes_perspective_correctly():
+    from pyharness import geometry
+
+    # one triangle far past the guard band: 1/w 1 at two vertices, 0.1 at the third
+    part = {"sizes": np.array([3]), "corner_x": np.array([10.0, 300.0, 5000.0]),
+            "corner_y": np.array([10.0, 200.0, 20.0]), "corner_z": np.array([0.1, 0.2, 0.9]),
+            "corner_invw": np.array([1.0, 1.0, 0.1]), "corner_color": np.array([[0.0] * 3, [0.0] * 3, [1.0] * 3]),
+            "corner_normal": np.zeros((3, 3)), "corner_vlight": np.zeros((3, 0, 3)),
+            "corner_vhalf": np.zeros((3, 0, 3)), "flat_color": np.zeros((1, 3)), "depth": np.array([0.5]),
+            "shading": np.array([1], np.uint8)}
+    stats = {"culled_outside": 0}
+    for interp in ("affine", "perspective"):
+        out = geometry._clip_guard(dict(part), 1023.0, False, stats, interp)
+        x, c, q = out["corner_x"], out["corner_color"][:, 0], out["corner_invw"]
+        # along the edge from vertex 0 to vertex 2, the new vertex at x = 1022
+        k = int(np.argmin(np.abs(x - 1022.0) + np.abs(out["corner_y"] - (10 + 10 * (1012 / 4990)))))
+        t = (x[k] - 10.0) / 4990.0
+        assert math.isclose(q[k], 1.0 + t * (0.1 - 1.0), rel_tol=1e-9)  # 1/w is affine on screen
+        want = t if interp == "affine" else t * 0.1 / (1.0 + t * (0.1 - 1.0))
+        assert math.isclose(c[k], want, rel_tol=1e-9), interp
+
+
+def test_bad_perspective_inputs_are_refused_by_name(tmp_path):
+    s = load_scene("floor")
+    d = render.resolve_design(s, PERSP, 64, 36)
+    ds = design.to_struct(d)
+    stream = quantise(d, screen_primitives(s, 64, 36, guard_band(d), "perspective"), ds)
+    bad = dict(stream.arrays)
+    bad["invw_q"] = stream.arrays["invw_q"].copy()
+    bad["invw_q"][5] = 0
+    alt = type(stream)(stream.width, stream.height, bad, stream.formats)
+    with pytest.raises(native.SpanfxError, match=r"invw_q\[5\] = 0"):
+        render.run_model(ds, alt, 64, 36)
+    prims = screen_primitives(s, 64, 36, guard_band(d), "perspective")
+    prims.invw = prims.invw.copy()
+    prims.invw[7] = float("nan")
+    with pytest.raises(native.SpanfxError, match=r"invw"):
+        quantise(d, prims, ds)
+    # 1/w must fit the accumulators that carry it
+    (tmp_path / "d.toml").write_text('interp = "perspective"\npersp_frac_bits = 24\ndda_frac_bits = 20\n')
+    r = subprocess.run([sys.executable, "-m", "pyharness", "render", "floor", "--width", "64", "--height", "36",
+                        "--design", str(tmp_path / "d.toml"), "--out", str(tmp_path / "o")], cwd=ROOT,
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "persp_frac_bits" in r.stderr and not (tmp_path / "o").exists()
+
+
+def test_render_writes_the_affine_comparison(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "pyharness", "render", "corridor", "--width", "160", "--height", "90",
+                        "--out", str(tmp_path / "c")], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "c" / "metrics.json").read_text())
+    assert m["affine_vs_perspective"]["max_abs_lsb"] > 20
+    assert (tmp_path / "c" / "affine_error.png").is_file() and "Affine vs perspective" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "pyharness", "render", "rotated_quad", "--width", "96", "--height", "36",
+                        "--out", str(tmp_path / "o")], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "affine_vs_perspective" not in json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert not (tmp_path / "o" / "affine.png").exists()

@@ -349,7 +349,7 @@ double spanfx_area_of_chip(const spanfx_design *d, const int *chip, double *by_u
 {
     const spanfx_presence p = {.interpolated = chip[1], .phong = chip[2], .specular = chip[3], .interp_lights = chip[4],
                                .n_lights = chip[5], .max_shininess = chip[6], .depth = chip[7], .overlap = chip[8],
-                               .color_channels = chip[9], .grey = chip[10]};
+                               .color_channels = chip[9], .grey = chip[10], .persp = chip[11]};
     for (int u = 0; u < SPANFX_UNIT_COUNT; u++) omitted[u] = spanfx_unit_omitted(u, &p);
     return spanfx_area(d, &p, by_unit);
 }
@@ -358,7 +358,7 @@ int spanfx_area_parts_of_chip(const spanfx_design *d, const int *chip, int *out,
 {
     const spanfx_presence p = {.interpolated = chip[1], .phong = chip[2], .specular = chip[3], .interp_lights = chip[4],
                                .n_lights = chip[5], .max_shininess = chip[6], .depth = chip[7], .overlap = chip[8],
-                               .color_channels = chip[9], .grey = chip[10]};
+                               .color_channels = chip[9], .grey = chip[10], .persp = chip[11]};
     spanfx_part parts[SPANFX_MAX_PARTS];
     const int n = spanfx_area_parts(d, &p, parts);
     for (int k = 0; k < n; k++) {
@@ -395,6 +395,7 @@ void spanfx_chip_units(const spanfx_design *d, const spanfx_stream *s, int *out)
     spanfx_presence p;
     spanfx_chip_presence(d, s, &p);
     const int v[SPANFX_CHIP_FIELDS] = {spanfx_coord_int_bits(d), p.interpolated, p.phong, p.specular, p.interp_lights,
-                                       p.n_lights, p.max_shininess, p.depth, p.overlap, p.color_channels, p.grey};
+                                       p.n_lights, p.max_shininess, p.depth, p.overlap, p.color_channels, p.grey,
+                                       p.persp};
     for (int k = 0; k < SPANFX_CHIP_FIELDS; k++) out[k] = v[k];
 }

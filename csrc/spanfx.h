@@ -97,8 +97,8 @@ double spanfx_area_estimate(const spanfx_design *d, const spanfx_stream *s, doub
 void spanfx_chip_summary(const spanfx_design *d, const spanfx_stream *s, int *out);
 /* All of the chip's presence (presence.h), into out (SPANFX_CHIP_FIELDS ints): position bits,
  * interpolated, phong, specular, interp_lights, n_lights, max_shininess, depth, overlap,
- * color_channels, grey. pyharness/synth.py builds the chip's RTL units from it. */
-#define SPANFX_CHIP_FIELDS 11
+ * color_channels, grey, persp. pyharness/synth.py builds the chip's RTL units from it. */
+#define SPANFX_CHIP_FIELDS 12
 void spanfx_chip_units(const spanfx_design *d, const spanfx_stream *s, int *out);
 /* spanfx_area_estimate for a chip given as spanfx_chip_units reports it (its position bits, out[0],
  * come from the design and are not read): the area model against synthesized units

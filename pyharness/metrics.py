@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output")
+CHIP_UNITS = ("setup", "recip", "edge_walk", "span_dda", "normalise", "shader", "power", "depth", "output", "persp")
 
 
 def reference_codes(ref_rgb: np.ndarray, out_bits: int) -> tuple[np.ndarray, np.ndarray]:

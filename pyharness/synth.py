@@ -121,6 +121,7 @@ class Chip:
     max_shininess: int
     depth: bool
     color_channels: int
+    persp: bool = False  # the perspective divider (no RTL: estimate only)
 
     @classmethod
     def of(cls, design_struct, stream) -> "Chip":
@@ -128,10 +129,10 @@ class Chip:
 
         from . import native
 
-        out = (ctypes.c_int * 11)()
+        out = (ctypes.c_int * CHIP_FIELDS)()
         native.lib().spanfx_chip_units(design_struct, stream.c_view(), out)
         v = list(out)
-        return cls(v[0], bool(v[1]), bool(v[2]), bool(v[3]), v[4], v[5], v[6], bool(v[7]), v[9])
+        return cls(v[0], bool(v[1]), bool(v[2]), bool(v[3]), v[4], v[5], v[6], bool(v[7]), v[9], bool(v[11]))
 
 
 def chip_units(d: dict, c: Chip) -> list[UnitHw]:
@@ -352,9 +353,12 @@ def synth_units(units: list[UnitHw], workers: int | None = None, cache: Path | N
 SYNTH_UNITS = ("recip", "span_dda", "normalise", "shader", "power", "depth", "output")
 
 
+CHIP_FIELDS = 12  # csrc/spanfx.h SPANFX_CHIP_FIELDS
+
+
 def chip_ints(c: Chip) -> list[int]:
     return [c.coord_bits, int(c.interpolated), int(c.phong), int(c.specular), c.interp_lights, c.n_lights,
-            c.max_shininess, int(c.depth), -1, c.color_channels, int(c.color_channels == 1)]
+            c.max_shininess, int(c.depth), -1, c.color_channels, int(c.color_channels == 1), int(c.persp)]
 
 
 def estimate(d: dict, c: Chip) -> dict:
@@ -369,7 +373,7 @@ def estimate(d: dict, c: Chip) -> dict:
     names = native.unit_names()
     by = np.zeros(len(names))
     omitted = (ctypes.c_char_p * len(names))()
-    ints = (ctypes.c_int * 11)(*chip_ints(c))
+    ints = (ctypes.c_int * CHIP_FIELDS)(*chip_ints(c))
     native.lib().spanfx_area_of_chip(design_mod.to_struct(d), ints, native.ptr(by), omitted)
     return {u: round(float(by[k]), 1) for k, u in enumerate(names) if u != "input"}
 
@@ -510,7 +514,8 @@ def describe(c: Chip) -> str:
                 + (f" ({c.interp_lights} interpolated)" if c.interp_lights else "")
                 + (f", specular up to shininess {c.max_shininess}" if c.specular else ", no specular"))
     return (f"{kind}, {c.color_channels} colour channel{'s' if c.color_channels != 1 else ''}, "
-            f"{'depth unit' if c.depth else 'no depth unit'}, sQ{c.coord_bits} positions")
+            f"{'depth unit' if c.depth else 'no depth unit'}, "
+            f"{'perspective divider, ' if c.persp else ''}sQ{c.coord_bits} positions")
 
 
 def report(d: dict, c: Chip, with_synth: bool, workers: int | None = None, progress=None) -> tuple[list, dict]:
@@ -521,7 +526,7 @@ def report(d: dict, c: Chip, with_synth: bool, workers: int | None = None, progr
     rows = []
     for u, v in est.items():
         s = syn.get(u)
-        if u in ("setup", "edge_walk"):
+        if u in ("setup", "edge_walk") or (u == "persp" and v > 0):
             rtl_note = "no RTL (estimate only)"
         elif s is None:
             rtl_note = "not on this chip" if v == 0 else ""
@@ -551,7 +556,7 @@ def model_parts(d: dict, c: Chip) -> list[dict]:
     names = native.unit_names()
     out = (ctypes.c_int * (5 * 96))()
     what = (ctypes.c_char_p * 96)()
-    ints = (ctypes.c_int * 11)(*chip_ints(c))
+    ints = (ctypes.c_int * CHIP_FIELDS)(*chip_ints(c))
     lib = native.lib()
     n = lib.spanfx_area_parts_of_chip(design_mod.to_struct(d), ints, out, what)
     return [{"unit": names[out[5 * k]], "kind": PART_KINDS[out[5 * k + 1]], "count": out[5 * k + 2],

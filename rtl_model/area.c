@@ -40,6 +40,10 @@ const char *spanfx_unit_omitted(int unit, const spanfx_presence *p)
     case SPANFX_UNIT_POWER:
         if (!p->phong) return "no Phong primitives";
         return p->specular ? NULL : "no material with a specular colour";
+    case SPANFX_UNIT_PERSP:
+        if (p->persp) return NULL;
+        return p->interpolated ? "interp affine: attributes interpolated in screen space"
+                               : "only flat primitives: no attribute to divide";
     case SPANFX_UNIT_DEPTH:
         if (p->depth) return NULL;
         return p->overlap == 0 ? "depth_test auto: no two primitives cover a common pixel"
@@ -76,6 +80,14 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 1, 3 * (nch_col * wcol + nch_nrm * wnrm), 0,
             "plane origin and gradients");
     }
+    if (p->persp) {
+        /* each vertex's 1/w, the product a q per vertex and channel on one multiplier, and the
+         * 1/w channel's plane */
+        const int qw = d->persp_frac_bits + 1, wq = p->phong && wnrm > wcol ? wnrm : wcol;
+        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 3, qw, 0, "vertex 1/w");
+        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_MULTIPLIER, 1, aw, qw, "a q premultiply (shared)");
+        add(&l, SPANFX_UNIT_SETUP, SPANFX_PART_REGISTER, 1, 3 * wq, 0, "1/w plane origin and gradients");
+    }
     /* edge walk: two active edges, each column and remainder; the left edge carries the start values */
     add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 2, ci + 3, 0, "edge columns");
     add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 2, 2 * wc + 2, 0, "edge remainders");
@@ -84,6 +96,11 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
     add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, nch_nrm, wnrm, 0, "left-edge normal and light steps");
     add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_REGISTER, 1, nch_col * wcol * 3 + nch_nrm * wnrm * 3, 0,
         "start values and the two steps per channel");
+    if (p->persp) {
+        const int wq = p->phong && wnrm > wcol ? wnrm : wcol;
+        add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_ADDER, 1, wq, 0, "left-edge 1/w step");
+        add(&l, SPANFX_UNIT_EDGE_WALK, SPANFX_PART_REGISTER, 1, 3 * wq, 0, "1/w start value and steps");
+    }
     /* The units below have RTL (rtl_model/verilog/); their parts follow the modules, part by
      * part, and pyharness/synth.py checks the sums against Yosys (docs/rtl.md). */
     const int W = p->phong && wnrm > wcol ? wnrm : wcol; /* the span DDA's register width, as the RTL's */
@@ -115,7 +132,7 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
     /* span DDA (spanfx_span_dda): one per channel; lane k adds k g to the beat's value (a constant
      * multiple: one adder per further bit of k), every lane wraps to the register width */
     {
-        const int nch = (p->phong && nch_nrm > nch_col ? nch_nrm : nch_col) + (p->depth ? 1 : 0);
+        const int nch = (p->phong && nch_nrm > nch_col ? nch_nrm : nch_col) + (p->depth ? 1 : 0) + (p->persp ? 1 : 0);
         int cn = 1; /* the pixel count's bits */
         while ((1 << cn) <= d->width) cn++;
         cn += 1;
@@ -129,6 +146,39 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_MUX, nch * (2 * lanes + 1), W, 0, "wrap per lane, start load");
         add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_ADDER, 2 * nch, cn, 0, "pixels left");
         add(&l, SPANFX_UNIT_SPAN_DDA, SPANFX_PART_COMPARATOR, nch * (2 * lanes + 2), cn, 0, "lane valid and last");
+    }
+    if (p->persp) {
+        /* perspective divider (persp.h): a = A / Q for every attribute channel, at the span
+         * DDA's width W and fraction bits f */
+        const int nd = p->phong && nch_nrm > nch_col ? nch_nrm : nch_col;
+        const int f = p->phong && wnrm > wcol ? d->normal_dda_frac_bits : d->dda_frac_bits;
+        if (d->persp_method == SPANFX_PERSP_EXACT) {
+            /* pipelined: a row per quotient bit, a pixel a clock per lane */
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ARRAY_DIVIDER, nd * lanes, f + 2, W, "array dividers, f + 2 quotient bits");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_REGISTER, nd * lanes, (f + 2) * (W + 1), 0,
+                "pipeline: partial remainder and quotient per row");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_INCREMENTER, nd * lanes, W, 0, "rounding to nearest even");
+        } else if (d->persp_method == SPANFX_PERSP_RECIP) {
+            const int rf = d->persp_recip_frac_bits, g = rf + 2;
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ROM, 1, (1 << d->persp_recip_seed_bits) * (rf + 1), 0, "seed table");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_COMPARATOR, lanes, W, 0, "leading-one detector of Q");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_SHIFTER, lanes, g, W, "mantissa alignment");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_MULTIPLIER, 2 * d->persp_recip_iterations * lanes, g, g,
+                "Newton-Raphson, pipelined: m y and y (2 - m y)");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_REGISTER, (1 + 2 * d->persp_recip_iterations) * lanes, 2 * g, 0,
+                "pipeline registers");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_MULTIPLIER, nd * lanes, W, rf + 1, "a = A R");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_SHIFTER, nd * lanes, W, W + rf, "a's alignment and rounding");
+        } else {
+            int kb = 0;
+            while ((1 << kb) < d->persp_span) kb++;
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_DIVIDER, nd, f + 2, W, "exact points: restoring dividers");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_DIVIDER, nd, W + 1, kb + 1, "last segment's chord step d / m");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_REGISTER, nd, 2 * W + kb + 1, 0, "segment ends, remainder");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ADDER, nd * lanes, W, 0, "chord value");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ADDER, nd * lanes, kb + 2, 0, "chord remainder");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_COMPARATOR, 1, kb + 1, 0, "segment position");
+        }
     }
     if (p->phong) {
         /* normaliser (spanfx_normalise): pipelined, one per vector and lane; iterative (no RTL),

@@ -14,6 +14,12 @@
  *              (the prestep multiply-add of each channel).
  *   span_dda   ceil(n / P) per span of n visible pixels: P adder lanes per channel.
  *   output     ceil(n / P) per span: the quantiser runs beside the span DDA, one pixel per lane.
+ *   persp      interp = perspective (persp.h): setup adds one product per vertex and attribute
+ *              channel (a q, on setup's multiplier) and q is one more channel everywhere; the
+ *              divider costs ceil(n / P) per span (exact, recip: pipelined) or, subdivide,
+ *              max(ceil(n / P), D (f + 2) + (di + f + 2) when the last segment is short) for D
+ *              exact points, which sets the span's cycles when it is the larger; its pipeline
+ *              depth (spanfx_persp_latency) adds to the fill.
  *
  * Convex polygons (polygon.h): setup as above without the triangle's gradients, plus per edge
  * one reciprocal and ch products; every scanline also needs one reciprocal (the span width) and
@@ -45,7 +51,8 @@
  * exponent), an iterative one its multiplies in sequence (spanfx_norm_cycles, spanfx_power_cycles
  * unpipelined), the shader 2 (dot products, then the colour sum), the depth unit 1. These are the
  * RTL's (rtl_model/verilog/spanfx_pixel_top.v): tests/test_rtl.py measures its latency on every
- * golden set against spanfx_pipeline_fill. */
+ * golden set against spanfx_pipeline_fill. The perspective divider adds its latency (persp.h), the
+ * wider accumulators' when colours and normals differ; it has no RTL. */
 #define SPANFX_PIPE_LATENCY 3
 #define SPANFX_SHADER_DEPTH 2
 #define SPANFX_DEPTH_DEPTH 1

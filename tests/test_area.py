@@ -14,13 +14,13 @@ def figures(scene, overrides=None):
 
 def test_gouraud_scene_leaves_out_the_phong_units():
     m = figures("sphere")
-    assert set(m["units_omitted"]) == {"normalise", "shader", "power", "depth"}
+    assert set(m["units_omitted"]) == {"normalise", "shader", "power", "depth", "persp"}
     assert m["units_omitted"]["normalise"] == "no Phong primitives"
     assert all(m["area_by_unit"][u] == 0 for u in m["units_omitted"])
     assert all(m["cycles_by_unit"][u] == 0 for u in m["units_omitted"])
     assert m["area_ge"] == sum(m["area_by_unit"].values())
     phong = figures("highlight")
-    assert set(phong["units_omitted"]) == {"depth"} and phong["area_ge"] > 1.5 * m["area_ge"]
+    assert set(phong["units_omitted"]) == {"depth", "persp"} and phong["area_ge"] > 1.5 * m["area_ge"]
 
 
 def test_flat_scene_needs_no_reciprocal():

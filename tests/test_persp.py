@@ -229,3 +229,19 @@ def test_render_writes_the_affine_comparison(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "affine_vs_perspective" not in json.loads((tmp_path / "o" / "metrics.json").read_text())
     assert not (tmp_path / "o" / "affine.png").exists()
+
+
+def test_the_divider_has_its_area_and_is_left_out_when_affine():
+    m = {k: render.frame_metrics(_frame("corridor", o, 160, 90), flip=False, worst=False) for k, o in METHODS.items()}
+    aff = render.frame_metrics(_frame("corridor", {}, 160, 90), flip=False, worst=False)
+    assert aff["units_omitted"]["persp"] == "interp affine: attributes interpolated in screen space"
+    assert aff["area_by_unit"]["persp"] == 0 and aff["cycles_by_unit"]["persp"] == 0
+    a = {k: v["area_by_unit"]["persp"] for k, v in m.items()}
+    # a pipelined divider per channel and lane, a reciprocal and a multiply, or two iterative dividers
+    assert a["exact"] > a["recip"] > a["subdivide"] > 0
+    for v in m.values():
+        assert "persp" not in v["units_omitted"]
+        for u in ("setup", "edge_walk", "span_dda"):  # the 1/w channel and the premultiply
+            assert v["area_by_unit"][u] > aff["area_by_unit"][u], u
+    flat = render.frame_metrics(_frame("sphere_flat", PERSP, 64, 64), flip=False, worst=False)
+    assert flat["units_omitted"]["persp"] == "only flat primitives: no attribute to divide"

@@ -2,6 +2,8 @@
  * public API (spanfx.h). */
 #include "spanfx.h"
 
+#include "../rtl_model/persp.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -205,6 +207,26 @@ void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const 
         const int64_t v = prim_offsets[p], n = prim_offsets[p + 1] - v;
         convex[p] = (uint8_t)(n <= 3 || (n <= SPANFX_POLY_MAX_VERTS && spanfx_polygon_convex(xq + v, yq + v, (int)n)));
     }
+}
+
+int spanfx_persp(const spanfx_design *d, int64_t n, int na, const int64_t *start, const int64_t *step, int64_t *out,
+                 uint64_t *sat, uint64_t *cycles, char *err, size_t errlen)
+{
+    if (spanfx_design_check(d, err, errlen) != 0) return -1;
+    if (na < 1 || na > SPANFX_MAX_CHANNELS - 1 || n < 0) {
+        snprintf(err, errlen, "persp: %d channels and %lld pixels; it takes 1 to %d channels", na, (long long)n,
+                 SPANFX_MAX_CHANNELS - 1);
+        return -1;
+    }
+    spanfx_persp_unit u;
+    spanfx_persp_init(&u, d, fx_sq(d->dda_int_bits, d->dda_frac_bits));
+    int64_t *o[SPANFX_MAX_CHANNELS];
+    for (int ch = 0; ch < na; ch++) o[ch] = out + ch * n;
+    *sat = 0;
+    spanfx_persp_span(&u, start, step, na, na, n, 0, n, o, sat);
+    cycles[0] = spanfx_persp_span_cycles(&u, n, d->pixels_per_clock);
+    cycles[1] = (uint64_t)spanfx_persp_latency(&u);
+    return 0;
 }
 
 int spanfx_normalise(const spanfx_design *d, int64_t n, const int64_t *in, int64_t *out, uint64_t *degenerate,

@@ -110,6 +110,14 @@ int spanfx_area_parts_of_chip(const spanfx_design *d, const int *chip, int *out,
 /* GE of a part's components, before its unit's calibration (area.h). */
 double spanfx_component_ge_of(int kind, int count, int a, int b);
 
+/* The perspective divider alone (rtl_model/persp.h) on one span of n pixels of the colour
+ * accumulators sQ(dda_int_bits).(dda_frac_bits): start and step hold na attribute channels (a q)
+ * and then q; out (na x n, channel-major) receives a = A / Q by the design's persp_method. *sat
+ * receives the divider's saturations, cycles[0] the span's busy cycles and cycles[1] the divider's
+ * pipeline depth. */
+int spanfx_persp(const spanfx_design *d, int64_t n, int na, const int64_t *start, const int64_t *step, int64_t *out,
+                 uint64_t *sat, uint64_t *cycles, char *err, size_t errlen);
+
 /* The normaliser unit alone (rtl_model/normalise.h) on n normals given as n x 3 register codes
  * sQ1.(normal_dda_frac_bits); out: n x 3 codes sQ1.(unit_frac_bits). *degenerate receives the
  * number of zero outputs for N.N below one LSB. */

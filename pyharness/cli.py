@@ -5,6 +5,7 @@ Examples:
   spanfx render my_scene.toml --design narrow.toml --width 640 --height 360
   spanfx scenes
   spanfx normtable --out out/normtable
+  spanfx persptable --out out/persptable
   spanfx design > my_design.toml
 """
 
@@ -184,6 +185,20 @@ def cmd_scenes(args) -> int:
     w = max(len(n) for n, _ in rows)
     for name, desc in rows:
         print(f"{name:<{w}}  {desc}")
+    return 0
+
+
+def cmd_persptable(args) -> int:
+    from . import persptable
+    from .outset import check_target
+
+    check_options(args)
+    out = check_target(args.out, "persptable", persptable.FILES)
+    _progress(f"{len(persptable.configurations())} interpolation variants x {len(persptable.RATIOS)} depth ratios x "
+              f"{len(persptable.SPANS)} span lengths")
+    rows = persptable.write(out)
+    print(f"spanfx persptable: wrote persptable.csv ({len(rows)} rows), persptable.md, persptable.png to {out}/")
+    print(persptable.summary_markdown(rows))
     return 0
 
 
@@ -562,6 +577,15 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog="example: spanfx normtable --out out/normtable")
     n.add_argument("--out", default="out/normtable", help="output directory (default out/normtable)")
     n.set_defaults(func=cmd_normtable)
+    pt = sub.add_parser("persptable", help="error and cost of each perspective division against the depth ratio",
+                        description="Write persptable.csv, persptable.md and persptable.png: for affine "
+                                    "interpolation and every perspective divider (exact, recip at several seeds and "
+                                    "steps, subdivide every 4 to 64 pixels), the error in 8-bit output LSB across "
+                                    "spans of 16, 64 and 256 pixels against the depth ratio between their ends, with "
+                                    "the divider's cycles, pipeline depth and area.",
+                        epilog="example: spanfx persptable --out out/persptable")
+    pt.add_argument("--out", default="out/persptable", help="output directory (default out/persptable)")
+    pt.set_defaults(func=cmd_persptable)
     v = sub.add_parser("vectors", help="write golden test vectors at every unit boundary",
                        description="Run SCENE through the model and write, per unit boundary and per unit-level "
                                    "test, a $readmemh hex file and manifest.json (docs/vectors.md); replay with "

@@ -130,6 +130,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_unit_table": (i64, [p, i, i, p, i64, p, sz]),
         "spanfx_unit_timing": (None, [p, ctypes.POINTER(Stream), p]),
         "spanfx_normalise": (i, [p, i64, p, p, p, p, sz]),
+        "spanfx_persp": (i, [p, i64, i, p, p, p, p, p, p, sz]),
         "spanfx_normaliser_cost": (i, [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i64), p, sz]),
         "spanfx_power": (i, [p, i, i64, p, p, p, sz]),
         "spanfx_vectors_write": (i, [p, ctypes.POINTER(Stream), cp, ctypes.c_uint64, i, p, i, p, sz]),

@@ -47,6 +47,7 @@ def no_staging(parent: Path):
     ["render", "quad", "--width", "16", "--height", "16"],
     ["budget", "quad", "--width", "16", "--height", "16"],
     ["normtable"],
+    ["persptable"],
     ["stability"],
 ])
 def test_a_foreign_directory_is_refused_and_kept(tmp_path, cmd):

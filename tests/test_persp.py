@@ -245,3 +245,58 @@ def test_the_divider_has_its_area_and_is_left_out_when_affine():
             assert v["area_by_unit"][u] > aff["area_by_unit"][u], u
     flat = render.frame_metrics(_frame("sphere_flat", PERSP, 64, 64), flip=False, worst=False)
     assert flat["units_omitted"]["persp"] == "only flat primitives: no attribute to divide"
+
+
+@pytest.fixture(scope="module")
+def persptable_rows(tmp_path_factory):
+    import csv
+
+    from pyharness import persptable
+
+    out = tmp_path_factory.mktemp("pt")
+    persptable.write(out)
+    with open(out / "persptable.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return out, rows
+
+
+def _pt(rows, method, n, ratio, **kw):
+    for r in rows:
+        if (r["method"] == method and int(r["span_pixels"]) == n and float(r["depth_ratio"]) == ratio
+                and all(int(r[k]) == v for k, v in kw.items())):
+            return {k: (v if k == "method" else float(v)) for k, v in r.items()}
+    raise KeyError((method, n, ratio, kw))
+
+
+@pytest.mark.parametrize("ratio", [2.0, 4.0, 16.0, 100.0])
+def test_persptable_against_closed_forms(persptable_rows, ratio):
+    _, rows = persptable_rows
+    # affine against a(t) = t / (r (1 - t) + t): the largest gap, (sqrt r - 1) / (sqrt r + 1),
+    # lies at t = sqrt r / (sqrt r + 1); a 256-pixel span samples it to within its slope's step
+    s = math.sqrt(ratio)
+    peak = (s - 1) / (s + 1) * 255
+    aff = _pt(rows, "affine", 256, ratio)
+    assert peak - 0.5 <= aff["max_lsb"] <= peak + 1e-9
+    # the exact divider is within half an accumulator LSB, recip within its relative error
+    assert _pt(rows, "exact", 256, ratio)["max_lsb"] < 0.01
+    rel = bounds.recip_rel({"recip_method": "nr", "recip_frac_bits": 20, "recip_seed_bits": 6, "recip_iterations": 1})
+    assert _pt(rows, "recip", 64, ratio, persp_recip_seed_bits=6, persp_recip_iterations=1)["max_lsb"] <= 255 * rel
+    # exact points at both ends only: a 64-pixel span subdivided every 64 pixels is affine
+    assert _pt(rows, "subdivide", 64, ratio, persp_span=64)["max_lsb"] == pytest.approx(
+        _pt(rows, "affine", 64, ratio)["max_lsb"], abs=0.02)
+    # finer subdivision, smaller chords
+    errs = [_pt(rows, "subdivide", 256, ratio, persp_span=n)["max_lsb"] for n in (64, 16, 4)]
+    assert errs[0] > errs[1] > errs[2]
+
+
+def test_persptable_costs(persptable_rows):
+    out, rows = persptable_rows
+    # a 64-pixel span subdivided every 16: points 0, 16, 32, 48, 63 at f + 2 = 26 cycles each, and
+    # the last, short segment's chord step at di + f + 2 = 32
+    assert _pt(rows, "subdivide", 64, 2.0, persp_span=16)["cycles_span"] == 5 * 26 + 32
+    assert _pt(rows, "exact", 64, 2.0)["cycles_span"] == 64 and _pt(rows, "exact", 64, 2.0)["latency"] == 26
+    assert _pt(rows, "recip", 64, 2.0, persp_recip_seed_bits=6, persp_recip_iterations=2)["latency"] == 6
+    assert _pt(rows, "affine", 64, 2.0)["area_ge"] == 0
+    assert 0 < _pt(rows, "subdivide", 64, 2.0, persp_span=16)["area_ge"] < _pt(rows, "exact", 64, 2.0)["area_ge"]
+    assert (out / "persptable.png").stat().st_size > 10_000
+    assert "| subdivide 16 |" in (out / "persptable.md").read_text()

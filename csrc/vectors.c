@@ -193,6 +193,32 @@ void spanfx_vector_layout(const spanfx_design *d, int which, spanfx_vlayout *l)
         field(l, "r", d->out_bits, 0, qo); field(l, "g", d->out_bits, 0, qo); field(l, "b", d->out_bits, 0, qo);
         break;
     }
+    case SPANFX_TR_SETUP_INVW_IN: {
+        char qq[24];
+        qname(qq, sizeof qq, 0, 1, d->persp_frac_bits);
+        l->file = "setup_invw_in.hex"; l->unit = "setup";
+        l->desc = "per vertex of an interpolated primitive, interp = perspective: 1/w over the largest of its primitive's, "
+                  "codes 1 to 2^persp_frac_bits (empty for an affine design)";
+        field(l, "prim", 24, 0, "index"); field(l, "k", 5, 0, "index"); field(l, "q", d->persp_frac_bits + 1, 0, qq);
+        break;
+    }
+    case SPANFX_TR_PERSP:
+        l->file = "persp.hex"; l->unit = "persp";
+        l->desc = "per pixel and attribute channel (channel-major within a span), interp = perspective: the span DDA's a q "
+                  "and q, and the divider's a, in the channel's accumulator format (empty for an affine design)";
+        field(l, "prim", 24, 0, "index"); field(l, "row", 16, 0, "row"); field(l, "x", 16, 0, "column");
+        field(l, "ch", 8, 0, "index"); field(l, "aq", wmax, 1, qreg); field(l, "q", wmax, 1, qreg);
+        field(l, "a", wmax, 1, qreg);
+        break;
+    case SPANFX_VF_PERSP: {
+        char qa[24];
+        qname(qa, sizeof qa, 1, d->dda_int_bits, d->dda_frac_bits);
+        l->file = "unit_persp.hex"; l->unit = "persp";
+        l->desc = "perspective divider in the colour accumulators: a q, q > 0, and a = a q / q by persp_method (subdivide: "
+                  "its exact points' divider); empty for an affine design";
+        field(l, "aq", wcol, 1, qa); field(l, "q", wcol, 1, qa); field(l, "a", wcol, 1, qa);
+        break;
+    }
     case SPANFX_VF_RECIP: {
         char qr[24];
         qname(qr, sizeof qr, 0, 1, d->recip_frac_bits);

@@ -23,6 +23,7 @@ enum {
     SPANFX_VF_NORM_RSQRT,              /* S, mant, e: normaliser 1/sqrt stage (not for exact) */
     SPANFX_VF_NORM_VEC,                /* nx, ny, nz, ux, uy, uz, zero: the whole normaliser */
     SPANFX_VF_POWER,                   /* n, x, y */
+    SPANFX_VF_PERSP,                   /* aq, q, a: the perspective divider (interp perspective) */
     SPANFX_VF_COUNT
 };
 

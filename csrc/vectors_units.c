@@ -1,6 +1,7 @@
 /* vectors_units.c: unit-level vector stimulus and responses (contract in vectors_units.h). */
 #include "vectors_units.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,6 +19,7 @@ static uint64_t splitmix(uint64_t *state)
 void spanfx_unit_ctx_init(spanfx_unit_ctx *u, const spanfx_design *d)
 {
     u->d = *d;
+    spanfx_persp_init(&u->persp, d, fx_sq(d->dda_int_bits, d->dda_frac_bits));
     spanfx_recip_init(&u->recip, d);
     spanfx_norm_init(&u->norm, d);
     spanfx_power_init(&u->power, d);
@@ -58,6 +60,11 @@ void spanfx_unit_eval(spanfx_unit_ctx *u, int which, int64_t *r)
         if (u->power.n != (int)r[0]) spanfx_power_load(&u->power, (int)r[0]);
         r[2] = spanfx_power_eval(&u->power, r[1]);
         break;
+    case SPANFX_VF_PERSP: {
+        uint64_t sat = 0;
+        r[2] = spanfx_persp_divide(&u->persp, r[0], r[1], &sat);
+        break;
+    }
     default: break;
     }
 }
@@ -92,7 +99,9 @@ static int64_t *push(rec_buf *b)
 static void stimulus(const spanfx_design *d, int which, uint64_t seed, int level, const int32_t *shin, int nshin,
                      rec_buf *b)
 {
-    uint64_t st = seed ^ ((uint64_t)which << 56);
+    /* each file's own sequence: its number as the unit files were first numbered (after 21 trace
+     * kinds), so that files added later leave the others' stimulus as it was */
+    uint64_t st = seed ^ ((uint64_t)(which - SPANFX_VF_RECIP + 21) << 56);
     const int64_t exhaustive = level >= 2 ? 65537 : 4097;
     const int draws = level >= 2 ? 65536 : 1024, draws_small = level >= 2 ? 4096 : 512;
     int64_t *r;
@@ -139,6 +148,27 @@ static void stimulus(const spanfx_design *d, int which, uint64_t seed, int level
                 int64_t v = (int64_t)(splitmix(&st) % (uint64_t)(2 * span + 1)) - span;
                 r[i] = fx_floor_shr(v, shift);
             }
+        }
+        break;
+    }
+    case SPANFX_VF_PERSP: {
+        if (d->interp != SPANFX_INTERP_PERSPECTIVE) break;
+        /* q from one LSB to 1 (a primitive's nearest vertex), every tenth at a power of two; a q
+         * for an attribute within the register's range, its ends included */
+        const int f = d->dda_frac_bits;
+        const fx_fmt reg = fx_sq(d->dda_int_bits, f);
+        const int64_t one = INT64_C(1) << f;
+        const int64_t edges[5][2] = {{0, one}, {fx_max(reg), one}, {fx_min(reg), one}, {one, 1}, {-1, one}};
+        for (int k = 0; k < 5; k++)
+            if ((r = push(b))) { r[0] = edges[k][0]; r[1] = edges[k][1]; }
+        for (int k = 0; k < draws; k++) {
+            if (!(r = push(b))) break;
+            const int shift = (int)(splitmix(&st) % (uint64_t)(f + 1));
+            const int64_t q = k % 10 == 0 ? one >> shift : 1 + (int64_t)(splitmix(&st) % (uint64_t)one);
+            const uint64_t range = (uint64_t)fx_max(reg) + 1u;
+            const int64_t a = (int64_t)(splitmix(&st) % (2u * range)) - (int64_t)range;
+            r[1] = q;
+            r[0] = (int64_t)llround(ldexp((double)a, -f) * (double)q); /* IEEE products: the same everywhere */
         }
         break;
     }

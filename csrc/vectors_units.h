@@ -17,6 +17,7 @@
 #include <stdint.h>
 
 #include "../rtl_model/normalise.h"
+#include "../rtl_model/persp.h"
 #include "../rtl_model/power.h"
 #include "../rtl_model/recip.h"
 #include "spanfx.h"
@@ -26,6 +27,7 @@ typedef struct spanfx_unit_ctx {
     spanfx_recip_unit recip;
     spanfx_norm_unit norm;
     spanfx_power_unit power;  /* loaded with the last exponent asked for */
+    spanfx_persp_unit persp;  /* in the colour accumulators */
 } spanfx_unit_ctx;
 
 void spanfx_unit_ctx_init(spanfx_unit_ctx *u, const spanfx_design *d);

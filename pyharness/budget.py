@@ -6,6 +6,8 @@ exact); positions are never changed, so coverage is the same in every variant:
   input      boundary quantisation of colours, normals and light vectors (16 fraction bits)
   interp     setup and span DDA: exact reciprocal at 28 bits, gradients and accumulators at the
              widest the 62-bit datapath allows, 8 integer bits, prestep
+  persp      interp = perspective: the exact divider, 1/w at the boundary at 24 bits (held to
+             the accumulators' fraction bits); only for designs and scenes that have the divider
   normalise  exact normaliser, 24-bit N.N, 16-bit unit vectors
   power      exact specular power at 16 bits
   shader     20-bit colour sum, round to nearest even
@@ -33,7 +35,7 @@ from . import images, metrics
 from .render import Frame, frame_bounds, render, shading_error_of
 from .stream import atomic_write
 
-STAGES = ("input", "interp", "normalise", "power", "shader", "output")
+STAGES = ("input", "interp", "persp", "normalise", "power", "shader", "output")
 PHONG_STAGES = ("normalise", "power", "shader")
 
 
@@ -46,6 +48,8 @@ def exact_fields(stage: str, d: dict) -> dict:
         return {"recip_method": "exact", "recip_frac_bits": 28, "grad_round": "half_even", "prestep": True,
                 "dda_int_bits": 8, "dda_frac_bits": min(32, room), "normal_dda_int_bits": 8,
                 "normal_dda_frac_bits": min(28, room)}
+    if stage == "persp":
+        return {"persp_method": "exact", "persp_frac_bits": 24}
     if stage == "normalise":
         return {"norm_method": "exact", "norm_sq_frac_bits": 24, "unit_frac_bits": 16}
     if stage == "power":
@@ -67,6 +71,7 @@ def variant(d: dict, exact: tuple[str, ...]) -> dict:
     v["color_frac_bits"] = min(v["color_frac_bits"], v["dda_frac_bits"])
     v["normal_frac_bits"] = min(v["normal_frac_bits"], v["normal_dda_frac_bits"])
     v["norm_sq_frac_bits"] = min(v["norm_sq_frac_bits"], 2 * v["normal_dda_frac_bits"])
+    v["persp_frac_bits"] = min(v["persp_frac_bits"], v["dda_frac_bits"], v["normal_dda_frac_bits"])
     return design_mod.resolve(v)
 
 
@@ -231,6 +236,24 @@ def candidates(stage: str, d: dict) -> list[tuple[str, dict, float]]:
                       (28 - d["recip_frac_bits"]) * 2))
         if not d["prestep"]:
             c.append(("prestep on", {"prestep": True}, 6))
+    elif stage == "persp":
+        if d["persp_method"] != "exact":
+            c.append((f"persp_method {d['persp_method']} -> exact", {"persp_method": "exact"}, 60))
+        if d["persp_method"] == "recip":
+            if d["persp_recip_iterations"] < 4:
+                c.append((f"persp_recip_iterations {d['persp_recip_iterations']} -> {d['persp_recip_iterations'] + 1}",
+                          {"persp_recip_iterations": d["persp_recip_iterations"] + 1}, 24))
+            if d["persp_recip_seed_bits"] + 2 <= min(10, d["persp_recip_frac_bits"]):
+                c.append((f"persp_recip_seed_bits {d['persp_recip_seed_bits']} -> {d['persp_recip_seed_bits'] + 2}",
+                          {"persp_recip_seed_bits": d["persp_recip_seed_bits"] + 2},
+                          2 ** (d["persp_recip_seed_bits"] + 2) * (d["persp_recip_frac_bits"] + 1) / 64))
+        if d["persp_method"] == "subdivide" and d["persp_span"] > 2:
+            c.append((f"persp_span {d['persp_span']} -> {d['persp_span'] // 2}", {"persp_span": d["persp_span"] // 2}, 8))
+        lim = min(24, d["dda_frac_bits"], d["normal_dda_frac_bits"])
+        for b in (2, 4):
+            if d["persp_frac_bits"] + b <= lim:
+                c.append((f"persp_frac_bits {d['persp_frac_bits']} -> {d['persp_frac_bits'] + b}",
+                          {"persp_frac_bits": d["persp_frac_bits"] + b}, 3 * b))
     elif stage == "normalise":
         order = ["none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr", "exact"]
         here = order.index(d["norm_method"])
@@ -408,7 +431,8 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
     d = f.design
     W, H = d["width"], d["height"]
     has_phong = bool(np.any(f.stream.prim_shading == 2))
-    stages = [s for s in STAGES if has_phong or s not in PHONG_STAGES]
+    stages = [s for s in STAGES if (has_phong or s not in PHONG_STAGES) and
+              (s != "persp" or (d["interp"] == "perspective" and f.counters["busy"]["persp"] > 0))]
     base = errors(f)
     runs = {"design": summary(base) | metrics.flip_figures(f.model_rgb, f.ref_rgb, d["out_bits"])}
     exact_all = variant(d, tuple(stages))

@@ -132,8 +132,11 @@ def _key(r: dict) -> tuple:
 
 
 def _spans(vs: VectorSet) -> dict:
-    """(prim, row, x, ch) -> the span DDA's value at that pixel."""
-    return {(r["prim"], r["row"], r["x"], r["ch"]): r["value"] for r in vs.records("span_dda.hex")}
+    """(prim, row, x, ch) -> the value at that pixel the units after the span DDA take: the
+    adder's, or for a channel the perspective divider divides, the divider's (persp.hex)."""
+    out = {(r["prim"], r["row"], r["x"], r["ch"]): r["value"] for r in vs.records("span_dda.hex")}
+    out.update({(r["prim"], r["row"], r["x"], r["ch"]): r["a"] for r in vs.records("persp.hex")})
+    return out
 
 
 def _modes(vs: VectorSet) -> dict:
@@ -404,7 +407,10 @@ def pixel_jobs(vs: VectorSet) -> list[Job]:
     every framebuffer write out (pixels.hex, in order)."""
     d = vs.design
     spans_in = vs.records("span_dda_in.hex")
-    if not spans_in:
+    # the pipeline's RTL runs from the span DDA to the framebuffer and has no perspective divider
+    # between them (rtl_model/persp.h has no RTL): its units after the divider are tested on the
+    # divider's outputs (quant_jobs, normalise_jobs)
+    if not spans_in or d.get("interp") == "perspective":
         return []
     modes = {r["prim"]: (r["mode"], r["material"]) for r in vs.records("setup_in.hex")}
     phong = any(m == 2 for m, _ in modes.values())
@@ -561,7 +567,7 @@ def model_timing(vs: VectorSet) -> dict:
     d = dict(vs.design)
     scene = load_scene(vs.manifest["scene"]["source"])
     ds = design_mod.to_struct(d)
-    stream = quantise(d, screen_primitives(scene, d["width"], d["height"], guard_band(d)), ds)
+    stream = quantise(d, screen_primitives(scene, d["width"], d["height"], guard_band(d), d["interp"]), ds)
     out = np.zeros(len(TIMING_KEYS), np.int64)
     native.lib().spanfx_unit_timing(ds, stream.c_view(), native.ptr(out))
     return dict(zip(TIMING_KEYS, (int(v) for v in out)))

@@ -478,7 +478,7 @@ def chip_of_scene(scene, overrides: dict | None = None, width=None, height=None)
         scene = load_scene(scene)
     d = resolve_design(scene, overrides, width, height)
     ds = design_mod.to_struct(d)
-    prims = screen_primitives(scene, d["width"], d["height"], guard_band(d))
+    prims = screen_primitives(scene, d["width"], d["height"], guard_band(d), d["interp"])
     stream = quantise(d, prims, ds)
     return d, Chip.of(ds, stream)
 

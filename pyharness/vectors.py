@@ -63,7 +63,7 @@ def write(scene_ref: str, overrides: dict | None, out: str | Path, width: int | 
     outset = OutputSet(out, "vectors", vector_files())  # refuses a foreign directory before any work
     d = resolve_design(scene, overrides, width, height)
     ds = design_mod.to_struct(d)
-    prims = screen_primitives(scene, d["width"], d["height"], guard_band(d))
+    prims = screen_primitives(scene, d["width"], d["height"], guard_band(d), d["interp"])
     stream = quantise(d, prims, ds)
     shin = np.ascontiguousarray(np.unique(stream.mat_shininess) if stream.mat_shininess.size else
                                 np.array([8, 32, 128]), np.int32)

@@ -306,7 +306,7 @@ static inline int row_owned(const raster_ctx *x, int64_t j)
 }
 
 static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
-                           int ncol);
+                           int ncol, int persp);
 
 /* Channels used by the span: the interpolated ones, or the constant colours of a flat
  * primitive. */
@@ -572,6 +572,8 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     }
     /* span DDA records: channel-major over the whole span, as its input records */
     if (x->tr) tspan = spanfx_trace_reserve(x->tr, SPANFX_TR_SPAN, (size_t)(n * nv));
+    /* the perspective divider's records, channel-major over the span like the adders' */
+    int64_t *tpersp = x->tr && x->pu ? spanfx_trace_reserve(x->tr, SPANFX_TR_PERSP, (size_t)(n * x->na)) : NULL;
     x->row = j;
     const int depth = x->depth != NULL;
     uint64_t written = 0;
@@ -636,7 +638,20 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         if (x->pu) {
             int64_t *pout[SPANFX_MAX_CHANNELS];
             for (int ch = 0; ch < x->na; ch++) pout[ch] = vals[ch];
+            /* the divider's records: its inputs now, its outputs once divided */
+            for (int ch = 0; tpersp && ch < x->na; ch++)
+                for (int64_t k = 0; k < m; k++) {
+                    int64_t *r = tpersp + (ch * n + k0 + k) * 7;
+                    r[0] = x->prim;
+                    r[1] = j;
+                    r[2] = a + k0 + k;
+                    r[3] = ch;
+                    r[4] = vals[ch][k];
+                    r[5] = vals[x->qch][k];
+                }
             spanfx_persp_span(x->pu, start, o->gx, x->na, x->qch, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
+            for (int ch = 0; tpersp && ch < x->na; ch++)
+                for (int64_t k = 0; k < m; k++) tpersp[(ch * n + k0 + k) * 7 + 6] = vals[ch][k];
         }
         uint16_t chunk[SPAN_CHUNK * 3];
         if (x->ph) {
@@ -951,8 +966,9 @@ static void trace_frame(spanfx_trace *tr, const spanfx_stream *s)
 }
 
 /* Setup's input records of primitive p: its vertices and their attribute codes (nch channels
- * of attr, or the ncol flat colours). */
-static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch, int ncol)
+ * of attr, or the ncol flat colours), and with the perspective divider (persp) their 1/w. */
+static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch, int ncol,
+                           int persp)
 {
     const int64_t v = s->prim_offsets[p];
     const int nv = (int)(s->prim_offsets[p + 1] - v);
@@ -977,14 +993,19 @@ static void trace_setup_in(spanfx_trace *tr, const spanfx_stream *s, int64_t p, 
             spanfx_trace_emit(tr, SPANFX_TR_SETUP_ATTR_VERTEX_IN, r);
         }
     }
+    for (int k = 0; persp && k < nv; k++) {
+        int64_t r[3] = {p, k, s->invw_q[v + k]};
+        spanfx_trace_emit(tr, SPANFX_TR_SETUP_INVW_IN, r);
+    }
 }
 
-/* Setup's input and output records of a triangle p. */
+/* Setup's input and output records of a triangle p: the boundary codes in (attr, nch, and 1/w with
+ * the divider), the planes out (o's channels: with the divider, a q of each and q). */
 static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, const int64_t *attr, int nch,
-                        int ncol, int ok, const spanfx_setup_out *o)
+                        int ncol, int persp, int ok, const spanfx_setup_out *o)
 {
-    trace_setup_in(tr, s, p, attr, nch, ncol);
-    const int n = attr ? nch : ncol;
+    trace_setup_in(tr, s, p, attr, nch, ncol, persp);
+    const int n = o->nch > 0 ? o->nch : ncol;
     int64_t out[6] = {p, ok, ok ? o->long_is_left : 0, ok ? o->row_top : 0, ok ? o->row_mid : 0, ok ? o->row_end : 0};
     spanfx_trace_emit(tr, SPANFX_TR_SETUP_OUT, out);
     if (!ok) return;
@@ -1130,6 +1151,8 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     x->pu = NULL;
     int64_t persp_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int premul = 0;
+    const int64_t *attr_in = attr; /* the boundary codes, as the setup's input records show them */
+    const int nch_in = nch;
     if (sh->pu_color && mode != SPANFX_SHADE_FLAT) {
         /* a q per channel on setup's multiplier, q itself as one more channel before z */
         const int na = zch >= 0 ? nch - 1 : nch, in = x->su->cf, f = x->reg.frac_bits, pf = d->persp_frac_bits;
@@ -1165,14 +1188,15 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     }
     uint64_t setup = 0, raster = 0;
     if (nv > 3) {
-        if (x->tr) trace_setup_in(x->tr, s, p, attr, nch, x->ncol);
+        if (x->tr) trace_setup_in(x->tr, s, p, attr_in, nch_in, x->ncol, x->pu != NULL);
         raster = polygon(x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3, (int32_t)p, &setup);
         setup += (uint64_t)premul;
         SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
     } else {
         spanfx_setup_out o;
         int ok = spanfx_setup_triangle(x->su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, cs);
-        if (x->tr) trace_setup(x->tr, s, p, attr, nch, x->ncol, ok, &o);
+        if (!ok) o.nch = 0;
+        if (x->tr) trace_setup(x->tr, s, p, attr_in, nch_in, x->ncol, x->pu != NULL, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
         setup = spanfx_cycles_setup(d, &x->su->recip, attr && ok ? nch : 0) + (uint64_t)premul;
         SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);

@@ -4,7 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static const int nfields[SPANFX_TR_KINDS] = {8, 12, 10, 4, 5, 4, 6, 5, 5, 6, 6, 4, 4, 8, 5, 7, 8, 7, 6, 6, 6};
+static const int nfields[SPANFX_TR_KINDS] = {8, 12, 10, 4, 5, 4, 6, 5, 5, 6, 6, 4, 4, 8, 5, 7, 8, 7, 6, 6, 6, 3, 7};
 
 int spanfx_trace_fields(int kind)
 {

@@ -35,6 +35,8 @@ typedef enum spanfx_trace_kind {
     SPANFX_TR_SHADE_OUT,     /* prim, row, x, r, g, b */
     SPANFX_TR_DEPTH,         /* prim, row, x, z, old, pass: the fragment's z code, the buffer's, the test */
     SPANFX_TR_PIXEL,         /* prim, row, x, r, g, b: output codes written to the framebuffer */
+    SPANFX_TR_SETUP_INVW_IN, /* prim, k, q: vertex k's 1/w code uQ1.(persp_frac_bits) (interp perspective) */
+    SPANFX_TR_PERSP,         /* prim, row, x, ch, aq, q, a: the perspective divider's input and output per channel */
     SPANFX_TR_KINDS
 } spanfx_trace_kind;
 

@@ -48,7 +48,8 @@ def test_no_measurement_exceeds_its_bound(scene):
 def test_teapot_phong_has_a_bound_for_every_stage_and_meets_each():
     report, _ = budget.build("teapot_phong", {})
     assert report["scene"]["width"] == 1280 and report["bound_errors"] == []
-    assert {r["stage"] for r in report["attribution"]} == set(budget.STAGES)
+    # an affine design has no divider, so no stage of it
+    assert {r["stage"] for r in report["attribution"]} == set(budget.STAGES) - {"persp"}
     for r in report["attribution"]:
         al = r["only_this_stage_approximate"]
         assert r["bound_applies"] and r["bound_lsb"] < 255, r["stage"]
@@ -70,6 +71,23 @@ def test_every_stage_has_an_applicable_bound_and_an_error_of_its_own():
         al = r["only_this_stage_approximate"]
         assert al["rms_lsb"] > 5 * exact_rms, (r["stage"], al["rms_lsb"], exact_rms)
         assert r["bound_applies"] and al["silent_pixels"] == 0, r["stage"]
+
+
+def test_the_perspective_divider_is_a_stage_of_its_own():
+    """A coarse reciprocal in the divider: the persp stage carries the error, within its bound,
+    and the budget's fix for it is a divider change."""
+    over = {"interp": "perspective", "persp_method": "recip", "persp_recip_iterations": 0, "persp_recip_seed_bits": 3}
+    report, _ = budget.build("floor", over, "max_abs_lsb<=2", width=160, height=90)
+    assert "persp" in report["stages"] and report["bound_errors"] == []
+    rows = {r["stage"]: r for r in report["attribution"]}
+    assert report["attribution"][0]["stage"] == "persp"
+    p = rows["persp"]
+    assert p["bound_applies"] and p["only_this_stage_approximate"]["silent_pixels"] == 0
+    assert p["only_this_stage_approximate"]["max_abs_lsb"] > 2 >= p["this_stage_exact"]["max_abs_lsb"]
+    fix = next(s for s in report["budget"]["stages"] if s["stage"] == "persp")["fix"]
+    assert fix and any(k.startswith("persp_") for k in fix["fields"]), fix
+    affine, _ = budget.build("floor", {}, width=96, height=54)
+    assert "persp" not in affine["stages"]
 
 
 def test_budget_check_finds_measured_fixes():

@@ -33,8 +33,11 @@ def test_every_unit_passes_on_every_golden_set(vec, tmp_path):
             assert r.passed, f"{vec.name} {r.job.unit}: {r.message}"
             assert r.items > 0
             done.append(r.job.unit)
-    # the pipeline end to end, and every unit the set's chip has
-    assert "pixels" in done and "span_dda" in done and "quant_gouraud" in done or "quant_phong" in done
+    # the pipeline end to end (but for a chip with the perspective divider, which has no RTL: its
+    # units after the divider run on the divider's outputs), and every unit the set's chip has
+    persp = json.loads((vec / "manifest.json").read_text())["design"]["interp"] == "perspective"
+    assert ("pixels" in done) != persp
+    assert "span_dda" in done and ("quant_gouraud" in done or "quant_phong" in done)
 
 
 # sets for what the committed ones do not reach: the normaliser and power methods they lack,
@@ -199,8 +202,11 @@ def test_rtl_recip_rom_is_the_models():
 def test_measured_cycles_are_the_cycle_models(vec, tmp_path):
     # each unit's latency and interval in the RTL, without gaps or back-pressure, against
     # spanfx_unit_timing (rtl_model/cycles.h); the pipeline's latency against the frame's fill
-    rows = rtl.timing(rtl.VectorSet(vec), build_root=tmp_path)
-    assert {r["unit"] for r in rows} >= {"recip", "pixels"} or rtl.VectorSet(vec).design["norm_pipelined"] is False
+    vs = rtl.VectorSet(vec)
+    rows = rtl.timing(vs, build_root=tmp_path)
+    # the whole pipeline's fill where its RTL is the chip's (not with the perspective divider)
+    whole = {"pixels"} if vs.design["interp"] == "affine" else set()
+    assert {r["unit"] for r in rows} >= {"recip"} | whole or vs.design["norm_pipelined"] is False
     for r in rows:
         assert r["passed"], r
         assert r["rtl_latency"] == r["model_latency"], r

@@ -203,9 +203,18 @@ static int check_line(const char *path, const spanfx_vlayout *l, size_t lineno, 
 }
 
 /* Loads and checks one vector file against the manifest and this model's layout. */
-static int load_vfile(const char *dir, const char *mpath, const json *files, vfile *vf, char *err, size_t errlen)
+/* The files of the perspective divider, which sets written before it lack: none of their records
+ * exist in an affine design, so such a set replays with them empty. */
+static int persp_file(int kind)
+{
+    return kind == SPANFX_TR_SETUP_INVW_IN || kind == SPANFX_TR_PERSP || kind == SPANFX_VF_PERSP;
+}
+
+static int load_vfile(const char *dir, const char *mpath, const json *files, vfile *vf, int kind, int affine,
+                      char *err, size_t errlen)
 {
     const json *m = json_get(files, vf->l.file);
+    if (!m && affine && persp_file(kind)) return 0;
     if (!m) {
         msgf(err, errlen, "%s: \"files\" has no entry for %s (expected one for every vector file of this model)",
              mpath, vf->l.file);
@@ -297,6 +306,7 @@ static void unpack(const vfile *vf, size_t r, int64_t *f)
 typedef struct sim_stream {
     spanfx_stream s;
     int64_t *offsets, *xq, *yq, *color_q, *flat_q, *normal_q, *amb, *dif, *spe, *light_q, *half_q, *vlight, *vhalf, *zq;
+    int64_t *invw_q;
     uint8_t *shading, *interp;
     int32_t *material, *shin;
     int64_t n_interp;  /* lights whose L and H are interpolated (their channels follow the normal's) */
@@ -305,7 +315,7 @@ typedef struct sim_stream {
 static void sim_stream_free(sim_stream *t)
 {
     void *p[] = {t->offsets, t->xq, t->yq, t->color_q, t->flat_q, t->normal_q, t->amb, t->dif, t->spe, t->light_q,
-                 t->half_q, t->vlight, t->vhalf, t->zq, t->shading, t->interp, t->material, t->shin};
+                 t->half_q, t->vlight, t->vhalf, t->zq, t->invw_q, t->shading, t->interp, t->material, t->shin};
     for (size_t k = 0; k < sizeof p / sizeof p[0]; k++) free(p[k]);
 }
 
@@ -374,7 +384,8 @@ static int poly_vertex(const sim_stream *t, int64_t P, int64_t p, int64_t k, con
     return 0;
 }
 
-static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char *err, size_t errlen)
+static int rebuild(const spanfx_design *d, const vfile *files, const sim_chip *chip, sim_stream *t, char *err,
+                   size_t errlen)
 {
     const vfile *lights = &files[SPANFX_TR_LIGHT], *mats = &files[SPANFX_TR_MATERIAL];
     const vfile *sin = &files[SPANFX_TR_SETUP_IN], *sattr = &files[SPANFX_TR_SETUP_ATTR_IN];
@@ -396,6 +407,7 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
     t->normal_q = calloc((size_t)V * 3 + 1, sizeof(int64_t));
     t->flat_q = calloc((size_t)P * 3 + 1, sizeof(int64_t));
     t->zq = calloc((size_t)V + 1, sizeof(int64_t));
+    t->invw_q = calloc((size_t)V + 1, sizeof(int64_t));
     t->vlight = calloc((size_t)(V * K * 3) + 1, sizeof(int64_t));
     t->vhalf = calloc((size_t)(V * K * 3) + 1, sizeof(int64_t));
     t->amb = calloc((size_t)M * 3 + 1, sizeof(int64_t));
@@ -409,7 +421,7 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
     t->shin = calloc((size_t)M + 1, sizeof(int32_t));
     if (!t->offsets || !t->xq || !t->yq || !t->color_q || !t->normal_q || !t->flat_q || !t->vlight || !t->vhalf ||
         !t->amb || !t->dif || !t->spe || !t->light_q || !t->half_q || !t->shading || !t->interp || !t->material ||
-        !t->shin || !t->zq) {
+        !t->shin || !t->zq || !t->invw_q) {
         msgf(err, errlen, "out of memory for %lld primitives", (long long)P);
         return -1;
     }
@@ -469,6 +481,15 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
         if (!poly_vertex(t, P, p, k, "setup_attr_vertex_in.hex", r, err, errlen)) return -1;
         if (put_attr(t, chip, K, p, ch, (int)k, f[3], "setup_attr_vertex_in.hex", r, err, errlen) != 0) return -1;
     }
+    /* 1/w of the divided primitives' vertices; the others' (flat) are not read: 1 */
+    const vfile *sq = &files[SPANFX_TR_SETUP_INVW_IN];
+    for (int64_t v = 0; v < V; v++) t->invw_q[v] = INT64_C(1) << d->persp_frac_bits;
+    for (size_t r = 0; r < sq->n; r++) {
+        unpack(sq, r, f);
+        const int64_t p = f[0], k = f[1];
+        if (p < 0 || p >= P || k < 0 || k >= t->offsets[p + 1] - t->offsets[p]) { msgf(err, errlen, "setup_invw_in.hex: line %zu: primitive %lld vertex %lld; expected a primitive of setup_in.hex and one of its vertices", r + 1, (long long)p, (long long)k); return -1; }
+        t->invw_q[t->offsets[p] + k] = f[2];
+    }
     spanfx_stream *s = &t->s;
     s->n_prims = P;
     s->n_verts = V;
@@ -492,6 +513,7 @@ static int rebuild(const vfile *files, const sim_chip *chip, sim_stream *t, char
     s->vlight_q = t->vlight;
     s->vhalf_q = t->vhalf;
     s->zq = t->zq;
+    s->invw_q = t->invw_q;
     return 0;
 }
 
@@ -638,13 +660,14 @@ int main(int argc, char **argv)
     size_t total = 0;
     for (int k = 0; k < SPANFX_VF_COUNT && rc == 0; k++) {
         spanfx_vector_layout(&d, k, &vf[k].l);
-        if (load_vfile(dir, path, files, &vf[k], err, sizeof err) != 0) rc = fail2(err);
+        if (load_vfile(dir, path, files, &vf[k], k, d.interp == SPANFX_INTERP_AFFINE, err, sizeof err) != 0)
+            rc = fail2(err);
         total += vf[k].n;
     }
     json_free(man);
     sim_stream st;
     memset(&st, 0, sizeof st);
-    if (rc == 0 && rebuild(vf, &chip, &st, err, sizeof err) != 0) {
+    if (rc == 0 && rebuild(&d, vf, &chip, &st, err, sizeof err) != 0) {
         char msg[2048];
         msgf(msg, sizeof msg, "%s/%s", dir, err);
         rc = fail2(msg);

@@ -300,3 +300,46 @@ def test_persptable_costs(persptable_rows):
     assert 0 < _pt(rows, "subdivide", 64, 2.0, persp_span=16)["area_ge"] < _pt(rows, "exact", 64, 2.0)["area_ge"]
     assert (out / "persptable.png").stat().st_size > 10_000
     assert "| subdivide 16 |" in (out / "persptable.md").read_text()
+
+
+def test_a_sweep_and_fit_search_the_divider(tmp_path):
+    import pandas as pd
+
+    from pyharness import sweep
+
+    (tmp_path / "s.toml").write_text("""
+[space]
+sampling = "grid"
+scenes = ["floor"]
+width = 96
+height = 54
+[base]
+interp = "perspective"
+[axes]
+persp_method = ["exact", "recip", "subdivide"]
+persp_recip_iterations = [0, 1]
+""")
+    space = sweep.load_space(tmp_path / "s.toml")
+    sweep.run(space, tmp_path / "out", workers=1, progress=False)
+    df = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert len(df) == 6 and (df.status == "ok").all() and (df.silent_error_pixels == 0).all()
+    assert set(df["design.persp_method"]) == {"exact", "recip", "subdivide"}
+    recip = df[df["design.persp_method"] == "recip"].set_index("design.persp_recip_iterations")
+    assert recip.loc[0, "max_abs_lsb"] > recip.loc[1, "max_abs_lsb"]  # a Newton step on a coarse seed
+    # fit: the smallest divider that holds the budget, its leaner neighbours breaking it
+    (tmp_path / "f.toml").write_text("""
+[space]
+scenes = ["floor"]
+width = 96
+height = 54
+[base]
+interp = "perspective"
+persp_method = "recip"
+[axes]
+persp_recip_seed_bits = [3, 4, 6, 8]
+persp_recip_iterations = [0, 1, 2]
+""")
+    r = sweep.fit("floor", "max_abs_lsb<=1", "area", sweep.load_space(tmp_path / "f.toml"), 96, 54)
+    assert r["metrics"]["max_abs_lsb"] <= 1 and r["design"]["persp_method"] == "recip"
+    for k, n in r["one_step_leaner"].items():
+        assert n["holds"] is False or n["value"] is None, (k, n)

@@ -343,3 +343,14 @@ persp_recip_iterations = [0, 1, 2]
     assert r["metrics"]["max_abs_lsb"] <= 1 and r["design"]["persp_method"] == "recip"
     for k, n in r["one_step_leaner"].items():
         assert n["holds"] is False or n["value"] is None, (k, n)
+
+
+def test_depth_is_not_divided():
+    # window z is affine in screen space: the depth unit sees the same z codes either way, so the
+    # same fragments win; only the colours between the vertices move
+    a = _frame("teapot", {"depth_test": "on"}, 320, 180)
+    p = _frame("teapot", dict(PERSP, depth_test="on"), 320, 180)
+    assert p.stream.n_prims == a.stream.n_prims and np.array_equal(a.model_id, p.model_id)
+    assert a.counters["depth_failed"] == p.counters["depth_failed"] and a.counters["sat"]["depth"] == \
+        p.counters["sat"]["depth"]
+    assert not np.array_equal(a.model_rgb, p.model_rgb)

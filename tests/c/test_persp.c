@@ -71,6 +71,15 @@ static void divide_methods(int verbose)
             bad += got != want || sat != 0;
         }
         CHECK(bad == 0, "exact f %d: %d quotients not correctly rounded", f, bad);
+        /* ties: a 2^f / 2^(f+1) = a / 2 for odd a goes to the even neighbour */
+        int ties = 0;
+        for (int64_t a = -41; a <= 41; a += 2) {
+            uint64_t sat = 0;
+            ties += spanfx_persp_exact(&ue, a, INT64_C(2) << f, &sat) != ref_exact(a, INT64_C(2) << f, f);
+        }
+        CHECK(ties == 0 && spanfx_persp_exact(&ue, 3, INT64_C(2) << f, &(uint64_t){0}) == 2 &&
+                  spanfx_persp_exact(&ue, 5, INT64_C(2) << f, &(uint64_t){0}) == 2,
+              "exact f %d: %d ties not to even", f, ties);
         static const int rks[][3] = {{12, 4, 0}, {16, 6, 1}, {20, 6, 1}, {24, 8, 2}, {28, 8, 2}};
         for (int r = 0; r < 5; r++) {
             const int rf = rks[r][0], k = rks[r][1], it = rks[r][2];

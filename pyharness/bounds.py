@@ -261,11 +261,22 @@ def _row_width(d: dict, stream, prim: np.ndarray, py: np.ndarray) -> np.ndarray:
     return np.where(tri, np.maximum(hi - lo, 0.0), np.inf)
 
 
+def persp_scale_rel(d: dict) -> float:
+    """The relative error the perspective divider puts on all of a pixel's channels alike: recip's
+    reciprocal of q, one for the pixel (0 for the other methods and for affine designs)."""
+    if d["interp"] != "perspective" or d["persp_method"] != "recip":
+        return 0.0
+    return recip_rel({"recip_method": "nr", "recip_frac_bits": d["persp_recip_frac_bits"],
+                      "recip_seed_bits": d["persp_recip_seed_bits"], "recip_iterations": d["persp_recip_iterations"]})
+
+
 def _channel_error(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int, dda_int: int, q_in: float,
-                   prim: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+                   prim: np.ndarray, px: np.ndarray, py: np.ndarray, common: bool = False) -> np.ndarray:
     """(M, C) error, in channel units, of interpolated channels `codes` (V, C, boundary fraction
     bits `frac`, rounding error q_in) at the pixels: boundary and interpolation stages, affine or
-    through the perspective divider (module docstring)."""
+    through the perspective divider (module docstring). `common`: leave out the divider's scale
+    common to the pixel's channels (persp_scale_rel), which a vector's normaliser takes as a
+    change of length, not of direction (_unit_error)."""
     if d["interp"] != "perspective":
         t = _interp_terms(d, stream, codes, frac, dda_frac, dda_int)
         return q_in + _interp_at(t, prim, px, py)
@@ -312,10 +323,7 @@ def _channel_error(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int,
     if m == "exact":
         method = np.full_like(div, lsb)
     elif m == "recip":
-        rel = recip_rel({"recip_method": "nr", "recip_frac_bits": d["persp_recip_frac_bits"],
-                         "recip_seed_bits": d["persp_recip_seed_bits"],
-                         "recip_iterations": d["persp_recip_iterations"]})
-        method = am * rel + lsb
+        method = np.full_like(div, lsb) if common else am * persp_scale_rel(d) + lsb
     else:
         _, gA = _plane(d, stream, prim, px, py, premul)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -361,13 +369,15 @@ def _norm_rel(d: dict, s_lo: np.ndarray, s_hi: np.ndarray) -> np.ndarray:
         return (1 + table) * (1 + trunc) - 1
 
 
-def _unit_error(d: dict, length: np.ndarray, dn: np.ndarray) -> np.ndarray:
+def _unit_error(d: dict, length: np.ndarray, dn: np.ndarray, scale: float = 0.0) -> np.ndarray:
     """Error of the normaliser's unit vector against the exact one, for an interpolated vector of
-    length `length` with absolute error dn (vector norm)."""
+    length `length` with absolute error dn (vector norm), and a relative error `scale` common to
+    its components (the perspective divider's reciprocal), which moves its length only."""
     with np.errstate(divide="ignore", invalid="ignore"):
         lo = length - dn
         direction = np.where(lo > 0, dn / lo, np.inf)
-        rel = _norm_rel(d, np.where(lo > 0, lo * lo, 0.0), (length + dn) ** 2)
+        lo_s = np.where(lo > 0, lo * (1 - scale), 0.0)
+        rel = _norm_rel(d, lo_s * lo_s, ((length + dn) * (1 + scale)) ** 2)
         rnd = math.sqrt(3) * q_round(d["unit_frac_bits"], d["norm_round"])
         return direction + rel + rnd
 
@@ -478,9 +488,10 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
     q_o = q_round(fo, d["shade_round"])
     vec = lambda e3: np.sqrt(np.sum(e3 * e3, axis=1))
     nd = (nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"], q_n)
-    dN = vec(_channel_error(d, stream, a["normal_q"], *nd, prim, px, py))
+    sc = persp_scale_rel(d)
+    dN = vec(_channel_error(d, stream, a["normal_q"], *nd, prim, px, py, common=True))
     nlen = aux[:, 0].astype(np.float64)
-    eN = _unit_error(d, nlen, dN)
+    eN = _unit_error(d, nlen, dN, sc)
     interp = a["light_interp"].astype(bool)
     q_unit = math.sqrt(3) * q_round(fu, d["color_round"])
     mat = a["prim_material"][prim]
@@ -495,8 +506,10 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
         if interp[k]:
             lq = np.ascontiguousarray(a["vlight_q"].reshape(V, K, 3)[:, k])
             hq = np.ascontiguousarray(a["vhalf_q"].reshape(V, K, 3)[:, k])
-            eL = _unit_error(d, aux[:, 3 + 4 * k].astype(np.float64), vec(_channel_error(d, stream, lq, *nd, prim, px, py)))
-            eH = _unit_error(d, aux[:, 4 + 4 * k].astype(np.float64), vec(_channel_error(d, stream, hq, *nd, prim, px, py)))
+            eL = _unit_error(d, aux[:, 3 + 4 * k].astype(np.float64),
+                             vec(_channel_error(d, stream, lq, *nd, prim, px, py, common=True)), sc)
+            eH = _unit_error(d, aux[:, 4 + 4 * k].astype(np.float64),
+                             vec(_channel_error(d, stream, hq, *nd, prim, px, py, common=True)), sc)
         else:
             eL = eH = np.full(M, q_unit)
         dd_raw = eN + eL + eN * eL

@@ -7,6 +7,9 @@ vertex values (screen-space barycentric, the reference's interpolation on a tria
 normalisation, and the reference's own colour and code. Each stage's difference is given in
 output LSB (a colour difference times 2^n - 1; a unit vector's component difference likewise, its
 order of effect on N.L), and the first stage where it passes half an LSB is where they part.
+Under interp = perspective the span DDA carries a q and q (q: 1/w over the primitive's largest,
+rtl_model/persp.h), shown against their exact planes, and the divider's a against the
+perspective-correct attribute, the barycentrics weighted by q.
 """
 
 from __future__ import annotations
@@ -64,20 +67,32 @@ def trace(scene: str, overrides: dict, x: int, y: int, width=None, height=None) 
         xs = s.x[a:b].astype(np.float64)
         ys = s.y[a:b].astype(np.float64)
         lam = _bary(x + 0.5, y + 0.5, xs, ys) if b - a == 3 else None
+        persp = d["interp"] == "perspective" and mode != 0
+        from .stream import invw_normalised
+
+        qn = invw_normalised(s.arrays["invw"], s.prim_offsets)[a:b]
+        # the attributes' weights: screen-space, or perspective-correct (the reference's)
+        wat = lam if lam is None or not persp else lam * qn / (lam @ qn)
         stages = out["stages"]
         # the span DDA: the accumulators at this pixel
         dda = sorted(at("span_dda.hex"), key=lambda r: r["ch"])
         if dda:
             fr = d["normal_dda_frac_bits"] if mode == 2 else d["dda_frac_bits"]
             model = [r["value"] / 2.0 ** fr for r in dda]
-            if mode == 2:
-                exact = (lam @ s.normal[a:b]).tolist() if lam is not None else None
-                name = "span_dda: N interpolated"
+            attr = s.normal[a:b] if mode == 2 else s.color[a:b]
+            what = "N" if mode == 2 else "colour"
+            k = 3 if mode == 2 else vs.chip["color_channels"]
+            dv = sorted(at("persp.hex"), key=lambda r: r["ch"])  # the divided channels, q after them
+            if dv:
+                exact = ((lam * qn) @ attr).tolist() + [float(lam @ qn)] if lam is not None else None
+                stages.append({"stage": f"span_dda: {what} q, and q", "model": model[:k] + [model[len(dv)]],
+                               "exact": exact[:k] + exact[-1:] if exact else None})
+                stages.append({"stage": f"persp: {what} divided", "model": [r["a"] / 2.0 ** fr for r in dv][:k],
+                               "exact": (wat @ attr).tolist()[:k] if lam is not None else None})
             else:
-                exact = (lam @ s.color[a:b]).tolist() if lam is not None else None
-                name = "span_dda: colour interpolated"
-            k = 3 if mode == 2 else len(exact or model[:3])
-            stages.append({"stage": name, "model": model[:k], "exact": exact[:k] if exact else None})
+                exact = (lam @ attr).tolist() if lam is not None else None
+                stages.append({"stage": f"span_dda: {what} interpolated", "model": model[:k],
+                               "exact": exact[:k] if exact else None})
         if mode == 2:
             n_in = at("normalise_in.hex", vec=0)
             n_out = at("normalise_out.hex", vec=0)
@@ -86,7 +101,7 @@ def trace(scene: str, overrides: dict, x: int, y: int, width=None, height=None) 
                 model = [n_out[0][c] / 2.0 ** fr for c in ("ux", "uy", "uz")]
                 ex = None
                 if lam is not None:
-                    v = lam @ s.normal[a:b]
+                    v = wat @ s.normal[a:b]
                     ex = (v / np.linalg.norm(v)).tolist()
                 stages.append({"stage": "normalise: N' unit normal", "model": model, "exact": ex})
             sh = at("shader_out.hex")

@@ -149,7 +149,10 @@ def test_cheaper_dividers_cost_error_and_subdivide_costs_cycles():
     exact_norm = {"norm_method": "exact"}
     p_exact = _frame("corridor", dict(PERSP, **exact_norm), 320, 180)
     p_coarse = _frame("corridor", dict(coarse, **exact_norm), 320, 180)
-    assert _check(p_coarse)["silent_error_pixels"] == 0
+    c = _check(p_coarse)
+    assert c["silent_error_pixels"] == 0
+    # ... and the bound knows it: the common scale moves a vector's length, not its direction
+    assert c["bound"]["max_lsb"] < 2 * _check(p_exact)["bound"]["max_lsb"]
     assert mean(p_coarse) < mean(p_exact) + 0.05
     f = {m: _frame("corridor", o, 320, 180) for m, o in METHODS.items()}
     # a division a span on short spans waits for the divider; exact and recip keep the lanes' rate
@@ -354,3 +357,14 @@ def test_depth_is_not_divided():
     assert a.counters["depth_failed"] == p.counters["depth_failed"] and a.counters["sat"]["depth"] == \
         p.counters["sat"]["depth"]
     assert not np.array_equal(a.model_rgb, p.model_rgb)
+
+
+def test_trace_shows_the_divider():
+    from pyharness import trace
+
+    t = trace.trace("floor", PERSP, 200, 100, 320, 180)
+    names = [s["stage"] for s in t["stages"]]
+    assert names[:2] == ["span_dda: colour q, and q", "persp: colour divided"] and t["parted_at"] is None
+    assert all(s["diff_lsb"] <= 0.5 for s in t["stages"][:2])
+    a = trace.trace("floor", {}, 200, 100, 320, 180)
+    assert [s["stage"] for s in a["stages"]][0] == "span_dda: colour interpolated"

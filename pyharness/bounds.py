@@ -34,8 +34,10 @@ Under interp = perspective (rtl_model/persp.h) a channel's interp stage is inste
 error of each vertex's 1/w code (its weight), times the channel's range over the primitive; the
 premultiplied codes' rounding and the DDA's terms of a q and of q, through the division,
 (eA + |a| eQ) / (Q - eQ) at the pixel's Q; and the divider's own error (half an LSB; recip's
-relative error times |a|; subdivide's chord, at most N^2/8 max|a''| and never more than the
-channel's range, with the DDA terms taken N pixels further).
+relative error times |a|, which for a Phong vector is one scale of all its components, a change of
+its length that the normaliser's error is then taken over, not of its direction; subdivide's
+chord, at most N^2/8 max|a''| and never more than the channel's range, with the DDA terms taken
+N pixels further).
 The unit normal's error composes the normal's absolute error dN (input and interp) at the
 pixel's interpolated length |N| as dN / (|N| - dN) (scaling to a ball of radius min(|N|,
 |N_model|) is non-expansive), then the normaliser's relative error. N.L's error is

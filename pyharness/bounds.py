@@ -296,8 +296,11 @@ def _channel_error(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int,
     rng = _per_prim(v, offs, np.maximum) - _per_prim(v, offs, np.minimum) + 2 * q_in
     amax = _per_prim(np.abs(v), offs, np.maximum) + q_in
     qmin = _per_prim(qh, offs, np.minimum)
+    # the codes' weights b q' / sum(b q') against b q / sum(b q), q' = q (1 + delta): their sum of
+    # differences is at most 2 dmax / (1 - dmax), and 2 whatever dmax (two sets of weights each
+    # summing to 1), so the attribute moves by at most that half times its range
     with np.errstate(divide="ignore", invalid="ignore"):
-        weights = np.where(dmax < 1, dmax / (1 - dmax), np.inf)
+        weights = np.where(dmax < 0.5, dmax / (1 - dmax), 1.0)
     inp = q_in + weights[:, None] * rng
     # subdivide: the exact points lie within a segment of at most N pixels, and within the span
     N = np.minimum(float(d["persp_span"]), _row_width(d, stream, prim, py) + 1.0) if d["persp_method"] == "subdivide" \

@@ -83,6 +83,7 @@ class Case:
     tiling_region: Callable[[int, int], np.ndarray] | None = None
     expect_error: str | None = None  # the case must be refused with this in the message
     draws: bool = True              # the case covers pixels: one that draws nothing measures nothing
+    design: dict | None = None      # fields the case needs set, over the design's (held to its widths)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -161,6 +162,18 @@ def _grazing(d):
     L = (math.sin(math.radians(89.9)), 0.0, math.cos(math.radians(89.9)))
     n = _unit([[0, 0, 1], [0.02, 0, 1], [0, 0.02, 1]])
     return prims(64, 64, [[[2, 2], [62, 2], [2, 62]]], 2, normal=n, lights=[(L, 1.0)])
+
+
+def _persp(ratio: float):
+    """A Gouraud triangle whose vertices lie 1, sqrt(ratio) and ratio times as deep (1/w apart by
+    that much), as a floor reaching from the near plane to the horizon does."""
+    def build(d):
+        xy = [[[2, 4], [62, 30], [6, 62]]]
+        col = [[0.1, 0.9, 0.2], [0.9, 0.1, 0.5], [0.4, 0.4, 0.95]]
+        p = prims(64, 64, xy, 1, color=col)
+        p.invw = np.array([1.0, 1.0 / ratio, 1.0 / math.sqrt(ratio)])
+        return p
+    return build
 
 
 def _light_sum(d):
@@ -256,6 +269,13 @@ CASES: list[Case] = [
     Case("bad_normals_in_mesh", "vertex normals from a mesh file: a zero-length one is replaced by the vertex's "
          "area-weighted normal (counted: normals_replaced); a NaN one is refused naming the file and line", 0.0, None,
          expect_error="bad_normals.obj:5"),
+    Case("persp_depth_ratio_1e4", "interp = perspective, a triangle 10^4 times deeper at one vertex than at "
+         "another: q spans 1 to 10^-4 (uQ1.16 keeps 6.5 codes of it), the divider amplifies the accumulators' "
+         "error by up to 1/q; within the design's bound", 2.0, _persp(1e4), design={"interp": "perspective"}),
+    Case("persp_depth_ratio_1e6", "the same at 10^6, beyond the 2^-16 of the 1/w codes: the far vertex's q "
+         "saturates to one LSB (counted: sat.input), which moves its weight by a factor of 15; the bound takes "
+         "the code's error (at most the colours' range), so it holds, wide", math.inf, _persp(1e6),
+         expect_events=("sat.input",), require_events=True, design={"interp": "perspective"}),
     Case("closed_tiling", "a jittered grid of 216 triangles with shared edges and vertices, some on pixel centres "
          "and corners: every pixel centre inside drawn exactly once (no hole, no double hit)", 1.0, _tiling,
          size=(96, 72), tiling=True, tiling_region=_tiling_region),
@@ -291,6 +311,10 @@ def run_case(case: Case, overrides: dict, tmp: Path) -> dict:
             return row
         W, H = case.size
         d = design_mod.resolve(overrides, {"width": W, "height": H})
+        if case.design:
+            d = design_mod.resolve(d, case.design)
+            d = design_mod.resolve(d, {"persp_frac_bits": min(d["persp_frac_bits"], d["dda_frac_bits"],
+                                                              d["normal_dda_frac_bits"])})
         ds = design_mod.to_struct(d)
         try:
             stream = quantise(d, case.build(d), ds)

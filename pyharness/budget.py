@@ -437,12 +437,12 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
     runs = {"design": summary(base) | metrics.flip_figures(f.model_rgb, f.ref_rgb, d["out_bits"])}
     exact_all = variant(d, tuple(stages))
     say("all stages exact")
-    runs["all_exact"] = summary(errors(render(scene, exact_all, W, H)))
+    runs["all_exact"] = summary(errors(render(scene, exact_all, W, H, gouraud=False)))
     attribution = []
     for s in stages:
         say(f"stage {s}")
-        only_exact = errors(render(scene, variant(d, (s,)), W, H))
-        alone = errors(render(scene, variant(d, tuple(x for x in stages if x != s)), W, H))
+        only_exact = errors(render(scene, variant(d, (s,)), W, H, gouraud=False))
+        alone = errors(render(scene, variant(d, tuple(x for x in stages if x != s)), W, H, gouraud=False))
         # the bound of the stage alone approximate: the design's per-pixel bound on that variant,
         # where every other stage is exact, so it is this stage's (pyharness/bounds.py)
         row = {"stage": s, "exact_fields": exact_fields(s, d), "this_stage_exact": summary(only_exact),
@@ -496,7 +496,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
                     trial = variant(design_mod.resolve(d, trial_change), others)
                 except design_mod.DesignError:
                     continue
-                e = errors(render(scene, trial, W, H))
+                e = errors(render(scene, trial, W, H, gouraud=False))
                 ok = not meets(e, budget)
                 trial_cost = area_cost(d, trial_change, f, area_source)
                 entry["tried"].append({"change": " + ".join(labels), "cost": trial_cost, "meets_budget": ok,
@@ -504,7 +504,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
                 if ok:
                     # measured twice: with the other stages exact (does this stage fit?) and on
                     # the design itself (what the change buys as it would be built)
-                    on_design = errors(render(scene, design_mod.resolve(d, trial_change), W, H))
+                    on_design = errors(render(scene, design_mod.resolve(d, trial_change), W, H, gouraud=False))
                     entry["fix"] = {"change": " + ".join(labels), "fields": trial_change, "cost": trial_cost,
                                     "measured": summary(e), "on_design": summary(on_design)}
                     fixes.update(trial_change)
@@ -518,7 +518,7 @@ def build(scene: str, overrides: dict | None = None, budget_text: str | None = N
         if fixes:
             say("design with every fix")
             fixed = design_mod.resolve(d, fixes)
-            e = errors(render(scene, fixed, W, H))
+            e = errors(render(scene, fixed, W, H, gouraud=False))
             check["with_all_fixes"] = {"fields": fixes, "measured": summary(e), "breaks": meets(e, budget),
                                        "area_ge": area_ge(fixed, f, area_source)}
         report["budget"] = check

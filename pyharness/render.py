@@ -58,8 +58,9 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
            gouraud: bool = True, threads: int = 1) -> Frame:
     """One frame of the scene under the design. `cache` reuses what another frame with the same
     scene, size and boundary formats computed (a sweep's rows); `gouraud` False leaves out the
-    Gouraud-shaded comparison image of a Phong scene; `threads` is the model's (the same bits
-    on any number)."""
+    comparisons: the Gouraud-shaded image of a Phong scene and, of a perspective scene, the other
+    interpolation (affine_vs_perspective); `threads` is the model's (the same bits on any
+    number)."""
     say = progress or (lambda msg: None)
     if not isinstance(scene, Scene):
         scene = cache.scene(scene) if cache else load_scene(scene)

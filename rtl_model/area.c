@@ -154,8 +154,9 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         const int f = p->phong && wnrm > wcol ? d->normal_dda_frac_bits : d->dda_frac_bits;
         if (d->persp_method == SPANFX_PERSP_EXACT) {
             /* pipelined: a row per quotient bit, a pixel a clock per lane */
-            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ARRAY_DIVIDER, nd * lanes, f + 2, W, "array dividers, f + 2 quotient bits");
-            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_REGISTER, nd * lanes, (f + 2) * (W + 1), 0,
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ARRAY_DIVIDER, nd * lanes, W, W, "array dividers, a row a quotient bit");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_COMPARATOR, nd * lanes, W + (W - 1 - f), 0, "quotient of 2^di or more");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_REGISTER, nd * lanes, W * (W + 1), 0,
                 "pipeline: partial remainder and quotient per row");
             add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_INCREMENTER, nd * lanes, W, 0, "rounding to nearest even");
         } else if (d->persp_method == SPANFX_PERSP_RECIP) {
@@ -172,7 +173,7 @@ int spanfx_area_parts(const spanfx_design *d, const spanfx_presence *p, spanfx_p
         } else {
             int kb = 0;
             while ((1 << kb) < d->persp_span) kb++;
-            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_DIVIDER, nd, f + 2, W, "exact points: restoring dividers");
+            add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_DIVIDER, nd, W, W, "exact points: restoring dividers");
             add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_DIVIDER, nd, W + 1, kb + 1, "last segment's chord step d / m");
             add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_REGISTER, nd, 2 * W + kb + 1, 0, "segment ends, remainder");
             add(&l, SPANFX_UNIT_PERSP, SPANFX_PART_ADDER, nd * lanes, W, 0, "chord value");

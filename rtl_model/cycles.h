@@ -17,7 +17,7 @@
  *   persp      interp = perspective (persp.h): setup adds one product per vertex and attribute
  *              channel (a q, on setup's multiplier) and q is one more channel everywhere; the
  *              divider costs ceil(n / P) per span (exact, recip: pipelined) or, subdivide,
- *              max(ceil(n / P), D (f + 2) + (di + f + 2) when the last segment is short) for D
+ *              max(ceil(n / P), (D + 1 when the last segment is short) (di + f + 2)) for D
  *              exact points, which sets the span's cycles when it is the larger; its pipeline
  *              depth (spanfx_persp_latency) adds to the fill.
  *

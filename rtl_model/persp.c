@@ -146,13 +146,14 @@ uint64_t spanfx_persp_span_cycles(const spanfx_persp_unit *u, int64_t n, int lan
     const uint64_t beat = (uint64_t)((n + lanes - 1) / lanes);
     if (u->method != SPANFX_PERSP_SUBDIVIDE || n <= 0) return beat;
     const int f = u->reg.frac_bits, di = u->reg.int_bits;
-    const uint64_t div = (uint64_t)exact_points(n, u->span) * (uint64_t)(f + 2) +
-                         ((n - 1) % u->span != 0 ? (uint64_t)(di + f + 2) : 0u);
+    /* every exact point, and the short last segment's chord step: a divider's di + f + 2 each */
+    const uint64_t div = ((uint64_t)exact_points(n, u->span) + ((n - 1) % u->span != 0 ? 1u : 0u)) *
+                         (uint64_t)(di + f + 2);
     return div > beat ? div : beat;
 }
 
 int spanfx_persp_latency(const spanfx_persp_unit *u)
 {
     if (u->method == SPANFX_PERSP_RECIP) return 2 + 2 * u->recip.iterations;
-    return u->reg.frac_bits + 2;
+    return u->reg.int_bits + u->reg.frac_bits + 2;
 }

@@ -13,8 +13,10 @@
  * Input: per pixel the DDA's register values A (one per attribute channel) and Q, both in the
  * accumulator format reg = sQ(di).(f). Output: a = A / Q in reg, per channel.
  *   exact      a = A 2^f / Q correctly rounded (to nearest, ties to even), by a divider with
- *              f + 1 quotient bits and a guard bit. |error| <= 1/2 LSB of reg. Pipelined, one
- *              pixel a clock per lane; latency f + 2 cycles (SPANFX_PERSP latency below).
+ *              di + f + 1 quotient bits (the value's di + f and a guard bit; a quotient of 2^di
+ *              or more saturates, decided before the rows). |error| <= 1/2 LSB of reg.
+ *              Pipelined, one pixel a clock per lane; latency di + f + 2 cycles (a row a
+ *              quotient bit, and the rounding).
  *   recip      R ~ 1/Q from a reciprocal unit of its own (recip.h, method nr: a 2^k-entry seed
  *              table, k = persp_recip_seed_bits, persp_recip_iterations Newton-Raphson steps,
  *              mantissa uQ1.rf, rf = persp_recip_frac_bits), then a = |A| R rounded to nearest
@@ -28,17 +30,18 @@
  *              half up. |error| <= 1/2 LSB (the points) + 1/2 LSB (the chord's rounding) + the
  *              chord's distance from the hyperbola a(x) = A(x)/Q(x), at most m^2/8 max|a''|
  *              over the segment, a'' = -2 (gQ / Q) a' with gQ Q's gradient per pixel. One
- *              restoring divider per channel (f + 2 cycles a point) and, for the last segment
- *              when m is not N, the chord step d / m by a second restoring divider
- *              (di + f + 2 cycles, after the point it needs); a full segment's step is a shift.
+ *              restoring divider per channel (di + f + 2 cycles a point, a quotient bit a clock)
+ *              and, for the last segment when m is not N, the chord step d / m by a second
+ *              restoring divider (di + f + 2 cycles, after the point it needs); a full
+ *              segment's step is a shift.
  * A quotient outside reg saturates and counts sat[persp]; Q <= 0 (an input no primitive with
  * positive vertex q produces within its edges, short of a wrapped or saturated channel) gives 0
  * and counts sat[persp].
  *
  * Cycles (cycles.h): exact and recip keep the span DDA's rate, ceil(n / P) per span of n pixels;
  * subdivide needs D exact points per span (D = ceil(n / N) + 1 when (n - 1) mod N != 0, else
- * ceil(n / N)), so a span costs max(ceil(n / P), D (f + 2) + partial (di + f + 2)): long spans
- * run at the lanes' rate, short ones wait for the divider.
+ * ceil(n / N)), so a span costs max(ceil(n / P), (D + partial) (di + f + 2)): long spans run
+ * at the lanes' rate, short ones wait for the divider.
  *
  * Bit budget: the relative error of a is that of A and Q together, amplified by 1/Q <= the
  * primitive's w ratio (farthest over nearest vertex): pf must cover log2 of that ratio on top of

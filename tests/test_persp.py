@@ -294,10 +294,10 @@ def test_persptable_against_closed_forms(persptable_rows, ratio):
 
 def test_persptable_costs(persptable_rows):
     out, rows = persptable_rows
-    # a 64-pixel span subdivided every 16: points 0, 16, 32, 48, 63 at f + 2 = 26 cycles each, and
-    # the last, short segment's chord step at di + f + 2 = 32
-    assert _pt(rows, "subdivide", 64, 2.0, persp_span=16)["cycles_span"] == 5 * 26 + 32
-    assert _pt(rows, "exact", 64, 2.0)["cycles_span"] == 64 and _pt(rows, "exact", 64, 2.0)["latency"] == 26
+    # a 64-pixel span subdivided every 16: points 0, 16, 32, 48, 63 and the last, short segment's
+    # chord step, at di + f + 2 = 32 cycles each
+    assert _pt(rows, "subdivide", 64, 2.0, persp_span=16)["cycles_span"] == 6 * 32
+    assert _pt(rows, "exact", 64, 2.0)["cycles_span"] == 64 and _pt(rows, "exact", 64, 2.0)["latency"] == 32
     assert _pt(rows, "recip", 64, 2.0, persp_recip_seed_bits=6, persp_recip_iterations=2)["latency"] == 6
     assert _pt(rows, "affine", 64, 2.0)["area_ge"] == 0
     assert 0 < _pt(rows, "subdivide", 64, 2.0, persp_span=16)["area_ge"] < _pt(rows, "exact", 64, 2.0)["area_ge"]

@@ -187,17 +187,18 @@ static void subdivide(int verbose)
 static void cycles(void)
 {
     spanfx_persp_unit u = unit(SPANFX_PERSP_SUBDIVIDE, 6, 24, 16, 20, 6, 1);
-    /* points {0, 12}: two divisions and the last segment's chord step */
-    CHECK(spanfx_persp_span_cycles(&u, 13, 1) == 2 * 26 + 32, "13 pixels");
+    /* a divider's di + f + 2 = 32 cycles: points {0, 12}, two divisions, and the last segment's
+     * chord step */
+    CHECK(spanfx_persp_span_cycles(&u, 13, 1) == 3 * 32, "13 pixels");
     /* points {0, 16}: a full segment needs no chord divider */
-    CHECK(spanfx_persp_span_cycles(&u, 17, 1) == 2 * 26, "17 pixels");
-    /* long spans between rare divisions run at the lanes' rate: 26 points of 26 cycles */
+    CHECK(spanfx_persp_span_cycles(&u, 17, 1) == 2 * 32, "17 pixels");
+    /* long spans between rare divisions run at the lanes' rate: 26 points of 32 cycles */
     spanfx_persp_unit u64 = unit(SPANFX_PERSP_SUBDIVIDE, 6, 24, 64, 20, 6, 1);
     CHECK(spanfx_persp_span_cycles(&u64, 1601, 1) == 1601, "1601 pixels");
-    CHECK(spanfx_persp_span_cycles(&u, 1601, 1) == 101 * 26, "1601 pixels, a division every 16");
-    CHECK(spanfx_persp_span_cycles(&u, 1, 1) == 26, "1 pixel");
+    CHECK(spanfx_persp_span_cycles(&u, 1601, 1) == 101 * 32, "1601 pixels, a division every 16");
+    CHECK(spanfx_persp_span_cycles(&u, 1, 1) == 32, "1 pixel");
     spanfx_persp_unit e = unit(SPANFX_PERSP_EXACT, 6, 24, 16, 20, 6, 1);
-    CHECK(spanfx_persp_span_cycles(&e, 13, 4) == 4 && spanfx_persp_latency(&e) == 26, "exact");
+    CHECK(spanfx_persp_span_cycles(&e, 13, 4) == 4 && spanfx_persp_latency(&e) == 32, "exact");
     spanfx_persp_unit r = unit(SPANFX_PERSP_RECIP, 6, 24, 16, 20, 6, 2);
     CHECK(spanfx_persp_span_cycles(&r, 13, 1) == 13 && spanfx_persp_latency(&r) == 6, "recip");
 }

@@ -161,6 +161,9 @@ static void stimulus(const spanfx_design *d, int which, uint64_t seed, int level
         const int64_t edges[5][2] = {{0, one}, {fx_max(reg), one}, {fx_min(reg), one}, {one, 1}, {-1, one}};
         for (int k = 0; k < 5; k++)
             if ((r = push(b))) { r[0] = edges[k][0]; r[1] = edges[k][1]; }
+        /* ties: a q over q = 2^(f+1) is half of a q, halfway between two codes for an odd a q */
+        for (int64_t a = -7; a <= 7 && d->dda_int_bits >= 2; a += 2)
+            if ((r = push(b))) { r[0] = a; r[1] = 2 * one; }
         for (int k = 0; k < draws; k++) {
             if (!(r = push(b))) break;
             const int shift = (int)(splitmix(&st) % (uint64_t)(f + 1));

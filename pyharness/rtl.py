@@ -466,8 +466,34 @@ def _depth_bits(d: dict) -> int:
     return min(d["dda_frac_bits"], d["normal_dda_frac_bits"], 24)
 
 
+def persp_jobs(vs: VectorSet) -> list[Job]:
+    """The perspective divider (spanfx_persp, the exact method) on its unit-level vectors
+    (unit_persp.hex: the exact divider of exact and subdivide) and, for the exact method, on
+    every pixel and channel it divided (persp.hex), in the colour or the normal accumulators as
+    the primitive's mode has them. The recip method has no RTL."""
+    d = vs.design
+    if d.get("interp") != "perspective" or d["persp_method"] == "recip":
+        return []
+    colour = {"DI": d["dda_int_bits"], "F": d["dda_frac_bits"]}
+    jobs = []
+    u = Job("persp_unit", "spanfx_persp", ["spanfx_persp.v"], colour, "unit_persp.hex")
+    for k, r in enumerate(vs.records("unit_persp.hex")):
+        u.pair({"aq": r["aq"], "q": r["q"]}, {"a": r["a"]}, k)
+    jobs.append(u)
+    if d["persp_method"] == "exact":
+        modes = _modes(vs)
+        g = Job("persp_gouraud", "spanfx_persp", ["spanfx_persp.v"], colour, "persp.hex")
+        p = Job("persp_phong", "spanfx_persp", ["spanfx_persp.v"],
+                {"DI": d["normal_dda_int_bits"], "F": d["normal_dda_frac_bits"]}, "persp.hex")
+        for k, r in enumerate(vs.records("persp.hex")):
+            (p if modes[r["prim"]] == 2 else g).pair({"aq": r["aq"], "q": r["q"]}, {"a": r["a"]}, k)
+        jobs += [j for j in (g, p) if j.outputs]
+    return [j for j in jobs if j.outputs]
+
+
 UNITS = {"recip": recip_jobs, "span_dda": span_dda_jobs, "normalise": normalise_jobs, "power": power_jobs,
-         "shader": shader_jobs, "quant": quant_jobs, "depth": depth_jobs, "pixels": pixel_jobs}
+         "shader": shader_jobs, "quant": quant_jobs, "depth": depth_jobs, "pixels": pixel_jobs,
+         "persp": persp_jobs}
 
 
 def jobs_for(vs: VectorSet, unit: str | None = None) -> list[Job]:

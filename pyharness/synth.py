@@ -526,8 +526,11 @@ def report(d: dict, c: Chip, with_synth: bool, workers: int | None = None, progr
     rows = []
     for u, v in est.items():
         s = syn.get(u)
-        if u in ("setup", "edge_walk") or (u == "persp" and v > 0):
+        if u in ("setup", "edge_walk"):
             rtl_note = "no RTL (estimate only)"
+        elif u == "persp" and v > 0:
+            rtl_note = ("RTL for the exact method (spanfx_persp.v), not synthesized: estimate only"
+                        if d["persp_method"] != "recip" else "no RTL for recip (estimate only)")
         elif s is None:
             rtl_note = "not on this chip" if v == 0 else ""
         elif s["missing"]:

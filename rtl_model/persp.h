@@ -49,7 +49,9 @@
  *
  * Tests: tests/c/test_persp.c (every method against a rational evaluation of A/Q over random
  * registers at several widths: the bounds above, and exact's correct rounding); tests/test_persp.py
- * (the frame against the perspective-correct reference).
+ * (the frame against the perspective-correct reference); rtl_model/verilog/spanfx_persp.v, the
+ * exact method written from this contract, against unit_persp.hex and persp.hex
+ * (tests/test_rtl.py).
  */
 #ifndef SPANFX_PERSP_H
 #define SPANFX_PERSP_H

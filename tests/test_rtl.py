@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pyharness import rtl, vectors
@@ -35,8 +36,11 @@ def test_every_unit_passes_on_every_golden_set(vec, tmp_path):
             done.append(r.job.unit)
     # the pipeline end to end (but for a chip with the perspective divider, which has no RTL: its
     # units after the divider run on the divider's outputs), and every unit the set's chip has
-    persp = json.loads((vec / "manifest.json").read_text())["design"]["interp"] == "perspective"
+    design = json.loads((vec / "manifest.json").read_text())["design"]
+    persp = design["interp"] == "perspective"
     assert ("pixels" in done) != persp
+    # the divider's RTL is the exact method's (subdivide's exact points among them)
+    assert ("persp_unit" in done) == (persp and design["persp_method"] != "recip")
     assert "span_dda" in done and ("quant_gouraud" in done or "quant_phong" in done)
 
 
@@ -233,3 +237,19 @@ def test_a_grey_phong_chip_shades_one_channel(tmp_path):
             if unit == "shader":
                 assert r.job.parameters["COLS"] == 1
             assert r.passed, f"grey {r.job.unit}: {r.message}"
+
+
+def test_the_perspective_divider_keeps_its_latency_and_rate(tmp_path):
+    # a pixel a clock, di + f + 2 clocks from operands to quotient (rtl_model/persp.h), as the
+    # cycle model has it (spanfx_persp's pipeline depth)
+    from pyharness import design as design_mod
+    from pyharness.units import persp_span
+
+    vs = rtl.VectorSet(ROOT / "vectors" / "floor_persp_exact")
+    job = next(j for j in rtl.jobs_for(vs, "persp") if j.unit == "persp_unit")
+    r = rtl.runner_for("icarus")(job, vs, build_root=tmp_path, timing=True)
+    assert r.passed, r.message
+    d = design_mod.resolve(vs.design)
+    latency = persp_span(d, np.zeros(1), np.ones(1), 1.0, 0.5, 4)[3]
+    assert r.latency == latency == d["dda_int_bits"] + d["dda_frac_bits"] + 2
+    assert r.interval == pytest.approx(1.0)

@@ -53,8 +53,9 @@
 #include "recip.h"
 
 /* Attribute channels: 3 colours, or a normal and, per light whose vectors are interpolated
- * (point light or local viewer), its L and H: 3 + 6 x 4; and depth, last, with the depth unit. */
-#define SPANFX_MAX_CHANNELS 28
+ * (point light or local viewer), its L and H: 3 + 6 x 4; then 1/w with the perspective divider
+ * (persp.h), and depth, last, with the depth unit. */
+#define SPANFX_MAX_CHANNELS 29
 
 typedef struct spanfx_edge {
     int64_t xa, ya, yb;   /* top and bottom, doubled units */

@@ -368,3 +368,28 @@ def test_trace_shows_the_divider():
     assert all(s["diff_lsb"] <= 0.5 for s in t["stages"][:2])
     a = trace.trace("floor", {}, 200, 100, 320, 180)
     assert [s["stage"] for s in a["stages"]][0] == "span_dda: colour interpolated"
+
+
+def test_the_widest_channel_set_fits(tmp_path):
+    """Phong with four interpolated lights (27 channels), 1/w and z: the most channels a primitive
+    has, through setup, the walker, the blocks and the divider, on one thread and on three."""
+    from tests.test_threads import _same_on_threads
+
+    text = (ROOT / "pyharness" / "scenes" / "corridor.toml").read_text()
+    extra = "".join(f"""
+[[lights]]
+type = "point"
+position = [{x}, -0.6, -{z}]
+color = [0.5, 0.5, 0.5]
+intensity = 0.4
+""" for x, z in ((0.4, 4), (-0.4, 12)))
+    scene = tmp_path / "corridor4.toml"
+    scene.write_text(text.replace("[[materials]]", extra + "\n[[materials]]", 1))
+    s = load_scene(str(scene))
+    d = render.resolve_design(s, dict(PERSP, depth_test="on"), 160, 90)
+    stream = quantise(d, screen_primitives(s, 160, 90, guard_band(d), "perspective"), design.to_struct(d))
+    assert int(stream.arrays["light_interp"].sum()) == 4
+    _same_on_threads(d, stream, 160, 90, threads=(3,))
+    f = render.render(str(scene), dict(PERSP, depth_test="on", width=160, height=90))
+    c = _check(f)
+    assert c["silent_error_pixels"] == 0 and f.counters["busy"]["persp"] > 0

@@ -3,6 +3,7 @@
 #include "spanfx.h"
 
 #include "../rtl_model/persp.h"
+#include "../rtl_model/spandda.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -219,11 +220,24 @@ int spanfx_persp(const spanfx_design *d, int64_t n, int na, const int64_t *start
         return -1;
     }
     spanfx_persp_unit u;
-    spanfx_persp_init(&u, d, fx_sq(d->dda_int_bits, d->dda_frac_bits));
+    const fx_fmt reg = fx_sq(d->dda_int_bits, d->dda_frac_bits);
+    spanfx_persp_init(&u, d, reg);
+    int64_t *q = malloc((size_t)(n > 0 ? n : 1) * sizeof *q);
+    if (!q) {
+        snprintf(err, errlen, "persp: out of memory for %lld pixels", (long long)n);
+        return -1;
+    }
+    /* the span DDA's values, then the divider on them */
     int64_t *o[SPANFX_MAX_CHANNELS];
-    for (int ch = 0; ch < na; ch++) o[ch] = out + ch * n;
+    for (int ch = 0; ch < na; ch++) {
+        o[ch] = out + ch * n;
+        spanfx_span_run(start[ch], step[ch], n, reg, o[ch]);
+    }
+    o[na] = q;
+    spanfx_span_run(start[na], step[na], n, reg, q);
     *sat = 0;
     spanfx_persp_span(&u, start, step, na, na, n, 0, n, o, sat);
+    free(q);
     cycles[0] = spanfx_persp_span_cycles(&u, n, d->pixels_per_clock);
     cycles[1] = (uint64_t)spanfx_persp_latency(&u);
     return 0;

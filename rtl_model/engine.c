@@ -590,7 +590,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
                             blk->vals[ch] + blk->n);
         if (x->pu) {
             int64_t *pout[SPANFX_MAX_CHANNELS];
-            for (int ch = 0; ch < x->na; ch++) pout[ch] = blk->vals[ch] + blk->n;
+            for (int ch = 0; ch <= x->qch; ch++) pout[ch] = blk->vals[ch] + blk->n;
             spanfx_persp_span(x->pu, start, o->gx, x->na, x->qch, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
         }
         blk->seg[blk->nseg].j = j;
@@ -637,7 +637,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
          * are the adders' */
         if (x->pu) {
             int64_t *pout[SPANFX_MAX_CHANNELS];
-            for (int ch = 0; ch < x->na; ch++) pout[ch] = vals[ch];
+            for (int ch = 0; ch <= x->qch; ch++) pout[ch] = vals[ch];
             /* the divider's records: its inputs now, its outputs once divided */
             for (int ch = 0; tpersp && ch < x->na; ch++)
                 for (int64_t k = 0; k < m; k++) {

@@ -47,7 +47,9 @@ static int64_t signed_of(uint64_t mag, int neg)
     return neg ? -(int64_t)(mag - 1u) - 1 : (int64_t)mag;
 }
 
-int64_t spanfx_persp_exact(const spanfx_persp_unit *u, int64_t a, int64_t q, uint64_t *sat)
+/* a / q by `method` (the exact divider, or recip's reciprocal and product), the cases with no
+ * quotient to form and the clamp common to both */
+static int64_t divide(const spanfx_persp_unit *u, int method, int64_t a, int64_t q, uint64_t *sat)
 {
     if (q <= 0) {
         SPANFX_COUNT(*sat, 1);
@@ -57,43 +59,22 @@ int64_t spanfx_persp_exact(const spanfx_persp_unit *u, int64_t a, int64_t q, uin
     const int neg = a < 0, f = u->reg.frac_bits;
     const uint64_t lim = (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u);
     int big = 0;
-    const uint64_t m = div_mag(magnitude(a), (uint64_t)q, f, lim, &big);
+    const uint64_t m = method == SPANFX_PERSP_RECIP
+                           ? spanfx_recip_apply(spanfx_recip_eval(&u->recip, (uint64_t)q, NULL), magnitude(a), f,
+                                                FX_HALF_EVEN, lim, &big)
+                           : div_mag(magnitude(a), (uint64_t)q, f, lim, &big);
     if (big) SPANFX_COUNT(*sat, 1);
     return signed_of(m, neg);
 }
 
-/* |a| R 2^f with R = mant 2^-shift ~ 1/q, rounded to nearest even on the magnitude. */
-static int64_t recip_divide(const spanfx_persp_unit *u, int64_t a, int64_t q, uint64_t *sat)
+int64_t spanfx_persp_exact(const spanfx_persp_unit *u, int64_t a, int64_t q, uint64_t *sat)
 {
-    if (q <= 0) {
-        SPANFX_COUNT(*sat, 1);
-        return 0;
-    }
-    if (a == 0) return 0;
-    const int neg = a < 0, f = u->reg.frac_bits;
-    const uint64_t lim = (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u);
-    const spanfx_recip r = spanfx_recip_eval(&u->recip, (uint64_t)q, NULL);
-    const fx_u128 p = fx_mul_u64(magnitude(a), r.mant);
-    const int shift = r.shift - f;
-    int big = 0;
-    uint64_t m;
-    if (shift >= 0) {
-        m = fx_shr_mag(p, shift, FX_HALF_EVEN, &big);
-    } else {
-        m = fx_shr_mag(p, 0, FX_TRUNC, &big);
-        if (!big && m > (lim >> -shift)) big = 1;
-        if (!big) m <<= -shift;
-    }
-    if (big || m > lim) {
-        SPANFX_COUNT(*sat, 1);
-        m = lim;
-    }
-    return signed_of(m, neg);
+    return divide(u, SPANFX_PERSP_EXACT, a, q, sat);
 }
 
 int64_t spanfx_persp_divide(const spanfx_persp_unit *u, int64_t a, int64_t q, uint64_t *sat)
 {
-    return u->method == SPANFX_PERSP_RECIP ? recip_divide(u, a, q, sat) : spanfx_persp_exact(u, a, q, sat);
+    return divide(u, u->method == SPANFX_PERSP_RECIP ? SPANFX_PERSP_RECIP : SPANFX_PERSP_EXACT, a, q, sat);
 }
 
 static int64_t dda_at(const spanfx_persp_unit *u, int64_t start, int64_t g, int64_t k)
@@ -102,14 +83,11 @@ static int64_t dda_at(const spanfx_persp_unit *u, int64_t start, int64_t g, int6
 }
 
 void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const int64_t *g, int na, int qch,
-                       int64_t n, int64_t k0, int64_t m, int64_t *const *out, uint64_t *sat)
+                       int64_t n, int64_t k0, int64_t m, int64_t *const *vals, uint64_t *sat)
 {
     if (u->method != SPANFX_PERSP_SUBDIVIDE) {
-        for (int64_t k = 0; k < m; k++) {
-            const int64_t q = dda_at(u, start[qch], g[qch], k0 + k);
-            for (int ch = 0; ch < na; ch++)
-                out[ch][k] = spanfx_persp_divide(u, dda_at(u, start[ch], g[ch], k0 + k), q, sat);
-        }
+        for (int64_t k = 0; k < m; k++)
+            for (int ch = 0; ch < na; ch++) vals[ch][k] = spanfx_persp_divide(u, vals[ch][k], vals[qch][k], sat);
         return;
     }
     /* The segments [s, e] meeting [k0, k0 + m): s a multiple of N, e = min(s + N, n - 1); a
@@ -130,7 +108,7 @@ void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const i
                                      : as;
             const int64_t len = e - s, d = ae - as;
             for (int64_t k = k_lo; k < k_hi; k++)
-                out[ch][k - k0] = len == 0 ? as : as + fx_div_floor(2 * d * (k - s) + len, 2 * len);
+                vals[ch][k - k0] = len == 0 ? as : as + fx_div_floor(2 * d * (k - s) + len, 2 * len);
         }
     }
 }

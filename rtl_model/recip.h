@@ -58,6 +58,11 @@ void spanfx_recip_init_with(spanfx_recip_unit *u, int method, int frac_bits, int
 /* Reciprocal of a (1 <= a < 2^62). Adds the unit's busy cycles to c (may be null). */
 spanfx_recip spanfx_recip_eval(const spanfx_recip_unit *u, uint64_t a, spanfx_counters *c);
 
+/* x 2^k / a for a magnitude x and r ~ 1/a: x mant 2^(k - shift), rounded by rnd on the magnitude
+ * (a right shift) or exact (a left one); above lim it is lim and *big is set. The dividers that
+ * use the reciprocal: setup's gradients (setup.h) and the perspective divider's recip (persp.h). */
+uint64_t spanfx_recip_apply(spanfx_recip r, uint64_t x, int k, fx_round rnd, uint64_t lim, int *big);
+
 /* Busy cycles of one evaluation. */
 int spanfx_recip_cycles(const spanfx_recip_unit *u);
 

@@ -39,23 +39,9 @@ int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, sp
     if (num == 0) return 0;
     int neg = (num < 0) != a_neg;
     uint64_t mag = num < 0 ? (uint64_t)0 - (uint64_t)num : (uint64_t)num;
-    fx_u128 p = fx_mul_u64(mag, r.mant);
-    int shift = r.shift - k;
-    int too_big = 0;
-    uint64_t g;
-    if (shift >= 0) {
-        g = fx_shr_mag(p, shift, u->grad_round, &too_big);
-    } else {
-        int left = -shift;
-        g = fx_shr_mag(p, 0, FX_TRUNC, &too_big);
-        if (!too_big && g > (((UINT64_C(1) << 62) - 1u) >> left)) too_big = 1;
-        g = too_big ? (UINT64_C(1) << 62) - 1u : g << left;
-    }
-    uint64_t lim = (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u);
-    if (too_big || g > lim) {
-        SPANFX_COUNT(c->sat[SPANFX_UNIT_SETUP], 1);
-        g = lim;
-    }
+    int big = 0;
+    const uint64_t g = spanfx_recip_apply(r, mag, k, u->grad_round, (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u), &big);
+    if (big) SPANFX_COUNT(c->sat[SPANFX_UNIT_SETUP], 1);
     return neg ? -(int64_t)(g - 1u) - 1 : (int64_t)g;
 }
 

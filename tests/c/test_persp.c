@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "../../rtl_model/persp.h"
+#include "../../rtl_model/spandda.h"
 #include "check.h"
 
 typedef unsigned __int128 u128;
@@ -143,13 +144,17 @@ static void subdivide(int verbose)
             g[1] = n > 1 ? (int64_t)llround((q1 - q0) * one / (double)(n - 1)) : 0;
             start[0] = (int64_t)llround(q0 * t0 * one);
             g[0] = n > 1 ? (int64_t)llround((q1 * t1 - q0 * t0) * one / (double)(n - 1)) : 0;
-            int64_t whole[300], piece[300];
-            int64_t *ow[1] = {whole};
+            /* the span DDA's values in, a out (subdivide reads only its exact points' closed form) */
+            int64_t whole[300], piece[300], qv[300];
+            spanfx_span_run(start[0], g[0], n, u.reg, whole);
+            spanfx_span_run(start[0], g[0], n, u.reg, piece);
+            spanfx_span_run(start[1], g[1], n, u.reg, qv);
+            int64_t *ow[2] = {whole, qv};
             uint64_t sat_w = 0, sat_p = 0;
             spanfx_persp_span(&u, start, g, 1, 1, n, 0, n, ow, &sat_w);
             for (int64_t k0 = 0; k0 < n;) {
                 const int64_t m = 1 + (int64_t)(check_rand() % (uint64_t)(n - k0));
-                int64_t *op[1] = {piece + k0};
+                int64_t *op[2] = {piece + k0, qv + k0};
                 spanfx_persp_span(&u, start, g, 1, 1, n, k0, m, op, &sat_p);
                 k0 += m;
             }

@@ -218,17 +218,22 @@ def _per_prim(v: np.ndarray, offs: np.ndarray, op) -> np.ndarray:
     return op.reduceat(v, offs[:-1], axis=0) if offs.size > 1 else np.zeros((0,) + v.shape[1:])
 
 
-def _plane(d: dict, stream, prim: np.ndarray, px: np.ndarray, py: np.ndarray, v: np.ndarray):
-    """Per pixel of a triangle, the plane through its vertices' values v (V, C) at (px, py) and
-    its gradient in x; nan for polygons (their values come from the scanline method)."""
+def _triangles(d: dict, stream, prim: np.ndarray):
+    """Per pixel: whether its primitive is a triangle, the index of its first vertex (0 for a
+    polygon, whose vertices the callers leave alone), and its three vertices' positions in pixels."""
     a = stream.arrays
     offs = a["prim_offsets"]
     sp = 2.0 ** d["subpixel_bits"]
     i0 = offs[prim]
     tri = (offs[prim + 1] - i0) == 3
     j = np.where(tri, i0, 0)
-    x = [a["xq"][j + k] / sp for k in range(3)]
-    y = [a["yq"][j + k] / sp for k in range(3)]
+    return tri, j, [a["xq"][j + k] / sp for k in range(3)], [a["yq"][j + k] / sp for k in range(3)]
+
+
+def _plane(d: dict, stream, prim: np.ndarray, px: np.ndarray, py: np.ndarray, v: np.ndarray):
+    """Per pixel of a triangle, the plane through its vertices' values v (V, C) at (px, py) and
+    its gradient in x; nan for polygons (their values come from the scanline method)."""
+    tri, j, x, y = _triangles(d, stream, prim)
     area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
     safe = np.where(area == 0, 1.0, area)
     w1 = ((px - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (py - y[0])) / safe
@@ -243,17 +248,11 @@ def _plane(d: dict, stream, prim: np.ndarray, px: np.ndarray, py: np.ndarray, v:
 def _row_width(d: dict, stream, prim: np.ndarray, py: np.ndarray) -> np.ndarray:
     """Per pixel, the width in pixels of its triangle at the pixel's row centre (the span is at
     most one pixel longer); inf for polygons."""
-    a = stream.arrays
-    offs = a["prim_offsets"]
-    sp = 2.0 ** d["subpixel_bits"]
-    i0 = offs[prim]
-    tri = (offs[prim + 1] - i0) == 3
-    j = np.where(tri, i0, 0)
+    tri, _, x, y = _triangles(d, stream, prim)
     lo = np.full(prim.size, np.inf)
     hi = np.full(prim.size, -np.inf)
     for k in range(3):
-        xa, ya = a["xq"][j + k] / sp, a["yq"][j + k] / sp
-        xb, yb = a["xq"][j + (k + 1) % 3] / sp, a["yq"][j + (k + 1) % 3] / sp
+        xa, ya, xb, yb = x[k], y[k], x[(k + 1) % 3], y[(k + 1) % 3]
         with np.errstate(divide="ignore", invalid="ignore"):
             t = (py - ya) / (yb - ya)
         on = (t >= 0) & (t <= 1) & (ya != yb)

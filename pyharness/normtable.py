@@ -20,7 +20,6 @@ output (the zero vector, ambient only) gives 127.5 and 255 LSB there, flagged in
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 from pathlib import Path
@@ -28,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from . import design as design_mod
-from .stream import atomic_write
+from . import tables
 from .units import normaliser_cost, normalise
 
 ANGLES = tuple(range(0, 180, 5)) + (179, 180)
@@ -137,7 +136,7 @@ def summary_markdown(rows: list[dict]) -> str:
     return out.getvalue()
 
 
-def plot(rows: list[dict], path: Path) -> None:
+def figure(rows: list[dict]):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -172,30 +171,12 @@ def plot(rows: list[dict], path: Path) -> None:
         ax.grid(True, which="both", alpha=0.3)
     axes[1].legend(fontsize=7, ncol=2)
     fig.suptitle("Square-root-free normalisers: error against the angle between vertex normals")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write(path, lambda f: f.write(buf.getvalue()))
+    return fig
 
 
-FILES = ("normtable.csv", "normtable.md", "normtable.png")
+FILES = tables.files("normtable")
 
 
 def write(out: Path) -> list[dict]:
-    """The table as one output set (outset.py)."""
-    from .outset import OutputSet
-
-    outset = OutputSet(out, "normtable", FILES)
-    rows = build_rows()
-    text = io.StringIO()
-    w = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    with outset as o:
-        atomic_write(o.path / "normtable.csv", lambda f: f.write(text.getvalue().encode()))
-        atomic_write(o.path / "normtable.md", lambda f: f.write(summary_markdown(rows).encode()))
-        plot(rows, o.path / "normtable.png")
-        o.commit()
-    return rows
+    """The table as one output set (tables.py)."""
+    return tables.write(out, "normtable", COLUMNS, build_rows(), summary_markdown, figure, dpi=110)

@@ -15,7 +15,6 @@ divider's parts alone, area.h) for a Gouraud chip of three channels at one pixel
 
 from __future__ import annotations
 
-import csv
 import ctypes
 import io
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import design as design_mod
-from .stream import atomic_write
+from . import tables
 from .units import persp_span
 
 RATIOS = (1.0, 1.1, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 32.0, 64.0, 100.0)
@@ -31,7 +30,7 @@ SPANS = (16, 64, 256)
 COLUMNS = ["method", "persp_recip_frac_bits", "persp_recip_seed_bits", "persp_recip_iterations", "persp_span",
            "dda_frac_bits", "span_pixels", "depth_ratio", "max_lsb", "mean_lsb", "saturations", "cycles_span",
            "latency", "area_ge"]
-FILES = ("persptable.csv", "persptable.md", "persptable.png")
+FILES = tables.files("persptable")
 
 
 def configurations() -> list[dict]:
@@ -120,7 +119,7 @@ def summary_markdown(rows: list[dict]) -> str:
     return out.getvalue()
 
 
-def plot(rows: list[dict], path: Path) -> None:
+def figure(rows: list[dict]):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -146,27 +145,9 @@ def plot(rows: list[dict], path: Path) -> None:
     axes[0].set_ylabel("largest error along the span (8-bit LSB)")
     axes[-1].legend(fontsize=7, ncol=2)
     fig.suptitle("Perspective-correct interpolation: error against the depth ratio across a span")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    plt.close(fig)
-    atomic_write(path, lambda f: f.write(buf.getvalue()))
+    return fig
 
 
 def write(out: Path) -> list[dict]:
-    """The table as one output set (outset.py)."""
-    from .outset import OutputSet
-
-    outset = OutputSet(out, "persptable", FILES)
-    rows = build_rows()
-    text = io.StringIO()
-    w = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
-    with outset as o:
-        atomic_write(o.path / "persptable.csv", lambda f: f.write(text.getvalue().encode()))
-        atomic_write(o.path / "persptable.md", lambda f: f.write(summary_markdown(rows).encode()))
-        plot(rows, o.path / "persptable.png")
-        o.commit()
-    return rows
+    """The table as one output set (tables.py)."""
+    return tables.write(out, "persptable", COLUMNS, build_rows(), summary_markdown, figure, dpi=100)

@@ -141,6 +141,22 @@ def to_struct(design: dict, where: str = "design"):
     return buf
 
 
+def reference_struct(design: dict, **changes):
+    """The C struct of a valid design with `changes` made for the reference alone (csrc/reference.c
+    reads the frame, the subpixel bits, depth and shading choices and `interp`, none of the
+    datapath's widths): each changed field's range is checked, the combinations of the model's
+    datapath are not, so that an affine design too narrow for a divider still has its
+    perspective-correct reference."""
+    L = native.lib()
+    table = fields()
+    buf = to_struct(design)
+    err = native.errbuf()
+    for name, v in changes.items():
+        native.check(L.spanfx_design_set(buf, name.encode(), _to_c(table[name], v, "reference"), err, len(err)), err,
+                     "reference")
+    return buf
+
+
 def resolve(*overrides: dict, where: str = "design") -> dict:
     """Default design point updated by each override in turn, validated."""
     d = default()

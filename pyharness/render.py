@@ -103,9 +103,8 @@ def affine_against_perspective(f: Frame, threads: int = 1) -> None:
     W, H = f.design["width"], f.design["height"]
     if f.design["interp"] == "affine":
         f.affine_rgb, f.affine_id = f.model_rgb, f.model_id
-        # the reference reads no width of the divider; the one given fits any accumulators
-        alt = design_mod.to_struct(dict(f.design, interp="perspective", persp_frac_bits=8))
-        f.persp_ref, f.persp_ref_id = _reference(alt, f.stream, W, H)[:2]
+        f.persp_ref, f.persp_ref_id = _reference(design_mod.reference_struct(f.design, interp="perspective"),
+                                                 f.stream, W, H)[:2]
     else:
         alt = design_mod.to_struct(dict(f.design, interp="affine"))
         f.affine_rgb, f.affine_id = run_model(alt, f.stream, W, H, "model (affine comparison)", threads=threads)[:2]

@@ -393,3 +393,13 @@ intensity = 0.4
     f = render.render(str(scene), dict(PERSP, depth_test="on", width=160, height=90))
     c = _check(f)
     assert c["silent_error_pixels"] == 0 and f.counters["busy"]["persp"] > 0
+
+
+def test_an_affine_design_too_narrow_for_the_divider_still_gets_its_comparison():
+    # dda_frac_bits 6 is below the least persp_frac_bits (8): no perspective design fits it, but
+    # its affine frame is still measured against the perspective-correct reference
+    f = _frame("floor", {"dda_frac_bits": 6, "color_frac_bits": 4}, 160, 90)
+    m = render.frame_metrics(f, flip=False, worst=False)
+    assert m["affine_vs_perspective"]["max_abs_lsb"] > 20
+    with pytest.raises(Exception, match="persp_frac_bits"):
+        design.to_struct(dict(f.design, interp="perspective"))

@@ -37,10 +37,9 @@ _QUANTISED = (
     ("vlight", "vlight_q", native.FMT_NORMAL),
     ("vhalf", "vhalf_q", native.FMT_NORMAL),
     ("z", "zq", native.FMT_DEPTH),
-    ("invw_norm", "invw_q", native.FMT_INVW),
 )
-ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "mat_shininess", "light_interp", "invw") + tuple(
-    a for pair in _QUANTISED for a in pair[:2] if a != "invw_norm")
+ARRAYS = ("prim_offsets", "prim_shading", "prim_material", "mat_shininess", "light_interp", "invw", "invw_q") + tuple(
+    a for pair in _QUANTISED for a in pair[:2])
 
 
 @dataclass
@@ -189,7 +188,6 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
     }
     invw = np.asarray(prims.invw, dtype=np.float64).reshape(-1)
     a["invw"] = f64(invw if invw.size == V else np.ones(V), V)
-    a["invw_norm"] = invw_normalised(a["invw"], a["prim_offsets"])
     shin = np.asarray(prims.mat_shininess, dtype=np.float64).reshape(M)
     bad = np.nonzero(~np.isfinite(shin) | (np.rint(shin) < 1) | (np.rint(shin) > MAX_SHININESS))[0]
     if bad.size:
@@ -198,14 +196,15 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
     a["mat_shininess"] = np.ascontiguousarray(np.rint(shin), np.int32)
     sat = np.zeros(1, np.uint64)
     err = native.errbuf()
-    for src, dst, fmt in _QUANTISED:
-        v = a[src]
+    # each float array to its codes; 1/w over its primitive's largest (invw_normalised)
+    boundary = [(src, dst, fmt, a[src]) for src, dst, fmt in _QUANTISED]
+    boundary.append(("invw", "invw_q", native.FMT_INVW, invw_normalised(a["invw"], a["prim_offsets"])))
+    for src, dst, fmt, v in boundary:
         out = np.empty(v.shape, np.int64)
         cols = v.shape[-1] if v.ndim > 1 else 1
         native.check(L.spanfx_quantize(design_struct, fmt, v.size, cols, native.ptr(v), native.ptr(out),
                                        native.ptr(sat), src.encode(), err, len(err)), err, "engine boundary")
         a[dst] = out
-    del a["invw_norm"]
     formats = {
         "position_format": f"sQ{design_mod.coord_int_bits(design)}.{design['subpixel_bits']}",
         "color_format": f"uQ{design['color_int_bits']}.{design['color_frac_bits']}",

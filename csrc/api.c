@@ -236,7 +236,7 @@ int spanfx_persp(const spanfx_design *d, int64_t n, int na, const int64_t *start
     o[na] = q;
     spanfx_span_run(start[na], step[na], n, reg, q);
     *sat = 0;
-    spanfx_persp_span(&u, start, step, na, na, n, 0, n, o, sat);
+    spanfx_persp_span(&u, start, step, na, n, 0, n, o, sat);
     free(q);
     cycles[0] = spanfx_persp_span_cycles(&u, n, d->pixels_per_clock);
     cycles[1] = (uint64_t)spanfx_persp_latency(&u);

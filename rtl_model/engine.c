@@ -259,9 +259,9 @@ typedef struct raster_ctx {
     const spanfx_depth_unit *depth;    /* the depth unit, or NULL without one */
     int zch;                           /* depth channel of the current primitive, or -1 */
     /* the perspective divider of the current primitive's attribute set, or NULL (affine, flat):
-     * channels [0, na) carry a q, channel qch carries q (persp.h) */
+     * channels [0, na) carry a q, channel na carries q (persp.h) */
     const spanfx_persp_unit *pu;
-    int na, qch;
+    int na;
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
@@ -590,8 +590,8 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
                             blk->vals[ch] + blk->n);
         if (x->pu) {
             int64_t *pout[SPANFX_MAX_CHANNELS];
-            for (int ch = 0; ch <= x->qch; ch++) pout[ch] = blk->vals[ch] + blk->n;
-            spanfx_persp_span(x->pu, start, o->gx, x->na, x->qch, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
+            for (int ch = 0; ch <= x->na; ch++) pout[ch] = blk->vals[ch] + blk->n;
+            spanfx_persp_span(x->pu, start, o->gx, x->na, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
         }
         blk->seg[blk->nseg].j = j;
         blk->seg[blk->nseg].i0 = a + k0;
@@ -637,7 +637,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
          * are the adders' */
         if (x->pu) {
             int64_t *pout[SPANFX_MAX_CHANNELS];
-            for (int ch = 0; ch <= x->qch; ch++) pout[ch] = vals[ch];
+            for (int ch = 0; ch <= x->na; ch++) pout[ch] = vals[ch];
             /* the divider's records: its inputs now, its outputs once divided */
             for (int ch = 0; tpersp && ch < x->na; ch++)
                 for (int64_t k = 0; k < m; k++) {
@@ -647,9 +647,9 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
                     r[2] = a + k0 + k;
                     r[3] = ch;
                     r[4] = vals[ch][k];
-                    r[5] = vals[x->qch][k];
+                    r[5] = vals[x->na][k];
                 }
-            spanfx_persp_span(x->pu, start, o->gx, x->na, x->qch, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
+            spanfx_persp_span(x->pu, start, o->gx, x->na, n, k0, m, pout, &c->sat[SPANFX_UNIT_PERSP]);
             for (int ch = 0; tpersp && ch < x->na; ch++)
                 for (int64_t k = 0; k < m; k++) tpersp[(ch * n + k0 + k) * 7 + 6] = vals[ch][k];
         }
@@ -1166,7 +1166,6 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
             if (zch >= 0) persp_rows[k * wp + na + 1] = attr[k * nch + zch];
         }
         x->na = na;
-        x->qch = na;
         if (zch >= 0) zch = na + 1;
         x->zch = zch;
         nch = wp;

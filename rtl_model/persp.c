@@ -82,12 +82,12 @@ static int64_t dda_at(const spanfx_persp_unit *u, int64_t start, int64_t g, int6
     return fx_add_wrap(start, fx_mul_wrap(g, k, u->reg), u->reg);
 }
 
-void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const int64_t *g, int na, int qch,
+void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const int64_t *g, int na,
                        int64_t n, int64_t k0, int64_t m, int64_t *const *vals, uint64_t *sat)
 {
     if (u->method != SPANFX_PERSP_SUBDIVIDE) {
         for (int64_t k = 0; k < m; k++)
-            for (int ch = 0; ch < na; ch++) vals[ch][k] = spanfx_persp_divide(u, vals[ch][k], vals[qch][k], sat);
+            for (int ch = 0; ch < na; ch++) vals[ch][k] = spanfx_persp_divide(u, vals[ch][k], vals[na][k], sat);
         return;
     }
     /* The segments [s, e] meeting [k0, k0 + m): s a multiple of N, e = min(s + N, n - 1); a
@@ -100,7 +100,7 @@ void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const i
         const int last = e == n - 1;
         const int64_t k_lo = s > k0 ? s : k0, k_top = last ? e + 1 : e, k_hi = k_top < end ? k_top : end;
         const int own_s = s >= k0, own_e = last && e % N != 0 && e >= k0 && e < end;
-        const int64_t qs = dda_at(u, start[qch], g[qch], s), qe = dda_at(u, start[qch], g[qch], e);
+        const int64_t qs = dda_at(u, start[na], g[na], s), qe = dda_at(u, start[na], g[na], e);
         for (int ch = 0; ch < na; ch++) {
             uint64_t other = 0; /* a point another piece of the span counts */
             const int64_t as = spanfx_persp_exact(u, dda_at(u, start[ch], g[ch], s), qs, own_s ? sat : &other);

@@ -79,11 +79,11 @@ int64_t spanfx_persp_exact(const spanfx_persp_unit *u, int64_t a, int64_t q, uin
 int64_t spanfx_persp_divide(const spanfx_persp_unit *u, int64_t a, int64_t q, uint64_t *sat);
 
 /* Pixels [k0, k0 + m) of a span of n pixels whose DDA starts at start[ch] and steps by g[ch]
- * (channels 0 .. na-1 the attributes A, channel qch the Q). vals[ch][k - k0] holds the DDA's
- * value of channel ch at pixel k (ch < na, and qch) and receives a, for ch < na. exact and recip
+ * (channels 0 .. na-1 the attributes A, channel na the Q). vals[ch][k - k0] holds the DDA's
+ * value of channel ch at pixel k (ch <= na) and receives a, for ch < na. exact and recip
  * divide those values; subdivide takes its exact points from the DDA's closed form (spandda.h),
  * which may lie outside the piece, so that a span drawn in pieces divides as one. */
-void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const int64_t *g, int na, int qch,
+void spanfx_persp_span(const spanfx_persp_unit *u, const int64_t *start, const int64_t *g, int na,
                        int64_t n, int64_t k0, int64_t m, int64_t *const *vals, uint64_t *sat);
 
 /* Busy cycles of a span of n pixels on `lanes` lanes, and the divider's pipeline depth. */

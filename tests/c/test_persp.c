@@ -151,11 +151,11 @@ static void subdivide(int verbose)
             spanfx_span_run(start[1], g[1], n, u.reg, qv);
             int64_t *ow[2] = {whole, qv};
             uint64_t sat_w = 0, sat_p = 0;
-            spanfx_persp_span(&u, start, g, 1, 1, n, 0, n, ow, &sat_w);
+            spanfx_persp_span(&u, start, g, 1, n, 0, n, ow, &sat_w);
             for (int64_t k0 = 0; k0 < n;) {
                 const int64_t m = 1 + (int64_t)(check_rand() % (uint64_t)(n - k0));
                 int64_t *op[2] = {piece + k0, qv + k0};
-                spanfx_persp_span(&u, start, g, 1, 1, n, k0, m, op, &sat_p);
+                spanfx_persp_span(&u, start, g, 1, n, k0, m, op, &sat_p);
                 k0 += m;
             }
             int same = sat_w == sat_p;

@@ -15,7 +15,6 @@ divider's parts alone, area.h) for a Gouraud chip of three channels at one pixel
 
 from __future__ import annotations
 
-import ctypes
 import io
 from pathlib import Path
 
@@ -55,19 +54,12 @@ def label(row: dict) -> str:
 
 def _area(d: dict) -> float:
     """GE of the divider for a Gouraud chip of three channels."""
-    from . import native
-    from .synth import CHIP_FIELDS, Chip, chip_ints
+    from .synth import default_chip, estimate
 
     if d["interp"] == "affine":
         return 0.0
-    chip = Chip(coord_bits=design_mod.coord_int_bits(d), interpolated=True, phong=False, specular=False,
-                interp_lights=0, n_lights=0, max_shininess=1, depth=False, color_channels=3, persp=True)
-    names = native.unit_names()
-    by = np.zeros(len(names))
-    omitted = (ctypes.c_char_p * len(names))()
-    ints = (ctypes.c_int * CHIP_FIELDS)(*chip_ints(chip))
-    native.lib().spanfx_area_of_chip(design_mod.to_struct(d), ints, native.ptr(by), omitted)
-    return float(by[names.index("persp")])
+    chip = default_chip(d, phong=False, specular=False, n_lights=0, max_shininess=1, depth=False, persp=True)
+    return estimate(d, chip)["persp"]
 
 
 def build_rows() -> list[dict]:

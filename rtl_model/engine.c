@@ -263,6 +263,7 @@ typedef struct raster_ctx {
     const spanfx_persp_unit *pu;
     int na;
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
+    int one_pass;                      /* the primitive's spans may take the one-pass depth kernel */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
      * `scratch`, so that every event, busy cycle and pixel is counted once, in its band. */
@@ -544,6 +545,152 @@ SPANFX_VECTORISED static uint64_t gouraud_depth_span(raster_ctx *x, const int64_
 #undef GD_FUNCS
 }
 
+/* Whether every pixel a triangle's rows may draw from registers cl at pixel (i, j) onwards takes
+ * the one-pass kernel without a check of its own: no adder wraps, no colour code clamps, and no
+ * z code reaches 0 or its largest value (where the depth unit's narrowing would saturate). The
+ * adders' values at pixel (i', j') are cl + gx (i' - i) + gy (j' - j), exactly, wherever they
+ * stay within the register (segment's steps, and a span's start); that is a linear function,
+ * and a drawn pixel's centre lies in the triangle, so its extremes over the drawn pixels lie
+ * within those at the three vertices. They are evaluated in double, with a margin far above
+ * its rounding; a triangle within the margin of a limit takes the per-span checks instead. */
+static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_t *cl, int64_t i, int64_t j)
+{
+    const spanfx_edge *e0 = &o->edge[0], *e2 = &o->edge[2];
+    const double u = (double)(INT64_C(2) << x->d->subpixel_bits);
+    /* the vertices (doubled units) in pixel coordinates relative to (i, j): centre (i, j) is 0 */
+    const double vx[3] = {(double)e0->xa / u - 0.5 - (double)i, (double)e2->xa / u - 0.5 - (double)i,
+                          (double)(e0->xa + e0->dx) / u - 0.5 - (double)i};
+    const double vy[3] = {(double)e0->ya / u - 0.5 - (double)j, (double)e2->ya / u - 0.5 - (double)j,
+                          (double)e0->yb / u - 0.5 - (double)j};
+    const double max = (double)x->q.max_code, half = x->q.rnd == FX_TRUNC ? 0.0 : (double)(INT64_C(1) << (x->q.frac_bits - 1));
+    const double tq = (double)(INT64_C(1) << x->q.frac_bits);
+    const int zshift = x->reg.frac_bits - x->depth->bits;
+    const double zs = (double)(INT64_C(1) << zshift), zmax = (double)((INT64_C(1) << x->depth->bits) - 1);
+    for (int ch = 0; ch < o->nch; ch++) {
+        double lo = (double)fx_min(x->reg), hi = (double)fx_max(x->reg);
+        if (ch == x->zch) {
+            /* codes 1 to zmax - 1: round half even of v / 2^zshift */
+            lo = lo > zs / 2 ? lo : zs / 2;
+            hi = hi < (zmax - 0.5) * zs ? hi : (zmax - 0.5) * zs;
+        } else if (ch < x->ncol) {
+            /* t = v (2^out - 1) within [-half, (max + 1) 2^f - half) */
+            lo = lo > -half / max ? lo : -half / max;
+            hi = hi < ((max + 1) * tq - half) / max ? hi : ((max + 1) * tq - half) / max;
+        }
+        const double c = (double)cl[ch], gx = (double)o->gx[ch], gy = (double)o->gy[ch];
+        double vmin = c, vmax = c, mag = c < 0 ? -c : c;
+        for (int k = 0; k < 3; k++) {
+            const double v = c + gx * vx[k] + gy * vy[k], m = (c < 0 ? -c : c) + (gx < 0 ? -gx : gx) * (vx[k] < 0 ? -vx[k] : vx[k]) +
+                             (gy < 0 ? -gy : gy) * (vy[k] < 0 ? -vy[k] : vy[k]);
+            vmin = v < vmin ? v : vmin;
+            vmax = v > vmax ? v : vmax;
+            mag = m > mag ? m : mag;
+        }
+        const double margin = mag * 0x1p-40 + 4.0;
+        if (!(vmin - margin >= lo && vmax + margin < hi)) return 0;
+    }
+    return 1;
+}
+
+/* rows [j, end) of a segment that rows_fit admits, for rounding rnd and compare func: the edge
+ * walk, each span's start and the one-pass kernel without a check per span, the counts summed
+ * for the rows. The same codes, writes and counts as span() row by row (a span the proof covers
+ * takes its one-pass path there, without a wrap, clamp or depth saturation). Returns the rows'
+ * raster cycles. */
+FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, const spanfx_setup_out *o,
+                                        spanfx_walk_edge *lw, spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
+                                        const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
+{
+    const spanfx_depth_unit *u = x->depth;
+    const int64_t W = x->d->width, max = x->q.max_code;
+    const int f = x->q.frac_bits, nc = x->ncol, zch = x->zch, nch = o->nch, ppc = x->d->pixels_per_clock;
+    const int shift = x->reg.frac_bits - u->bits;
+    const fx_fmt reg = x->reg;
+    uint64_t G[3];
+    for (int ch = 0; ch < 3; ch++) G[ch] = (uint64_t)o->gx[ch < nc ? ch : 0] * (uint64_t)max;
+    const int64_t gz = o->gx[zch];
+    uint64_t cyc = 0, lanes = 0, spans = 0, frags = 0, passed = 0;
+    const uint64_t rows = (uint64_t)(end - j);
+    for (; j < end; j++) {
+        const int64_t il = lw->i, ir = rw->i, a = il < 0 ? 0 : il, b = ir > W ? W : ir;
+        uint64_t sc = 0;
+        if (a < b) {
+            const int64_t n = b - a;
+            uint64_t t0, t1, t2;
+            int64_t zv;
+            if (a == il) {
+                t0 = (uint64_t)cl[0] * (uint64_t)max;
+                t1 = (uint64_t)cl[nc > 1 ? 1 : 0] * (uint64_t)max;
+                t2 = (uint64_t)cl[nc > 1 ? 2 : 0] * (uint64_t)max;
+                zv = cl[zch];
+            } else {
+                int64_t st[4];
+                for (int ch = 0; ch < 3; ch++) {
+                    const int c = ch < nc ? ch : 0;
+                    st[ch] = fx_add_wrap(cl[c], fx_mul_wrap(o->gx[c], a - il, reg), reg);
+                }
+                t0 = (uint64_t)st[0] * (uint64_t)max;
+                t1 = (uint64_t)st[1] * (uint64_t)max;
+                t2 = (uint64_t)st[2] * (uint64_t)max;
+                zv = fx_add_wrap(cl[zch], fx_mul_wrap(gz, a - il, reg), reg);
+            }
+            int32_t *zb = u->zbuf + (j - u->row0) * u->width + a;
+            uint16_t *rgb = x->rgb + (j * W + a) * 3;
+            int32_t *ids = x->prim_id + j * W + a;
+            for (int64_t k = 0; k < n; k++, zv += gz, t0 += G[0], t1 += G[1], t2 += G[2]) {
+                const int64_t c = fx_shr(zv, shift, FX_HALF_EVEN), od = zb[k];
+                const int p = spanfx_depth_pass(func, c, od);
+                if (p) {
+                    zb[k] = (int32_t)c;
+                    ids[k] = prim;
+                    rgb[3 * k] = spanfx_quant_code(t0, f, rnd);
+                    rgb[3 * k + 1] = spanfx_quant_code(t1, f, rnd);
+                    rgb[3 * k + 2] = spanfx_quant_code(t2, f, rnd);
+                }
+                passed += (uint64_t)p;
+            }
+            sc = spanfx_cycles_span(n, ppc);
+            lanes += sc;
+            spans++;
+            frags += (uint64_t)n;
+        }
+        cyc += sc > walk ? sc : walk;
+        const int carry = spanfx_walk_step(lw);
+        spanfx_walk_step(rw);
+        for (int ch = 0; ch < nch; ch++) cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], reg);
+    }
+    spanfx_counters *c = x->c;
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
+    SPANFX_COUNT(c->depth_failed, frags - passed);
+    SPANFX_COUNT(c->spans, spans);
+    SPANFX_COUNT(c->pixels_shaded, passed);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
+    SPANFX_COUNT(c->scanlines, rows);
+    return cyc;
+}
+
+SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw,
+                                           spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
+                                           const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
+{
+#define FR_FUNCS(R)                                                                                  \
+    switch (x->depth->func) {                                                                        \
+    case 0: return fit_rows_loop(x, R, 0, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
+    case 1: return fit_rows_loop(x, R, 1, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
+    case 2: return fit_rows_loop(x, R, 2, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
+    case 3: return fit_rows_loop(x, R, 3, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
+    default: return fit_rows_loop(x, R, 4, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);       \
+    }
+    switch (x->q.rnd) {
+    case FX_TRUNC: FR_FUNCS(FX_TRUNC)
+    case FX_HALF_UP: FR_FUNCS(FX_HALF_UP)
+    default: FR_FUNCS(FX_HALF_EVEN)
+    }
+#undef FR_FUNCS
+}
+
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
  * (Gouraud, flat) or the Phong units. Returns the span's cycles. */
 static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_t il, int64_t ir,
@@ -554,6 +701,31 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
     if (a >= b) return 0;
     int64_t n = b - a;
     spanfx_counters *c = x->c;
+    if (x->one_pass) {
+        /* a mesh's usual span, decided before anything is counted: otherwise the general path
+         * below draws it */
+        int64_t st[SPANFX_MAX_CHANNELS];
+        const int nv = span_channels(x, o);
+        int fits = 1;
+        for (int ch = 0; ch < nv; ch++) {
+            st[ch] = a == il ? cl[ch] : fx_add_wrap(cl[ch], fx_mul_wrap(o->gx[ch], a - il, x->reg), x->reg);
+            const int64_t end = st[ch] + (n - 1) * o->gx[ch];
+            fits &= end >= fx_min(x->reg) && end <= fx_max(x->reg);
+        }
+        for (int ch = 0; fits && ch < x->ncol; ch++) fits = spanfx_quant_linear_fits(&x->q, st[ch], o->gx[ch], n, x->reg);
+        if (fits) {
+            x->row = j;
+            const uint64_t written = gouraud_depth_span(x, st, o->gx, n, j, a, prim);
+            const uint64_t lanes = spanfx_cycles_span(n, x->d->pixels_per_clock);
+            SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
+            SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
+            SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
+            SPANFX_COUNT(c->depth_failed, (uint64_t)n - written);
+            SPANFX_COUNT(c->spans, 1);
+            SPANFX_COUNT(c->pixels_shaded, written);
+            return lanes;
+        }
+    }
     uint16_t *row = x->rgb + (j * W + a) * 3;
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
     int64_t start[SPANFX_MAX_CHANNELS];
@@ -750,6 +922,8 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     }
     /* a segment reaching below the band stops at its end: the next segment lies below too */
     const int64_t end = r1 < x->y1 ? r1 : x->y1;
+    if (x->one_pass && j < end && rows_fit(x, o, cl, lw->i, j))
+        return cyc + fit_rows(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
     for (; j < end; j++) {
         if (x->tr) {
             int64_t r[4] = {x->prim, j, lw->i, rw->i};
@@ -1015,8 +1189,22 @@ static void trace_setup(spanfx_trace *tr, const spanfx_stream *s, int64_t p, con
     }
 }
 
-/* The events between two snapshots of the counters, as a prim_events mask (engine.h). */
-static uint16_t events_since(const spanfx_counters *before, const spanfx_counters *now)
+/* The event counters of a thread at a moment: a primitive's events are what changes from the
+ * snapshot before its visit (the rest of the counters is not copied: a mesh has a visit per
+ * primitive and band). */
+typedef struct event_snap {
+    uint64_t sat[SPANFX_UNIT_COUNT], wrap[SPANFX_UNIT_COUNT], norm_degenerate;
+} event_snap;
+
+static void event_snapshot(event_snap *e, const spanfx_counters *c)
+{
+    memcpy(e->sat, c->sat, sizeof e->sat);
+    memcpy(e->wrap, c->wrap, sizeof e->wrap);
+    e->norm_degenerate = c->norm_degenerate;
+}
+
+/* The events since a snapshot, as a prim_events mask (engine.h). */
+static uint16_t events_since(const event_snap *before, const spanfx_counters *now)
 {
     unsigned m = 0;
     for (int u = 0; u < SPANFX_UNIT_COUNT; u++)
@@ -1110,7 +1298,8 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
-    const spanfx_counters before = w->own; /* the events of this visit are what changes from here */
+    event_snap before; /* the events of this visit are what changes from here */
+    if (w->events) event_snapshot(&before, &w->own);
     const int64_t v = s->prim_offsets[p];
     const int nv = (int)(s->prim_offsets[p + 1] - v);
     const uint64_t spans_before = w->own.spans;
@@ -1175,6 +1364,7 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
         x->pu = mode == SPANFX_SHADE_PHONG ? sh->pu_normal : sh->pu_color;
     }
     x->ph = NULL;
+    x->one_pass = !x->tr && !x->pu && x->depth && mode != SPANFX_SHADE_PHONG;
     if (mode == SPANFX_SHADE_PHONG) {
         const int32_t m = s->prim_material[p];
         ph->mat = &sh->mats[m];
@@ -1225,6 +1415,32 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     if (w->events) w->events[p] |= events_since(&before, &w->own);
 }
 
+/* A band's primitives lie scattered over the stream (the band takes those reaching its rows):
+ * the stream's codes of the primitive four ahead, and where the one eight ahead starts, are
+ * fetched while this one is drawn. Only a hint: nothing computed depends on it. */
+static inline void prefetch_prim(const engine_shared *sh, const engine_thread *w, int64_t p, int64_t p2)
+{
+#if defined(__GNUC__) || defined(__clang__)
+    const spanfx_stream *s = sh->s;
+    if (p2 >= 0) __builtin_prefetch(&s->prim_offsets[p2]);
+    if (p < 0) return;
+    const int64_t v = s->prim_offsets[p];
+    __builtin_prefetch(&s->xq[v]);
+    __builtin_prefetch(&s->yq[v]);
+    __builtin_prefetch(&s->xq[v + 2]);
+    __builtin_prefetch(&s->yq[v + 2]);
+    if (s->zq) __builtin_prefetch(&s->zq[v]);
+    __builtin_prefetch(&s->color_q[v * 3]);
+    __builtin_prefetch(&s->color_q[v * 3 + 8]);
+    __builtin_prefetch(&s->prim_shading[p]);
+    __builtin_prefetch(&sh->setup_band[p]);
+    __builtin_prefetch(&sh->setup_cycles[p], 1);
+    __builtin_prefetch(&w->raster[p], 1);
+#else
+    (void)sh, (void)w, (void)p, (void)p2;
+#endif
+}
+
 static void *engine_thread_run(void *arg)
 {
     engine_thread *w = arg;
@@ -1263,8 +1479,11 @@ static void *engine_thread_run(void *arg)
             w->depth.row0 = x.y0;
             spanfx_depth_clear(x.depth, x.y0, x.y1);
         }
-        for (int64_t bi = sh->bin_start[band]; bi < sh->bin_start[band + 1]; bi++)
+        const int64_t bend = sh->bin_start[band + 1];
+        for (int64_t bi = sh->bin_start[band]; bi < bend; bi++) {
+            prefetch_prim(sh, w, bi + 4 < bend ? sh->bin[bi + 4] : -1, bi + 8 < bend ? sh->bin[bi + 8] : -1);
             draw_prim(&x, &ph, w, sh->bin[bi], sh->setup_band[sh->bin[bi]] == band);
+        }
     }
     free(x.blk);
     return NULL;

@@ -29,14 +29,21 @@ int spanfx_recip_cycles(const spanfx_recip_unit *u)
 }
 
 /* Restoring long division of 2^(rf+n-1) by a, rounded to nearest even. */
+/* The restoring divider's rf + 2 quotient bits of 2^(n-1) / a, a in [2^(n-1), 2^n), and its
+ * rounding: half to even on the guard bit and the remainder. The model takes the quotient's
+ * bits as many at a time as a 64-bit division holds (the remainder stays below a, so
+ * 64 - n bits), which are the bits the rows of the divider produce one at a time. */
 static uint64_t recip_exact(uint64_t a, int n, int rf)
 {
     uint64_t rem = UINT64_C(1) << (n - 1);
-    uint64_t q = 0;
-    for (int i = 0; i <= rf + 1; i++) {   /* rf + 1 quotient bits and one guard bit */
-        q <<= 1;
-        if (rem >= a) { q |= 1u; rem -= a; }
-        rem <<= 1;
+    uint64_t q = rem / a;
+    rem %= a;
+    for (int bits = rf + 1; bits > 0;) {
+        const int c = bits < 64 - n ? bits : 64 - n;
+        rem <<= c;
+        q = (q << c) | (rem / a);
+        rem %= a;
+        bits -= c;
     }
     uint64_t guard = q & 1u;
     q >>= 1;

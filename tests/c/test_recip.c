@@ -51,6 +51,20 @@ static void sweep(int method, int rf, int k, int it, int verbose)
         double e = fabs(err_lsb(&r, a));
         if (e > worst) worst = e;
     }
+    if (method == SPANFX_RECIP_EXACT) {
+        /* correctly rounded, ties to even: |mant a - 2^shift| <= a / 2, and even at a tie */
+        int wrong = 0;
+        for (int s = 0; s < 400000; s++) {
+            uint64_t a = s < 4096 ? (uint64_t)s + 1 : check_rand() >> (1 + check_rand() % 62);
+            if (s % 7 == 0) a = (UINT64_C(1) << (check_rand() % 62)) * (1 + (check_rand() % 3)); /* exact quotients, ties */
+            if (a == 0 || a >= (UINT64_C(1) << 62)) continue;
+            spanfx_recip r = spanfx_recip_eval(&u, a, NULL);
+            const unsigned __int128 p = (unsigned __int128)r.mant * a, t = (unsigned __int128)1 << r.shift;
+            const unsigned __int128 dev = p > t ? p - t : t - p;
+            wrong += 2 * dev > a || (2 * dev == a && (r.mant & 1u));
+        }
+        CHECK(wrong == 0, "exact rf %d: %d reciprocals not correctly rounded (ties to even)", rf, wrong);
+    }
     CHECK(worst <= bound + 1e-6, "method %d rf %d k %d it %d: max error %.4f LSB > bound %.4f", method, rf, k,
           it, worst, bound);
     if (method == SPANFX_RECIP_EXACT)

@@ -1,0 +1,98 @@
+"""The engine's row loop for a mesh's usual triangle (engine.c fit_rows: Gouraud or flat with
+the depth unit, untraced, a triangle whose spans provably neither wrap, clamp nor saturate z)
+draws what the traced path draws span by span with every check: frames, ids, counters and
+per-primitive events, for every compare function and rounding mode, several lanes, a grey
+chip, spans clipped at the screen's edges, triangles across bands, colours and depths up to
+their limits (where the proof must send a triangle to the checked path), and two threads."""
+
+import numpy as np
+import pytest
+
+from pyharness import design as design_mod
+from pyharness import native
+from pyharness.geometry import ScreenPrims
+from pyharness.render import run_model
+from pyharness.stream import quantise
+
+W, H = 160, 150
+
+
+def soup(seed: int, grey: bool = False, extreme: bool = False, flat_share: float = 0.2) -> ScreenPrims:
+    """Overlapping triangles of every size, some reaching past each screen edge."""
+    rng = np.random.default_rng(seed)
+    P = 260
+    centre = rng.uniform([-20, -20], [W + 20, H + 20], (P, 1, 2))
+    size = rng.choice([2.0, 6.0, 20.0, 70.0], (P, 1, 1))
+    tri = centre + rng.normal(0, 1, (P, 3, 2)) * size
+    x, y = tri[:, :, 0].ravel(), tri[:, :, 1].ravel()
+    col = rng.uniform(0, 1, (3 * P, 3))
+    z = rng.uniform(0.05, 0.95, 3 * P)
+    if extreme:
+        # colours at 0 and 1 and beyond 1 (clamped by the output quantiser), depths at the ends
+        # of their range: the spans that must be checked
+        col = np.where(rng.uniform(size=col.shape) < 0.3, np.round(col), col)
+        col = np.where(rng.uniform(size=col.shape) < 0.1, 1.3, col)
+        z = np.where(rng.uniform(size=z.shape) < 0.2, np.round(z), z)
+    if grey:
+        col = np.repeat(col[:, :1], 3, axis=1)
+    flat = col.reshape(P, 3, 3).mean(axis=1)
+    shading = np.where(rng.uniform(size=P) < flat_share, 0, 1).astype(np.uint8)
+    return ScreenPrims(W, H, np.arange(0, 3 * P + 1, 3), shading, x, y, z, col, flat, np.tile([0, 0, 1.0], (3 * P, 1)))
+
+
+def render(d: dict, prims: ScreenPrims, traced: bool, threads: int = 1):
+    ds = design_mod.to_struct(d)
+    s = quantise(d, prims, ds)
+    if not traced:
+        return run_model(ds, s, W, H, events=True, threads=threads)
+    L = native.lib()
+    rgb, ids, raw, err = np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32), native.new_counters(), native.errbuf()
+    native.check(L.spanfx_render_traced(ds, s.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
+                                        len(err)), err, "traced")
+    return rgb, ids, raw
+
+
+CASES = [
+    ({}, {}),
+    ({"depth_func": "lequal"}, {}),
+    ({"depth_func": "greater"}, {}),
+    ({"depth_func": "gequal"}, {}),
+    ({"depth_func": "always"}, {}),
+    ({"out_round": "trunc"}, {}),
+    ({"pixels_per_clock": 4}, {}),
+    ({"pixels_per_clock": 16, "out_round": "trunc", "depth_func": "lequal"}, {}),
+    ({}, {"grey": True}),
+    ({}, {"extreme": True}),
+    ({"out_round": "trunc"}, {"extreme": True}),
+    ({"depth_bits": 8}, {"extreme": True}),
+    ({"prestep": False}, {}),
+    ({"dda_frac_bits": 12}, {"extreme": True}),
+]
+
+
+@pytest.mark.parametrize("over,kind", CASES, ids=[f"{o}-{k}" for o, k in CASES])
+def test_the_row_loop_draws_what_the_checked_path_draws(over, kind):
+    d = design_mod.resolve({"depth_test": "on", **over}, {"width": W, "height": H})
+    for seed in range(3):
+        prims = soup(seed, **kind)
+        a = render(d, prims, traced=False)
+        b = render(d, prims, traced=True)
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]), f"seed {seed}: frames differ"
+        assert np.array_equal(a[2], b[2]), f"seed {seed}: counters differ"
+        c = render(d, prims, traced=False, threads=2)
+        assert all(np.array_equal(a[k], c[k]) for k in range(4)), f"seed {seed}: two threads differ"
+        cnt = native.counters_to_dict(a[2])
+        assert cnt["pixels_shaded"] > 5000, "the soup must draw"
+        assert cnt["depth_failed"] > 100 or d["depth_func"] == "always", "the soup must overlap"
+
+
+def test_limits_reach_the_checked_path_and_are_counted():
+    """Colours at 1 with gradients past it clamp at the quantiser, depths at the ends saturate:
+    the counts the checked path makes, and the row loop must not have hidden them."""
+    d = design_mod.resolve({"depth_test": "on"}, {"width": W, "height": H})
+    prims = soup(7, extreme=True)
+    a = render(d, prims, traced=False)
+    b = render(d, prims, traced=True)
+    cnt = native.counters_to_dict(a[2])
+    assert np.array_equal(a[2], b[2])
+    assert cnt["sat"]["output"] > 100

@@ -112,3 +112,77 @@ int64_t spanfx_depth_write(const spanfx_depth_unit *u, const int64_t *z, int reg
     default: return depth_write_loop(u, 4, z, reg_frac, m, zb, codes, prim, rgb, ids, sat);
     }
 }
+
+/* The runs of a block for one compare function: the block's z codes first, rounded and clamped
+ * without counting in one loop over the block, their extremes with them (a block whose codes
+ * reach 0 or the largest code is counted value by value, as spanfx_depth_write counts each run);
+ * then the runs' tests and writes. */
+FX_ALWAYS_INLINE int64_t depth_segs_loop(const spanfx_depth_unit *u, int func, const int32_t *zc,
+                                         const spanfx_depth_seg *seg, int nseg, const uint16_t *codes, int32_t prim,
+                                         uint16_t *rgb, int32_t *ids, int64_t W)
+{
+    int64_t passed = 0, off = 0;
+    for (int s = 0; s < nseg; s++) {
+        const int64_t j = seg[s].j, i0 = seg[s].i0, m = seg[s].m;
+        int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + j * W + i0;
+        uint16_t *px = rgb + (j * W + i0) * 3;
+        const int32_t *zs = zc + off;
+        const uint16_t *cs = codes + off * 3;
+        for (int64_t k = 0; k < m; k++) {
+            const int32_t c = zs[k];
+            const int p = spanfx_depth_pass(func, c, zb[k]);
+            if (p) {
+                zb[k] = c;
+                id[k] = prim;
+                px[3 * k] = cs[3 * k];
+                px[3 * k + 1] = cs[3 * k + 1];
+                px[3 * k + 2] = cs[3 * k + 2];
+            }
+            passed += p;
+        }
+        off += m;
+    }
+    return passed;
+}
+
+SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, const int64_t *z, int reg_frac,
+                                                  const spanfx_depth_seg *seg, int nseg, const uint16_t *codes,
+                                                  int32_t prim, uint16_t *rgb, int32_t *ids, int64_t W, uint64_t *sat)
+{
+    enum { MAXN = 4096 };
+    int32_t zc[MAXN];
+    int64_t n = 0;
+    for (int s = 0; s < nseg; s++) n += seg[s].m;
+    if (n > MAXN) {
+        /* more than a block: run by run */
+        int64_t passed = 0, off = 0;
+        for (int s = 0; s < nseg; s++) {
+            const int64_t at = seg[s].j * W + seg[s].i0;
+            passed += spanfx_depth_write(u, z + off, reg_frac, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, prim,
+                                         rgb + at * 3, ids + at, sat);
+            off += seg[s].m;
+        }
+        return passed;
+    }
+    const fx_fmt zf = fx_uq(0, u->bits);
+    const int shift = reg_frac - u->bits;
+    int64_t cmin = INT64_MAX, cmax = -1;
+    for (int64_t k = 0; k < n; k++) {
+        const int64_t c = fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, NULL);
+        zc[k] = (int32_t)c;
+        cmin = c < cmin ? c : cmin;
+        cmax = c > cmax ? c : cmax;
+    }
+    if (n > 0 && (cmin == 0 || cmax == fx_max(zf))) {
+        uint64_t events = 0;
+        for (int64_t k = 0; k < n; k++) (void)fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, &events);
+        *sat += events;
+    }
+    switch (u->func) {
+    case 0: return depth_segs_loop(u, 0, zc, seg, nseg, codes, prim, rgb, ids, W);
+    case 1: return depth_segs_loop(u, 1, zc, seg, nseg, codes, prim, rgb, ids, W);
+    case 2: return depth_segs_loop(u, 2, zc, seg, nseg, codes, prim, rgb, ids, W);
+    case 3: return depth_segs_loop(u, 3, zc, seg, nseg, codes, prim, rgb, ids, W);
+    default: return depth_segs_loop(u, 4, zc, seg, nseg, codes, prim, rgb, ids, W);
+    }
+}

@@ -66,4 +66,17 @@ int64_t spanfx_depth_write(const spanfx_depth_unit *u, const int64_t *z, int reg
                            int64_t i0, const uint16_t *codes, int32_t prim, uint16_t *rgb, int32_t *ids,
                            uint64_t *sat);
 
+/* A run of fragments of one row: m fragments of row j from column i0. */
+typedef struct spanfx_depth_seg {
+    int64_t j, i0, m;
+} spanfx_depth_seg;
+
+/* spanfx_depth_write over the nseg runs of a block of fragments (their z and colour codes
+ * consecutive in z and codes, run after run), rgb and ids the frame's rows of width W: the same
+ * buffer, frame and count as spanfx_depth_write run by run (tests/c/test_depth.c). Returns the
+ * number that passed. */
+int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, const spanfx_depth_seg *seg,
+                                int nseg, const uint16_t *codes, int32_t prim, uint16_t *rgb, int32_t *ids, int64_t W,
+                                uint64_t *sat);
+
 #endif

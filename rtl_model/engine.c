@@ -264,6 +264,7 @@ typedef struct raster_ctx {
     int na;
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
     int one_pass;                      /* the primitive's spans may take the one-pass depth kernel */
+    int phong_rows;                    /* a Phong primitive's rows may fill the block in one loop */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
      * `scratch`, so that every event, busy cycle and pixel is counted once, in its band. */
@@ -281,7 +282,7 @@ typedef struct raster_ctx {
 typedef struct frag_block {
     int64_t n;
     int nseg;
-    struct { int64_t j, i0, n; } seg[SPAN_CHUNK];
+    spanfx_depth_seg seg[SPAN_CHUNK];
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
 } frag_block;
 
@@ -426,18 +427,20 @@ static void flush_block(raster_ctx *x, int32_t prim)
     uint16_t codes[SPAN_CHUNK * 3];
     phong_chunk(x, b->vals, b->n, codes);
     const int64_t W = x->d->width;
-    int64_t off = 0;
-    for (int k = 0; k < b->nseg; k++) {
-        const int64_t j = b->seg[k].j, i0 = b->seg[k].i0, m = b->seg[k].n;
-        if (x->depth) {
-            const uint64_t written = depth_test(x, b->vals[x->zch] + off, m, j, i0, codes + off * 3, prim);
-            SPANFX_COUNT(c->pixels_shaded, written);
-            SPANFX_COUNT(c->depth_failed, (uint64_t)m - written);
-        } else {
+    if (x->depth) {
+        const uint64_t written = (uint64_t)spanfx_depth_write_segs(x->depth, b->vals[x->zch], x->reg.frac_bits, b->seg,
+                                                                   b->nseg, codes, prim, x->rgb, x->prim_id, W,
+                                                                   &c->sat[SPANFX_UNIT_DEPTH]);
+        SPANFX_COUNT(c->pixels_shaded, written);
+        SPANFX_COUNT(c->depth_failed, (uint64_t)b->n - written);
+    } else {
+        int64_t off = 0;
+        for (int k = 0; k < b->nseg; k++) {
+            const int64_t j = b->seg[k].j, i0 = b->seg[k].i0, m = b->seg[k].m;
             memcpy(x->rgb + (j * W + i0) * 3, codes + off * 3, (size_t)(m * 3) * sizeof *codes);
-            SPANFX_COUNT(c->pixels_shaded, (uint64_t)m);
+            off += m;
         }
-        off += m;
+        SPANFX_COUNT(c->pixels_shaded, (uint64_t)b->n);
     }
     b->n = 0;
     b->nseg = 0;
@@ -545,9 +548,10 @@ SPANFX_VECTORISED static uint64_t gouraud_depth_span(raster_ctx *x, const int64_
 #undef GD_FUNCS
 }
 
-/* Whether every pixel a triangle's rows may draw from registers cl at pixel (i, j) onwards takes
- * the one-pass kernel without a check of its own: no adder wraps, no colour code clamps, and no
- * z code reaches 0 or its largest value (where the depth unit's narrowing would saturate). The
+/* Whether every pixel a triangle's rows may draw from registers cl at pixel (i, j) onwards goes
+ * through the row loops below without a check of its own: no adder wraps, no colour code clamps
+ * (Gouraud and flat), and no z code reaches 0 or its largest value (where the depth unit's
+ * narrowing would saturate). The
  * adders' values at pixel (i', j') are cl + gx (i' - i) + gy (j' - j), exactly, wherever they
  * stay within the register (segment's steps, and a span's start); that is a linear function,
  * and a drawn pixel's centre lies in the triangle, so its extremes over the drawn pixels lie
@@ -564,15 +568,15 @@ static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_
                           (double)e0->yb / u - 0.5 - (double)j};
     const double max = (double)x->q.max_code, half = x->q.rnd == FX_TRUNC ? 0.0 : (double)(INT64_C(1) << (x->q.frac_bits - 1));
     const double tq = (double)(INT64_C(1) << x->q.frac_bits);
-    const int zshift = x->reg.frac_bits - x->depth->bits;
-    const double zs = (double)(INT64_C(1) << zshift), zmax = (double)((INT64_C(1) << x->depth->bits) - 1);
+    const int zbits = x->depth ? x->depth->bits : 1, zshift = x->reg.frac_bits - zbits;
+    const double zs = (double)(INT64_C(1) << zshift), zmax = (double)((INT64_C(1) << zbits) - 1);
     for (int ch = 0; ch < o->nch; ch++) {
         double lo = (double)fx_min(x->reg), hi = (double)fx_max(x->reg);
         if (ch == x->zch) {
             /* codes 1 to zmax - 1: round half even of v / 2^zshift */
             lo = lo > zs / 2 ? lo : zs / 2;
             hi = hi < (zmax - 0.5) * zs ? hi : (zmax - 0.5) * zs;
-        } else if (ch < x->ncol) {
+        } else if (ch < x->ncol && !x->ph) {
             /* t = v (2^out - 1) within [-half, (max + 1) 2^f - half) */
             lo = lo > -half / max ? lo : -half / max;
             hi = hi < ((max + 1) * tq - half) / max ? hi : ((max + 1) * tq - half) / max;
@@ -691,6 +695,74 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 #undef FR_FUNCS
 }
 
+/* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge
+ * walk, and each span's adder values, which stay within the register, appended to the fragment
+ * block (drawn when full and at the primitive's end). The same values, cycles and counts as
+ * span() row by row. Returns the rows' raster cycles. */
+static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw, spanfx_walk_edge *rw,
+                               int64_t *cl, const int64_t *step_a, const int64_t *step_b, int64_t j, int64_t end,
+                               int32_t prim, uint64_t walk)
+{
+    const phong_ctx *ph = x->ph;
+    frag_block *blk = x->blk;
+    const int64_t W = x->d->width;
+    const int nch = o->nch, ppc = x->d->pixels_per_clock;
+    const fx_fmt reg = x->reg;
+    const uint64_t ii = (uint64_t)ph->ii;
+    uint64_t cyc = 0, lanes = 0, spans = 0;
+    const uint64_t rows = (uint64_t)(end - j);
+    for (; j < end; j++) {
+        const int64_t il = lw->i, ir = rw->i, a = il < 0 ? 0 : il, b = ir > W ? W : ir;
+        uint64_t sc = 0;
+        if (a < b) {
+            const int64_t n = b - a;
+            for (int64_t k0 = 0; k0 < n;) {
+                const int64_t m = n - k0 < SPAN_CHUNK - blk->n ? n - k0 : SPAN_CHUNK - blk->n;
+                for (int ch = 0; ch < nch; ch++) {
+                    const int64_t g = o->gx[ch];
+                    int64_t v = fx_add_wrap(cl[ch], fx_mul_wrap(g, a - il + k0, reg), reg);
+                    int64_t *dst = blk->vals[ch] + blk->n;
+                    /* a short span inline, a long one by the adder's vector loop: the same values */
+                    if (m >= 32)
+                        spanfx_span_run(v, g, m, reg, dst);
+                    else
+                        for (int64_t k = 0; k < m; k++, v += g) dst[k] = v;
+                }
+                blk->seg[blk->nseg].j = j;
+                blk->seg[blk->nseg].i0 = a + k0;
+                blk->seg[blk->nseg].m = m;
+                blk->nseg++;
+                blk->n += m;
+                k0 += m;
+                if (blk->n == SPAN_CHUNK) flush_block(x, prim);
+            }
+            if (!x->depth) {
+                int32_t *ids = x->prim_id + j * W + a;
+                for (int64_t k = 0; k < n; k++) ids[k] = prim;
+            }
+            const uint64_t l = spanfx_cycles_span(n, ppc);
+            sc = l * ii;
+            lanes += l;
+            spans++;
+        }
+        cyc += sc > walk ? sc : walk;
+        const int carry = spanfx_walk_step(lw);
+        spanfx_walk_step(rw);
+        for (int ch = 0; ch < nch; ch++) cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], reg);
+    }
+    spanfx_counters *c = x->own;
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_NORMALISE], lanes * (uint64_t)ph->ii_vectors);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_SHADER], lanes);
+    if (ph->mat->has_specular) SPANFX_COUNT(c->busy[SPANFX_UNIT_POWER], lanes * (uint64_t)ph->ii_power);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
+    if (x->depth) SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
+    SPANFX_COUNT(c->spans, spans);
+    SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
+    SPANFX_COUNT(c->scanlines, rows);
+    return cyc;
+}
+
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser
  * (Gouraud, flat) or the Phong units. Returns the span's cycles. */
 static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_t il, int64_t ir,
@@ -767,7 +839,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         }
         blk->seg[blk->nseg].j = j;
         blk->seg[blk->nseg].i0 = a + k0;
-        blk->seg[blk->nseg].n = m;
+        blk->seg[blk->nseg].m = m;
         blk->nseg++;
         blk->n += m;
         k0 += m;
@@ -922,8 +994,9 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     }
     /* a segment reaching below the band stops at its end: the next segment lies below too */
     const int64_t end = r1 < x->y1 ? r1 : x->y1;
-    if (x->one_pass && j < end && rows_fit(x, o, cl, lw->i, j))
-        return cyc + fit_rows(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
+    if ((x->one_pass || x->phong_rows) && j < end && rows_fit(x, o, cl, lw->i, j))
+        return cyc + (x->one_pass ? fit_rows(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk)
+                                  : fit_rows_phong(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk));
     for (; j < end; j++) {
         if (x->tr) {
             int64_t r[4] = {x->prim, j, lw->i, rw->i};
@@ -1265,8 +1338,8 @@ typedef struct engine_thread {
     uint16_t *events;                 /* n_prims, or NULL */
 } engine_thread;
 
-/* The bands [*b0, *b1] primitive p may reach (rows of a superset: pixel centres lie within its
- * y extent), and the band that counts its setup, *bown: that of the first of those rows within
+/* The bands [*b0, *b1] primitive p may reach (its rows, whose pixel centres lie within its y
+ * extent), and the band that counts its setup, *bown: that of the first of those rows within
  * the frame, or of the frame's edge row nearest a primitive wholly outside (then the primitive is
  * binned in that band alone). */
 static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t rows, int64_t *b0,
@@ -1278,7 +1351,9 @@ static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p
         ymin = s->yq[v + k] < ymin ? s->yq[v + k] : ymin;
         ymax = s->yq[v + k] > ymax ? s->yq[v + k] : ymax;
     }
-    const int64_t lo = fx_floor_shr(ymin, d->subpixel_bits) - 1, hi = fx_floor_shr(ymax, d->subpixel_bits) + 1;
+    /* the rows setup gives it, [lo, hi] (triangles and polygons alike: setup.h, polygon.h) */
+    const int64_t h = INT64_C(1) << d->subpixel_bits;
+    const int64_t lo = spanfx_row_at_or_below(2 * ymin, h, 2 * h), hi = spanfx_row_at_or_below(2 * ymax, h, 2 * h) - 1;
     const int64_t jown = lo < 0 ? 0 : lo >= H ? H - 1 : lo, jlo = lo < 0 ? 0 : lo, jhi = hi >= H ? H - 1 : hi;
     *bown = jown / rows;
     *b0 = jlo <= jhi ? jlo / rows : *bown;
@@ -1375,6 +1450,7 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
         if (ph->ii < 1) ph->ii = 1;
         x->ph = ph;
     }
+    x->phong_rows = x->ph && x->blk && !x->tr && !x->pu;
     uint64_t setup = 0, raster = 0;
     if (nv > 3) {
         if (x->tr) trace_setup_in(x->tr, s, p, attr_in, nch_in, x->ncol, x->pu != NULL);

@@ -96,3 +96,31 @@ def test_limits_reach_the_checked_path_and_are_counted():
     cnt = native.counters_to_dict(a[2])
     assert np.array_equal(a[2], b[2])
     assert cnt["sat"]["output"] > 100
+
+
+PHONG_CASES = [{}, {"depth_func": "lequal"}, {"pixels_per_clock": 4, "norm_pipelined": False},
+               {"depth_test": "off"}, {"depth_bits": 8}]
+
+
+@pytest.mark.parametrize("over", PHONG_CASES, ids=[str(o) for o in PHONG_CASES])
+def test_the_phong_row_loop_fills_the_blocks_the_checked_path_fills(over):
+    """fit_rows_phong: a Phong mesh's rows straight into the fragment blocks, against the traced
+    path's spans; with the depth unit and without, where the loop writes the ids itself."""
+    from pyharness.geometry import guard_band, screen_primitives
+    from pyharness.render import resolve_design
+    from pyharness.scene import load_scene
+
+    scene = load_scene("teapot_phong")
+    d = resolve_design(scene, {"depth_test": "on", "power_method": "lut", **over}, 200, 150)
+    ds = design_mod.to_struct(d)
+    s = quantise(d, screen_primitives(scene, 200, 150, guard_band(d)), ds)
+    a = run_model(ds, s, 200, 150, events=True)
+    c = run_model(ds, s, 200, 150, events=True, threads=2)
+    L = native.lib()
+    rgb, ids, raw, err = np.empty((150, 200, 3), np.uint16), np.empty((150, 200), np.int32), native.new_counters(), native.errbuf()
+    native.check(L.spanfx_render_traced(ds, s.c_view(), native.ptr(rgb), native.ptr(ids), native.ptr(raw), err,
+                                        len(err)), err, "traced")
+    assert np.array_equal(a[0], rgb) and np.array_equal(a[1], ids)
+    assert np.array_equal(a[2], raw), "counters differ"
+    assert all(np.array_equal(a[k], c[k]) for k in range(4))
+    assert native.counters_to_dict(a[2])["pixels_shaded"] > 3000

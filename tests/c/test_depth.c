@@ -137,10 +137,74 @@ static void fused_write_is_run_then_writes(void)
         }
 }
 
+/* A block of runs on several rows in one call against spanfx_depth_write run by run: the same
+ * buffer, frame, passes and saturation count, runs overlapping one another within a block, z
+ * within range or beyond either end, blocks of 1 to 300 fragments. */
+static void block_write_is_runs(void)
+{
+    uint64_t state = 777;
+    enum { WD = 48, HT = 4 };
+    for (int f = LESS; f <= ALWAYS; f++)
+        for (int bits = 6; bits <= 24; bits += 9) {
+            spanfx_design d;
+            spanfx_design_set_default(&d);
+            d.width = WD;
+            d.height = HT;
+            d.depth_bits = bits;
+            d.depth_func = f;
+            spanfx_depth_unit a, b;
+            CHECK(spanfx_depth_init(&a, &d) == 0 && spanfx_depth_init(&b, &d) == 0, "init");
+            static uint16_t rgb_a[WD * HT * 3], rgb_b[WD * HT * 3];
+            int32_t ids_a[WD * HT], ids_b[WD * HT];
+            memset(rgb_a, 0, sizeof rgb_a);
+            memset(rgb_b, 0, sizeof rgb_b);
+            for (int k = 0; k < WD * HT; k++) ids_a[k] = ids_b[k] = -1;
+            for (int round = 0; round < 30; round++) {
+                spanfx_depth_seg seg[64];
+                int64_t z[320];
+                uint16_t codes[320 * 3];
+                int nseg = 0, n = 0;
+                const int want = 1 + (int)(state % 300), clean = round % 2;
+                while (n < want && nseg < 64) {
+                    state = state * 6364136223846793005u + 1442695040888963407u;
+                    const int m = 1 + (int)((state >> 20) % 20), i0 = (int)((state >> 30) % (uint64_t)(WD - m + 1));
+                    seg[nseg].j = (int64_t)((state >> 40) % HT);
+                    seg[nseg].i0 = i0;
+                    seg[nseg].m = m;
+                    for (int k = 0; k < m; k++) {
+                        state = state * 6364136223846793005u + 1442695040888963407u;
+                        /* odd rounds: some z beyond either end (saturating); even: within */
+                        z[n + k] = clean ? (int64_t)(state >> 40) + 4096 : (int64_t)(state >> 37) - (INT64_C(1) << 26) / 8;
+                        for (int ch = 0; ch < 3; ch++) codes[3 * (n + k) + ch] = (uint16_t)(state >> (8 * ch));
+                    }
+                    n += m;
+                    nseg++;
+                }
+                uint64_t sa = 0, sb = 0;
+                int64_t na = 0, off = 0;
+                for (int s = 0; s < nseg; s++) {
+                    const int64_t at = seg[s].j * WD + seg[s].i0;
+                    na += spanfx_depth_write(&a, z + off, 26, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, round,
+                                             rgb_a + at * 3, ids_a + at, &sa);
+                    off += seg[s].m;
+                }
+                const int64_t nb = spanfx_depth_write_segs(&b, z, 26, seg, nseg, codes, round, rgb_b, ids_b, WD, &sb);
+                CHECK(na == nb && sa == sb, "func %d bits %d round %d: %lld passed, %llu saturated; block %lld, %llu", f,
+                      bits, round, (long long)na, (unsigned long long)sa, (long long)nb, (unsigned long long)sb);
+            }
+            CHECK(memcmp(a.zbuf, b.zbuf, WD * HT * sizeof *a.zbuf) == 0, "func %d bits %d: buffers differ", f, bits);
+            CHECK(memcmp(rgb_a, rgb_b, sizeof rgb_a) == 0 && memcmp(ids_a, ids_b, sizeof ids_a) == 0,
+                  "func %d bits %d: frames differ", f, bits);
+            spanfx_depth_free(&a);
+            spanfx_depth_free(&b);
+        }
+}
+
 int main(void)
 {
     compare_table();
     rounding_and_saturation();
     fused_write_is_run_then_writes();
+    block_write_is_runs();
     return check_report("test_depth");
 }

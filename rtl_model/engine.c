@@ -596,62 +596,66 @@ static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_
     return 1;
 }
 
-/* rows [j, end) of a segment that rows_fit admits, for rounding rnd and compare func: the edge
- * walk, each span's start and the one-pass kernel without a check per span, the counts summed
- * for the rows. The same codes, writes and counts as span() row by row (a span the proof covers
- * takes its one-pass path there, without a wrap, clamp or depth saturation). Returns the rows'
- * raster cycles. */
-FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, const spanfx_setup_out *o,
+/* rows [j, end) of a segment that rows_fit admits, for rounding rnd, compare func and nc colour
+ * channels (3, or 1 on a grey chip; z is channel nc): the edge walk, each span's start and the
+ * one-pass kernel without a check per span, the counts summed for the rows, the registers of
+ * both walkers and of the left edge's values held in locals. The same codes, writes and counts
+ * as span() row by row (a span the proof covers takes its one-pass path there, without a wrap,
+ * clamp or depth saturation). Returns the rows' raster cycles. */
+FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, int nc, const spanfx_setup_out *o,
                                         spanfx_walk_edge *lw, spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
                                         const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
 {
     const spanfx_depth_unit *u = x->depth;
     const int64_t W = x->d->width, max = x->q.max_code;
-    const int f = x->q.frac_bits, nc = x->ncol, zch = x->zch, nch = o->nch, ppc = x->d->pixels_per_clock;
+    const int f = x->q.frac_bits, ppc = x->d->pixels_per_clock;
     const int shift = x->reg.frac_bits - u->bits;
     const fx_fmt reg = x->reg;
-    uint64_t G[3];
-    for (int ch = 0; ch < 3; ch++) G[ch] = (uint64_t)o->gx[ch < nc ? ch : 0] * (uint64_t)max;
-    const int64_t gz = o->gx[zch];
+    /* channel k of the kernel: colour k (the one colour thrice on a grey chip), then z */
+    int64_t c[4], sa[4], sb[4], gx[4];
+    for (int k = 0; k < 4; k++) {
+        const int ch = k == 3 ? nc : k < nc ? k : 0;
+        c[k] = cl[ch];
+        sa[k] = step_a[ch];
+        sb[k] = step_b[ch];
+        gx[k] = o->gx[ch];
+    }
+    const uint64_t G0 = (uint64_t)gx[0] * (uint64_t)max, G1 = (uint64_t)gx[1] * (uint64_t)max,
+                   G2 = (uint64_t)gx[2] * (uint64_t)max;
+    const int64_t gz = gx[3];
+    int64_t li = lw->i, lr = lw->r, ri = rw->i, rr = rw->r;
+    const int64_t lqs = lw->e->qs, lrs = lw->e->rs, lden = lw->e->den, rqs = rw->e->qs, rrs = rw->e->rs,
+                  rden = rw->e->den;
+    int32_t *zrow = u->zbuf + (j - u->row0) * u->width, *idrow = x->prim_id + j * W;
+    uint16_t *rgbrow = x->rgb + j * W * 3;
     uint64_t cyc = 0, lanes = 0, spans = 0, frags = 0, passed = 0;
     const uint64_t rows = (uint64_t)(end - j);
-    for (; j < end; j++) {
-        const int64_t il = lw->i, ir = rw->i, a = il < 0 ? 0 : il, b = ir > W ? W : ir;
+    for (; j < end; j++, zrow += u->width, idrow += W, rgbrow += W * 3) {
+        const int64_t a = li < 0 ? 0 : li, b = ri > W ? W : ri;
         uint64_t sc = 0;
         if (a < b) {
             const int64_t n = b - a;
-            uint64_t t0, t1, t2;
-            int64_t zv;
-            if (a == il) {
-                t0 = (uint64_t)cl[0] * (uint64_t)max;
-                t1 = (uint64_t)cl[nc > 1 ? 1 : 0] * (uint64_t)max;
-                t2 = (uint64_t)cl[nc > 1 ? 2 : 0] * (uint64_t)max;
-                zv = cl[zch];
-            } else {
-                int64_t st[4];
-                for (int ch = 0; ch < 3; ch++) {
-                    const int c = ch < nc ? ch : 0;
-                    st[ch] = fx_add_wrap(cl[c], fx_mul_wrap(o->gx[c], a - il, reg), reg);
-                }
-                t0 = (uint64_t)st[0] * (uint64_t)max;
-                t1 = (uint64_t)st[1] * (uint64_t)max;
-                t2 = (uint64_t)st[2] * (uint64_t)max;
-                zv = fx_add_wrap(cl[zch], fx_mul_wrap(gz, a - il, reg), reg);
+            int64_t s0 = c[0], s1 = c[1], s2 = c[2], zv = c[3];
+            if (a != li) {
+                s0 = fx_add_wrap(s0, fx_mul_wrap(gx[0], a - li, reg), reg);
+                s1 = fx_add_wrap(s1, fx_mul_wrap(gx[1], a - li, reg), reg);
+                s2 = fx_add_wrap(s2, fx_mul_wrap(gx[2], a - li, reg), reg);
+                zv = fx_add_wrap(zv, fx_mul_wrap(gz, a - li, reg), reg);
             }
-            int32_t *zb = u->zbuf + (j - u->row0) * u->width + a;
-            uint16_t *rgb = x->rgb + (j * W + a) * 3;
-            int32_t *ids = x->prim_id + j * W + a;
-            for (int64_t k = 0; k < n; k++, zv += gz, t0 += G[0], t1 += G[1], t2 += G[2]) {
-                const int64_t c = fx_shr(zv, shift, FX_HALF_EVEN), od = zb[k];
-                const int p = spanfx_depth_pass(func, c, od);
-                if (p) {
-                    zb[k] = (int32_t)c;
+            uint64_t t0 = (uint64_t)s0 * (uint64_t)max, t1 = (uint64_t)s1 * (uint64_t)max,
+                     t2 = (uint64_t)s2 * (uint64_t)max;
+            int32_t *zb = zrow + a, *ids = idrow + a;
+            uint16_t *rgb = rgbrow + a * 3;
+            for (int64_t k = 0; k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+                const int64_t zc = fx_shr(zv, shift, FX_HALF_EVEN);
+                if (spanfx_depth_pass(func, zc, zb[k])) {
+                    zb[k] = (int32_t)zc;
                     ids[k] = prim;
                     rgb[3 * k] = spanfx_quant_code(t0, f, rnd);
                     rgb[3 * k + 1] = spanfx_quant_code(t1, f, rnd);
                     rgb[3 * k + 2] = spanfx_quant_code(t2, f, rnd);
+                    passed++;
                 }
-                passed += (uint64_t)p;
             }
             sc = spanfx_cycles_span(n, ppc);
             lanes += sc;
@@ -659,19 +663,37 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, c
             frags += (uint64_t)n;
         }
         cyc += sc > walk ? sc : walk;
-        const int carry = spanfx_walk_step(lw);
-        spanfx_walk_step(rw);
-        for (int ch = 0; ch < nch; ch++) cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], reg);
+        /* both walkers a row on (spanfx_walk_step), and the left edge's values with the left
+         * walker's carry */
+        li += lqs;
+        lr -= lrs;
+        const int carry = lr < 0;
+        if (carry) {
+            lr += lden;
+            li += 1;
+        }
+        ri += rqs;
+        rr -= rrs;
+        if (rr < 0) {
+            rr += rden;
+            ri += 1;
+        }
+        for (int k = 0; k < 4; k++) c[k] = fx_add_wrap(c[k], carry ? sb[k] : sa[k], reg);
     }
-    spanfx_counters *c = x->c;
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
-    SPANFX_COUNT(c->depth_failed, frags - passed);
-    SPANFX_COUNT(c->spans, spans);
-    SPANFX_COUNT(c->pixels_shaded, passed);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
-    SPANFX_COUNT(c->scanlines, rows);
+    lw->i = li;
+    lw->r = lr;
+    rw->i = ri;
+    rw->r = rr;
+    for (int k = 0; k < 4; k++) cl[k == 3 ? nc : k < nc ? k : 0] = c[k];
+    spanfx_counters *cn = x->c;
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_SPAN_DDA], lanes);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_OUTPUT], lanes);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_DEPTH], lanes);
+    SPANFX_COUNT(cn->depth_failed, frags - passed);
+    SPANFX_COUNT(cn->spans, spans);
+    SPANFX_COUNT(cn->pixels_shaded, passed);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
+    SPANFX_COUNT(cn->scanlines, rows);
     return cyc;
 }
 
@@ -679,13 +701,16 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
                                            spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
                                            const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
 {
-#define FR_FUNCS(R)                                                                                  \
-    switch (x->depth->func) {                                                                        \
-    case 0: return fit_rows_loop(x, R, 0, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
-    case 1: return fit_rows_loop(x, R, 1, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
-    case 2: return fit_rows_loop(x, R, 2, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
-    case 3: return fit_rows_loop(x, R, 3, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);        \
-    default: return fit_rows_loop(x, R, 4, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);       \
+#define FR_LOOP(R, F) \
+    return x->ncol == 1 ? fit_rows_loop(x, R, F, 1, o, lw, rw, cl, step_a, step_b, j, end, prim, walk) \
+                        : fit_rows_loop(x, R, F, 3, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
+#define FR_FUNCS(R)                  \
+    switch (x->depth->func) {        \
+    case 0: FR_LOOP(R, 0)            \
+    case 1: FR_LOOP(R, 1)            \
+    case 2: FR_LOOP(R, 2)            \
+    case 3: FR_LOOP(R, 3)            \
+    default: FR_LOOP(R, 4)           \
     }
     switch (x->q.rnd) {
     case FX_TRUNC: FR_FUNCS(FX_TRUNC)
@@ -693,6 +718,7 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
     default: FR_FUNCS(FX_HALF_EVEN)
     }
 #undef FR_FUNCS
+#undef FR_LOOP
 }
 
 /* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge

@@ -1,7 +1,7 @@
 /* fixed.c: rounding, narrowing and wide products; the contract is in fixed.h. */
 #include "fixed.h"
 
-fx_u128 fx_mul_u64(uint64_t a, uint64_t b)
+fx_u128 fx_mul_u64_words(uint64_t a, uint64_t b)
 {
     uint64_t a0 = a & 0xffffffffu, a1 = a >> 32;
     uint64_t b0 = b & 0xffffffffu, b1 = b >> 32;
@@ -19,7 +19,7 @@ static uint64_t bit128(fx_u128 m, int i)
     return i >= 64 ? (m.hi >> (i - 64)) & 1u : (m.lo >> i) & 1u;
 }
 
-uint64_t fx_shr_mag(fx_u128 m, int n, fx_round rnd, int *too_big)
+uint64_t fx_shr_mag_words(fx_u128 m, int n, fx_round rnd, int *too_big)
 {
     const uint64_t limit = (UINT64_C(1) << 62) - 1u;
     fx_u128 q;

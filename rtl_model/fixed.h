@@ -198,11 +198,50 @@ typedef struct fx_u128 {
     uint64_t hi, lo;
 } fx_u128;
 
-fx_u128 fx_mul_u64(uint64_t a, uint64_t b);
+/* The full product of two 64-bit words, and the rounding below, in 64-bit words: the reading
+ * of both that any C compiler builds (fixed.c). fx_mul_u64 and fx_shr_mag are the same
+ * functions on the compiler's 128-bit integers where it has them (setup runs them several times
+ * a primitive); tests/c/test_fixed.c holds the two to each other. */
+fx_u128 fx_mul_u64_words(uint64_t a, uint64_t b);
 
 /* Rounds the magnitude m / 2^n (0 <= n <= 127) with mode `rnd` (on the magnitude) and returns
  * it; sets *too_big when the result does not fit in 62 bits (the result is then 2^62 - 1). */
-uint64_t fx_shr_mag(fx_u128 m, int n, fx_round rnd, int *too_big);
+uint64_t fx_shr_mag_words(fx_u128 m, int n, fx_round rnd, int *too_big);
+
+#if defined(__SIZEOF_INT128__)
+static inline fx_u128 fx_mul_u64(uint64_t a, uint64_t b)
+{
+    const unsigned __int128 p = (unsigned __int128)a * b;
+    fx_u128 r;
+    r.hi = (uint64_t)(p >> 64);
+    r.lo = (uint64_t)p;
+    return r;
+}
+
+static inline uint64_t fx_shr_mag(fx_u128 m, int n, fx_round rnd, int *too_big)
+{
+    const uint64_t limit = (UINT64_C(1) << 62) - 1u;
+    const unsigned __int128 v = ((unsigned __int128)m.hi << 64) | m.lo;
+    unsigned __int128 q = v >> n;
+    if (n > 0 && rnd != FX_TRUNC) {
+        const unsigned __int128 below = v & (((unsigned __int128)1 << (n - 1)) - 1u);
+        const int half = (int)((v >> (n - 1)) & 1u);
+        if (half && (rnd == FX_HALF_UP || below != 0 || (q & 1u))) q += 1u;
+    }
+    *too_big = q > limit;
+    return q > limit ? limit : (uint64_t)q;
+}
+#else
+static inline fx_u128 fx_mul_u64(uint64_t a, uint64_t b)
+{
+    return fx_mul_u64_words(a, b);
+}
+
+static inline uint64_t fx_shr_mag(fx_u128 m, int n, fx_round rnd, int *too_big)
+{
+    return fx_shr_mag_words(m, n, rnd, too_big);
+}
+#endif
 
 /* Number of significant bits of x (0 for 0): the leading-zero counter of the normaliser and the
  * reciprocal seed. */

@@ -105,6 +105,27 @@ static void test_wrap_ops(void)
     CHECK(fx_u2s(UINT64_MAX) == -1, "u2s");
 }
 
+/* The 128-bit integer versions of the wide product and rounding against the 64-bit word
+ * versions, which any compiler builds: random operands of every size, every shift and mode. */
+static void test_wide_versions_agree(void)
+{
+    int bad = 0;
+    for (int s = 0; s < 300000; s++) {
+        const uint64_t a = check_rand() >> (check_rand() % 64), b = check_rand() >> (check_rand() % 64);
+        const fx_u128 p = fx_mul_u64(a, b), q = fx_mul_u64_words(a, b);
+        bad += p.hi != q.hi || p.lo != q.lo;
+        fx_u128 m = {check_rand() >> (check_rand() % 64), check_rand() >> (check_rand() % 64)};
+        if (s % 5 == 0) m = p;
+        const int n = (int)(check_rand() % 128);
+        for (int r = FX_TRUNC; r <= FX_HALF_EVEN; r++) {
+            int b1 = -1, b2 = -2;
+            const uint64_t g1 = fx_shr_mag(m, n, (fx_round)r, &b1), g2 = fx_shr_mag_words(m, n, (fx_round)r, &b2);
+            bad += g1 != g2 || b1 != b2;
+        }
+    }
+    CHECK(bad == 0, "%d wide products or roundings differ between the two versions", bad);
+}
+
 static void test_mul128(void)
 {
     fx_u128 p = fx_mul_u64(UINT64_MAX, UINT64_MAX);
@@ -239,6 +260,7 @@ int main(void)
     test_narrow_events();
     test_wrap_ops();
     test_mul128();
+    test_wide_versions_agree();
     test_quant();
     test_quant_half_modes();
     return check_report("test_fixed");

@@ -1346,8 +1346,14 @@ typedef struct engine_shared {
     int nt;
     int64_t band_rows, n_bands;
     const int64_t *bin_start;         /* n_bands + 1: band b's primitives are bin[bin_start[b] ..) */
-    const int64_t *bin;               /* primitive indices, in stream order within each band */
-    const int64_t *setup_band;        /* n_prims: the band that counts the primitive's setup */
+    /* A visit is a primitive drawn on one band's rows; a band's visits are consecutive, and
+     * what each visit reads and writes besides the stream lies in these arrays in that order, so
+     * that a band walks them front to back (its primitives lie scattered over the stream) */
+    const int64_t *bin;               /* the visit's primitive; in stream order within each band */
+    const uint8_t *visit_own;         /* the visit counts the primitive's setup */
+    uint64_t *visit_raster;           /* its raster cycles */
+    uint8_t *visit_drew;              /* it drew a span */
+    uint16_t *visit_events;           /* its events, or NULL */
     atomic_llong *next_band;          /* the next band a thread takes */
     /* interp = perspective (persp.h): setup taking premultiplied codes in the accumulator
      * format, and the dividers; NULL when affine */
@@ -1358,10 +1364,7 @@ typedef struct engine_shared {
 typedef struct engine_thread {
     const engine_shared *sh;
     spanfx_counters own, scratch;
-    uint64_t *raster;                 /* n_prims: raster cycles of this thread's rows */
-    uint8_t *drew;                    /* n_prims: a span on this thread's rows */
     spanfx_depth_unit depth;          /* a band of rows of z-buffer, when the chip has the unit */
-    uint16_t *events;                 /* n_prims, or NULL */
 } engine_thread;
 
 /* The bands [*b0, *b1] primitive p may reach (its rows, whose pixel centres lie within its y
@@ -1386,21 +1389,21 @@ static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p
     *b1 = jlo <= jhi ? jhi / rows : *bown;
 }
 
-/* One thread's share of the frame: bands t, t + nt, ..., each cleared, then its primitives
- * drawn in stream order. */
-/* Primitive p on the rows of the current band: setup (counted here when setup_own), the edge
- * walk and its spans; then its raster cycles, whether it drew, and its events, added to the
- * thread's. */
-static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p, int setup_own)
+/* Visit bi, primitive p on the rows of the current band: setup (counted here when the visit owns
+ * it), the edge walk and its spans; then the visit's raster cycles, whether it drew, and its
+ * events. */
+static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi)
 {
     const engine_shared *sh = w->sh;
+    const int64_t p = sh->bin[bi];
+    const int setup_own = sh->visit_own[bi];
     const spanfx_design *d = sh->d;
     const spanfx_stream *s = sh->s;
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
     event_snap before; /* the events of this visit are what changes from here */
-    if (w->events) event_snapshot(&before, &w->own);
+    if (sh->visit_events) event_snapshot(&before, &w->own);
     const int64_t v = s->prim_offsets[p];
     const int nv = (int)(s->prim_offsets[p + 1] - v);
     const uint64_t spans_before = w->own.spans;
@@ -1512,15 +1515,15 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t p,
     }
     flush_block(x, (int32_t)p);
     if (setup_own) sh->setup_cycles[p] = setup;
-    w->raster[p] += raster;
-    w->drew[p] |= w->own.spans > spans_before;
-    if (w->events) w->events[p] |= events_since(&before, &w->own);
+    sh->visit_raster[bi] = raster;
+    sh->visit_drew[bi] = w->own.spans > spans_before;
+    if (sh->visit_events) sh->visit_events[bi] = events_since(&before, &w->own);
 }
 
 /* A band's primitives lie scattered over the stream (the band takes those reaching its rows):
- * the stream's codes of the primitive four ahead, and where the one eight ahead starts, are
- * fetched while this one is drawn. Only a hint: nothing computed depends on it. */
-static inline void prefetch_prim(const engine_shared *sh, const engine_thread *w, int64_t p, int64_t p2)
+ * the stream's codes of the primitive four visits ahead, and where the one eight ahead starts,
+ * are fetched while this one is drawn. Only a hint: nothing computed depends on it. */
+static inline void prefetch_prim(const engine_shared *sh, int64_t p, int64_t p2)
 {
 #if defined(__GNUC__) || defined(__clang__)
     const spanfx_stream *s = sh->s;
@@ -1535,11 +1538,9 @@ static inline void prefetch_prim(const engine_shared *sh, const engine_thread *w
     __builtin_prefetch(&s->color_q[v * 3]);
     __builtin_prefetch(&s->color_q[v * 3 + 8]);
     __builtin_prefetch(&s->prim_shading[p]);
-    __builtin_prefetch(&sh->setup_band[p]);
     __builtin_prefetch(&sh->setup_cycles[p], 1);
-    __builtin_prefetch(&w->raster[p], 1);
 #else
-    (void)sh, (void)w, (void)p, (void)p2;
+    (void)sh, (void)p, (void)p2;
 #endif
 }
 
@@ -1583,8 +1584,8 @@ static void *engine_thread_run(void *arg)
         }
         const int64_t bend = sh->bin_start[band + 1];
         for (int64_t bi = sh->bin_start[band]; bi < bend; bi++) {
-            prefetch_prim(sh, w, bi + 4 < bend ? sh->bin[bi + 4] : -1, bi + 8 < bend ? sh->bin[bi + 8] : -1);
-            draw_prim(&x, &ph, w, sh->bin[bi], sh->setup_band[sh->bin[bi]] == band);
+            prefetch_prim(sh, bi + 4 < bend ? sh->bin[bi + 4] : -1, bi + 8 < bend ? sh->bin[bi + 8] : -1);
+            draw_prim(&x, &ph, w, bi);
         }
     }
     free(x.blk);
@@ -1633,6 +1634,9 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
     int64_t *bin_start = NULL, *bin = NULL, *setup_band = NULL;
+    uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
+    uint64_t *visit_raster = NULL, *raster_p = NULL;
+    uint16_t *visit_events = NULL;
     engine_thread *w = calloc((size_t)nt, sizeof *w);
     int rc = -1;
     if (!setup_cycles || !w) {
@@ -1643,8 +1647,21 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         snprintf(err, errlen, "engine: out of memory for %lld materials", (long long)s->n_materials);
         goto done;
     }
-    engine_shared sh = {d, s, rgb, prim_id, tr, &pr, &su_color, &su_normal, any_phong ? &ph : NULL, mats,
-                        pr.depth, setup_cycles, nt, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    engine_shared sh;
+    memset(&sh, 0, sizeof sh);
+    sh.d = d;
+    sh.s = s;
+    sh.rgb = rgb;
+    sh.prim_id = prim_id;
+    sh.tr = tr;
+    sh.pr = &pr;
+    sh.su_color = &su_color;
+    sh.su_normal = &su_normal;
+    sh.ph = any_phong ? &ph : NULL;
+    sh.mats = mats;
+    sh.depth = pr.depth;
+    sh.setup_cycles = setup_cycles;
+    sh.nt = nt;
     if (pr.persp) {
         sh.su_pcolor = &su_pcolor;
         sh.su_pnormal = &su_pnormal;
@@ -1654,17 +1671,9 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
-        w[t].raster = calloc((size_t)np, sizeof *w[t].raster);
-        w[t].drew = calloc((size_t)np, sizeof *w[t].drew);
-        w[t].events = prim_events ? (t == 0 ? prim_events : calloc((size_t)np, sizeof *w[t].events)) : NULL;
         if (pr.depth && spanfx_depth_alloc(&w[t].depth, d, sh.band_rows) != 0) {
             snprintf(err, errlen, "engine: out of memory for a %dx%lld depth buffer", d->width,
                      (long long)sh.band_rows);
-            goto done;
-        }
-        if (!w[t].raster || !w[t].drew || (prim_events && !w[t].events)) {
-            snprintf(err, errlen, "engine: out of memory for %lld primitives on %d threads", (long long)s->n_prims,
-                     nt);
             goto done;
         }
     }
@@ -1683,19 +1692,32 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         for (int64_t b = b0; b <= b1; b++) bin_start[b + 2]++;
     }
     for (int64_t b = 0; b < sh.n_bands; b++) bin_start[b + 2] += bin_start[b + 1];
-    bin = malloc((size_t)(bin_start[sh.n_bands + 1] > 0 ? bin_start[sh.n_bands + 1] : 1) * sizeof *bin);
-    if (!bin) {
+    const int64_t nvis = bin_start[sh.n_bands + 1] > 0 ? bin_start[sh.n_bands + 1] : 1;
+    bin = malloc((size_t)nvis * sizeof *bin);
+    visit_own = malloc((size_t)nvis * sizeof *visit_own);
+    visit_raster = malloc((size_t)nvis * sizeof *visit_raster);
+    visit_drew = malloc((size_t)nvis * sizeof *visit_drew);
+    visit_events = prim_events ? malloc((size_t)nvis * sizeof *visit_events) : NULL;
+    raster_p = calloc((size_t)np, sizeof *raster_p);
+    drew_p = calloc((size_t)np, sizeof *drew_p);
+    if (!bin || !visit_own || !visit_raster || !visit_drew || (prim_events && !visit_events) || !raster_p || !drew_p) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
     for (int64_t p = 0; p < s->n_prims; p++) {
         int64_t b0, b1, bown;
         prim_bands(d, s, p, sh.band_rows, &b0, &b1, &bown);
-        for (int64_t b = b0; b <= b1; b++) bin[bin_start[b + 1]++] = p;
+        for (int64_t b = b0; b <= b1; b++) {
+            visit_own[bin_start[b + 1]] = b == setup_band[p];
+            bin[bin_start[b + 1]++] = p;
+        }
     }
     sh.bin_start = bin_start;
     sh.bin = bin;
-    sh.setup_band = setup_band;
+    sh.visit_own = visit_own;
+    sh.visit_raster = visit_raster;
+    sh.visit_drew = visit_drew;
+    sh.visit_events = visit_events;
     atomic_llong next_band;
     atomic_init(&next_band, 0);
     sh.next_band = &next_band;
@@ -1710,34 +1732,36 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     }
     c->prims_in = (uint64_t)s->n_prims;
     c->prims_drawn = 0;
+    for (int64_t bi = 0; bi < bin_start[sh.n_bands]; bi++) {
+        const int64_t p = bin[bi];
+        raster_p[p] += visit_raster[bi];
+        drew_p[p] |= visit_drew[bi];
+        if (prim_events) prim_events[p] |= visit_events[bi];
+    }
     spanfx_cycle_acc acc;
     spanfx_cycles_begin(&acc, d);
     for (int64_t p = 0; p < s->n_prims; p++) {
-        uint64_t raster = 0;
-        int drew = 0;
-        for (int t = 0; t < nt; t++) {
-            raster += w[t].raster[p];
-            drew |= w[t].drew[p];
-            if (prim_events && t > 0) prim_events[p] |= w[t].events[p];
-        }
-        SPANFX_COUNT(c->prims_drawn, (uint64_t)drew);
-        spanfx_cycles_add(&acc, setup_cycles[p], raster);
+        SPANFX_COUNT(c->prims_drawn, (uint64_t)drew_p[p]);
+        spanfx_cycles_add(&acc, setup_cycles[p], raster_p[p]);
     }
     c->cycles_total = spanfx_cycles_end(&acc, spanfx_pipeline_fill(d, &pr));
     rc = 0;
 done:
     if (w)
         for (int t = 0; t < nt; t++) {
-            free(w[t].raster);
-            free(w[t].drew);
             spanfx_depth_free(&w[t].depth);
-            if (t > 0) free(w[t].events);
         }
     free(w);
     free(setup_cycles);
     free(bin_start);
     free(bin);
     free(setup_band);
+    free(visit_own);
+    free(visit_raster);
+    free(visit_drew);
+    free(visit_events);
+    free(raster_p);
+    free(drew_p);
     free(ph.power);
     free(mats);
     return rc;

@@ -264,6 +264,9 @@ typedef struct raster_ctx {
     int na;
     int ncol;                          /* colour channels of the chip: 3, or 1 when grey */
     int one_pass;                      /* the primitive's spans may take the one-pass depth kernel */
+    const struct fit_limits *lim;      /* rows_fit's limits for the primitive's accumulators */
+    struct fit_limits *lim_color, *lim_normal;
+    int fit;                           /* rows_fit of the left edge's values: 1 holds, -1 not, 0 unknown */
     int phong_rows;                    /* a Phong primitive's rows may fill the block in one loop */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
@@ -272,6 +275,10 @@ typedef struct raster_ctx {
     spanfx_counters *own, *scratch;
     struct frag_block *blk;            /* Phong fragments waiting for the per-pixel units, or NULL */
 } raster_ctx;
+
+typedef struct fit_limits {
+    double lo[3], hi[3];
+} fit_limits;
 
 /* The fragments of a primitive's spans gathered into one block for the normaliser, shader and
  * quantiser: a short span keeps the units' loops at a few pixels, and their fixed cost per call
@@ -566,34 +573,41 @@ static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_
                           (double)(e0->xa + e0->dx) / u - 0.5 - (double)i};
     const double vy[3] = {(double)e0->ya / u - 0.5 - (double)j, (double)e2->ya / u - 0.5 - (double)j,
                           (double)e0->yb / u - 0.5 - (double)j};
-    const double max = (double)x->q.max_code, half = x->q.rnd == FX_TRUNC ? 0.0 : (double)(INT64_C(1) << (x->q.frac_bits - 1));
-    const double tq = (double)(INT64_C(1) << x->q.frac_bits);
-    const int zbits = x->depth ? x->depth->bits : 1, zshift = x->reg.frac_bits - zbits;
-    const double zs = (double)(INT64_C(1) << zshift), zmax = (double)((INT64_C(1) << zbits) - 1);
+    const fit_limits *lim = x->lim;
     for (int ch = 0; ch < o->nch; ch++) {
-        double lo = (double)fx_min(x->reg), hi = (double)fx_max(x->reg);
-        if (ch == x->zch) {
-            /* codes 1 to zmax - 1: round half even of v / 2^zshift */
-            lo = lo > zs / 2 ? lo : zs / 2;
-            hi = hi < (zmax - 0.5) * zs ? hi : (zmax - 0.5) * zs;
-        } else if (ch < x->ncol && !x->ph) {
-            /* t = v (2^out - 1) within [-half, (max + 1) 2^f - half) */
-            lo = lo > -half / max ? lo : -half / max;
-            hi = hi < ((max + 1) * tq - half) / max ? hi : ((max + 1) * tq - half) / max;
-        }
+        const int kind = ch == x->zch ? 2 : ch < x->ncol && !x->ph ? 1 : 0;
         const double c = (double)cl[ch], gx = (double)o->gx[ch], gy = (double)o->gy[ch];
-        double vmin = c, vmax = c, mag = c < 0 ? -c : c;
+        const double ac = c < 0 ? -c : c, agx = gx < 0 ? -gx : gx, agy = gy < 0 ? -gy : gy;
+        double vmin = c, vmax = c, mag = ac;
         for (int k = 0; k < 3; k++) {
-            const double v = c + gx * vx[k] + gy * vy[k], m = (c < 0 ? -c : c) + (gx < 0 ? -gx : gx) * (vx[k] < 0 ? -vx[k] : vx[k]) +
-                             (gy < 0 ? -gy : gy) * (vy[k] < 0 ? -vy[k] : vy[k]);
+            const double v = c + gx * vx[k] + gy * vy[k];
+            const double m = ac + agx * (vx[k] < 0 ? -vx[k] : vx[k]) + agy * (vy[k] < 0 ? -vy[k] : vy[k]);
             vmin = v < vmin ? v : vmin;
             vmax = v > vmax ? v : vmax;
             mag = m > mag ? m : mag;
         }
         const double margin = mag * 0x1p-40 + 4.0;
-        if (!(vmin - margin >= lo && vmax + margin < hi)) return 0;
+        if (!(vmin - margin >= lim->lo[kind] && vmax + margin < lim->hi[kind])) return 0;
     }
     return 1;
+}
+
+/* rows_fit's limits of an accumulator format: kind 0 the register's range (any channel), 1 also
+ * the output quantiser's (a Gouraud or flat colour: t = v (2^out - 1) within [-half,
+ * (max + 1) 2^f - half)), 2 z codes 1 to zmax - 1 (round half even of v / 2^zshift). */
+static void fit_limits_init(fit_limits *lim, const raster_ctx *x, fx_fmt reg)
+{
+    const double max = (double)x->q.max_code, half = x->q.rnd == FX_TRUNC ? 0.0 : (double)(INT64_C(1) << (x->q.frac_bits - 1));
+    const double tq = (double)(INT64_C(1) << x->q.frac_bits);
+    const int zbits = x->depth ? x->depth->bits : 1, zshift = reg.frac_bits - zbits;
+    const double zs = (double)(INT64_C(1) << (zshift > 0 ? zshift : 0)), zmax = (double)((INT64_C(1) << zbits) - 1);
+    const double lo = (double)fx_min(reg), hi = (double)fx_max(reg);
+    lim->lo[0] = lo;
+    lim->hi[0] = hi;
+    lim->lo[1] = lo > -half / max ? lo : -half / max;
+    lim->hi[1] = hi < ((max + 1) * tq - half) / max ? hi : ((max + 1) * tq - half) / max;
+    lim->lo[2] = lo > zs / 2 ? lo : zs / 2;
+    lim->hi[2] = hi < (zmax - 0.5) * zs ? hi : (zmax - 0.5) * zs;
 }
 
 /* rows [j, end) of a segment that rows_fit admits, for rounding rnd, compare func and nc colour
@@ -990,6 +1004,7 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
         spanfx_counters *c0 = own ? x->own : x->scratch;
         spanfx_walk_init(lw, le, r0, d->subpixel_bits);
         spanfx_setup_start(x->su, o, lw->i, r0, cl, c0);
+        x->fit = 0;
         uint64_t load = 1u + (uint64_t)o->nch;
         SPANFX_COUNT(c0->busy[SPANFX_UNIT_EDGE_WALK], load);
         if (own) cyc += load;
@@ -1020,7 +1035,10 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     }
     /* a segment reaching below the band stops at its end: the next segment lies below too */
     const int64_t end = r1 < x->y1 ? r1 : x->y1;
-    if ((x->one_pass || x->phong_rows) && j < end && rows_fit(x, o, cl, lw->i, j))
+    /* the left edge's values go on from the last segment's, the same linear function over the
+     * same triangle, unless they were loaded afresh above */
+    if ((x->one_pass || x->phong_rows) && j < end && !x->fit) x->fit = rows_fit(x, o, cl, lw->i, j) ? 1 : -1;
+    if ((x->one_pass || x->phong_rows) && j < end && x->fit > 0)
         return cyc + (x->one_pass ? fit_rows(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk)
                                   : fit_rows_phong(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk));
     for (; j < end; j++) {
@@ -1480,6 +1498,8 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
         x->ph = ph;
     }
     x->phong_rows = x->ph && x->blk && !x->tr && !x->pu;
+    x->lim = mode == SPANFX_SHADE_PHONG ? x->lim_normal : x->lim_color;
+    x->fit = 0;
     uint64_t setup = 0, raster = 0;
     if (nv > 3) {
         if (x->tr) trace_setup_in(x->tr, s, p, attr_in, nch_in, x->ncol, x->pu != NULL);
@@ -1520,30 +1540,6 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     if (sh->visit_events) sh->visit_events[bi] = events_since(&before, &w->own);
 }
 
-/* A band's primitives lie scattered over the stream (the band takes those reaching its rows):
- * the stream's codes of the primitive four visits ahead, and where the one eight ahead starts,
- * are fetched while this one is drawn. Only a hint: nothing computed depends on it. */
-static inline void prefetch_prim(const engine_shared *sh, int64_t p, int64_t p2)
-{
-#if defined(__GNUC__) || defined(__clang__)
-    const spanfx_stream *s = sh->s;
-    if (p2 >= 0) __builtin_prefetch(&s->prim_offsets[p2]);
-    if (p < 0) return;
-    const int64_t v = s->prim_offsets[p];
-    __builtin_prefetch(&s->xq[v]);
-    __builtin_prefetch(&s->yq[v]);
-    __builtin_prefetch(&s->xq[v + 2]);
-    __builtin_prefetch(&s->yq[v + 2]);
-    if (s->zq) __builtin_prefetch(&s->zq[v]);
-    __builtin_prefetch(&s->color_q[v * 3]);
-    __builtin_prefetch(&s->color_q[v * 3 + 8]);
-    __builtin_prefetch(&s->prim_shading[p]);
-    __builtin_prefetch(&sh->setup_cycles[p], 1);
-#else
-    (void)sh, (void)p, (void)p2;
-#endif
-}
-
 static void *engine_thread_run(void *arg)
 {
     engine_thread *w = arg;
@@ -1564,6 +1560,12 @@ static void *engine_thread_run(void *arg)
     x.ncol = sh->pr->color_channels;
     x.depth = sh->depth ? &w->depth : NULL;
     spanfx_quant_init(&x.q, d->dda_frac_bits, d->out_bits, (fx_round)d->out_round);
+    fit_limits lim_color, lim_normal;
+    fit_limits_init(&lim_color, &x, sh->su_color->reg);
+    fit_limits_init(&lim_normal, &x, sh->su_normal->reg);
+    x.lim_color = &lim_color;
+    x.lim_normal = &lim_normal;
+    x.lim = &lim_color;
     phong_ctx ph;
     x.blk = NULL;
     if (sh->ph) {
@@ -1582,11 +1584,7 @@ static void *engine_thread_run(void *arg)
             w->depth.row0 = x.y0;
             spanfx_depth_clear(x.depth, x.y0, x.y1);
         }
-        const int64_t bend = sh->bin_start[band + 1];
-        for (int64_t bi = sh->bin_start[band]; bi < bend; bi++) {
-            prefetch_prim(sh, bi + 4 < bend ? sh->bin[bi + 4] : -1, bi + 8 < bend ? sh->bin[bi + 8] : -1);
-            draw_prim(&x, &ph, w, bi);
-        }
+        for (int64_t bi = sh->bin_start[band]; bi < sh->bin_start[band + 1]; bi++) draw_prim(&x, &ph, w, bi);
     }
     free(x.blk);
     return NULL;

@@ -637,6 +637,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
     const uint64_t G0 = (uint64_t)gx[0] * (uint64_t)max, G1 = (uint64_t)gx[1] * (uint64_t)max,
                    G2 = (uint64_t)gx[2] * (uint64_t)max;
     const int64_t gz = gx[3];
+    const uint64_t bias = rnd == FX_HALF_UP ? UINT64_C(1) << (f - 1) : 0;
     int64_t li = lw->i, lr = lw->r, ri = rw->i, rr = rw->r;
     const int64_t lqs = lw->e->qs, lrs = lw->e->rs, lden = lw->e->den, rqs = rw->e->qs, rrs = rw->e->rs,
                   rden = rw->e->den;
@@ -656,8 +657,9 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
                 s2 = fx_add_wrap(s2, fx_mul_wrap(gx[2], a - li, reg), reg);
                 zv = fx_add_wrap(zv, fx_mul_wrap(gz, a - li, reg), reg);
             }
-            uint64_t t0 = (uint64_t)s0 * (uint64_t)max, t1 = (uint64_t)s1 * (uint64_t)max,
-                     t2 = (uint64_t)s2 * (uint64_t)max;
+            /* half up is a shift of t + half: the half rides in t (spanfx_quant_code) */
+            uint64_t t0 = (uint64_t)s0 * (uint64_t)max + bias, t1 = (uint64_t)s1 * (uint64_t)max + bias,
+                     t2 = (uint64_t)s2 * (uint64_t)max + bias;
             int32_t *zb = zrow + a, *ids = idrow + a;
             uint16_t *rgb = rgbrow + a * 3;
             for (int64_t k = 0; k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
@@ -665,9 +667,9 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
                 if (spanfx_depth_pass(func, zc, zb[k])) {
                     zb[k] = (int32_t)zc;
                     ids[k] = prim;
-                    rgb[3 * k] = spanfx_quant_code(t0, f, rnd);
-                    rgb[3 * k + 1] = spanfx_quant_code(t1, f, rnd);
-                    rgb[3 * k + 2] = spanfx_quant_code(t2, f, rnd);
+                    rgb[3 * k] = rnd == FX_HALF_EVEN ? spanfx_quant_code(t0, f, rnd) : (uint16_t)(t0 >> f);
+                    rgb[3 * k + 1] = rnd == FX_HALF_EVEN ? spanfx_quant_code(t1, f, rnd) : (uint16_t)(t1 >> f);
+                    rgb[3 * k + 2] = rnd == FX_HALF_EVEN ? spanfx_quant_code(t2, f, rnd) : (uint16_t)(t2 >> f);
                     passed++;
                 }
             }

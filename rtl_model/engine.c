@@ -266,7 +266,7 @@ typedef struct raster_ctx {
     int one_pass;                      /* the primitive's spans may take the one-pass depth kernel */
     const struct fit_limits *lim;      /* rows_fit's limits for the primitive's accumulators */
     struct fit_limits *lim_color, *lim_normal;
-    int fit;                           /* rows_fit of the left edge's values: 1 holds, -1 not, 0 unknown */
+    int fit;                           /* rows_fit of the left edge's values, -1 when 0; 0 unknown */
     int phong_rows;                    /* a Phong primitive's rows may fill the block in one loop */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
@@ -277,7 +277,7 @@ typedef struct raster_ctx {
 } raster_ctx;
 
 typedef struct fit_limits {
-    double lo[3], hi[3];
+    double lo[4], hi[4];
 } fit_limits;
 
 /* The fragments of a primitive's spans gathered into one block for the normaliser, shader and
@@ -556,9 +556,10 @@ SPANFX_VECTORISED static uint64_t gouraud_depth_span(raster_ctx *x, const int64_
 }
 
 /* Whether every pixel a triangle's rows may draw from registers cl at pixel (i, j) onwards goes
- * through the row loops below without a check of its own: no adder wraps, no colour code clamps
- * (Gouraud and flat), and no z code reaches 0 or its largest value (where the depth unit's
- * narrowing would saturate). The
+ * through the row loops below without a check of its own: 2 when no adder wraps, no colour code
+ * clamps (Gouraud and flat), and no z falls outside the depth unit's codes (where its narrowing
+ * would saturate); 1 when colours may clamp (the clamping row loop counts them); 0
+ * otherwise. The
  * adders' values at pixel (i', j') are cl + gx (i' - i) + gy (j' - j), exactly, wherever they
  * stay within the register (segment's steps, and a span's start); that is a linear function,
  * and a drawn pixel's centre lies in the triangle, so its extremes over the drawn pixels lie
@@ -574,7 +575,8 @@ static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_
     const double vy[3] = {(double)e0->ya / u - 0.5 - (double)j, (double)e2->ya / u - 0.5 - (double)j,
                           (double)e0->yb / u - 0.5 - (double)j};
     const fit_limits *lim = x->lim;
-    for (int ch = 0; ch < o->nch; ch++) {
+    int level = x->q.rnd == FX_HALF_EVEN ? 0 : 2; /* the row loop has the output's two roundings */
+    for (int ch = 0; level && ch < o->nch; ch++) {
         const int kind = ch == x->zch ? 2 : ch < x->ncol && !x->ph ? 1 : 0;
         const double c = (double)cl[ch], gx = (double)o->gx[ch], gy = (double)o->gy[ch];
         const double ac = c < 0 ? -c : c, agx = gx < 0 ? -gx : gx, agy = gy < 0 ? -gy : gy;
@@ -587,14 +589,18 @@ static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_
             mag = m > mag ? m : mag;
         }
         const double margin = mag * 0x1p-40 + 4.0;
-        if (!(vmin - margin >= lim->lo[kind] && vmax + margin < lim->hi[kind])) return 0;
+        if (vmin - margin >= lim->lo[kind] && vmax + margin < lim->hi[kind]) continue;
+        /* a colour beyond the quantiser's range clamps there, counted, if its t = v (2^out - 1)
+         * stays exact in 64 bits (the clamping row loop) */
+        level = kind == 1 && vmin - margin >= lim->lo[3] && vmax + margin < lim->hi[3] ? 1 : 0;
     }
-    return 1;
+    return level;
 }
 
 /* rows_fit's limits of an accumulator format: kind 0 the register's range (any channel), 1 also
  * the output quantiser's (a Gouraud or flat colour: t = v (2^out - 1) within [-half,
- * (max + 1) 2^f - half)), 2 z codes 1 to zmax - 1 (round half even of v / 2^zshift). */
+ * (max + 1) 2^f - half)), 2 z codes 0 to zmax (round half even of v / 2^zshift), 3 a colour
+ * the clamping row loop takes (|t| < 2^62 within the register). */
 static void fit_limits_init(fit_limits *lim, const raster_ctx *x, fx_fmt reg)
 {
     const double max = (double)x->q.max_code, half = x->q.rnd == FX_TRUNC ? 0.0 : (double)(INT64_C(1) << (x->q.frac_bits - 1));
@@ -606,8 +612,10 @@ static void fit_limits_init(fit_limits *lim, const raster_ctx *x, fx_fmt reg)
     lim->hi[0] = hi;
     lim->lo[1] = lo > -half / max ? lo : -half / max;
     lim->hi[1] = hi < ((max + 1) * tq - half) / max ? hi : ((max + 1) * tq - half) / max;
-    lim->lo[2] = lo > zs / 2 ? lo : zs / 2;
-    lim->hi[2] = hi < (zmax - 0.5) * zs ? hi : (zmax - 0.5) * zs;
+    lim->lo[2] = lo > -zs / 2 ? lo : -zs / 2;
+    lim->hi[2] = hi < (zmax + 0.5) * zs ? hi : (zmax + 0.5) * zs;
+    lim->lo[3] = lo > -0x1p62 / max ? lo : -0x1p62 / max;
+    lim->hi[3] = hi < 0x1p62 / max ? hi : 0x1p62 / max;
 }
 
 /* rows [j, end) of a segment that rows_fit admits, for rounding rnd, compare func and nc colour
@@ -616,7 +624,7 @@ static void fit_limits_init(fit_limits *lim, const raster_ctx *x, fx_fmt reg)
  * both walkers and of the left edge's values held in locals. The same codes, writes and counts
  * as span() row by row (a span the proof covers takes its one-pass path there, without a wrap,
  * clamp or depth saturation). Returns the rows' raster cycles. */
-FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, int nc, const spanfx_setup_out *o,
+FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, int nc, int clamp, const spanfx_setup_out *o,
                                         spanfx_walk_edge *lw, spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
                                         const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
 {
@@ -643,7 +651,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
                   rden = rw->e->den;
     int32_t *zrow = u->zbuf + (j - u->row0) * u->width, *idrow = x->prim_id + j * W;
     uint16_t *rgbrow = x->rgb + j * W * 3;
-    uint64_t cyc = 0, lanes = 0, spans = 0, frags = 0, passed = 0;
+    uint64_t cyc = 0, lanes = 0, spans = 0, frags = 0, passed = 0, clamped = 0;
     const uint64_t rows = (uint64_t)(end - j);
     for (; j < end; j++, zrow += u->width, idrow += W, rgbrow += W * 3) {
         const int64_t a = li < 0 ? 0 : li, b = ri > W ? W : ri;
@@ -662,14 +670,32 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
                      t2 = (uint64_t)s2 * (uint64_t)max + bias;
             int32_t *zb = zrow + a, *ids = idrow + a;
             uint16_t *rgb = rgbrow + a * 3;
-            for (int64_t k = 0; k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+            for (int64_t k = 0; !clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
                 const int64_t zc = fx_shr(zv, shift, FX_HALF_EVEN);
                 if (spanfx_depth_pass(func, zc, zb[k])) {
                     zb[k] = (int32_t)zc;
                     ids[k] = prim;
-                    rgb[3 * k] = rnd == FX_HALF_EVEN ? spanfx_quant_code(t0, f, rnd) : (uint16_t)(t0 >> f);
-                    rgb[3 * k + 1] = rnd == FX_HALF_EVEN ? spanfx_quant_code(t1, f, rnd) : (uint16_t)(t1 >> f);
-                    rgb[3 * k + 2] = rnd == FX_HALF_EVEN ? spanfx_quant_code(t2, f, rnd) : (uint16_t)(t2 >> f);
+                    rgb[3 * k] = (uint16_t)(t0 >> f);
+                    rgb[3 * k + 1] = (uint16_t)(t1 >> f);
+                    rgb[3 * k + 2] = (uint16_t)(t2 >> f);
+                    passed++;
+                }
+            }
+            /* t exact in 64 bits (rows_fit): the code floor(t / 2^f), clamped to [0, max], and
+             * each clamped value of a colour channel counted, every fragment's, as the
+             * quantiser counts ahead of the depth test */
+            for (int64_t k = 0; clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+                const int64_t r0 = fx_floor_shr(fx_u2s(t0), f), r1 = fx_floor_shr(fx_u2s(t1), f),
+                              r2 = fx_floor_shr(fx_u2s(t2), f);
+                clamped += (uint64_t)((r0 < 0) | (r0 > max));
+                if (nc > 1) clamped += (uint64_t)((r1 < 0) | (r1 > max)) + (uint64_t)((r2 < 0) | (r2 > max));
+                const int64_t zc = fx_shr(zv, shift, FX_HALF_EVEN);
+                if (spanfx_depth_pass(func, zc, zb[k])) {
+                    zb[k] = (int32_t)zc;
+                    ids[k] = prim;
+                    rgb[3 * k] = (uint16_t)(r0 < 0 ? 0 : r0 > max ? max : r0);
+                    rgb[3 * k + 1] = (uint16_t)(r1 < 0 ? 0 : r1 > max ? max : r1);
+                    rgb[3 * k + 2] = (uint16_t)(r2 < 0 ? 0 : r2 > max ? max : r2);
                     passed++;
                 }
             }
@@ -704,6 +730,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
     spanfx_counters *cn = x->c;
     SPANFX_COUNT(cn->busy[SPANFX_UNIT_SPAN_DDA], lanes);
     SPANFX_COUNT(cn->busy[SPANFX_UNIT_OUTPUT], lanes);
+    SPANFX_COUNT(cn->sat[SPANFX_UNIT_OUTPUT], clamped);
     SPANFX_COUNT(cn->busy[SPANFX_UNIT_DEPTH], lanes);
     SPANFX_COUNT(cn->depth_failed, frags - passed);
     SPANFX_COUNT(cn->spans, spans);
@@ -717,9 +744,11 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
                                            spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
                                            const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
 {
-#define FR_LOOP(R, F) \
-    return x->ncol == 1 ? fit_rows_loop(x, R, F, 1, o, lw, rw, cl, step_a, step_b, j, end, prim, walk) \
-                        : fit_rows_loop(x, R, F, 3, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
+    const int clamp = x->fit == 1;
+#define FR_ARGS o, lw, rw, cl, step_a, step_b, j, end, prim, walk
+#define FR_LOOP(R, F)                                                                               \
+    return x->ncol == 1 ? (clamp ? fit_rows_loop(x, R, F, 1, 1, FR_ARGS) : fit_rows_loop(x, R, F, 1, 0, FR_ARGS)) \
+                        : (clamp ? fit_rows_loop(x, R, F, 3, 1, FR_ARGS) : fit_rows_loop(x, R, F, 3, 0, FR_ARGS));
 #define FR_FUNCS(R)                  \
     switch (x->depth->func) {        \
     case 0: FR_LOOP(R, 0)            \
@@ -728,13 +757,12 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
     case 3: FR_LOOP(R, 3)            \
     default: FR_LOOP(R, 4)           \
     }
-    switch (x->q.rnd) {
-    case FX_TRUNC: FR_FUNCS(FX_TRUNC)
-    case FX_HALF_UP: FR_FUNCS(FX_HALF_UP)
-    default: FR_FUNCS(FX_HALF_EVEN)
-    }
+    /* rows_fit admits truncation and half up alone */
+    if (x->q.rnd == FX_TRUNC) FR_FUNCS(FX_TRUNC)
+    FR_FUNCS(FX_HALF_UP)
 #undef FR_FUNCS
 #undef FR_LOOP
+#undef FR_ARGS
 }
 
 /* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge
@@ -1039,8 +1067,11 @@ static uint64_t segment(raster_ctx *x, const spanfx_setup_out *o, const spanfx_e
     const int64_t end = r1 < x->y1 ? r1 : x->y1;
     /* the left edge's values go on from the last segment's, the same linear function over the
      * same triangle, unless they were loaded afresh above */
-    if ((x->one_pass || x->phong_rows) && j < end && !x->fit) x->fit = rows_fit(x, o, cl, lw->i, j) ? 1 : -1;
-    if ((x->one_pass || x->phong_rows) && j < end && x->fit > 0)
+    if ((x->one_pass || x->phong_rows) && j < end && !x->fit) {
+        const int level = rows_fit(x, o, cl, lw->i, j);
+        x->fit = level ? level : -1;
+    }
+    if (j < end && (x->one_pass ? x->fit > 0 : x->phong_rows && x->fit == 2))
         return cyc + (x->one_pass ? fit_rows(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk)
                                   : fit_rows_phong(x, o, lw, rw, cl, step_a, step_b, j, end, prim, walk));
     for (; j < end; j++) {

@@ -1,5 +1,6 @@
 """The engine's row loop for a mesh's usual triangle (engine.c fit_rows: Gouraud or flat with
-the depth unit, untraced, a triangle whose spans provably neither wrap, clamp nor saturate z)
+the depth unit, untraced, a triangle whose spans provably neither wrap nor saturate z; colours
+that may clamp take its clamping version)
 draws what the traced path draws span by span with every check: frames, ids, counters and
 per-primitive events, for every compare function and rounding mode, several lanes, a grey
 chip, spans clipped at the screen's edges, triangles across bands, colours and depths up to
@@ -17,7 +18,7 @@ from pyharness.stream import quantise
 W, H = 160, 150
 
 
-def soup(seed: int, grey: bool = False, extreme: bool = False, flat_share: float = 0.2) -> ScreenPrims:
+def soup(seed: int, grey: bool = False, extreme: bool = False, flat_share: float = 0.2, zedge: bool = False) -> ScreenPrims:
     """Overlapping triangles of every size, some reaching past each screen edge."""
     rng = np.random.default_rng(seed)
     P = 260
@@ -33,6 +34,10 @@ def soup(seed: int, grey: bool = False, extreme: bool = False, flat_share: float
         col = np.where(rng.uniform(size=col.shape) < 0.3, np.round(col), col)
         col = np.where(rng.uniform(size=col.shape) < 0.1, 1.3, col)
         z = np.where(rng.uniform(size=z.shape) < 0.2, np.round(z), z)
+    if zedge:
+        # most vertices at the buffer's far and near codes: with as many accumulator fraction
+        # bits as depth bits, the adders' rounding carries z past both, where it saturates
+        z = np.where(rng.uniform(size=z.shape) < 0.6, 1 - 1e-12, np.where(rng.uniform(size=z.shape) < 0.5, 0.0, z))
     if grey:
         col = np.repeat(col[:, :1], 3, axis=1)
     flat = col.reshape(P, 3, 3).mean(axis=1)
@@ -67,6 +72,8 @@ CASES = [
     ({"depth_bits": 8}, {"extreme": True}),
     ({"prestep": False}, {}),
     ({"dda_frac_bits": 12}, {"extreme": True}),
+    ({"dda_frac_bits": 12, "depth_bits": 12}, {"zedge": True}),
+    ({"dda_frac_bits": 12, "depth_bits": 12, "depth_func": "gequal", "out_round": "trunc"}, {"zedge": True}),
 ]
 
 
@@ -86,9 +93,10 @@ def test_the_row_loop_draws_what_the_checked_path_draws(over, kind):
         assert cnt["depth_failed"] > 100 or d["depth_func"] == "always", "the soup must overlap"
 
 
-def test_limits_reach_the_checked_path_and_are_counted():
-    """Colours at 1 with gradients past it clamp at the quantiser, depths at the ends saturate:
-    the counts the checked path makes, and the row loop must not have hidden them."""
+def test_clamps_are_counted_as_the_checked_path_counts_them():
+    """Colours beyond 1 clamp at the quantiser (the clamping row loop takes such triangles),
+    depths at the ends saturate (those take the checked path): the row loops count what the
+    traced path counts."""
     d = design_mod.resolve({"depth_test": "on"}, {"width": W, "height": H})
     prims = soup(7, extreme=True)
     a = render(d, prims, traced=False)
@@ -96,6 +104,9 @@ def test_limits_reach_the_checked_path_and_are_counted():
     cnt = native.counters_to_dict(a[2])
     assert np.array_equal(a[2], b[2])
     assert cnt["sat"]["output"] > 100
+    d = design_mod.resolve({"depth_test": "on", "dda_frac_bits": 12, "depth_bits": 12}, {"width": W, "height": H})
+    a = render(d, soup(3, zedge=True), traced=False)
+    assert native.counters_to_dict(a[2])["sat"]["depth"] > 0, "the soup must saturate z"
 
 
 PHONG_CASES = [{}, {"depth_func": "lequal"}, {"pixels_per_clock": 4, "norm_pipelined": False},

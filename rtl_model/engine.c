@@ -767,30 +767,35 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 
 /* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge
  * walk, and each span's adder values, which stay within the register, appended to the fragment
- * block (drawn when full and at the primitive's end). The same values, cycles and counts as
- * span() row by row. Returns the rows' raster cycles. */
-static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw, spanfx_walk_edge *rw,
-                               int64_t *cl, const int64_t *step_a, const int64_t *step_b, int64_t j, int64_t end,
-                               int32_t prim, uint64_t walk)
+ * block (drawn when full and at the primitive's end), for nch channels (nc > 0: that many, known
+ * to the compiler; 0: o->nch). The same values, cycles and counts as span() row by row. Returns
+ * the rows' raster cycles. */
+FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanfx_setup_out *o, spanfx_walk_edge *lw,
+                                              spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
+                                              const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
 {
     const phong_ctx *ph = x->ph;
     frag_block *blk = x->blk;
     const int64_t W = x->d->width;
-    const int nch = o->nch, ppc = x->d->pixels_per_clock;
+    const int nch = nc > 0 ? nc : o->nch, ppc = x->d->pixels_per_clock;
     const fx_fmt reg = x->reg;
     const uint64_t ii = (uint64_t)ph->ii;
+    const int64_t *gx = o->gx;
+    int64_t li = lw->i, lr = lw->r, ri = rw->i, rr = rw->r;
+    const int64_t lqs = lw->e->qs, lrs = lw->e->rs, lden = lw->e->den, rqs = rw->e->qs, rrs = rw->e->rs,
+                  rden = rw->e->den;
     uint64_t cyc = 0, lanes = 0, spans = 0;
     const uint64_t rows = (uint64_t)(end - j);
     for (; j < end; j++) {
-        const int64_t il = lw->i, ir = rw->i, a = il < 0 ? 0 : il, b = ir > W ? W : ir;
+        const int64_t a = li < 0 ? 0 : li, b = ri > W ? W : ri;
         uint64_t sc = 0;
         if (a < b) {
             const int64_t n = b - a;
             for (int64_t k0 = 0; k0 < n;) {
                 const int64_t m = n - k0 < SPAN_CHUNK - blk->n ? n - k0 : SPAN_CHUNK - blk->n;
                 for (int ch = 0; ch < nch; ch++) {
-                    const int64_t g = o->gx[ch];
-                    int64_t v = fx_add_wrap(cl[ch], fx_mul_wrap(g, a - il + k0, reg), reg);
+                    const int64_t g = gx[ch];
+                    int64_t v = a - li + k0 == 0 ? cl[ch] : fx_add_wrap(cl[ch], fx_mul_wrap(g, a - li + k0, reg), reg);
                     int64_t *dst = blk->vals[ch] + blk->n;
                     /* a short span inline, a long one by the adder's vector loop: the same values */
                     if (m >= 32)
@@ -816,10 +821,25 @@ static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_
             spans++;
         }
         cyc += sc > walk ? sc : walk;
-        const int carry = spanfx_walk_step(lw);
-        spanfx_walk_step(rw);
+        li += lqs;
+        lr -= lrs;
+        const int carry = lr < 0;
+        if (carry) {
+            lr += lden;
+            li += 1;
+        }
+        ri += rqs;
+        rr -= rrs;
+        if (rr < 0) {
+            rr += rden;
+            ri += 1;
+        }
         for (int ch = 0; ch < nch; ch++) cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], reg);
     }
+    lw->i = li;
+    lw->r = lr;
+    rw->i = ri;
+    rw->r = rr;
     spanfx_counters *c = x->own;
     SPANFX_COUNT(c->busy[SPANFX_UNIT_NORMALISE], lanes * (uint64_t)ph->ii_vectors);
     SPANFX_COUNT(c->busy[SPANFX_UNIT_SHADER], lanes);
@@ -831,6 +851,18 @@ static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_
     SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
     SPANFX_COUNT(c->scanlines, rows);
     return cyc;
+}
+
+/* fit_rows_phong_loop for the usual channel counts: a normal with z, or without. */
+static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw, spanfx_walk_edge *rw,
+                               int64_t *cl, const int64_t *step_a, const int64_t *step_b, int64_t j, int64_t end,
+                               int32_t prim, uint64_t walk)
+{
+    switch (o->nch) {
+    case 4: return fit_rows_phong_loop(x, 4, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
+    case 3: return fit_rows_phong_loop(x, 3, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
+    default: return fit_rows_phong_loop(x, 0, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);
+    }
 }
 
 /* One span [il, ir) on row j with left start values cl: clip, run the DDA, then the quantiser

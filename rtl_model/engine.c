@@ -1437,6 +1437,7 @@ typedef struct engine_shared {
     uint64_t *visit_raster;           /* its raster cycles */
     uint8_t *visit_drew;              /* it drew a span */
     uint16_t *visit_events;           /* its events, or NULL */
+    const struct prim_rec *recs;      /* n_prims, or NULL (traced and perspective frames) */
     atomic_llong *next_band;          /* the next band a thread takes */
     /* interp = perspective (persp.h): setup taking premultiplied codes in the accumulator
      * format, and the dividers; NULL when affine */
@@ -1472,6 +1473,58 @@ static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p
     *b1 = jlo <= jhi ? jhi / rows : *bown;
 }
 
+/* The boundary codes setup takes from a Gouraud or flat primitive p (vertices v.., nv of them):
+ * the colour rows (one grey channel, or three), then z when the chip has the depth unit, where a
+ * flat primitive's constant colour rides as channels of their own; *nch and *zch (-1 without z)
+ * say which. Returns the rows: `rows` filled in, or the stream's own colour rows where they are
+ * the rows and `copy` is 0, or NULL for a flat primitive without the depth unit. */
+static int color_channels(int mode, int ncol, int depth, int *nch, int *zch)
+{
+    const int nc = mode == SPANFX_SHADE_GOURAUD || depth ? ncol : 0;
+    *nch = nc + (depth != 0);
+    *zch = depth ? nc : -1;
+    return nc;
+}
+
+static const int64_t *color_attr(const spanfx_stream *s, int64_t p, int64_t v, int nv, int mode, int ncol, int depth,
+                                 int copy, int64_t *rows, int *nch, int *zch)
+{
+    const int nc = color_channels(mode, ncol, depth, nch, zch), w = *nch;
+    if (w == 0) return NULL;
+    if (mode == SPANFX_SHADE_GOURAUD && nc == 3 && !depth && !copy) return s->color_q + v * 3;
+    for (int k = 0; k < nv; k++) {
+        const int64_t *c = mode == SPANFX_SHADE_GOURAUD ? s->color_q + (v + k) * 3 : s->flat_q + p * 3;
+        for (int ch = 0; ch < nc; ch++) rows[k * w + ch] = c[ch];
+        if (depth) rows[k * w + nc] = s->zq[v + k];
+    }
+    return rows;
+}
+
+/* A Gouraud or flat triangle's stream codes in one place (kind 1; 0: any other primitive, read
+ * from the stream at its visit): a band's primitives lie scattered over the stream, whose arrays
+ * would each be read at another place per visit. Built once a frame in stream order. */
+typedef struct prim_rec {
+    int kind, mode;
+    int64_t x[3], y[3];
+    int64_t attr[3 * 4];              /* color_attr's rows; a flat triangle's colour without depth */
+} prim_rec;
+
+static void prim_rec_fill(prim_rec *r, const spanfx_stream *s, int64_t p, int ncol, int depth)
+{
+    const int64_t v = s->prim_offsets[p];
+    const int nv = (int)(s->prim_offsets[p + 1] - v), mode = s->prim_shading[p];
+    r->kind = nv == 3 && mode != SPANFX_SHADE_PHONG;
+    r->mode = mode;
+    if (!r->kind) return;
+    for (int k = 0; k < 3; k++) {
+        r->x[k] = s->xq[v + k];
+        r->y[k] = s->yq[v + k];
+    }
+    int nch, zch;
+    if (!color_attr(s, p, v, 3, mode, ncol, depth, 1, r->attr, &nch, &zch))
+        for (int ch = 0; ch < 3; ch++) r->attr[ch] = s->flat_q[p * 3 + ch];
+}
+
 /* Visit bi, primitive p on the rows of the current band: setup (counted here when the visit owns
  * it), the edge walk and its spans; then the visit's raster cycles, whether it drew, and its
  * events. */
@@ -1484,42 +1537,37 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     const spanfx_stream *s = sh->s;
     int64_t phong_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
     int64_t depth_rows[SPANFX_POLY_MAX_VERTS * SPANFX_MAX_CHANNELS];
-    int64_t grey_rows[SPANFX_POLY_MAX_VERTS];
     event_snap before; /* the events of this visit are what changes from here */
     if (sh->visit_events) event_snapshot(&before, &w->own);
-    const int64_t v = s->prim_offsets[p];
-    const int nv = (int)(s->prim_offsets[p + 1] - v);
+    const prim_rec *rec = sh->recs && sh->recs[p].kind ? &sh->recs[p] : NULL;
+    const int64_t v = rec ? 0 : s->prim_offsets[p];
+    const int nv = rec ? 3 : (int)(s->prim_offsets[p + 1] - v);
     const uint64_t spans_before = w->own.spans;
     spanfx_counters *cs = setup_own ? x->own : x->scratch;
     x->c = cs;
-    const int mode = s->prim_shading[p];
+    const int mode = rec ? rec->mode : s->prim_shading[p];
     x->prim = p;
-    const int64_t *attr = NULL;
+    const int64_t *attr = NULL, *xv = rec ? rec->x : s->xq + v, *yv = rec ? rec->y : s->yq + v;
+    const int64_t *flat = rec ? rec->attr : s->flat_q + p * 3;
     int nch = 0, zch = -1;
-    if (mode == SPANFX_SHADE_GOURAUD && x->ncol == 1) {
-        for (int k = 0; k < nv; k++) grey_rows[k] = s->color_q[(v + k) * 3];
-        attr = grey_rows;
-        nch = 1;
-    } else if (mode == SPANFX_SHADE_GOURAUD) {
-        attr = s->color_q + v * 3;
-        nch = 3;
-    } else if (mode == SPANFX_SHADE_PHONG) {
+    if (mode == SPANFX_SHADE_PHONG) {
         phong_attr(ph, s, v, nv, phong_rows);
         attr = phong_rows;
         nch = ph->nch;
-    }
-    if (x->depth) {
-        /* depth is one more channel, last; a flat primitive interpolates its constant colour */
-        const int nc = x->ncol;
-        for (int k = 0; k < nv; k++) {
-            for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + (nch ? 1 : nc + 1)) + ch] = attr[k * nch + ch];
-            if (!nch)
-                for (int ch = 0; ch < nc; ch++) depth_rows[k * (nc + 1) + ch] = s->flat_q[p * 3 + ch];
+        if (x->depth) {
+            /* depth is one more channel, last */
+            for (int k = 0; k < nv; k++) {
+                for (int ch = 0; ch < nch; ch++) depth_rows[k * (nch + 1) + ch] = attr[k * nch + ch];
+                depth_rows[k * (nch + 1) + nch] = s->zq[v + k];
+            }
+            zch = nch++;
+            attr = depth_rows;
         }
-        if (!nch) nch = nc;
-        for (int k = 0; k < nv; k++) depth_rows[k * (nch + 1) + nch] = s->zq[v + k];
-        zch = nch++;
-        attr = depth_rows;
+    } else if (rec) {
+        color_channels(mode, x->ncol, x->depth != NULL, &nch, &zch);
+        attr = nch ? rec->attr : NULL;
+    } else {
+        attr = color_attr(s, p, v, nv, mode, x->ncol, x->depth != NULL, 0, depth_rows, &nch, &zch);
     }
     x->zch = zch;
     x->su = mode == SPANFX_SHADE_PHONG ? sh->su_normal : sh->su_color;
@@ -1568,12 +1616,12 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     uint64_t setup = 0, raster = 0;
     if (nv > 3) {
         if (x->tr) trace_setup_in(x->tr, s, p, attr_in, nch_in, x->ncol, x->pu != NULL);
-        raster = polygon(x, s->xq + v, s->yq + v, nv, attr, nch, zch, s->flat_q + p * 3, (int32_t)p, &setup);
+        raster = polygon(x, xv, yv, nv, attr, nch, zch, flat, (int32_t)p, &setup);
         setup += (uint64_t)premul;
         SPANFX_COUNT(cs->busy[SPANFX_UNIT_SETUP], setup);
     } else {
         spanfx_setup_out o;
-        int ok = spanfx_setup_triangle(x->su, s->xq + v, s->yq + v, attr, nch, zch, s->flat_q + p * 3, &o, cs);
+        int ok = spanfx_setup_triangle(x->su, xv, yv, attr, nch, zch, flat, &o, cs);
         if (!ok) o.nch = 0;
         if (x->tr) trace_setup(x->tr, s, p, attr_in, nch_in, x->ncol, x->pu != NULL, ok, &o);
         /* The reciprocal and gradient products run only for interpolated triangles with an area. */
@@ -1700,6 +1748,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
     uint64_t *visit_raster = NULL, *raster_p = NULL;
     uint16_t *visit_events = NULL;
+    prim_rec *recs = NULL;
     engine_thread *w = calloc((size_t)nt, sizeof *w);
     int rc = -1;
     if (!setup_cycles || !w) {
@@ -1781,6 +1830,15 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.visit_raster = visit_raster;
     sh.visit_drew = visit_drew;
     sh.visit_events = visit_events;
+    if (!tr && !pr.persp) {
+        recs = malloc((size_t)np * sizeof *recs);
+        if (!recs) {
+            snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
+            goto done;
+        }
+        for (int64_t p = 0; p < s->n_prims; p++) prim_rec_fill(&recs[p], s, p, pr.color_channels, pr.depth);
+        sh.recs = recs;
+    }
     atomic_llong next_band;
     atomic_init(&next_band, 0);
     sh.next_band = &next_band;
@@ -1825,6 +1883,7 @@ done:
     free(visit_events);
     free(raster_p);
     free(drew_p);
+    free(recs);
     free(ph.power);
     free(mats);
     return rc;

@@ -1697,7 +1697,20 @@ static void *engine_thread_run(void *arg)
             w->depth.row0 = x.y0;
             spanfx_depth_clear(x.depth, x.y0, x.y1);
         }
-        for (int64_t bi = sh->bin_start[band]; bi < sh->bin_start[band + 1]; bi++) draw_prim(&x, &ph, w, bi);
+        const int64_t bend = sh->bin_start[band + 1];
+        for (int64_t bi = sh->bin_start[band]; bi < bend; bi++) {
+#if defined(__GNUC__) || defined(__clang__)
+            /* the record of the visit a few ahead, while this one is drawn (a hint: nothing
+             * computed depends on it) */
+            if (sh->recs && bi + 6 < bend) {
+                const char *r = (const char *)&sh->recs[sh->bin[bi + 6]];
+                __builtin_prefetch(r);
+                __builtin_prefetch(r + 64);
+                __builtin_prefetch(r + sizeof(prim_rec) - 1);
+            }
+#endif
+            draw_prim(&x, &ph, w, bi);
+        }
     }
     free(x.blk);
     return NULL;

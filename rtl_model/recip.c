@@ -83,19 +83,3 @@ spanfx_recip spanfx_recip_eval(const spanfx_recip_unit *u, uint64_t a, spanfx_co
     return r;
 }
 
-uint64_t spanfx_recip_apply(spanfx_recip r, uint64_t x, int k, fx_round rnd, uint64_t lim, int *big)
-{
-    const fx_u128 p = fx_mul_u64(x, r.mant);
-    const int shift = r.shift - k;
-    int over = 0;
-    uint64_t g;
-    if (shift >= 0) {
-        g = fx_shr_mag(p, shift, rnd, &over);
-    } else {
-        g = fx_shr_mag(p, 0, FX_TRUNC, &over);
-        over |= !over && g > (lim >> -shift);
-        if (!over) g <<= -shift;
-    }
-    *big = over || g > lim;
-    return *big ? lim : g;
-}

@@ -35,6 +35,7 @@
 
 #include "counters.h"
 #include "design.h"
+#include "fixed.h"
 
 #define SPANFX_RECIP_MAX_SEED_BITS 10
 
@@ -61,7 +62,22 @@ spanfx_recip spanfx_recip_eval(const spanfx_recip_unit *u, uint64_t a, spanfx_co
 /* x 2^k / a for a magnitude x and r ~ 1/a: x mant 2^(k - shift), rounded by rnd on the magnitude
  * (a right shift) or exact (a left one); above lim it is lim and *big is set. The dividers that
  * use the reciprocal: setup's gradients (setup.h) and the perspective divider's recip (persp.h). */
-uint64_t spanfx_recip_apply(spanfx_recip r, uint64_t x, int k, fx_round rnd, uint64_t lim, int *big);
+static inline uint64_t spanfx_recip_apply(spanfx_recip r, uint64_t x, int k, fx_round rnd, uint64_t lim, int *big)
+{
+    const fx_u128 p = fx_mul_u64(x, r.mant);
+    const int shift = r.shift - k;
+    int over = 0;
+    uint64_t g;
+    if (shift >= 0) {
+        g = fx_shr_mag(p, shift, rnd, &over);
+    } else {
+        g = fx_shr_mag(p, 0, FX_TRUNC, &over);
+        over |= !over && g > (lim >> -shift);
+        if (!over) g <<= -shift;
+    }
+    *big = over || g > lim;
+    return *big ? lim : g;
+}
 
 /* Busy cycles of one evaluation. */
 int spanfx_recip_cycles(const spanfx_recip_unit *u);

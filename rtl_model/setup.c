@@ -33,8 +33,9 @@ int64_t spanfx_row_at_or_below(int64_t y, int64_t h, int64_t U)
     return fx_div_ceil(y - h, U);
 }
 
-int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, spanfx_recip r, int a_neg,
-                              spanfx_counters *c)
+/* spanfx_setup_quotient, inlined into triangle setup (8 a triangle with depth). */
+static inline int64_t setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, spanfx_recip r, int a_neg,
+                                     spanfx_counters *c)
 {
     if (num == 0) return 0;
     int neg = (num < 0) != a_neg;
@@ -43,6 +44,12 @@ int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, sp
     const uint64_t g = spanfx_recip_apply(r, mag, k, u->grad_round, (uint64_t)fx_max(u->reg) + (neg ? 1u : 0u), &big);
     if (big) SPANFX_COUNT(c->sat[SPANFX_UNIT_SETUP], 1);
     return neg ? -(int64_t)(g - 1u) - 1 : (int64_t)g;
+}
+
+int64_t spanfx_setup_quotient(const spanfx_setup_unit *u, int64_t num, int k, spanfx_recip r, int a_neg,
+                              spanfx_counters *c)
+{
+    return setup_quotient(u, num, k, r, a_neg, c);
 }
 
 int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const int64_t y[3],
@@ -88,8 +95,8 @@ int spanfx_setup_triangle(const spanfx_setup_unit *u, const int64_t x[3], const 
         int64_t c0 = attr[0 * nch + k], dc1 = attr[1 * nch + k] - c0, dc2 = attr[2 * nch + k] - c0;
         const int in = k == zch ? u->zf : u->cf, sh = u->reg.frac_bits - in;
         o->c0[k] = fx_narrow(c0, -sh, u->reg, FX_TRUNC, FX_SAT, &c->sat[SPANFX_UNIT_SETUP]);
-        o->gx[k] = spanfx_setup_quotient(u, dc1 * dy2 - dc2 * dy1, u->sp + sh, r, area < 0, c);
-        o->gy[k] = spanfx_setup_quotient(u, dc2 * dx1 - dc1 * dx2, u->sp + sh, r, area < 0, c);
+        o->gx[k] = setup_quotient(u, dc1 * dy2 - dc2 * dy1, u->sp + sh, r, area < 0, c);
+        o->gy[k] = setup_quotient(u, dc2 * dx1 - dc1 * dx2, u->sp + sh, r, area < 0, c);
     }
     return 1;
 }

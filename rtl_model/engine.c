@@ -1525,6 +1525,21 @@ static void prim_rec_fill(prim_rec *r, const spanfx_stream *s, int64_t p, int nc
         for (int ch = 0; ch < 3; ch++) r->attr[ch] = s->flat_q[p * 3 + ch];
 }
 
+/* Records [p0, p1) of a frame's, on one of its threads. */
+typedef struct rec_share {
+    prim_rec *recs;
+    const spanfx_stream *s;
+    int64_t p0, p1;
+    int ncol, depth;
+} rec_share;
+
+static void *rec_fill_run(void *arg)
+{
+    const rec_share *r = arg;
+    for (int64_t p = r->p0; p < r->p1; p++) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth);
+    return NULL;
+}
+
 /* Visit bi, primitive p on the rows of the current band: setup (counted here when the visit owns
  * it), the edge walk and its spans; then the visit's raster cycles, whether it drew, and its
  * events. */
@@ -1849,7 +1864,10 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
             snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
             goto done;
         }
-        for (int64_t p = 0; p < s->n_prims; p++) prim_rec_fill(&recs[p], s, p, pr.color_channels, pr.depth);
+        rec_share part[SPANFX_MAX_THREADS];
+        for (int t = 0; t < nt; t++)
+            part[t] = (rec_share){recs, s, s->n_prims * t / nt, s->n_prims * (t + 1) / nt, pr.color_channels, pr.depth};
+        spanfx_threads_run(rec_fill_run, part, sizeof *part, nt);
         sh.recs = recs;
     }
     atomic_llong next_band;

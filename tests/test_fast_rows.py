@@ -74,11 +74,25 @@ CASES = [
     ({"dda_frac_bits": 12}, {"extreme": True}),
     ({"dda_frac_bits": 12, "depth_bits": 12}, {"zedge": True}),
     ({"dda_frac_bits": 12, "depth_bits": 12, "depth_func": "gequal", "out_round": "trunc"}, {"zedge": True}),
+    # one bit narrowed off z: half the z values are ties, rounded to the even code
+    ({"dda_frac_bits": 12, "depth_bits": 11}, {}),
+    ({"dda_frac_bits": 12, "depth_bits": 11, "depth_func": "lequal"}, {"zedge": True}),
 ]
 
 
+@pytest.fixture(params=["span512", "scalar"])
+def kernel(request, monkeypatch):
+    """The row loop's spans eight at a time where the processor has AVX-512 (rtl_model/span512.h),
+    and the scalar loop, which SPANFX_SPAN512=0 keeps (the only one elsewhere)."""
+    if request.param == "scalar":
+        monkeypatch.setenv("SPANFX_SPAN512", "0")
+    else:
+        monkeypatch.delenv("SPANFX_SPAN512", raising=False)
+    return request.param
+
+
 @pytest.mark.parametrize("over,kind", CASES, ids=[f"{o}-{k}" for o, k in CASES])
-def test_the_row_loop_draws_what_the_checked_path_draws(over, kind):
+def test_the_row_loop_draws_what_the_checked_path_draws(over, kind, kernel):
     d = design_mod.resolve({"depth_test": "on", **over}, {"width": W, "height": H})
     for seed in range(3):
         prims = soup(seed, **kind)
@@ -93,7 +107,7 @@ def test_the_row_loop_draws_what_the_checked_path_draws(over, kind):
         assert cnt["depth_failed"] > 100 or d["depth_func"] == "always", "the soup must overlap"
 
 
-def test_clamps_are_counted_as_the_checked_path_counts_them():
+def test_clamps_are_counted_as_the_checked_path_counts_them(kernel):
     """Colours beyond 1 clamp at the quantiser (the clamping row loop takes such triangles),
     depths at the ends saturate (those take the checked path): the row loops count what the
     traced path counts."""

@@ -149,9 +149,12 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
     return out
 
 
-def thread_speedup(prims: ScreenPrims, overrides: dict, threads: int = 2, reps: int = 4 * REPS + 1) -> dict:
-    """One thread against `threads` on the same stream (spanfx_render_threads), calls interleaved
-    so that both see the same machine; medians, and whether the frames and counters agree."""
+def thread_speedup(prims: ScreenPrims, overrides: dict, threads: int = 2, rounds: int = 6 if QUICK else 12,
+                   block: int = 6) -> dict:
+    """One thread against `threads` on the same stream (spanfx_render_threads): blocks of `block`
+    calls take turns, so that both see the same machine while each block draws into buffers it
+    has warmed (calls interleaved one by one would each start from the other's cache); the
+    first call of a block is not counted. Medians, and whether the frames and counters agree."""
     W, H = prims.width, prims.height
     d = design_mod.resolve(overrides, {"width": W, "height": H})
     ds = design_mod.to_struct(d)
@@ -163,12 +166,14 @@ def thread_speedup(prims: ScreenPrims, overrides: dict, threads: int = 2, reps: 
     raw = {t: native.new_counters() for t in (1, threads)}
     err = native.errbuf()
     tm = {1: [], threads: []}
-    for _ in range(reps):
-        for t in (1, threads):
-            t0 = time.perf_counter()
-            native.check(L.spanfx_render_threads(ds, view, native.ptr(out_rgb[t]), native.ptr(out_ids[t]),
-                                                 native.ptr(raw[t]), None, t, err, len(err)), err, "model")
-            tm[t].append(time.perf_counter() - t0)
+    for r in range(rounds):
+        for t in ((1, threads) if r % 2 == 0 else (threads, 1)):
+            for k in range(block):
+                t0 = time.perf_counter()
+                native.check(L.spanfx_render_threads(ds, view, native.ptr(out_rgb[t]), native.ptr(out_ids[t]),
+                                                     native.ptr(raw[t]), None, t, err, len(err)), err, "model")
+                if k:
+                    tm[t].append(time.perf_counter() - t0)
     one, many = float(np.median(tm[1])), float(np.median(tm[threads]))
     same = (np.array_equal(out_rgb[1], out_rgb[threads]) and np.array_equal(out_ids[1], out_ids[threads])
             and np.array_equal(raw[1], raw[threads]))
@@ -492,7 +497,8 @@ def markdown(r: dict) -> str:
         lines.append("")
     if "threads" in r:
         lines += ["## Threads", "", "One frame on two threads (`spanfx render --threads 2`, spanfx_render_threads: "
-                  "bands of rows taken by the threads as they come) against one, calls interleaved, medians; the frames, ids and "
+                  "bands of rows taken by the threads as they come) against one, in blocks of calls that take turns (each "
+                  "block into buffers it has warmed, its first call not counted), medians; the frames, ids and "
                   "counters of the two compared bit for bit:", "",
                   "| case | 1 thread ms | 2 threads ms | speed-up | target | identical |", "|---|---|---|---|---|---|"]
         for name, t in r["threads"].items():

@@ -37,7 +37,8 @@ from pyharness.stream import quantise  # noqa: E402
 
 QUICK = os.environ.get("SPANFX_BENCH_QUICK") == "1"
 REPS = 3 if QUICK else 5
-PEER_ROUNDS = 1 if QUICK else 3
+PEER_ROUNDS = 1 if QUICK else 5
+PEER_SECONDS = 0.1 if QUICK else 0.4  # each side's frames in a round, at least
 NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
 
 
@@ -98,9 +99,9 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
     view, fview = s.c_view(), s.c_float_view()
     rgb, ids = np.empty((H, W, 3), np.uint16), np.empty((H, W), np.int32)
     raw, err = native.new_counters(), native.errbuf()
-    def model_times(n):
-        out = []
-        for _ in range(n):
+    def model_times(n, min_seconds=0.0):
+        out, start = [], time.perf_counter()
+        while len(out) < n or time.perf_counter() - start < min_seconds:
             t0 = time.perf_counter()
             native.check(L.spanfx_render(ds, view, native.ptr(rgb), native.ptr(ids), native.ptr(raw), err, len(err)),
                          err, "model")
@@ -124,13 +125,13 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
     if peer:
         # the machine's speed drifts over seconds (a shared host): the model and the peer take
         # turns, and the ratio is the median of the rounds' ratios
-        g = peer_gl(prims, reps)
-        rounds = [g.get("seconds", math.nan) / float(np.median(tm))]
+        g = peer_gl(prims, reps, PEER_SECONDS)
+        rounds = [g.get("seconds", math.nan) / float(np.median(model_times(reps, PEER_SECONDS)))]
         for _ in range(PEER_ROUNDS - 1):
             if "error" in g:
                 break
-            t_round = float(np.median(model_times(reps)))
-            g2 = peer_gl(prims, reps)
+            t_round = float(np.median(model_times(reps, PEER_SECONDS)))
+            g2 = peer_gl(prims, reps, PEER_SECONDS)
             if "error" in g2:
                 break
             rounds.append(g2["seconds"] / t_round)
@@ -180,7 +181,7 @@ def thread_speedup(prims: ScreenPrims, overrides: dict, threads: int = 2, rounds
     return {"threads": threads, "one_thread_s": one, "threads_s": many, "speedup": one / many, "identical": same}
 
 
-def peer_gl(prims: ScreenPrims, reps: int = REPS) -> dict:
+def peer_gl(prims: ScreenPrims, reps: int = REPS, min_seconds: float = 0.0) -> dict:
     """Mesa llvmpipe on one thread drawing the same screen-space stream (bench/peer_gl.py, run in
     a process of its own so that its environment is set before Mesa loads)."""
     P = prims.prim_offsets.size - 1
@@ -195,7 +196,7 @@ def peer_gl(prims: ScreenPrims, reps: int = REPS) -> dict:
                  mat_specular=np.asarray(prims.mat_specular), mat_shininess=np.asarray(prims.mat_shininess, float),
                  light_dir=np.asarray(prims.light_dir), light_half=np.asarray(prims.light_half))
         env = {**os.environ, "LP_NUM_THREADS": "1", "GALLIUM_DRIVER": "llvmpipe", "LIBGL_ALWAYS_SOFTWARE": "1"}
-        r = subprocess.run([sys.executable, str(ROOT / "bench" / "peer_gl.py"), str(f), str(reps)],
+        r = subprocess.run([sys.executable, str(ROOT / "bench" / "peer_gl.py"), str(f), str(reps), str(min_seconds)],
                            capture_output=True, text=True, env=env, timeout=900)
         img = np.load(f.with_suffix(".image.npy")) if r.returncode == 0 else None
     if r.returncode != 0:

@@ -72,7 +72,7 @@ def triangles(offsets: np.ndarray) -> np.ndarray:
     return np.array(idx, np.int64)
 
 
-def main(path: str, reps: int) -> dict:
+def main(path: str, reps: int, min_seconds: float = 0.0) -> dict:
     import moderngl
 
     s = np.load(path)
@@ -105,7 +105,10 @@ def main(path: str, reps: int) -> dict:
     ctx.depth_func = "<"
     q = ctx.query(samples=True)
     times = []
-    for _ in range(reps + 1):  # the first frame compiles the shaders: not timed
+    start = time.perf_counter()
+    # the first frame compiles the shaders: not timed; then reps frames, and more until
+    # min_seconds have passed
+    while len(times) < reps + 1 or time.perf_counter() - start < min_seconds:
         ctx.finish()
         # a frame from nothing, as the model's: the clear of colour and depth, then the draw
         t0 = time.perf_counter()
@@ -121,4 +124,4 @@ def main(path: str, reps: int) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(sys.argv[1], int(sys.argv[2]))))
+    print(json.dumps(main(sys.argv[1], int(sys.argv[2]), float(sys.argv[3]) if len(sys.argv) > 3 else 0.0)))

@@ -302,7 +302,9 @@ typedef struct frag_block {
  * at 1920 pixels, 32 at 3840). A primitive reaching several bands is set up in each, so taller
  * bands set up less. The frame is the same for any band (tests/test_threads.py). A traced
  * frame is one band. */
+#ifndef SPANFX_BAND_PIXELS
 #define SPANFX_BAND_PIXELS (INT64_C(1) << 17)
+#endif
 
 static int64_t band_rows(const spanfx_design *d)
 {

@@ -201,6 +201,11 @@ int spanfx_render_threads(const spanfx_design *d, const spanfx_stream *s, uint16
     return spanfx_engine_run_threads(d, s, rgb, prim_id, c, NULL, prim_events, threads, err, errlen);
 }
 
+int spanfx_span_kernel(void)
+{
+    return spanfx_engine_span_kernel();
+}
+
 void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const int64_t *xq, const int64_t *yq,
                             uint8_t *convex)
 {

@@ -86,6 +86,11 @@ int spanfx_render_events(const spanfx_design *d, const spanfx_stream *s, uint16_
  * ids, events and counters bit for bit. prim_events may be NULL. */
 int spanfx_render_threads(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                           spanfx_counters *c, uint16_t *prim_events, int threads, char *err, size_t errlen);
+/* The kernel a frame started now draws its fitting Gouraud and flat rows with: 2 eight fragments
+ * at a time with AVX-512 (rtl_model/span512.h), 1 with AVX2 (span256.h), 0 the scalar loop (the
+ * processor has neither, the build is portable, or SPANFX_SPAN512=0 / SPANFX_SPAN256=0 in the
+ * environment put them aside). Every kernel draws the same frame. */
+int spanfx_span_kernel(void);
 
 /* Area estimate (rtl_model/area.h) of the chip this stream needs under design d: total GE, and
  * GE per unit into by_unit (SPANFX_UNIT_COUNT entries). omitted (SPANFX_UNIT_COUNT entries)

@@ -20,6 +20,7 @@
 #include "setup.h"
 #include "shader.h"
 #include "spandda.h"
+#include "span256.h"
 #include "span512.h"
 #include "trace.h"
 
@@ -269,7 +270,8 @@ typedef struct raster_ctx {
     struct fit_limits *lim_color, *lim_normal;
     int fit;                           /* rows_fit of the left edge's values, -1 when 0; 0 unknown */
     int phong_rows;                    /* a Phong primitive's rows may fill the block in one loop */
-    int span512;                       /* the fit row loop's spans eight at a time (span512.h) */
+    int span_kernel;                   /* the fit row loop's spans eight at a time: 2 span512.h, 1
+                                        * span256.h; 0 the scalar loop */
     /* The band of rows being drawn, [y0, y1) (engine_thread_run). Work on other bands' rows (a
      * primitive's setup, the edge walk down to the band) is done again here but counted into
      * `scratch`, so that every event, busy cycle and pixel is counted once, in its band. */
@@ -628,7 +630,7 @@ static void fit_limits_init(fit_limits *lim, const raster_ctx *x, fx_fmt reg)
  * both walkers and of the left edge's values held in locals. The same codes, writes and counts
  * as span() row by row (a span the proof covers takes its one-pass path there, without a wrap,
  * clamp or depth saturation). Returns the rows' raster cycles. */
-FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, int nc, int clamp, int v512,
+FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, int nc, int clamp, int vk,
                                         const spanfx_setup_out *o,
                                         spanfx_walk_edge *lw, spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
                                         const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
@@ -653,7 +655,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
     const uint64_t bias = rnd == FX_HALF_UP ? UINT64_C(1) << (f - 1) : 0;
 #if SPANFX_SPAN512
     span512_steps steps;
-    if (v512) {
+    if (vk) {
         const uint64_t g[3] = {G0, G1, G2};
         spanfx_span512_steps(&steps, gz, g);
     }
@@ -683,12 +685,13 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
             int32_t *zb = zrow + a, *ids = idrow + a;
             uint16_t *rgb = rgbrow + a * 3;
 #if SPANFX_SPAN512
-            if (v512) {
+            if (vk) {
                 const uint64_t t[3] = {t0, t1, t2};
-                passed += spanfx_span512(func, clamp, nc, n, zv, &steps, shift, t, f, max, zb, ids, prim, rgb, &clamped);
+                passed += vk == 2 ? spanfx_span512(func, clamp, nc, n, zv, &steps, shift, t, f, max, zb, ids, prim, rgb, &clamped)
+                                  : spanfx_span256(func, clamp, nc, n, zv, &steps, shift, t, f, max, zb, ids, prim, rgb, &clamped);
             }
 #endif
-            for (int64_t k = 0; !v512 && !clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+            for (int64_t k = 0; !vk && !clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
                 const int64_t zc = fx_shr(zv, shift, FX_HALF_EVEN);
                 if (spanfx_depth_pass(func, zc, zb[k])) {
                     zb[k] = (int32_t)zc;
@@ -702,7 +705,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
             /* t exact in 64 bits (rows_fit): the code floor(t / 2^f), clamped to [0, max], and
              * each clamped value of a colour channel counted, every fragment's, as the
              * quantiser counts ahead of the depth test */
-            for (int64_t k = 0; !v512 && clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+            for (int64_t k = 0; !vk && clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
                 const int64_t r0 = fx_floor_shr(fx_u2s(t0), f), r1 = fx_floor_shr(fx_u2s(t1), f),
                               r2 = fx_floor_shr(fx_u2s(t2), f);
                 clamped += (uint64_t)((r0 < 0) | (r0 > max));
@@ -758,30 +761,44 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
     return cyc;
 }
 
+int spanfx_engine_span_kernel(void)
+{
+#if SPANFX_SPAN512
+    return spanfx_span512_usable() ? 2 : spanfx_span256_usable() ? 1 : 0;
+#else
+    return 0;
+#endif
+}
+
 #define FR_ARGS o, lw, rw, cl, step_a, step_b, j, end, prim, walk
 #if SPANFX_SPAN512
-/* fit_rows on a processor with AVX-512: the spans eight fragments at a time */
-SPAN512_TARGET static uint64_t fit_rows512(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw,
-                                           spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
-                                           const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
-{
-    const int clamp = x->fit == 1;
-#define FR_LOOP(R, F)                                                                               \
-    return x->ncol == 1 ? (clamp ? fit_rows_loop(x, R, F, 1, 1, 1, FR_ARGS) : fit_rows_loop(x, R, F, 1, 0, 1, FR_ARGS)) \
-                        : (clamp ? fit_rows_loop(x, R, F, 3, 1, 1, FR_ARGS) : fit_rows_loop(x, R, F, 3, 0, 1, FR_ARGS));
-#define FR_FUNCS(R)                  \
-    switch (x->depth->func) {        \
-    case 0: FR_LOOP(R, 0)            \
-    case 1: FR_LOOP(R, 1)            \
-    case 2: FR_LOOP(R, 2)            \
-    case 3: FR_LOOP(R, 3)            \
-    default: FR_LOOP(R, 4)           \
+/* fit_rows on a processor with AVX-512 (V 2, span512.h) or AVX2 (V 1, span256.h): the spans
+ * eight fragments at a time */
+#define FR_LOOP(R, F, V)                                                                                          \
+    return x->ncol == 1 ? (clamp ? fit_rows_loop(x, R, F, 1, 1, V, FR_ARGS) : fit_rows_loop(x, R, F, 1, 0, V, FR_ARGS)) \
+                        : (clamp ? fit_rows_loop(x, R, F, 3, 1, V, FR_ARGS) : fit_rows_loop(x, R, F, 3, 0, V, FR_ARGS));
+#define FR_FUNCS(R, V)                \
+    switch (x->depth->func) {         \
+    case 0: FR_LOOP(R, 0, V)          \
+    case 1: FR_LOOP(R, 1, V)          \
+    case 2: FR_LOOP(R, 2, V)          \
+    case 3: FR_LOOP(R, 3, V)          \
+    default: FR_LOOP(R, 4, V)         \
     }
-    if (x->q.rnd == FX_TRUNC) FR_FUNCS(FX_TRUNC)
-    FR_FUNCS(FX_HALF_UP)
+#define FR_SIMD(NAME, TARGET, V)                                                                                  \
+    TARGET static uint64_t NAME(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw, spanfx_walk_edge *rw, \
+                                int64_t *cl, const int64_t *step_a, const int64_t *step_b, int64_t j, int64_t end,  \
+                                int32_t prim, uint64_t walk)                                                       \
+    {                                                                                                             \
+        const int clamp = x->fit == 1;                                                                            \
+        if (x->q.rnd == FX_TRUNC) FR_FUNCS(FX_TRUNC, V)                                                           \
+        FR_FUNCS(FX_HALF_UP, V)                                                                                   \
+    }
+FR_SIMD(fit_rows512, SPAN512_TARGET, 2)
+FR_SIMD(fit_rows256, SPAN256_TARGET, 1)
+#undef FR_SIMD
 #undef FR_FUNCS
 #undef FR_LOOP
-}
 #endif
 
 SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw,
@@ -790,8 +807,8 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 {
     const int clamp = x->fit == 1;
 #if SPANFX_SPAN512
-    if (x->span512 && x->reg.frac_bits - x->depth->bits >= 1)
-        return fit_rows512(x, FR_ARGS);
+    if (x->span_kernel && x->reg.frac_bits - x->depth->bits >= 1)
+        return x->span_kernel == 2 ? fit_rows512(x, FR_ARGS) : fit_rows256(x, FR_ARGS);
 #endif
 #define FR_LOOP(R, F)                                                                               \
     return x->ncol == 1 ? (clamp ? fit_rows_loop(x, R, F, 1, 1, 0, FR_ARGS) : fit_rows_loop(x, R, F, 1, 0, 0, FR_ARGS)) \
@@ -1724,11 +1741,7 @@ static void *engine_thread_run(void *arg)
     memset(&w->own, 0, sizeof w->own);
     raster_ctx x;
     x.d = d;
-#if SPANFX_SPAN512
-    x.span512 = spanfx_span512_usable();
-#else
-    x.span512 = 0;
-#endif
+    x.span_kernel = spanfx_engine_span_kernel();
     x.rgb = sh->rgb;
     x.prim_id = sh->prim_id;
     x.own = &w->own;

@@ -93,4 +93,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
                               spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, int threads, char *err,
                               size_t errlen);
 
+/* spanfx_span_kernel (spanfx.h): 2 span512.h, 1 span256.h, 0 the scalar row loop */
+int spanfx_engine_span_kernel(void);
+
 #endif

@@ -19,20 +19,8 @@
 #define SPANFX_SPAN512 1
 #include <immintrin.h>
 
-#define SPAN512_TARGET __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,bmi2,popcnt")))
-
-/* SPANFX_SPAN512=0 in the environment keeps the scalar loop: the tests draw with both */
-static inline int spanfx_span512_usable(void)
-{
-    const char *env = getenv("SPANFX_SPAN512");
-    if (env && env[0] == '0') return 0;
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("bmi2");
-}
-
 /* A primitive's steps across a span, for its rows: lane k of each is k steps (modulo 2^64),
- * and a step of eight. */
+ * and a step of eight (the AVX2 kernel, span256.h, reads lanes 0-3 and 4-7 as two vectors). */
 typedef struct span512_steps {
     uint64_t lane[4][8]; /* z, then the three colour sums */
     uint64_t eight[4];
@@ -45,6 +33,18 @@ static inline void spanfx_span512_steps(span512_steps *st, int64_t gz, const uin
         for (int k = 0; k < 8; k++) st->lane[c][k] = step * (uint64_t)k;
         st->eight[c] = step << 3;
     }
+}
+
+#define SPAN512_TARGET __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq,bmi2,popcnt")))
+
+/* SPANFX_SPAN512=0 in the environment keeps the scalar loop: the tests draw with both */
+static inline int spanfx_span512_usable(void)
+{
+    const char *env = getenv("SPANFX_SPAN512");
+    if (env && env[0] == '0') return 0;
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("bmi2");
 }
 
 SPAN512_TARGET __attribute__((always_inline)) static inline uint64_t

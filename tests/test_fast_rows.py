@@ -6,6 +6,8 @@ per-primitive events, for every compare function and rounding mode, several lane
 chip, spans clipped at the screen's edges, triangles across bands, colours and depths up to
 their limits (where the proof must send a triangle to the checked path), and two threads."""
 
+import platform
+
 import numpy as np
 import pytest
 
@@ -80,14 +82,34 @@ CASES = [
 ]
 
 
-@pytest.fixture(params=["span512", "scalar"])
+def cpu_flags() -> set[str]:
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("flags"):
+                return set(line.split(":", 1)[1].split())
+    return set()
+
+
+AVX512 = {"avx512f", "avx512bw", "avx512vl", "avx512dq", "bmi2"}
+
+
+@pytest.fixture(params=["span512", "span256", "scalar"])
 def kernel(request, monkeypatch):
-    """The row loop's spans eight at a time where the processor has AVX-512 (rtl_model/span512.h),
-    and the scalar loop, which SPANFX_SPAN512=0 keeps (the only one elsewhere)."""
-    if request.param == "scalar":
+    """The row loop's spans eight at a time with AVX-512 (rtl_model/span512.h) or AVX2
+    (span256.h), and the scalar loop; SPANFX_SPAN512=0 and SPANFX_SPAN256=0 put the kernels
+    aside. Where the processor has the instructions the kernel asked for must be the one that
+    draws (a processor without AVX-512 draws the span512 case with the next kernel down)."""
+    monkeypatch.delenv("SPANFX_SPAN512", raising=False)
+    monkeypatch.delenv("SPANFX_SPAN256", raising=False)
+    if request.param != "span512":
         monkeypatch.setenv("SPANFX_SPAN512", "0")
-    else:
-        monkeypatch.delenv("SPANFX_SPAN512", raising=False)
+    if request.param == "scalar":
+        monkeypatch.setenv("SPANFX_SPAN256", "0")
+    flags = cpu_flags() if platform.machine() == "x86_64" else set()
+    want = {"span512": 2 if AVX512 <= flags else 1 if "avx2" in flags else 0,
+            "span256": 1 if "avx2" in flags else 0, "scalar": 0}[request.param]
+    got = native.lib().spanfx_span_kernel()
+    assert got == want, f"{request.param}: kernel {got}, the processor has {sorted((AVX512 | {'avx2'}) & flags)}"
     return request.param
 
 

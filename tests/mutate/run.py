@@ -40,13 +40,24 @@ class Mutant:
     replace: str
     why: str
     hint: list
+    cpu: list
+
+
+def cpu_flags() -> set[str]:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("flags"):
+                return set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return set()
 
 
 def load() -> list[Mutant]:
     doc = tomllib.loads(LIST.read_text())
     out = []
     for k, m in enumerate(doc["mutant"]):
-        mu = Mutant(k + 1, m["unit"], m["file"], m["find"], m["replace"], m["why"], m.get("hint", []))
+        mu = Mutant(k + 1, m["unit"], m["file"], m["find"], m["replace"], m["why"], m.get("hint", []), m.get("cpu", []))
         text = (ROOT / mu.file).read_text()
         n = text.count(mu.find)
         if n != 1 or mu.find == mu.replace:
@@ -140,6 +151,15 @@ def main(argv=None) -> int:
         mutants = [m for m in mutants if m.index in wanted]
     elif a.only:
         mutants = [m for m in mutants if a.only in m.unit or a.only in m.file]
+    flags = cpu_flags()
+    not_run = [m for m in mutants if not set(m.cpu) <= flags]
+    mutants = [m for m in mutants if set(m.cpu) <= flags]
+    for mu in not_run:
+        print(f"  {mu.index:2d} {mu.unit:10s}  not run: the processor lacks {', '.join(sorted(set(mu.cpu) - flags))} "
+              f"({mu.why})", flush=True)
+    if not mutants:
+        print("spanfx mutate: no mutant this processor can run")
+        return 1
     base = Path(tempfile.mkdtemp(prefix="spanfx-mutate-"))
     jobs = max(1, min(a.jobs, len(mutants)))
     print(f"spanfx mutate: {len(mutants)} mutants, {jobs} workers in {base}", flush=True)
@@ -172,7 +192,8 @@ def main(argv=None) -> int:
     print("\n" + "\n".join(rows))
     units = sorted({mu.unit for mu in mutants})
     print(f"\nspanfx mutate: {n_killed} of {len(mutants)} mutants killed, over {len(units)} units "
-          f"({', '.join(units)}), in {time.perf_counter() - t0:.0f} s")
+          f"({', '.join(units)}), in {time.perf_counter() - t0:.0f} s"
+          + (f"; {len(not_run)} not run on this processor" if not_run else ""))
     if not a.keep:
         shutil.rmtree(base, ignore_errors=True)
     return 0 if n_killed == len(mutants) else 1

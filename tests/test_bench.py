@@ -47,7 +47,7 @@ def test_stage_units_with_and_without_counters():
 
 
 def test_thread_speedup_compares_the_two_frames():
-    t = bench.thread_speedup(bench.scene_prims("teapot", 320, 180), {}, threads=2, reps=3)
+    t = bench.thread_speedup(bench.scene_prims("teapot", 320, 180), {}, threads=2, rounds=2, block=3)
     assert t["identical"] is True and t["threads"] == 2
     assert t["one_thread_s"] > 0 and t["threads_s"] > 0
     assert t["speedup"] == pytest.approx(t["one_thread_s"] / t["threads_s"])

@@ -304,6 +304,9 @@ typedef struct frag_block {
  * at 1920 pixels, 32 at 3840). A primitive reaching several bands is set up in each, so taller
  * bands set up less. The frame is the same for any band (tests/test_threads.py). A traced
  * frame is one band. */
+#ifndef SPANFX_SPAN256_MIN
+#define SPANFX_SPAN256_MIN 16 /* the AVX2 kernel's shortest span (fit_rows_loop) */
+#endif
 #ifndef SPANFX_BAND_PIXELS
 #define SPANFX_BAND_PIXELS (INT64_C(1) << 17)
 #endif
@@ -684,14 +687,19 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
                      t2 = (uint64_t)s2 * (uint64_t)max + bias;
             int32_t *zb = zrow + a, *ids = idrow + a;
             uint16_t *rgb = rgbrow + a * 3;
+            /* with AVX2 a short span is as cheap one fragment at a time as in groups of eight
+             * (bunny at 3840x2160, five pixels a span: no faster; teapot at 1920x1080, 13 a span:
+             * 6 % faster on a Zen 3 processor), and the AVX-512 kernel's masked stores take any */
+            const int grouped = vk == 2 || (vk == 1 && n >= SPANFX_SPAN256_MIN);
 #if SPANFX_SPAN512
-            if (vk) {
+            if (grouped) {
                 const uint64_t t[3] = {t0, t1, t2};
                 passed += vk == 2 ? spanfx_span512(func, clamp, nc, n, zv, &steps, shift, t, f, max, zb, ids, prim, rgb, &clamped)
-                                  : spanfx_span256(func, clamp, nc, n, zv, &steps, shift, t, f, max, zb, ids, prim, rgb, &clamped);
+                                  : spanfx_span256(func, clamp, nc, n, W - a, zv, &steps, shift, t, f, max, zb, ids, prim, rgb,
+                                                   &clamped);
             }
 #endif
-            for (int64_t k = 0; !vk && !clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+            for (int64_t k = 0; !grouped && !clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
                 const int64_t zc = fx_shr(zv, shift, FX_HALF_EVEN);
                 if (spanfx_depth_pass(func, zc, zb[k])) {
                     zb[k] = (int32_t)zc;
@@ -705,7 +713,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
             /* t exact in 64 bits (rows_fit): the code floor(t / 2^f), clamped to [0, max], and
              * each clamped value of a colour channel counted, every fragment's, as the
              * quantiser counts ahead of the depth test */
-            for (int64_t k = 0; !vk && clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
+            for (int64_t k = 0; !grouped && clamp && k < n; k++, zv += gz, t0 += G0, t1 += G1, t2 += G2) {
                 const int64_t r0 = fx_floor_shr(fx_u2s(t0), f), r1 = fx_floor_shr(fx_u2s(t1), f),
                               r2 = fx_floor_shr(fx_u2s(t2), f);
                 clamped += (uint64_t)((r0 < 0) | (r0 > max));

@@ -12,9 +12,14 @@
  * AVX2 has no 64-bit arithmetic shift and no 16-bit masked store, so the narrowings shift an
  * offset value logically (exact over the ranges rows_fit admits: z codes 0 to 2^24, |t| < 2^62),
  * z codes (24 bits) are compared and stored as 32-bit lanes, and a group of eight fragments
- * that all pass stores its interleaved colours whole; any other group (a depth failure, the
- * span's last fragments) writes its passing fragments' colours one by one. Integer operations
- * only: the same frame as the scalar loop (tests/test_fast_rows.py draws with each). */
+ * that all pass stores its z codes, ids and interleaved colours whole. Any other group (a depth
+ * failure, the span's last fragments) blends its passing fragments into the eight pixels'
+ * z codes, ids and colours as read, and stores them whole: AVX2's masked stores are slow on
+ * some processors. The pixels past the span are the band's own (a thread draws whole rows), so
+ * rewriting them unchanged is safe; a group that would reach past the row's end (`room`, the
+ * pixels from the span's first to the row's end) writes its passing fragments one by one.
+ * Integer operations only: the same frame as the scalar loop (tests/test_fast_rows.py draws
+ * with each). */
 #ifndef SPANFX_SPAN256_H
 #define SPANFX_SPAN256_H
 
@@ -47,8 +52,9 @@ span256_clamp(__m256i t, __m128i fs, __m256i bias, __m256i sub, __m256i vmax, __
 }
 
 SPAN256_TARGET __attribute__((always_inline)) static inline uint64_t
-span256_loop(int func, int clamp, int nc, int64_t n, int64_t zv, const span512_steps *st, int shift, const uint64_t *t,
-             int f, int64_t max, int32_t *zb, int32_t *ids, int32_t prim, uint16_t *rgb, uint64_t *clamped)
+span256_loop(int func, int clamp, int nc, int64_t n, int64_t room, int64_t zv, const span512_steps *st, int shift,
+             const uint64_t *t, int f, int64_t max, int32_t *zb, int32_t *ids, int32_t prim, uint16_t *rgb,
+             uint64_t *clamped)
 {
     __m256i Z[2], T[3][2], G8[3];
     const __m256i Z8 = _mm256_set1_epi64x((int64_t)st->eight[0]);
@@ -71,6 +77,9 @@ span256_loop(int func, int clamp, int nc, int64_t n, int64_t zv, const span512_s
     /* a pixel's 64-bit lane r | g << 16 | b << 32 to its six bytes, two pixels a 128-bit lane */
     const __m256i pack6 = _mm256_setr_epi8(0, 1, 2, 3, 4, 5, 8, 9, 10, 11, 12, 13, -1, -1, -1, -1, 0, 1, 2, 3, 4, 5,
                                            8, 9, 10, 11, 12, 13, -1, -1, -1, -1);
+    /* word w of the group's 24 colour words belongs to pixel w / 3: its bit of the pass mask */
+    const __m128i wbit[3] = {_mm_setr_epi16(1, 1, 1, 2, 2, 2, 4, 4), _mm_setr_epi16(4, 8, 8, 8, 16, 16, 16, 32),
+                             _mm_setr_epi16(32, 32, 64, 64, 64, 128, 128, 128)};
     uint64_t passed = 0, nclamped = 0;
     for (int64_t k = 0; k < n; k += 8) {
         const int full = n - k >= 8;
@@ -108,20 +117,30 @@ span256_loop(int func, int clamp, int nc, int64_t n, int64_t zv, const span512_s
             px[h] = _mm256_or_si256(_mm256_or_si256(code[0], _mm256_slli_epi64(code[1], 16)),
                                     _mm256_slli_epi64(code[2], 32));
         }
-        if (m == 0xFFu) {
-            _mm256_storeu_si256((__m256i *)(zb + k), zc);
-            _mm256_storeu_si256((__m256i *)(ids + k), pid);
+        if (m == 0xFFu || (m && k + 8 <= room)) {
             const __m256i s0 = _mm256_shuffle_epi8(px[0], pack6), s1 = _mm256_shuffle_epi8(px[1], pack6);
             const __m128i c0 = _mm256_castsi256_si128(s0), c1 = _mm256_extracti128_si256(s0, 1),
                           c2 = _mm256_castsi256_si128(s1), c3 = _mm256_extracti128_si256(s1, 1);
+            __m128i w[3] = {_mm_or_si128(c0, _mm_slli_si128(c1, 12)),
+                            _mm_or_si128(_mm_srli_si128(c1, 4), _mm_slli_si128(c2, 8)),
+                            _mm_or_si128(_mm_srli_si128(c2, 8), _mm_slli_si128(c3, 4))};
+            __m256i zw = zc, iw = pid;
             __m128i *dst = (__m128i *)(rgb + 3 * k);
-            _mm_storeu_si128(dst, _mm_or_si128(c0, _mm_slli_si128(c1, 12)));
-            _mm_storeu_si128(dst + 1, _mm_or_si128(_mm_srli_si128(c1, 4), _mm_slli_si128(c2, 8)));
-            _mm_storeu_si128(dst + 2, _mm_or_si128(_mm_srli_si128(c2, 8), _mm_slli_si128(c3, 4)));
+            if (m != 0xFFu) {
+                const __m128i mw = _mm_set1_epi16((short)m);
+                for (int i = 0; i < 3; i++)
+                    w[i] = _mm_blendv_epi8(_mm_loadu_si128(dst + i), w[i],
+                                           _mm_cmpeq_epi16(_mm_and_si128(mw, wbit[i]), wbit[i]));
+                zw = _mm256_blendv_epi8(full ? old : _mm256_loadu_si256((const __m256i *)(zb + k)), zc, p);
+                iw = _mm256_blendv_epi8(_mm256_loadu_si256((const __m256i *)(ids + k)), pid, p);
+            }
+            _mm256_storeu_si256((__m256i *)(zb + k), zw);
+            _mm256_storeu_si256((__m256i *)(ids + k), iw);
+            for (int i = 0; i < 3; i++) _mm_storeu_si128(dst + i, w[i]);
         } else if (m) {
-            _mm256_maskstore_epi32(zb + k, p, zc);
-            _mm256_maskstore_epi32(ids + k, p, pid);
+            int32_t z32[8];
             uint64_t codes[8];
+            _mm256_storeu_si256((__m256i *)z32, zc);
             _mm256_storeu_si256((__m256i *)codes, px[0]);
             _mm256_storeu_si256((__m256i *)(codes + 4), px[1]);
             for (unsigned b = m; b; b &= b - 1) {
@@ -129,6 +148,8 @@ span256_loop(int func, int clamp, int nc, int64_t n, int64_t zv, const span512_s
                 uint16_t w[4];
                 memcpy(w, codes + i, sizeof w);
                 memcpy(rgb + 3 * (k + i), w, 3 * sizeof(uint16_t));
+                zb[k + i] = z32[i];
+                ids[k + i] = prim;
             }
         }
         passed += (uint64_t)__builtin_popcount(m);
@@ -143,10 +164,11 @@ span256_loop(int func, int clamp, int nc, int64_t n, int64_t zv, const span512_s
 
 /* not always_inline: the row loop's versions for other processors keep a call they never make */
 SPAN256_TARGET static inline uint64_t
-spanfx_span256(int func, int clamp, int nc, int64_t n, int64_t zv, const span512_steps *st, int shift, const uint64_t *t,
-               int f, int64_t max, int32_t *zb, int32_t *ids, int32_t prim, uint16_t *rgb, uint64_t *clamped)
+spanfx_span256(int func, int clamp, int nc, int64_t n, int64_t room, int64_t zv, const span512_steps *st, int shift,
+               const uint64_t *t, int f, int64_t max, int32_t *zb, int32_t *ids, int32_t prim, uint16_t *rgb,
+               uint64_t *clamped)
 {
-    return span256_loop(func, clamp, nc, n, zv, st, shift, t, f, max, zb, ids, prim, rgb, clamped);
+    return span256_loop(func, clamp, nc, n, room, zv, st, shift, t, f, max, zb, ids, prim, rgb, clamped);
 }
 #else
 #define SPANFX_SPAN256 0

@@ -42,6 +42,11 @@ PEER_SECONDS = 0.1 if QUICK else 0.4  # each side's frames in a round, at least
 NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
 
 
+# spanfx_span_kernel: what draws the fitting Gouraud and flat rows on this processor
+SPAN_KERNELS = {2: "AVX-512 (rtl_model/span512.h)", 1: "AVX2 (rtl_model/span256.h, spans of 16 or more)",
+                0: "the scalar loop"}
+
+
 def machine() -> dict:
     cpu = "unknown"
     try:
@@ -56,7 +61,8 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "compiler": cc[0] if cc else "cc",
             "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile); the stage loops built per x86-64 level, "
                      "picked at load (SPANFX_VECTORISED)",
-            "library": str(native.library_path()), "git_revision": rev}
+            "library": str(native.library_path()), "git_revision": rev,
+            "span_kernel": SPAN_KERNELS.get(int(native.lib().spanfx_span_kernel()), "?")}
 
 
 def full_screen(W: int, H: int, shading: int) -> ScreenPrims:
@@ -414,7 +420,8 @@ def main() -> int:
 def markdown(r: dict) -> str:
     m = r["machine"]
     lines = [f"# spanfx benchmark ({m['git_revision']})", "",
-             f"{m['cpu']}, {m['cores']} cores; {m['compiler']}, {m['flags']}; Python {m['python']}. One thread, "
+             f"{m['cpu']}, {m['cores']} cores; {m['compiler']}, {m['flags']}; the fitting Gouraud and flat "
+             f"rows' span kernel: {m.get('span_kernel', '?')}; Python {m['python']}. One thread, "
              "median of several runs, C calls only.", "",
              "| case | pixels shaded | model Mpix/s (median) | model, best run | reference Mpix/s |",
              "|---|---|---|---|---|"]

@@ -29,12 +29,16 @@ int spanfx_frame_errors(int64_t n_pix, const uint16_t *model, const int32_t *mod
     memset(st, 0, sizeof *st);
     memset(hist, 0, sizeof(int64_t) * SPANFX_ERROR_HIST);
     const double scale = (double)((1 << out_bits) - 1);
-    int64_t max_abs = 0;
+    /* the figures in locals: st and hist may alias for all the compiler knows, and would be
+     * stored and reloaded every pixel. The same operations in the same order as into st. */
+    int64_t max_abs = 0, coverage_mismatch = 0, covered = 0, prim_mismatch = 0, vis_max = 0, n_over = 0;
+    int64_t sum_err = 0, sum_err2 = 0, measured = 0;
+    double sum_exact2 = 0.0, max_exact = 0.0;
     for (int64_t i = 0; i < n_pix; i++) {
         const int cm = model_id[i] >= 0, cr = ref_id[i] >= 0;
-        st->coverage_mismatch += cm ^ cr;
+        coverage_mismatch += cm ^ cr;
         if (!(cm & cr)) continue;
-        st->pixels_covered++;
+        covered++;
         const int same = model_id[i] == ref_id[i];
         int64_t worst = 0;
         double e_abs[3];
@@ -52,24 +56,34 @@ int spanfx_frame_errors(int64_t n_pix, const uint16_t *model, const int32_t *mod
             if (a > worst) worst = a;
         }
         if (!same) {
-            st->primitive_mismatch++;
-            if (worst > st->visibility_max) st->visibility_max = worst;
+            prim_mismatch++;
+            if (worst > vis_max) vis_max = worst;
         } else if ((double)worst > over_lsb) {
-            over[st->n_over++] = i;
+            over[n_over++] = i;
         }
         if (!same && depth_unit) continue;
         for (int c = 0; c < 3; c++) {
             const int64_t a = e_code[c] < 0 ? -e_code[c] : e_code[c];
             hist[a]++;
             if (a > max_abs) max_abs = a;
-            st->sum_err += e_code[c];
-            st->sum_err2 += e_code[c] * e_code[c];
-            st->sum_exact2 += e_abs[c] * e_abs[c];
+            sum_err += e_code[c];
+            sum_err2 += e_code[c] * e_code[c];
+            sum_exact2 += e_abs[c] * e_abs[c];
             const double ae = fabs(e_abs[c]);
-            if (ae > st->max_exact) st->max_exact = ae;
+            if (ae > max_exact) max_exact = ae;
         }
-        st->channels_measured += 3;
+        measured += 3;
     }
+    st->coverage_mismatch = coverage_mismatch;
+    st->pixels_covered = covered;
+    st->primitive_mismatch = prim_mismatch;
+    st->visibility_max = vis_max;
+    st->n_over = n_over;
+    st->sum_err = sum_err;
+    st->sum_err2 = sum_err2;
+    st->sum_exact2 = sum_exact2;
+    st->max_exact = max_exact;
+    st->channels_measured = measured;
     st->hist_len = st->channels_measured ? max_abs + 1 : 0;
     return 0;
 }

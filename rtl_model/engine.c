@@ -304,9 +304,6 @@ typedef struct frag_block {
  * at 1920 pixels, 32 at 3840). A primitive reaching several bands is set up in each, so taller
  * bands set up less. The frame is the same for any band (tests/test_threads.py). A traced
  * frame is one band. */
-#ifndef SPANFX_SPAN256_MIN
-#define SPANFX_SPAN256_MIN 16 /* the AVX2 kernel's shortest span (fit_rows_loop) */
-#endif
 #ifndef SPANFX_BAND_PIXELS
 #define SPANFX_BAND_PIXELS (INT64_C(1) << 17)
 #endif
@@ -627,6 +624,10 @@ static void fit_limits_init(fit_limits *lim, const raster_ctx *x, fx_fmt reg)
     lim->hi[3] = hi < 0x1p62 / max ? hi : 0x1p62 / max;
 }
 
+#ifndef SPANFX_SPAN256_MIN
+#define SPANFX_SPAN256_MIN 16 /* the AVX2 kernel's shortest span (fit_rows_loop) */
+#endif
+
 /* rows [j, end) of a segment that rows_fit admits, for rounding rnd, compare func and nc colour
  * channels (3, or 1 on a grey chip; z is channel nc): the edge walk, each span's start and the
  * one-pass kernel without a check per span, the counts summed for the rows, the registers of
@@ -779,9 +780,8 @@ int spanfx_engine_span_kernel(void)
 }
 
 #define FR_ARGS o, lw, rw, cl, step_a, step_b, j, end, prim, walk
-#if SPANFX_SPAN512
-/* fit_rows on a processor with AVX-512 (V 2, span512.h) or AVX2 (V 1, span256.h): the spans
- * eight fragments at a time */
+/* fit_rows_loop for the primitive's channel count, clamping, compare and rounding (rows_fit
+ * admits truncation and half up alone), with span kernel V */
 #define FR_LOOP(R, F, V)                                                                                          \
     return x->ncol == 1 ? (clamp ? fit_rows_loop(x, R, F, 1, 1, V, FR_ARGS) : fit_rows_loop(x, R, F, 1, 0, V, FR_ARGS)) \
                         : (clamp ? fit_rows_loop(x, R, F, 3, 1, V, FR_ARGS) : fit_rows_loop(x, R, F, 3, 0, V, FR_ARGS));
@@ -793,48 +793,38 @@ int spanfx_engine_span_kernel(void)
     case 3: FR_LOOP(R, 3, V)          \
     default: FR_LOOP(R, 4, V)         \
     }
+#define FR_DISPATCH(V)                                      \
+    const int clamp = x->fit == 1;                          \
+    if (x->q.rnd == FX_TRUNC) FR_FUNCS(FX_TRUNC, V)         \
+    FR_FUNCS(FX_HALF_UP, V)
+#if SPANFX_SPAN512
+/* fit_rows on a processor with AVX-512 (V 2, span512.h) or AVX2 (V 1, span256.h): the spans
+ * eight fragments at a time */
 #define FR_SIMD(NAME, TARGET, V)                                                                                  \
     TARGET static uint64_t NAME(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw, spanfx_walk_edge *rw, \
                                 int64_t *cl, const int64_t *step_a, const int64_t *step_b, int64_t j, int64_t end,  \
                                 int32_t prim, uint64_t walk)                                                       \
     {                                                                                                             \
-        const int clamp = x->fit == 1;                                                                            \
-        if (x->q.rnd == FX_TRUNC) FR_FUNCS(FX_TRUNC, V)                                                           \
-        FR_FUNCS(FX_HALF_UP, V)                                                                                   \
+        FR_DISPATCH(V)                                                                                            \
     }
 FR_SIMD(fit_rows512, SPAN512_TARGET, 2)
 FR_SIMD(fit_rows256, SPAN256_TARGET, 1)
 #undef FR_SIMD
-#undef FR_FUNCS
-#undef FR_LOOP
 #endif
 
 SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw,
                                            spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
                                            const int64_t *step_b, int64_t j, int64_t end, int32_t prim, uint64_t walk)
 {
-    const int clamp = x->fit == 1;
 #if SPANFX_SPAN512
     if (x->span_kernel && x->reg.frac_bits - x->depth->bits >= 1)
         return x->span_kernel == 2 ? fit_rows512(x, FR_ARGS) : fit_rows256(x, FR_ARGS);
 #endif
-#define FR_LOOP(R, F)                                                                               \
-    return x->ncol == 1 ? (clamp ? fit_rows_loop(x, R, F, 1, 1, 0, FR_ARGS) : fit_rows_loop(x, R, F, 1, 0, 0, FR_ARGS)) \
-                        : (clamp ? fit_rows_loop(x, R, F, 3, 1, 0, FR_ARGS) : fit_rows_loop(x, R, F, 3, 0, 0, FR_ARGS));
-#define FR_FUNCS(R)                  \
-    switch (x->depth->func) {        \
-    case 0: FR_LOOP(R, 0)            \
-    case 1: FR_LOOP(R, 1)            \
-    case 2: FR_LOOP(R, 2)            \
-    case 3: FR_LOOP(R, 3)            \
-    default: FR_LOOP(R, 4)           \
-    }
-    /* rows_fit admits truncation and half up alone */
-    if (x->q.rnd == FX_TRUNC) FR_FUNCS(FX_TRUNC)
-    FR_FUNCS(FX_HALF_UP)
+    FR_DISPATCH(0)
+}
+#undef FR_DISPATCH
 #undef FR_FUNCS
 #undef FR_LOOP
-}
 #undef FR_ARGS
 
 /* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge

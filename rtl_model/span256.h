@@ -19,7 +19,8 @@
  * rewriting them unchanged is safe; a group that would reach past the row's end (`room`, the
  * pixels from the span's first to the row's end) writes its passing fragments one by one.
  * Integer operations only: the same frame as the scalar loop (tests/test_fast_rows.py draws
- * with each). */
+ * with each; tests/c/test_span_kernels.c holds the kernel to this contract fragment by
+ * fragment). */
 #ifndef SPANFX_SPAN256_H
 #define SPANFX_SPAN256_H
 

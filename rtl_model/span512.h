@@ -8,7 +8,8 @@
  * passing fragment writes its code to zb[k], prim to ids[k] and its three codes to
  * rgb[3k .. 3k + 2]. The fragments of a span are distinct pixels, so eight at once are the
  * eight in turn. Returns how many passed. Integer operations only: the same frame as the
- * scalar loop (tests/test_bitexact.py builds without it, -DSPANFX_PORTABLE). */
+ * scalar loop (tests/test_bitexact.py builds without it, -DSPANFX_PORTABLE; tests/c/
+ * test_span_kernels.c holds the kernel to this contract fragment by fragment). */
 #ifndef SPANFX_SPAN512_H
 #define SPANFX_SPAN512_H
 

@@ -3,6 +3,8 @@
 
 #include <math.h>
 
+#include "norm256.h"
+
 /* The exact method and the ROM generator use only IEEE sqrt, divide and power-of-two scaling,
  * each correctly rounded, and no multiply-add a compiler could contract: the same codes come
  * out under any compiler and flags. */
@@ -29,6 +31,7 @@ void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d)
     u->iterations = d->norm_nr_iterations;
     u->rnd = (fx_round)d->norm_round;
     u->lut_entries = 0;
+    u->kernel = 0;
     if (u->method != SPANFX_NORM_LUT && u->method != SPANFX_NORM_LUT_LERP && u->method != SPANFX_NORM_LUT_NR)
         return;
     const int k = u->k, quarter = 1 << (k - 2);
@@ -39,6 +42,10 @@ void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d)
         double m = ldexp((double)(quarter + j) + (ends ? 0.0 : 0.5), -k);
         u->lut[j] = (uint32_t)round_even(ldexp(1.0, u->fr) / sqrt(m));
     }
+#if SPANFX_NORM256
+    const int base = u->fn + u->fr - u->fu - u->fs / 2;
+    u->kernel = spanfx_norm256_usable(u, base + 1 >= 1 ? 0 : -base);
+#endif
 }
 
 int spanfx_norm_cycles(const spanfx_norm_unit *u, int pipelined)
@@ -177,6 +184,10 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
     int32_t v[3][NB], S[NB], Sr[NB], R[NB], q[NB];
     for (int64_t p0 = 0; p0 < n; p0 += NB) {
         const int m = (int)(n - p0 < NB ? n - p0 : NB);
+#if SPANFX_NORM256
+        /* the kernel's codes are the loops' below; a block it cannot count is left to them */
+        if (u->kernel && !norm256_block(u, rnd, in, p0, m, out, up, base, ilo, ihi, shi, olo, ohi, &degenerate)) continue;
+#endif
         /* The input registers saturate to sQ1.fn and N.N truncates to uQ2.fs and saturates.
          * A block is first bounded (a minimum and maximum per component): one that stays
          * inside both formats, as interpolated unit vectors do, needs neither clamp nor count;

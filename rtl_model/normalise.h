@@ -82,6 +82,7 @@ typedef struct spanfx_norm_unit {
     fx_round rnd;
     int lut_entries;
     uint32_t lut[SPANFX_NORM_MAX_LUT];  /* uQ1.fr */
+    int kernel;           /* 1: the table methods' clean blocks eight pixels at a time (norm256.h) */
 } spanfx_norm_unit;
 
 void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d);

@@ -1,6 +1,8 @@
 /* shader.c: per-pixel shader (contract in shader.h). */
 #include "shader.h"
 
+#include "shade256.h"
+
 void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lights, const int64_t *light,
                         const int64_t *half, int channels)
 {
@@ -17,6 +19,10 @@ void spanfx_shader_init(spanfx_shader_unit *u, const spanfx_design *d, int n_lig
             u->L[k][i] = light[k * 3 + i];
             u->H[k][i] = half[k * 3 + i];
         }
+    u->kernel = 0;
+#if SPANFX_SHADE256
+    u->kernel = spanfx_shade256_usable(u);
+#endif
 }
 
 /* max(0, v) for v with `frac` fraction bits, at pf fraction bits with rounding `rnd` (a
@@ -204,6 +210,12 @@ SPANFX_VECTORISED void spanfx_shader_run(const spanfx_shader_unit *u, const span
                                          spanfx_counters *c)
 {
     uint64_t *sat = &c->sat[SPANFX_UNIT_SHADER];
+#if SPANFX_SHADE256
+    if (u->kernel && shade256_fits(u, pw, m, lights)) {
+        shade256_run(u, u->rnd, pw, m, nrm, n, out, sat);
+        return;
+    }
+#endif
     switch (u->rnd) {
     case FX_TRUNC: shade_all(u, FX_TRUNC, pw, m, nrm, lights, n, out, sat); break;
     case FX_HALF_UP: shade_all(u, FX_HALF_UP, pw, m, nrm, lights, n, out, sat); break;

@@ -43,6 +43,7 @@ typedef struct spanfx_shader_unit {
     int channels;         /* colour channels: 3, or 1 for a grey stream (presence.h) */
     int64_t L[SPANFX_MAX_LIGHTS][3];
     int64_t H[SPANFX_MAX_LIGHTS][3];
+    int kernel;           /* 1: calls the kernel takes eight pixels at a time (shade256.h) */
 } spanfx_shader_unit;
 
 typedef struct spanfx_material_regs {

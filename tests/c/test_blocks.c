@@ -5,12 +5,15 @@
  * formats, including designs whose scaling shift would be negative) and random inputs
  * (saturating, degenerate and ordinary). tests/test_bitexact.py runs the same images through
  * the builds of every x86-64 level. */
+#define _POSIX_C_SOURCE 200112L
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "../../rtl_model/normalise.h"
 #include "../../rtl_model/quant.h"
+#include "../../rtl_model/shade256.h"
 #include "../../rtl_model/shader.h"
 #include "../../rtl_model/spandda.h"
 #include "check.h"
@@ -131,11 +134,27 @@ static int64_t random_component(int fn, int fs)
     }
 }
 
-static void normaliser(void)
+static int cpu_avx2(void)
+{
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2");
+#else
+    return 0;
+#endif
+}
+
+/* With `kernel` the unit draws the blocks it can with the AVX2 kernel (norm256.h) where the
+ * processor has it; without, SPANFX_NORM256=0 keeps the block loops. */
+static void normaliser(int kernel)
 {
     static int64_t in[3][N];
     static int32_t out[3][N];
-    int mismatched = 0, designs = 0;
+    int mismatched = 0, designs = 0, kernel_designs = 0;
+    if (kernel)
+        unsetenv("SPANFX_NORM256");
+    else
+        setenv("SPANFX_NORM256", "0", 1);
     for (int trial = 0; trial < 2100; trial++) {
         spanfx_design d = random_norm_design(trial % 7);
         char err[256];
@@ -143,11 +162,13 @@ static void normaliser(void)
         designs++;
         spanfx_norm_unit u;
         spanfx_norm_init(&u, &d);
+        kernel_designs += u.kernel;
         const int n = pick(1, N);
         /* the kinds of every pixel mixed; all unit-ish (blocks inside the input and N.N
          * formats, which skip the clamps); unit-ish with one pixel of any kind (a rare event in
-         * an otherwise clean block); long but inside sQ1.fn (N.N saturates alone) */
-        const int profile = trial / 7 % 4;
+         * an otherwise clean block); long but inside sQ1.fn (N.N saturates alone); unit-ish with
+         * a third of the pixels zero (degenerate pixels anywhere in a clean block) */
+        const int profile = trial / 7 % 5;
         const int64_t one = INT64_C(1) << u.fn;
         for (int p = 0; p < n; p++)
             for (int i = 0; i < 3; i++)
@@ -158,6 +179,10 @@ static void normaliser(void)
             const int p = pick(0, n - 1);
             for (int i = 0; i < 3; i++) in[i][p] = random_component(u.fn, u.fs);
         }
+        if (profile == 4)
+            for (int p = 0; p < n; p++)
+                if (check_rand() % 3 == 0)
+                    for (int i = 0; i < 3; i++) in[i][p] = 0;
         const int64_t *const ip[3] = {in[0], in[1], in[2]};
         int32_t *const op[3] = {out[0], out[1], out[2]};
         spanfx_counters c;
@@ -173,13 +198,18 @@ static void normaliser(void)
         }
         bad += sat != c.sat[SPANFX_UNIT_NORMALISE] || degen != c.norm_degenerate;
         if (bad && mismatched++ < 5)
-            CHECK(0, "normaliser method %d fn %d fs %d fr %d fu %d k %d it %d round %d: %d mismatches", d.norm_method,
-                  d.normal_dda_frac_bits, d.norm_sq_frac_bits, d.norm_frac_bits, d.unit_frac_bits, d.norm_lut_bits,
-                  d.norm_nr_iterations, d.norm_round, bad);
+            CHECK(0, "normaliser kernel %d method %d fn %d fs %d fr %d fu %d k %d it %d round %d: %d mismatches",
+                  u.kernel, d.norm_method, d.normal_dda_frac_bits, d.norm_sq_frac_bits, d.norm_frac_bits,
+                  d.unit_frac_bits, d.norm_lut_bits, d.norm_nr_iterations, d.norm_round, bad);
         else
             CHECK(!bad, "normaliser block = pixel");
     }
     CHECK(designs > 1500, "random normaliser designs valid (%d)", designs);
+    /* the kernel takes the table methods' designs with N.N at most 22 fraction bits */
+    if (kernel && cpu_avx2())
+        CHECK(kernel_designs > designs / 5, "normaliser kernel drew %d of %d designs", kernel_designs, designs);
+    else
+        CHECK(kernel_designs == 0, "normaliser kernel off: %d designs drew with it", kernel_designs);
 }
 
 /* ---- shader, one pixel ---- */
@@ -219,7 +249,7 @@ static void shade_pixel(const spanfx_shader_unit *u, const spanfx_power_unit *pw
         }
         for (int ch = 0; ch < 3; ch++) acc[ch] += m->diffuse[k][ch] * d + m->specular[k][ch] * y;
     }
-    for (int ch = 0; ch < 3; ch++)
+    for (int ch = 0; ch < u->channels; ch++)
         out[ch] = fx_narrow(acc[ch], u->cf + pf - u->fo, fx_sq(2, u->fo), u->rnd, FX_SAT, sat);
 }
 
@@ -229,11 +259,17 @@ static int64_t random_unit(int fu)
     return (int64_t)(check_rand() % (unsigned long long)(2 * one + 1)) - one; /* up to |N'_i| = 1 each */
 }
 
-static void shader(void)
+/* With `kernel` the unit shades the calls it can with the AVX2 kernel (shade256.h) where the
+ * processor has it; without, SPANFX_SHADE256=0 keeps the block loops. */
+static void shader(int kernel)
 {
     static int32_t nv[3][N], lv[SPANFX_MAX_LIGHTS][6][N];
     static int64_t out[3][N];
-    int mismatched = 0, designs = 0;
+    int mismatched = 0, designs = 0, kernel_calls = 0;
+    if (kernel)
+        unsetenv("SPANFX_SHADE256");
+    else
+        setenv("SPANFX_SHADE256", "0", 1);
     for (int trial = 0; trial < 1500; trial++) {
         spanfx_design d;
         spanfx_design_set_default(&d);
@@ -246,6 +282,17 @@ static void shader(void)
         d.shade_frac_bits = pick(8, 20);
         d.shade_model = pick(0, 1);
         d.shade_round = pick(0, 2);
+        /* a third of the trials the usual chip: Blinn, the power table, the lights constant,
+         * formats whose colour sums fit 32 bits (the kernel's calls, where it runs) */
+        const int usual = trial % 3 == 0;
+        if (usual) {
+            d.unit_frac_bits = pick(6, 13);
+            d.power_frac_bits = pick(8, 12);
+            d.power_lut_bits = pick(2, d.power_frac_bits - 1);
+            d.power_method = SPANFX_POW_LUT;
+            d.color_frac_bits = pick(4, 12);
+            d.shade_model = 0;
+        }
         char err[256];
         if (spanfx_design_check(&d, err, sizeof err) != 0) continue;
         designs++;
@@ -254,7 +301,8 @@ static void shader(void)
         for (int k = 0; k < nl; k++)
             for (int i = 0; i < 3; i++) L[k][i] = random_unit(fu), Hc[k][i] = random_unit(fu);
         spanfx_shader_unit u;
-        spanfx_shader_init(&u, &d, nl, &L[0][0], &Hc[0][0], 3);
+        const int channels = trial % 4 == 3 ? 1 : 3; /* a grey chip shades one channel */
+        spanfx_shader_init(&u, &d, nl, &L[0][0], &Hc[0][0], channels);
         spanfx_power_unit pw;
         spanfx_power_init(&pw, &d);
         spanfx_power_load(&pw, pick(1, 200));
@@ -272,7 +320,7 @@ static void shader(void)
         /* every other trial, some lights come per pixel (point lights, a local viewer) */
         spanfx_light_vectors vec;
         memset(&vec, 0, sizeof vec);
-        const int interp = trial % 2;
+        const int interp = !usual && trial % 2;
         for (int k = 0; k < nl; k++) {
             const int per_pixel = interp && (k % 2 == 0);
             for (int i = 0; i < 3; i++) {
@@ -282,7 +330,7 @@ static void shader(void)
         }
         /* every other trial, vectors of at most unit length: dot products that never reach 1,
          * so blocks the clamps pass without counting */
-        const int halve = trial % 2;
+        const int halve = trial / 2 % 2;
         for (int p = 0; p < n; p++) {
             for (int i = 0; i < 3; i++) nv[i][p] = (int32_t)(random_unit(fu) / (1 + halve));
             for (int k = 0; k < nl; k++)
@@ -293,6 +341,9 @@ static void shader(void)
         spanfx_counters c;
         memset(&c, 0, sizeof c);
         spanfx_shader_run(&u, &pw, &m, np, interp ? &vec : NULL, n, op, &c);
+#if SPANFX_SHADE256
+        kernel_calls += u.kernel && shade256_fits(&u, &pw, &m, interp ? &vec : NULL);
+#endif
         uint64_t sat = 0;
         int bad = 0;
         for (int p = 0; p < n; p++) {
@@ -304,17 +355,21 @@ static void shader(void)
                     Hp[k][i] = vec.lv[k][0] && interp ? lv[k][3 + i][p] : Hc[k][i];
                 }
             shade_pixel(&u, &pw, &m, nn, Lp, Hp, o, &sat);
-            bad += o[0] != out[0][p] || o[1] != out[1][p] || o[2] != out[2][p];
+            for (int ch = 0; ch < channels; ch++) bad += o[ch] != out[ch][p];
         }
         bad += sat != c.sat[SPANFX_UNIT_SHADER];
         if (bad && mismatched++ < 5)
-            CHECK(0, "shader fu %d pf %d k %d power %d cf %d fo %d model %d round %d lights %d interp %d: %d mismatches",
-                  fu, d.power_frac_bits, d.power_lut_bits, d.power_method, d.color_frac_bits, d.shade_frac_bits,
-                  d.shade_model, d.shade_round, nl, interp, bad);
+            CHECK(0, "shader kernel %d fu %d pf %d k %d power %d cf %d fo %d model %d round %d lights %d interp %d "
+                  "channels %d: %d mismatches", u.kernel, fu, d.power_frac_bits, d.power_lut_bits, d.power_method,
+                  d.color_frac_bits, d.shade_frac_bits, d.shade_model, d.shade_round, nl, interp, channels, bad);
         else
             CHECK(!bad, "shader block = pixel");
     }
     CHECK(designs > 1000, "random shader designs valid (%d)", designs);
+    if (kernel && cpu_avx2())
+        CHECK(kernel_calls > designs / 5, "shader kernel shaded %d of %d calls", kernel_calls, designs);
+    else
+        CHECK(kernel_calls == 0, "shader kernel off: %d calls shaded with it", kernel_calls);
 }
 
 /* ---- span DDA and quantiser, one pixel ---- */
@@ -372,8 +427,10 @@ static void dda_and_quant(void)
 
 int main(void)
 {
-    normaliser();
-    shader();
+    normaliser(1);
+    normaliser(0);
+    shader(1);
+    shader(0);
     dda_and_quant();
     return check_report("test_blocks");
 }

@@ -1,0 +1,165 @@
+/* The shader eight pixels at a time with AVX2, for the usual chip: the lights the frame's
+ * constants, the Blinn model, the power unit's table (or no specular term), and formats whose
+ * sums fit 32 bits. Picked when the unit is set up (spanfx_shader_init sets u->kernel) and per
+ * call from the material (shade256_fits); SPANFX_SHADE256=0 in the environment keeps the block
+ * loops.
+ *
+ * The contract is shader.h's, the block loops' own: per light d = max(0, N'.L) and x =
+ * max(0, N'.H) narrowed to uQ1.pf with the rounding mode and saturating at 1, y = table[(x +
+ * 2^(pf-k-1)) >> (pf-k)] where N'.L > 0 (else 0), c = A 2^pf + sum D d + S y narrowed to sQ2.fo
+ * with the rounding mode, saturating; each saturated d, each saturated x of a lit pixel and each
+ * saturated colour counted once. The values stay 32 bits wide: N' and the vectors are sQ1.fu
+ * with fu <= 13, so a dot product is below 2^30 in magnitude; the colour sum's bound (the
+ * material's colours times 2^pf, and one rounding bias) is checked below 2^31 per call. Integer
+ * operations only: the same codes and counts as the block loops (tests/c/test_blocks.c holds
+ * spanfx_shader_run to a pixel-at-a-time reading of the contract with the kernel and without). */
+#ifndef SPANFX_SHADE256_H
+#define SPANFX_SHADE256_H
+
+#include <stdint.h>
+#include <stdlib.h>
+
+#include "shader.h"
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(SPANFX_PORTABLE)
+#define SPANFX_SHADE256 1
+#include <immintrin.h>
+
+#define SHADE256_TARGET __attribute__((target("avx2,popcnt")))
+
+/* Whether the unit's formats are those the kernel is exact for, on a processor with AVX2 */
+static inline int spanfx_shade256_usable(const spanfx_shader_unit *u)
+{
+    if (u->phong || u->fu > 13 || u->cf + u->pf < u->fo) return 0;
+    const char *env = getenv("SPANFX_SHADE256");
+    if (env && env[0] == '0') return 0;
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
+}
+
+/* Whether this call's lights, material and power unit are the kernel's: constant lights, the
+ * table or no specular term, and the colour sum with its rounding bias below 2^31 */
+static inline int shade256_fits(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
+                                const spanfx_material_regs *mat, const spanfx_light_vectors *lights)
+{
+    if (mat->has_specular && pw->method != SPANFX_POW_LUT) return 0;
+    int64_t bound = INT64_C(1) << (u->cf + u->pf - u->fo);
+    for (int ch = 0; ch < u->channels; ch++) {
+        int64_t b = mat->ambient[ch] < 0 ? -mat->ambient[ch] : mat->ambient[ch];
+        for (int k = 0; k < u->n_lights; k++) {
+            if (lights && lights->lv[k][0]) return 0;
+            const int64_t dc = mat->diffuse[k][ch], sc = mat->has_specular ? mat->specular[k][ch] : 0;
+            b += (dc < 0 ? -dc : dc) + (sc < 0 ? -sc : sc);
+            if (b > INT64_C(1) << 30) return 0;
+        }
+        if ((b << u->pf) + bound >= INT64_C(1) << 31) return 0;
+    }
+    return 1;
+}
+
+/* floor((v + bias) / 2^n) of the 32-bit lanes, n >= 0, with the rounding mode's bias: 2^(n-1)
+ * - 1 + bit n of v (half even), 2^(n-1) (half up), 0 (trunc); v + bias below 2^31 */
+SHADE256_TARGET __attribute__((always_inline)) static inline __m256i shade256_shr(__m256i v, int n, fx_round rnd)
+{
+    if (n == 0) return v;
+    const __m128i s = _mm_cvtsi32_si128(n);
+    if (rnd == FX_HALF_UP) v = _mm256_add_epi32(v, _mm256_set1_epi32(1 << (n - 1)));
+    if (rnd == FX_HALF_EVEN)
+        v = _mm256_add_epi32(_mm256_add_epi32(v, _mm256_set1_epi32((1 << (n - 1)) - 1)),
+                             _mm256_and_si256(_mm256_srl_epi32(v, s), _mm256_set1_epi32(1)));
+    return _mm256_sra_epi32(v, s);
+}
+
+/* max(0, v) of a dot product at 2 fu fraction bits, at pf bits (shader.c, positive_part) */
+SHADE256_TARGET __attribute__((always_inline)) static inline __m256i shade256_positive(__m256i v, int fu2, int pf,
+                                                                                      fx_round rnd)
+{
+    v = _mm256_max_epi32(v, _mm256_setzero_si256());
+    return fu2 >= pf ? shade256_shr(v, fu2 - pf, rnd) : _mm256_sll_epi32(v, _mm_cvtsi32_si128(pf - fu2));
+}
+
+/* Pixels [0, m) of N' (nrm) into out, m <= 8 lanes read from nrm (padded by the caller when the
+ * pixels run out); returns the events of the lanes in `live` */
+SHADE256_TARGET __attribute__((always_inline)) static inline uint64_t
+shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw, const spanfx_material_regs *mat,
+               const int32_t *const nrm[3], int64_t *const out[3], unsigned live)
+{
+    const int pf = u->pf, fu2 = 2 * u->fu, nch = u->channels;
+    const __m256i one = _mm256_set1_epi32(1 << pf), zero = _mm256_setzero_si256();
+    const __m256i nx = _mm256_loadu_si256((const __m256i *)nrm[0]), ny = _mm256_loadu_si256((const __m256i *)nrm[1]),
+                  nz = _mm256_loadu_si256((const __m256i *)nrm[2]);
+    __m256i acc[3];
+    unsigned events = 0;
+    for (int ch = 0; ch < nch; ch++) acc[ch] = _mm256_set1_epi32((int32_t)(mat->ambient[ch] * (INT64_C(1) << pf)));
+    for (int k = 0; k < u->n_lights; k++) {
+#define DOT(V)                                                                                                    \
+    _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(nx, _mm256_set1_epi32((int32_t)(V)[0])),                  \
+                                      _mm256_mullo_epi32(ny, _mm256_set1_epi32((int32_t)(V)[1]))),                 \
+                     _mm256_mullo_epi32(nz, _mm256_set1_epi32((int32_t)(V)[2])))
+        const __m256i nl = DOT(u->L[k]);
+        const __m256i dp = shade256_positive(nl, fu2, pf, rnd);
+        const __m256i dsat = _mm256_cmpgt_epi32(dp, one);
+        events += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(dsat)) & live);
+        const __m256i d = _mm256_min_epi32(dp, one);
+        __m256i y = zero;
+        if (mat->has_specular) {
+            const __m256i lit = _mm256_cmpgt_epi32(nl, zero);
+            const __m256i xp = shade256_positive(DOT(u->H[k]), fu2, pf, rnd);
+            const __m256i xsat = _mm256_and_si256(_mm256_cmpgt_epi32(xp, one), lit);
+            events += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(xsat)) & live);
+            const __m256i x = _mm256_min_epi32(xp, one);
+            const int sh = pw->f - pw->k;
+            const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
+                                                 _mm_cvtsi32_si128(sh));
+            y = _mm256_and_si256(_mm256_i32gather_epi32((const int *)pw->table, idx, 4), lit);
+        }
+#undef DOT
+        for (int ch = 0; ch < nch; ch++) {
+            acc[ch] = _mm256_add_epi32(acc[ch], _mm256_mullo_epi32(d, _mm256_set1_epi32((int32_t)mat->diffuse[k][ch])));
+            if (mat->has_specular)
+                acc[ch] = _mm256_add_epi32(acc[ch], _mm256_mullo_epi32(y, _mm256_set1_epi32((int32_t)mat->specular[k][ch])));
+        }
+    }
+    const int shift = u->cf + pf - u->fo;
+    const __m256i hi = _mm256_set1_epi32((1 << (u->fo + 2)) - 1), lo = _mm256_set1_epi32(-(1 << (u->fo + 2)));
+    for (int ch = 0; ch < nch; ch++) {
+        const __m256i r = shade256_shr(acc[ch], shift, rnd);
+        const __m256i above = _mm256_cmpgt_epi32(r, hi), below = _mm256_cmpgt_epi32(lo, r);
+        events += (unsigned)__builtin_popcount(
+            (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_or_si256(above, below))) & live);
+        const __m256i c = _mm256_max_epi32(_mm256_min_epi32(r, hi), lo);
+        _mm256_storeu_si256((__m256i *)out[ch], _mm256_cvtepi32_epi64(_mm256_castsi256_si128(c)));
+        _mm256_storeu_si256((__m256i *)(out[ch] + 4), _mm256_cvtepi32_epi64(_mm256_extracti128_si256(c, 1)));
+    }
+    return events;
+}
+
+/* n pixels, the events added to *sat */
+SHADE256_TARGET static inline void shade256_run(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw,
+                                                const spanfx_material_regs *mat, const int32_t *const nrm[3], int64_t n,
+                                                int64_t *const out[3], uint64_t *sat)
+{
+    uint64_t events = 0;
+    int64_t p = 0;
+    for (; p + 8 <= n; p += 8) {
+        const int32_t *const x[3] = {nrm[0] + p, nrm[1] + p, nrm[2] + p};
+        int64_t *const o[3] = {out[0] + p, u->channels > 1 ? out[1] + p : NULL, u->channels > 1 ? out[2] + p : NULL};
+        events += shade256_group(u, rnd, pw, mat, x, o, 0xffu);
+    }
+    if (p < n) {
+        /* the last pixels, padded with copies of the first of them */
+        int32_t xt[3][8];
+        int64_t ot[3][8];
+        for (int i = 0; i < 3; i++)
+            for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (p + l < n ? l : 0)];
+        const int32_t *const x[3] = {xt[0], xt[1], xt[2]};
+        int64_t *const o[3] = {ot[0], ot[1], ot[2]};
+        events += shade256_group(u, rnd, pw, mat, x, o, (1u << (n - p)) - 1u);
+        for (int ch = 0; ch < u->channels; ch++)
+            for (int l = 0; p + l < n; l++) out[ch][p + l] = ot[ch][l];
+    }
+    SPANFX_COUNT(*sat, events);
+}
+#endif
+
+#endif

@@ -3,6 +3,7 @@
 
 #include <stdlib.h>
 
+#include "depth256.h"
 #include "fixed.h"
 
 int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t rows)
@@ -12,6 +13,10 @@ int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t row
     u->row0 = 0;
     u->bits = spanfx_depth_bits(d);
     u->func = d->depth_func;
+    u->kernel = 0;
+#if SPANFX_DEPTH256
+    u->kernel = spanfx_depth256_usable();
+#endif
     u->zbuf = malloc((size_t)npix * sizeof *u->zbuf);
     return u->zbuf ? 0 : -1;
 }
@@ -178,6 +183,9 @@ SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, co
         for (int64_t k = 0; k < n; k++) (void)fx_narrow(z[k], shift, zf, FX_HALF_EVEN, FX_SAT, &events);
         *sat += events;
     }
+#if SPANFX_DEPTH256
+    if (u->kernel) return spanfx_depth256(u, zc, n, seg, nseg, codes, prim, rgb, ids, W);
+#endif
     switch (u->func) {
     case 0: return depth_segs_loop(u, 0, zc, seg, nseg, codes, prim, rgb, ids, W);
     case 1: return depth_segs_loop(u, 1, zc, seg, nseg, codes, prim, rgb, ids, W);

@@ -31,6 +31,7 @@ typedef struct spanfx_depth_unit {
     int bits;          /* spanfx_depth_bits */
     int func;          /* depth_func */
     int64_t row0;      /* the frame row of the buffer's first: a buffer may hold one band of rows */
+    int kernel;        /* 1: spanfx_depth_write_segs tests eight fragments at a time (depth256.h) */
 } spanfx_depth_unit;
 
 /* Allocates and clears the buffer for the design's frame. 0, or -1 when memory runs out. */

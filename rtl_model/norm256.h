@@ -80,16 +80,18 @@ typedef struct norm256_consts {
     int nrun, use_tab, up, base;
 } norm256_consts;
 
-/* Eight pixels: the registers x[i][0..8) -> o[i][0..8). Returns -1 when a register lies outside
- * sQ1.fn or N.N outside uQ2.fs (the block loops clamp and count such pixels), else the mask of
- * the lanes with S = 0. */
-NORM256_TARGET __attribute__((always_inline)) static inline int
+/* Eight pixels: the registers x[i][0..8) -> o[i][0..8). Sets lanes of *bad where a register lies
+ * outside sQ1.fn, N.N outside uQ2.fs or an output saturates (the block loops clamp and count
+ * such pixels; the lanes' codes here are then meaningless, but every table index stays inside
+ * the table). Returns the mask of the lanes with S = 0. No branch on the data: the groups of a
+ * block overlap in the pipeline. */
+NORM256_TARGET __attribute__((always_inline)) static inline unsigned
 norm256_group(const spanfx_norm_unit *u, fx_round rnd, const norm256_consts *kc, const int64_t *const x[3],
-              int32_t *const o[3], __m256i *clamped)
+              int32_t *const o[3], __m256i *bad)
 {
     const int fr = u->fr, g = fr + 2, k = u->k;
     const __m256i zero = _mm256_setzero_si256();
-    __m256i va[3], vb[3], sa = zero, sb = zero, outside = zero;
+    __m256i va[3], vb[3], sa = zero, sb = zero, outside = *bad;
     for (int i = 0; i < 3; i++) {
         va[i] = _mm256_loadu_si256((const __m256i *)x[i]);
         vb[i] = _mm256_loadu_si256((const __m256i *)(x[i] + 4));
@@ -105,7 +107,6 @@ norm256_group(const spanfx_norm_unit *u, fx_round rnd, const norm256_consts *kc,
     sa = _mm256_srl_epi64(sa, sq);
     sb = _mm256_srl_epi64(sb, sq);
     outside = _mm256_or_si256(outside, _mm256_or_si256(_mm256_cmpgt_epi64(sa, kc->shi), _mm256_cmpgt_epi64(sb, kc->shi)));
-    if (!_mm256_testz_si256(outside, outside)) return -1;
     const __m256i S = norm256_pack(sa, sb);
     const __m256i degenerate = _mm256_cmpeq_epi32(S, zero);
     const __m256i Sr = _mm256_max_epi32(S, _mm256_set1_epi32(1));
@@ -128,7 +129,8 @@ norm256_group(const spanfx_norm_unit *u, fx_round rnd, const norm256_consts *kc,
             R = _mm256_blendv_epi8(R, _mm256_permutevar8x32_epi32(kc->tab[c], j),
                                    _mm256_cmpeq_epi32(run, _mm256_set1_epi32(c)));
     } else {
-        R = _mm256_i32gather_epi32((const int *)u->lut, j, 4);
+        const __m256i jc = _mm256_min_epi32(_mm256_max_epi32(j, zero), _mm256_set1_epi32(u->lut_entries - 1));
+        R = _mm256_i32gather_epi32((const int *)u->lut, jc, 4);
     }
     if (u->method == SPANFX_NORM_LUT_NR && u->iterations > 0) {
         const __m256i M = _mm256_srlv_epi32(_mm256_sllv_epi32(Sr, _mm256_max_epi32(_mm256_sub_epi32(vg, q2), zero)),
@@ -148,11 +150,12 @@ norm256_group(const spanfx_norm_unit *u, fx_round rnd, const norm256_consts *kc,
     const __m256i R_a = _mm256_cvtepu32_epi64(_mm256_castsi256_si128(R)),
                   R_b = _mm256_cvtepu32_epi64(_mm256_extracti128_si256(R, 1));
     for (int i = 0; i < 3; i++) {
-        const __m256i ta = norm256_round(_mm256_mul_epi32(va[i], R_a), sh_a, rnd, kc->olo, kc->ohi, clamped);
-        const __m256i tb = norm256_round(_mm256_mul_epi32(vb[i], R_b), sh_b, rnd, kc->olo, kc->ohi, clamped);
+        const __m256i ta = norm256_round(_mm256_mul_epi32(va[i], R_a), sh_a, rnd, kc->olo, kc->ohi, &outside);
+        const __m256i tb = norm256_round(_mm256_mul_epi32(vb[i], R_b), sh_b, rnd, kc->olo, kc->ohi, &outside);
         _mm256_storeu_si256((__m256i *)o[i], norm256_pack(ta, tb));
     }
-    return _mm256_movemask_ps(_mm256_castsi256_ps(degenerate));
+    *bad = outside;
+    return (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(degenerate));
 }
 
 /* Pixels [p0, p0 + m) of the block loops' registers `in` into out, m <= 256, the input format
@@ -180,15 +183,13 @@ NORM256_TARGET static int norm256_block(const spanfx_norm_unit *u, fx_round rnd,
             for (int l = 0; l < 8; l++) e[l] = 8 * c + l < u->lut_entries ? (int32_t)u->lut[8 * c + l] : 0;
             kc.tab[c] = _mm256_loadu_si256((const __m256i *)e);
         }
-    __m256i clamped = _mm256_setzero_si256();
+    __m256i bad = _mm256_setzero_si256();
     uint64_t degen = 0;
     int p = 0;
     for (; p + 8 <= m; p += 8) {
         const int64_t *const x[3] = {in[0] + p0 + p, in[1] + p0 + p, in[2] + p0 + p};
         int32_t *const o[3] = {out[0] + p0 + p, out[1] + p0 + p, out[2] + p0 + p};
-        const int dm = norm256_group(u, rnd, &kc, x, o, &clamped);
-        if (dm < 0) return 1;
-        degen += (uint64_t)__builtin_popcount((unsigned)dm);
+        degen += (uint64_t)__builtin_popcount(norm256_group(u, rnd, &kc, x, o, &bad));
     }
     if (p < m) {
         /* the last pixels, padded with copies of the first of them */
@@ -198,13 +199,11 @@ NORM256_TARGET static int norm256_block(const spanfx_norm_unit *u, fx_round rnd,
             for (int l = 0; l < 8; l++) xt[i][l] = in[i][p0 + p + (p + l < m ? l : 0)];
         const int64_t *const x[3] = {xt[0], xt[1], xt[2]};
         int32_t *const o[3] = {ot[0], ot[1], ot[2]};
-        const int dm = norm256_group(u, rnd, &kc, x, o, &clamped);
-        if (dm < 0) return 1;
-        degen += (uint64_t)__builtin_popcount((unsigned)dm & ((1u << (m - p)) - 1u));
+        degen += (uint64_t)__builtin_popcount(norm256_group(u, rnd, &kc, x, o, &bad) & ((1u << (m - p)) - 1u));
         for (int i = 0; i < 3; i++)
             for (int l = 0; p + l < m; l++) out[i][p0 + p + l] = ot[i][l];
     }
-    if (!_mm256_testz_si256(clamped, clamped)) return 1;
+    if (!_mm256_testz_si256(bad, bad)) return 1;
     *degenerate += degen;
     return 0;
 }

@@ -2,7 +2,9 @@
  * fragments (first against the cleared buffer, then equal, nearer and farther codes), the buffer
  * keeping exactly the passing codes, z rounded to nearest even into uQ0.depth_bits with ties
  * and saturation (counted) at both ends. */
+#define _POSIX_C_SOURCE 200112L
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "check.h"
@@ -139,9 +141,21 @@ static void fused_write_is_run_then_writes(void)
 
 /* A block of runs on several rows in one call against spanfx_depth_write run by run: the same
  * buffer, frame, passes and saturation count, runs overlapping one another within a block, z
- * within range or beyond either end, blocks of 1 to 300 fragments. */
-static void block_write_is_runs(void)
+ * within range or beyond either end, blocks of 1 to 300 fragments, runs at the row's end. With
+ * `kernel` the block writes take the AVX2 kernel (depth256.h) where the processor has it;
+ * without, SPANFX_DEPTH256=0 keeps the fragment loop. */
+static void block_write_is_runs(int kernel)
 {
+    if (kernel)
+        unsetenv("SPANFX_DEPTH256");
+    else
+        setenv("SPANFX_DEPTH256", "0", 1);
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    __builtin_cpu_init();
+    const int avx2 = __builtin_cpu_supports("avx2");
+#else
+    const int avx2 = 0;
+#endif
     uint64_t state = 777;
     enum { WD = 48, HT = 4 };
     for (int f = LESS; f <= ALWAYS; f++)
@@ -154,6 +168,7 @@ static void block_write_is_runs(void)
             d.depth_func = f;
             spanfx_depth_unit a, b;
             CHECK(spanfx_depth_init(&a, &d) == 0 && spanfx_depth_init(&b, &d) == 0, "init");
+            CHECK(b.kernel == (kernel && avx2), "the depth kernel %s", kernel && avx2 ? "on" : "off");
             static uint16_t rgb_a[WD * HT * 3], rgb_b[WD * HT * 3];
             int32_t ids_a[WD * HT], ids_b[WD * HT];
             memset(rgb_a, 0, sizeof rgb_a);
@@ -205,6 +220,7 @@ int main(void)
     compare_table();
     rounding_and_saturation();
     fused_write_is_run_then_writes();
-    block_write_is_runs();
+    block_write_is_runs(1);
+    block_write_is_runs(0);
     return check_report("test_depth");
 }

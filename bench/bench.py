@@ -62,7 +62,18 @@ def machine() -> dict:
             "flags": "-std=c11 -O3 -falign-loops=32 -fPIC (Makefile); the stage loops built per x86-64 level, "
                      "picked at load (SPANFX_VECTORISED)",
             "library": str(native.library_path()), "git_revision": rev,
-            "span_kernel": SPAN_KERNELS.get(int(native.lib().spanfx_span_kernel()), "?")}
+            "span_kernel": SPAN_KERNELS.get(int(native.lib().spanfx_span_kernel()), "?"),
+            "stage_kernels": stage_kernels(int(native.lib().spanfx_stage_kernels()))}
+
+
+# spanfx_stage_kernels: the AVX2 kernels of the Phong stages and the depth writes, by bit
+STAGE_KERNELS = ((1, "normaliser (rtl_model/norm256.h)"), (2, "shader (shade256.h)"),
+                 (4, "depth block writes (depth256.h)"))
+
+
+def stage_kernels(bits: int) -> str:
+    names = [name for bit, name in STAGE_KERNELS if bits & bit]
+    return "AVX2 " + ", ".join(names) if names else "none (the block loops)"
 
 
 def full_screen(W: int, H: int, shading: int) -> ScreenPrims:
@@ -421,7 +432,8 @@ def markdown(r: dict) -> str:
     m = r["machine"]
     lines = [f"# spanfx benchmark ({m['git_revision']})", "",
              f"{m['cpu']}, {m['cores']} cores; {m['compiler']}, {m['flags']}; the fitting Gouraud and flat "
-             f"rows' span kernel: {m.get('span_kernel', '?')}; Python {m['python']}. One thread, "
+             f"rows' span kernel: {m.get('span_kernel', '?')}; the Phong stages' and depth writes' kernels: "
+             f"{m.get('stage_kernels', '?')}; Python {m['python']}. One thread, "
              "median of several runs, C calls only.", "",
              "| case | pixels shaded | model Mpix/s (median) | model, best run | reference Mpix/s |",
              "|---|---|---|---|---|"]

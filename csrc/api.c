@@ -12,11 +12,13 @@
 
 #include "../rtl_model/area.h"
 #include "../rtl_model/cycles.h"
+#include "../rtl_model/depth.h"
 #include "../rtl_model/presence.h"
 #include "../rtl_model/normalise.h"
 #include "../rtl_model/polygon.h"
 #include "../rtl_model/power.h"
 #include "../rtl_model/recip.h"
+#include "../rtl_model/shader.h"
 
 const char *spanfx_version(void) { return SPANFX_VERSION; }
 
@@ -204,6 +206,24 @@ int spanfx_render_threads(const spanfx_design *d, const spanfx_stream *s, uint16
 int spanfx_span_kernel(void)
 {
     return spanfx_engine_span_kernel();
+}
+
+int spanfx_stage_kernels(void)
+{
+    spanfx_design d;
+    spanfx_design_set_default(&d);
+    d.height = 1;
+    spanfx_norm_unit nu;
+    spanfx_norm_init(&nu, &d);
+    spanfx_shader_unit su;
+    spanfx_shader_init(&su, &d, 0, NULL, NULL, 3);
+    spanfx_depth_unit du;
+    int depth = 0;
+    if (spanfx_depth_alloc(&du, &d, 1) == 0) {
+        depth = du.kernel;
+        spanfx_depth_free(&du);
+    }
+    return (nu.kernel ? 1 : 0) | (su.kernel ? 2 : 0) | (depth ? 4 : 0);
 }
 
 void spanfx_polygons_convex(int64_t n_prims, const int64_t *prim_offsets, const int64_t *xq, const int64_t *yq,

@@ -91,6 +91,13 @@ int spanfx_render_threads(const spanfx_design *d, const spanfx_stream *s, uint16
  * processor has neither, the build is portable, or SPANFX_SPAN512=0 / SPANFX_SPAN256=0 in the
  * environment put them aside). Every kernel draws the same frame. */
 int spanfx_span_kernel(void);
+/* The AVX2 kernels a frame of the default design started now takes for its Phong stages and
+ * depth writes, as bits: 1 the normaliser (rtl_model/norm256.h), 2 the shader (shade256.h), 4 the
+ * depth unit's block writes (depth256.h); none where the processor lacks AVX2, the build is
+ * portable, or SPANFX_NORM256=0, SPANFX_SHADE256=0, SPANFX_DEPTH256=0 put them aside. Other
+ * designs take them where their formats are the kernels' (each header says which). The same
+ * frames with or without. */
+int spanfx_stage_kernels(void);
 
 /* Area estimate (rtl_model/area.h) of the chip this stream needs under design d: total GE, and
  * GE per unit into by_unit (SPANFX_UNIT_COUNT entries). omitted (SPANFX_UNIT_COUNT entries)

@@ -126,6 +126,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_render_events": (i, [p, ctypes.POINTER(Stream), p, p, p, p, p, sz]),
         "spanfx_render_threads": (i, [p, ctypes.POINTER(Stream), p, p, p, p, i, p, sz]),
         "spanfx_span_kernel": (i, []),
+        "spanfx_stage_kernels": (i, []),
         "spanfx_polygons_convex": (None, [i64, p, p, p, p]),
         "spanfx_render_traced": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
         "spanfx_unit_table": (i64, [p, i, i, p, i64, p, sz]),

@@ -171,3 +171,19 @@ def test_the_phong_row_loop_fills_the_blocks_the_checked_path_fills(over):
     assert np.array_equal(a[2], raw), "counters differ"
     assert all(np.array_equal(a[k], c[k]) for k in range(4))
     assert native.counters_to_dict(a[2])["pixels_shaded"] > 3000
+
+
+def test_the_stage_kernels_are_those_the_processor_and_environment_allow(monkeypatch):
+    """spanfx_stage_kernels (bench's header): the normaliser, shader and depth write kernels of the
+    default design wherever the processor has AVX2, each put aside by its environment switch.
+    Their frames are checked against the block loops in tests/c/test_blocks.c and test_depth.c,
+    and against the builds without them in tests/test_bitexact.py."""
+    flags = cpu_flags() if platform.machine() == "x86_64" else set()
+    for var in ("SPANFX_NORM256", "SPANFX_SHADE256", "SPANFX_DEPTH256"):
+        monkeypatch.delenv(var, raising=False)
+    L = native.lib()
+    assert L.spanfx_stage_kernels() == (7 if "avx2" in flags else 0)
+    for bit, var in ((1, "SPANFX_NORM256"), (2, "SPANFX_SHADE256"), (4, "SPANFX_DEPTH256")):
+        monkeypatch.setenv(var, "0")
+        assert L.spanfx_stage_kernels() == (7 & ~bit if "avx2" in flags else 0), var
+        monkeypatch.delenv(var)

@@ -19,6 +19,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 
+#include "quant.h"
 #include "shader.h"
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(SPANFX_PORTABLE)
@@ -78,11 +79,11 @@ SHADE256_TARGET __attribute__((always_inline)) static inline __m256i shade256_po
     return fu2 >= pf ? shade256_shr(v, fu2 - pf, rnd) : _mm256_sll_epi32(v, _mm_cvtsi32_si128(pf - fu2));
 }
 
-/* Pixels [0, m) of N' (nrm) into out, m <= 8 lanes read from nrm (padded by the caller when the
- * pixels run out); returns the events of the lanes in `live` */
-SHADE256_TARGET __attribute__((always_inline)) static inline uint64_t
+/* Eight pixels of N' (nrm, padded by the caller when the pixels run out) to their colours in
+ * col[0 .. channels), sQ2.fo; returns the events of the lanes in `live` */
+SHADE256_TARGET __attribute__((always_inline)) static inline unsigned
 shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw, const spanfx_material_regs *mat,
-               const int32_t *const nrm[3], int64_t *const out[3], unsigned live)
+               const int32_t *const nrm[3], __m256i col[3], unsigned live)
 {
     const int pf = u->pf, fu2 = 2 * u->fu, nch = u->channels;
     const __m256i one = _mm256_set1_epi32(1 << pf), zero = _mm256_setzero_si256();
@@ -127,11 +128,15 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
         const __m256i above = _mm256_cmpgt_epi32(r, hi), below = _mm256_cmpgt_epi32(lo, r);
         events += (unsigned)__builtin_popcount(
             (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_or_si256(above, below))) & live);
-        const __m256i c = _mm256_max_epi32(_mm256_min_epi32(r, hi), lo);
-        _mm256_storeu_si256((__m256i *)out[ch], _mm256_cvtepi32_epi64(_mm256_castsi256_si128(c)));
-        _mm256_storeu_si256((__m256i *)(out[ch] + 4), _mm256_cvtepi32_epi64(_mm256_extracti128_si256(c, 1)));
+        col[ch] = _mm256_max_epi32(_mm256_min_epi32(r, hi), lo);
     }
     return events;
+}
+
+SHADE256_TARGET __attribute__((always_inline)) static inline void shade256_store(int64_t *o, __m256i c)
+{
+    _mm256_storeu_si256((__m256i *)o, _mm256_cvtepi32_epi64(_mm256_castsi256_si128(c)));
+    _mm256_storeu_si256((__m256i *)(o + 4), _mm256_cvtepi32_epi64(_mm256_extracti128_si256(c, 1)));
 }
 
 /* n pixels, the events added to *sat */
@@ -141,24 +146,80 @@ SHADE256_TARGET static inline void shade256_run(const spanfx_shader_unit *u, fx_
 {
     uint64_t events = 0;
     int64_t p = 0;
+    __m256i col[3];
     for (; p + 8 <= n; p += 8) {
         const int32_t *const x[3] = {nrm[0] + p, nrm[1] + p, nrm[2] + p};
-        int64_t *const o[3] = {out[0] + p, u->channels > 1 ? out[1] + p : NULL, u->channels > 1 ? out[2] + p : NULL};
-        events += shade256_group(u, rnd, pw, mat, x, o, 0xffu);
+        events += shade256_group(u, rnd, pw, mat, x, col, 0xffu);
+        for (int ch = 0; ch < u->channels; ch++) shade256_store(out[ch] + p, col[ch]);
     }
     if (p < n) {
         /* the last pixels, padded with copies of the first of them */
         int32_t xt[3][8];
-        int64_t ot[3][8];
+        int64_t ot[8];
         for (int i = 0; i < 3; i++)
             for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (p + l < n ? l : 0)];
         const int32_t *const x[3] = {xt[0], xt[1], xt[2]};
-        int64_t *const o[3] = {ot[0], ot[1], ot[2]};
-        events += shade256_group(u, rnd, pw, mat, x, o, (1u << (n - p)) - 1u);
-        for (int ch = 0; ch < u->channels; ch++)
-            for (int l = 0; p + l < n; l++) out[ch][p + l] = ot[ch][l];
+        events += shade256_group(u, rnd, pw, mat, x, col, (1u << (n - p)) - 1u);
+        for (int ch = 0; ch < u->channels; ch++) {
+            shade256_store(ot, col[ch]);
+            for (int l = 0; p + l < n; l++) out[ch][p + l] = ot[l];
+        }
     }
     SPANFX_COUNT(*sat, events);
+}
+
+/* Whether the output quantiser q can take the kernel's colours in 32-bit lanes: the colour
+ * sQ2.fo times 2^n - 1, with its rounding bias, below 2^31 */
+static inline int shade256_quant_fits(const spanfx_shader_unit *u, const spanfx_quant_unit *q)
+{
+    return q->frac_bits == u->fo && q->frac_bits >= 1 && u->fo + 2 + q->out_bits <= 30;
+}
+
+/* shade256_run and the output quantiser in one pass (quant.h: code = round(c (2^n - 1) / 2^fo)
+ * clamped to [0, 2^n - 1], each clamped value counted in *qsat): the codes into rgb, interleaved,
+ * a grey chip's one code on all three channels, as spanfx_quant_rgb writes them */
+SHADE256_TARGET static inline void shade256_codes_run(const spanfx_shader_unit *u, fx_round rnd,
+                                                      const spanfx_power_unit *pw, const spanfx_material_regs *mat,
+                                                      const int32_t *const nrm[3], int64_t n,
+                                                      const spanfx_quant_unit *q, uint16_t *rgb, uint64_t *sat,
+                                                      uint64_t *qsat)
+{
+    const int nch = u->channels, ob = q->out_bits, fb = q->frac_bits;
+    const __m256i cmax = _mm256_set1_epi32((int32_t)q->max_code), zero = _mm256_setzero_si256();
+    uint64_t events = 0, qevents = 0;
+    for (int64_t p = 0; p < n; p += 8) {
+        const int live_n = n - p < 8 ? (int)(n - p) : 8;
+        const unsigned live = (1u << live_n) - 1u;
+        int32_t xt[3][8];
+        const int32_t *x[3] = {nrm[0] + p, nrm[1] + p, nrm[2] + p};
+        if (live_n < 8) {
+            /* the last pixels, padded with copies of the first of them */
+            for (int i = 0; i < 3; i++) {
+                for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (l < live_n ? l : 0)];
+                x[i] = xt[i];
+            }
+        }
+        __m256i col[3];
+        events += shade256_group(u, rnd, pw, mat, x, col, live);
+        uint16_t code[3][8];
+        for (int ch = 0; ch < nch; ch++) {
+            const __m256i t = _mm256_sub_epi32(_mm256_sll_epi32(col[ch], _mm_cvtsi32_si128(ob)), col[ch]);
+            const __m256i r = shade256_shr(t, fb, q->rnd);
+            const __m256i over = _mm256_or_si256(_mm256_cmpgt_epi32(zero, r), _mm256_cmpgt_epi32(r, cmax));
+            qevents += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(over)) & live);
+            const __m256i c = _mm256_max_epi32(_mm256_min_epi32(r, cmax), zero);
+            _mm_storeu_si128((__m128i *)code[ch], _mm_packus_epi32(_mm256_castsi256_si128(c), _mm256_extracti128_si256(c, 1)));
+        }
+        const uint16_t *c1 = code[nch > 1 ? 1 : 0], *c2 = code[nch > 1 ? 2 : 0];
+        uint16_t *o = rgb + 3 * p;
+        for (int l = 0; l < live_n; l++) {
+            o[3 * l] = code[0][l];
+            o[3 * l + 1] = c1[l];
+            o[3 * l + 2] = c2[l];
+        }
+    }
+    SPANFX_COUNT(*sat, events);
+    SPANFX_COUNT(*qsat, qevents);
 }
 #endif
 

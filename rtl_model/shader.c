@@ -222,3 +222,31 @@ SPANFX_VECTORISED void spanfx_shader_run(const spanfx_shader_unit *u, const span
     default: shade_all(u, FX_HALF_EVEN, pw, m, nrm, lights, n, out, sat); break;
     }
 }
+
+void spanfx_shade_codes(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
+                        const int32_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
+                        const spanfx_quant_unit *q, uint16_t *rgb, spanfx_counters *c)
+{
+#if SPANFX_SHADE256
+    if (u->kernel && shade256_fits(u, pw, m, lights) && shade256_quant_fits(u, q)) {
+        shade256_codes_run(u, u->rnd, pw, m, nrm, n, q, rgb, &c->sat[SPANFX_UNIT_SHADER], &c->sat[SPANFX_UNIT_OUTPUT]);
+        return;
+    }
+#endif
+    int64_t col[3][SHADE_BLOCK];
+    int64_t *const c3[3] = {col[0], col[1], col[2]};
+    const int64_t *const cq[3] = {col[0], col[1], col[2]};
+    spanfx_light_vectors lv;
+    for (int64_t p0 = 0; p0 < n; p0 += SHADE_BLOCK) {
+        const int64_t b = n - p0 < SHADE_BLOCK ? n - p0 : SHADE_BLOCK;
+        const int32_t *const n3[3] = {nrm[0] + p0, nrm[1] + p0, nrm[2] + p0};
+        if (lights)
+            for (int k = 0; k < SPANFX_MAX_LIGHTS; k++)
+                for (int i = 0; i < 3; i++) {
+                    lv.lv[k][i] = lights->lv[k][i] ? lights->lv[k][i] + p0 : NULL;
+                    lv.hv[k][i] = lights->hv[k][i] ? lights->hv[k][i] + p0 : NULL;
+                }
+        spanfx_shader_run(u, pw, m, n3, lights ? &lv : NULL, b, c3, c);
+        spanfx_quant_rgb(q, cq, u->channels, b, rgb + 3 * p0, &c->sat[SPANFX_UNIT_OUTPUT]);
+    }
+}

@@ -32,6 +32,7 @@
 #include "counters.h"
 #include "design.h"
 #include "power.h"
+#include "quant.h"
 
 #define SPANFX_MAX_LIGHTS 4
 
@@ -70,5 +71,13 @@ typedef struct spanfx_light_vectors {
 void spanfx_shader_run(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
                        const int32_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
                        int64_t *const out[3], spanfx_counters *c);
+
+/* spanfx_shader_run, then the output quantiser q (quant.h) of its colours into rgb interleaved
+ * (spanfx_quant_rgb, its clamps counted in sat[output]): in one pass where the kernel
+ * (shade256.h) takes the call, else the two a block at a time. The same codes and counts either
+ * way (tests/c/test_blocks.c). */
+void spanfx_shade_codes(const spanfx_shader_unit *u, const spanfx_power_unit *pw, const spanfx_material_regs *m,
+                        const int32_t *const nrm[3], const spanfx_light_vectors *lights, int64_t n,
+                        const spanfx_quant_unit *q, uint16_t *rgb, spanfx_counters *c);
 
 #endif

@@ -358,6 +358,21 @@ static void shader(int kernel)
             for (int ch = 0; ch < channels; ch++) bad += o[ch] != out[ch][p];
         }
         bad += sat != c.sat[SPANFX_UNIT_SHADER];
+        /* the shader and the output quantiser in one call: the codes and counts of the two */
+        {
+            static const int obits[4] = {8, 10, 12, 16};
+            spanfx_quant_unit q;
+            spanfx_quant_init(&q, d.shade_frac_bits, obits[pick(0, 3)], (fx_round)pick(0, 2));
+            static uint16_t rgb2[3 * N], rgb1[3 * N];
+            const int64_t *const cq[3] = {out[0], out[1], out[2]};
+            uint64_t qsat = 0;
+            spanfx_quant_rgb(&q, cq, channels, n, rgb1, &qsat);
+            spanfx_counters c2;
+            memset(&c2, 0, sizeof c2);
+            spanfx_shade_codes(&u, &pw, &m, np, interp ? &vec : NULL, n, &q, rgb2, &c2);
+            bad += memcmp(rgb1, rgb2, (size_t)(3 * n) * sizeof *rgb1) != 0;
+            bad += c2.sat[SPANFX_UNIT_SHADER] != c.sat[SPANFX_UNIT_SHADER] || c2.sat[SPANFX_UNIT_OUTPUT] != qsat;
+        }
         if (bad && mismatched++ < 5)
             CHECK(0, "shader kernel %d fu %d pf %d k %d power %d cf %d fo %d model %d round %d lights %d interp %d "
                   "channels %d: %d mismatches", u.kernel, fu, d.power_frac_bits, d.power_lut_bits, d.power_method,

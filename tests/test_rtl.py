@@ -120,26 +120,45 @@ def test_an_altered_rtl_rounding_fails(tmp_path):
     assert all(r.passed for r in run(ROOT / "vectors" / "sphere_gouraud", "quant", tmp_path / "c", dut=ok))
 
 
-def test_vectors_of_an_altered_c_rounding_fail_against_the_rtl(tmp_path):
-    # the C normaliser's rounding of N' made a truncation whatever norm_round says, built apart;
-    # its vectors differ from the RTL's reading of the contract
+def _avx2() -> bool:
+    try:
+        return any(line.startswith("flags") and " avx2" in line for line in Path("/proc/cpuinfo").read_text().splitlines())
+    except OSError:
+        return False
+
+
+# the C normaliser's rounding of N' made a truncation whatever norm_round says, in the block
+# loops (drawn with the AVX2 kernel put aside) or in the kernel (rtl_model/norm256.h, which draws
+# the scene's clean blocks where the processor has AVX2)
+ALTERED_C_ROUNDINGS = {
+    "loops": ("normalise.c", "bias[p] = fx_round_bias(sh[p], rnd);", "bias[p] = 0;", {"SPANFX_NORM256": "0"}),
+    "kernel": ("norm256.h", "    if (rnd != FX_TRUNC) {", "    if (0) {", {}),
+}
+
+
+@pytest.mark.parametrize("where", sorted(ALTERED_C_ROUNDINGS))
+def test_vectors_of_an_altered_c_rounding_fail_against_the_rtl(tmp_path, where):
+    # built apart; its vectors differ from the RTL's reading of the contract
+    name, old, new, extra_env = ALTERED_C_ROUNDINGS[where]
     src = tmp_path / "src"
     shutil.copytree(ROOT / "rtl_model", src / "rtl_model")
     shutil.copytree(ROOT / "csrc", src / "csrc")
-    norm = src / "rtl_model" / "normalise.c"
+    norm = src / "rtl_model" / name
     text = norm.read_text()
-    assert "bias[p] = fx_round_bias(sh[p], rnd);" in text
-    norm.write_text(text.replace("bias[p] = fx_round_bias(sh[p], rnd);", "bias[p] = 0;"))
+    assert text.count(old) == 1
+    norm.write_text(text.replace(old, new))
     lib = tmp_path / "libspanfx.so"
     files = sorted(str(p) for p in (src / "rtl_model").glob("*.c")) + sorted(str(p) for p in (src / "csrc").glob("*.c"))
     subprocess.run(["cc", "-std=c11", "-O1", "-fPIC", "-shared", "-o", str(lib), *files, "-lm", "-pthread"], check=True)
     out = tmp_path / "vec"
-    env = dict(os.environ, SPANFX_LIB=str(lib))
+    env = dict(os.environ, SPANFX_LIB=str(lib), **extra_env)
     r = subprocess.run([sys.executable, "-m", "pyharness", "vectors", "highlight", "--out", str(out), "--width", "32",
                         "--height", "32"], cwd=ROOT, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     res = run(out, "normalise", tmp_path / "b")
-    assert any(not x.passed and "MISMATCH" in x.message for x in res)
+    mismatched = any(not x.passed and "MISMATCH" in x.message for x in res)
+    # a processor without AVX2 never runs the kernel: its altered copy changes nothing there
+    assert mismatched == (where == "loops" or _avx2())
 
 
 def test_the_cli_takes_a_users_set_and_refuses_a_bad_one(tmp_path):

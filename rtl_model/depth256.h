@@ -16,23 +16,19 @@
 #define SPANFX_DEPTH256_H
 
 #include <stdint.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "depth.h"
+#include "kernels.h"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(SPANFX_PORTABLE)
+#if SPANFX_KERNELS
 #define SPANFX_DEPTH256 1
-#include <immintrin.h>
 
 #define DEPTH256_TARGET __attribute__((target("avx2,popcnt")))
 
 static inline int spanfx_depth256_usable(void)
 {
-    const char *env = getenv("SPANFX_DEPTH256");
-    if (env && env[0] == '0') return 0;
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
+    return spanfx_kernel_allowed("SPANFX_DEPTH256") && spanfx_cpu_avx2();
 }
 
 /* The runs of a block: zc their n codes (run after run), codes their 3 n colour codes */
@@ -117,6 +113,8 @@ DEPTH256_TARGET static inline int64_t spanfx_depth256(const spanfx_depth_unit *u
     default: return depth256_loop(u, 4, zc, n, seg, nseg, codes, prim, rgb, ids, W);
     }
 }
+#else
+#define SPANFX_DEPTH256 0
 #endif
 
 #endif

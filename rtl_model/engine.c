@@ -392,14 +392,12 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
     spanfx_shader_run(&ph->shader, ph->pw, ph->mat, n3, ph->n_interp ? &lv : NULL, m, c3, x->c);
     const int64_t *const cq[3] = {col[0], col[1], col[2]};
     spanfx_quant_rgb(&ph->q, cq, x->ncol, m, row, &x->c->sat[SPANFX_UNIT_OUTPUT]);
-    {
-        const int g = x->ncol > 1, b2 = 2 * g; /* a grey shader's one colour, as the output bus carries it */
-        for (int64_t p = 0; p < m; p++) {
-            int64_t a[7] = {x->prim, x->row, x->x0 + p, ph->material, unit[0][p], unit[1][p], unit[2][p]};
-            int64_t b[6] = {x->prim, x->row, x->x0 + p, col[0][p], col[g][p], col[b2][p]};
-            spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_IN, a);
-            spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_OUT, b);
-        }
+    const int g = x->ncol > 1, b2 = 2 * g; /* a grey shader's one colour, as the output bus carries it */
+    for (int64_t p = 0; p < m; p++) {
+        int64_t a[7] = {x->prim, x->row, x->x0 + p, ph->material, unit[0][p], unit[1][p], unit[2][p]};
+        int64_t b[6] = {x->prim, x->row, x->x0 + p, col[0][p], col[g][p], col[b2][p]};
+        spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_IN, a);
+        spanfx_trace_emit(x->tr, SPANFX_TR_SHADE_OUT, b);
     }
 }
 

@@ -17,13 +17,12 @@
 #define SPANFX_NORM256_H
 
 #include <stdint.h>
-#include <stdlib.h>
 
+#include "kernels.h"
 #include "normalise.h"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(SPANFX_PORTABLE)
+#if SPANFX_KERNELS
 #define SPANFX_NORM256 1
-#include <immintrin.h>
 
 #define NORM256_TARGET __attribute__((target("avx2,popcnt")))
 
@@ -33,10 +32,7 @@ static inline int spanfx_norm256_usable(const spanfx_norm_unit *u, int up)
 {
     if (u->method != SPANFX_NORM_LUT && u->method != SPANFX_NORM_LUT_NR) return 0;
     if (u->fs > 22 || u->fn > 28 || u->fr + 3 + up > 30 || 2 * u->fn < u->fs) return 0;
-    const char *env = getenv("SPANFX_NORM256");
-    if (env && env[0] == '0') return 0;
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
+    return spanfx_kernel_allowed("SPANFX_NORM256") && spanfx_cpu_avx2();
 }
 
 /* The unsigned lanes' products a b, each shifted right by s, for results below 2^32 */
@@ -207,6 +203,8 @@ NORM256_TARGET static int norm256_block(const spanfx_norm_unit *u, fx_round rnd,
     *degenerate += degen;
     return 0;
 }
+#else
+#define SPANFX_NORM256 0
 #endif
 
 #endif

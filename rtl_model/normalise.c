@@ -20,6 +20,21 @@ static int64_t round_even(double v)
     return q;
 }
 
+/* N_i R 2^(e - fr) at fu fraction bits is N_i R shifted right by base + q; where that can be
+ * below one (narrow N, wide N'), the factor is first scaled up by 2^up, exactly, so that every
+ * lane shifts right by at least one (no left shift, no unshifted lane). q is at least 1 for the
+ * table methods (even normalisation), fs / 2 for the series. */
+static int scaling_base(const spanfx_norm_unit *u)
+{
+    return u->fn + u->fr - u->fu - u->fs / 2;
+}
+
+static int scaling_up(const spanfx_norm_unit *u, int method)
+{
+    const int qmin = method >= SPANFX_NORM_LUT ? 1 : u->fs / 2;
+    return scaling_base(u) + qmin >= 1 ? 0 : 1 - (scaling_base(u) + qmin);
+}
+
 void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d)
 {
     u->method = d->norm_method;
@@ -43,8 +58,7 @@ void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d)
         u->lut[j] = (uint32_t)round_even(ldexp(1.0, u->fr) / sqrt(m));
     }
 #if SPANFX_NORM256
-    const int base = u->fn + u->fr - u->fu - u->fs / 2;
-    u->kernel = spanfx_norm256_usable(u, base + 1 >= 1 ? 0 : -base);
+    u->kernel = spanfx_norm256_usable(u, scaling_up(u, u->method));
 #endif
 }
 
@@ -175,11 +189,7 @@ FX_ALWAYS_INLINE void norm_loop(const spanfx_norm_unit *u, int method, fx_round 
     const fx_fmt nin = fx_sq(1, u->fn), nout = fx_sq(1, u->fu), sfmt = fx_uq(2, u->fs);
     const int64_t ohi = fx_max(nout), olo = fx_min(nout), ilo = fx_min(nin), ihi = fx_max(nin), shi = fx_max(sfmt);
     const int sq_shift = 2 * u->fn - u->fs;
-    /* N_i R 2^(e - fr) at fu fraction bits is N_i R shifted right by base + q; where that can
-     * be below one (narrow N, wide N'), the factor is first scaled up by 2^up, exactly, so
-     * that every lane shifts right by at least one (no left shift, no unshifted lane). */
-    const int base = u->fn + u->fr - u->fu - u->fs / 2, qmin = method >= SPANFX_NORM_LUT ? 1 : u->fs / 2;
-    const int up = base + qmin >= 1 ? 0 : 1 - (base + qmin);
+    const int base = scaling_base(u), up = scaling_up(u, method);
     uint64_t sat = 0, degenerate = 0;
     int32_t v[3][NB], S[NB], Sr[NB], R[NB], q[NB];
     for (int64_t p0 = 0; p0 < n; p0 += NB) {

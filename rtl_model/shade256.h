@@ -17,14 +17,13 @@
 #define SPANFX_SHADE256_H
 
 #include <stdint.h>
-#include <stdlib.h>
 
+#include "kernels.h"
 #include "quant.h"
 #include "shader.h"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(SPANFX_PORTABLE)
+#if SPANFX_KERNELS
 #define SPANFX_SHADE256 1
-#include <immintrin.h>
 
 #define SHADE256_TARGET __attribute__((target("avx2,popcnt")))
 
@@ -32,10 +31,7 @@
 static inline int spanfx_shade256_usable(const spanfx_shader_unit *u)
 {
     if (u->phong || u->fu > 13 || u->cf + u->pf < u->fo) return 0;
-    const char *env = getenv("SPANFX_SHADE256");
-    if (env && env[0] == '0') return 0;
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
+    return spanfx_kernel_allowed("SPANFX_SHADE256") && spanfx_cpu_avx2();
 }
 
 /* Whether this call's lights, material and power unit are the kernel's: constant lights, the
@@ -221,6 +217,8 @@ SHADE256_TARGET static inline void shade256_codes_run(const spanfx_shader_unit *
     SPANFX_COUNT(*sat, events);
     SPANFX_COUNT(*qsat, qevents);
 }
+#else
+#define SPANFX_SHADE256 0
 #endif
 
 #endif

@@ -36,10 +36,7 @@
  * SPANFX_SPAN512=0 has put it aside: the tests draw with each */
 static inline int spanfx_span256_usable(void)
 {
-    const char *env = getenv("SPANFX_SPAN256");
-    if (env && env[0] == '0') return 0;
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt");
+    return spanfx_kernel_allowed("SPANFX_SPAN256") && spanfx_cpu_avx2();
 }
 
 /* floor(t / 2^f) clamped to [0, max] for |t| < 2^62, the lanes clamped set in *out */

@@ -14,11 +14,11 @@
 #define SPANFX_SPAN512_H
 
 #include <stdint.h>
-#include <stdlib.h>
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(SPANFX_PORTABLE)
+#include "kernels.h"
+
+#if SPANFX_KERNELS
 #define SPANFX_SPAN512 1
-#include <immintrin.h>
 
 /* A primitive's steps across a span, for its rows: lane k of each is k steps (modulo 2^64),
  * and a step of eight (the AVX2 kernel, span256.h, reads lanes 0-3 and 4-7 as two vectors). */
@@ -41,8 +41,7 @@ static inline void spanfx_span512_steps(span512_steps *st, int64_t gz, const uin
 /* SPANFX_SPAN512=0 in the environment keeps the scalar loop: the tests draw with both */
 static inline int spanfx_span512_usable(void)
 {
-    const char *env = getenv("SPANFX_SPAN512");
-    if (env && env[0] == '0') return 0;
+    if (!spanfx_kernel_allowed("SPANFX_SPAN512")) return 0;
     __builtin_cpu_init();
     return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
            __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("bmi2");

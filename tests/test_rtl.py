@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from pyharness import rtl, vectors
+from test_fast_rows import cpu_flags
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = rtl.golden_dirs()
@@ -120,13 +121,6 @@ def test_an_altered_rtl_rounding_fails(tmp_path):
     assert all(r.passed for r in run(ROOT / "vectors" / "sphere_gouraud", "quant", tmp_path / "c", dut=ok))
 
 
-def _avx2() -> bool:
-    try:
-        return any(line.startswith("flags") and " avx2" in line for line in Path("/proc/cpuinfo").read_text().splitlines())
-    except OSError:
-        return False
-
-
 # the C normaliser's rounding of N' made a truncation whatever norm_round says, in the block
 # loops (drawn with the AVX2 kernel put aside) or in the kernel (rtl_model/norm256.h, which draws
 # the scene's clean blocks where the processor has AVX2)
@@ -158,7 +152,7 @@ def test_vectors_of_an_altered_c_rounding_fail_against_the_rtl(tmp_path, where):
     res = run(out, "normalise", tmp_path / "b")
     mismatched = any(not x.passed and "MISMATCH" in x.message for x in res)
     # a processor without AVX2 never runs the kernel: its altered copy changes nothing there
-    assert mismatched == (where == "loops" or _avx2())
+    assert mismatched == (where == "loops" or "avx2" in cpu_flags())
 
 
 def test_the_cli_takes_a_users_set_and_refuses_a_bad_one(tmp_path):

@@ -120,8 +120,7 @@ static int64_t round_scaled(double v, int frac, fx_round mode)
     return q;
 }
 
-int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
-                    uint64_t *sat, const char *what, char *err, size_t errlen)
+static int quantize_format(const spanfx_design *d, int format, fx_fmt *fp, fx_round *rp, char *err, size_t errlen)
 {
     if (spanfx_design_check(d, err, errlen) != 0) return -1;
     fx_fmt f;
@@ -135,6 +134,29 @@ int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, con
     case SPANFX_FMT_INVW: f = fx_uq(1, d->persp_frac_bits); rnd = FX_HALF_EVEN; break;
     default: snprintf(err, errlen, "quantize: unknown format %d", format); return -1;
     }
+    *fp = f;
+    *rp = rnd;
+    return 0;
+}
+
+int spanfx_quantize_format(const spanfx_design *d, int format, int32_t out[4], char *err, size_t errlen)
+{
+    fx_fmt f;
+    fx_round rnd;
+    if (quantize_format(d, format, &f, &rnd, err, errlen) != 0) return -1;
+    out[0] = f.is_signed;
+    out[1] = f.int_bits;
+    out[2] = f.frac_bits;
+    out[3] = (int32_t)rnd;
+    return 0;
+}
+
+int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
+                    uint64_t *sat, const char *what, char *err, size_t errlen)
+{
+    fx_fmt f;
+    fx_round rnd;
+    if (quantize_format(d, format, &f, &rnd, err, errlen) != 0) return -1;
     if (cols < 1) cols = 1;
     /* 1/w, normalised per primitive, lies in (0, 1]: its codes run from one LSB (never zero, the
      * divisor) to 1 exactly */

@@ -48,6 +48,11 @@ enum { SPANFX_FMT_POSITION = 0, SPANFX_FMT_COLOR = 1, SPANFX_FMT_NORMAL = 2, SPA
        SPANFX_FMT_INVW = 5 };
 int spanfx_quantize(const spanfx_design *d, int format, int64_t n, int cols, const double *in, int64_t *out,
                     uint64_t *sat, const char *what, char *err, size_t errlen);
+/* The format and rounding spanfx_quantize takes for `format` under design d: out = {signed,
+ * int_bits, frac_bits, rounding}. Its codes are a function of these and the values alone, so a
+ * host may keep them for every design that gives the same four (pyharness FrameCache). -1 (err
+ * set) where spanfx_quantize would refuse the design or the format. */
+int spanfx_quantize_format(const spanfx_design *d, int format, int32_t out[4], char *err, size_t errlen);
 
 /* The float side of the stream, for the reference: the values the host computed, before the
  * boundary quantisation. Shapes as the code arrays of spanfx_stream. */

@@ -119,6 +119,7 @@ def load(path: str | Path) -> ctypes.CDLL:
         "spanfx_unit_count": (i, []),
         "spanfx_unit_name": (cp, [i]),
         "spanfx_quantize": (i, [p, i, i64, i, p, p, p, cp, p, sz]),
+        "spanfx_quantize_format": (i, [p, i, p, p, sz]),
         "spanfx_render": (i, [p, ctypes.POINTER(Stream), p, p, p, p, sz]),
         "spanfx_reference": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p, p, sz]),
         "spanfx_reference_aux": (i, [p, ctypes.POINTER(Stream), ctypes.POINTER(StreamFloat), p, p,

@@ -71,7 +71,7 @@ def render(scene: Scene | str, overrides: dict | None = None, width: int | None 
     say(f"geometry: {scene.name} at {W}x{H}")
     guard = guard_band(d)
     prims = cache.prims(scene, W, H, guard, d["interp"]) if cache else screen_primitives(scene, W, H, guard, d["interp"])
-    stream = quantise(d, prims, ds)
+    stream = quantise(d, prims, ds, cache.codes if cache else None)
     t1 = time.perf_counter()
     say(f"model: {stream.n_prims} primitives")
     r = run_both(ds, stream, W, H, cache, threads)
@@ -117,13 +117,17 @@ class FrameCache:
 
     The reference is looked up by a digest of everything it reads (REFERENCE_INPUTS, the design
     fields and stream arrays csrc/reference.c takes), so a design that moves a vertex's code, or
-    asks for another depth function, gets its own. Cached arrays are read-only: a caller that
-    wrote into one would change every later frame."""
+    asks for another depth function, gets its own. `codes` is quantise's memo: each boundary
+    array's codes per format. Cached arrays are read-only: a caller that wrote into one would
+    change every later frame. The primitives are kept for the cache's life, so the ids in the
+    memo's keys and in a stream's `source` stay theirs."""
 
     def __init__(self, max_references: int = 4):
         self._scenes: dict = {}
         self._prims: dict = {}
         self._refs: dict = {}
+        self._digests: dict = {}  # a stream source's digest of the arrays the reference reads
+        self.codes: dict = {}
         self.max_references = max_references
 
     def scene(self, name: str) -> Scene:
@@ -142,7 +146,13 @@ class FrameCache:
         return self._prims[key][1]
 
     def reference(self, ds, stream: EngineStream, compute):
-        key = reference_digest(ds, stream)
+        arrays = None
+        if stream.source is not None:
+            # the arrays the reference reads are equal in streams of one source (quantise)
+            arrays = self._digests.get(stream.source)
+            if arrays is None:
+                arrays = self._digests[stream.source] = arrays_digest(stream)
+        key = reference_digest(ds, stream, arrays)
         hit = self._refs.pop(key, None)
         if hit is None:
             hit = compute()
@@ -165,15 +175,26 @@ REFERENCE_FLOAT_ARRAYS = ("color", "flat_color", "normal", "mat_ambient", "mat_d
                           "light_dir", "light_half", "vlight", "vhalf", "z", "invw")
 
 
-def reference_digest(ds, stream: EngineStream) -> str:
+def arrays_digest(stream: EngineStream) -> str:
+    """The digest of the stream arrays the reference reads."""
     import hashlib
 
-    d = design_mod.from_struct(ds)
-    h = hashlib.blake2b(repr([(k, d[k]) for k in REFERENCE_DESIGN_FIELDS]).encode(), digest_size=20)
+    h = hashlib.blake2b(digest_size=20)
     for k in REFERENCE_CODE_ARRAYS + REFERENCE_FLOAT_ARRAYS:
         v = stream.arrays[k]
         h.update(f"{k}{v.dtype.str}{v.shape}".encode())
         h.update(np.ascontiguousarray(v).data)
+    return h.hexdigest()
+
+
+def reference_digest(ds, stream: EngineStream, arrays: str | None = None) -> str:
+    """The digest of everything the reference reads; `arrays` the stream's arrays_digest, when
+    the caller has it."""
+    import hashlib
+
+    d = design_mod.from_struct(ds)
+    h = hashlib.blake2b(repr([(k, d[k]) for k in REFERENCE_DESIGN_FIELDS]).encode(), digest_size=20)
+    h.update((arrays or arrays_digest(stream)).encode())
     return h.hexdigest()
 
 

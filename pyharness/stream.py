@@ -50,6 +50,10 @@ class EngineStream:
     formats: dict = field(default_factory=dict)
     input_saturations: int = 0
     polygons_split: int = 0            # kept polygons triangulated because their codes are not convex
+    # set by quantise from a memo: streams with equal `source` have equal arrays wherever neither
+    # the array nor its format is a boundary format other than positions' (the primitives, their
+    # positions' codes, the float side); None otherwise
+    source: tuple | None = None
 
     def __getattr__(self, name):
         try:
@@ -160,10 +164,45 @@ def invw_normalised(invw: np.ndarray, offsets: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(invw / np.repeat(top, np.diff(offsets)))
 
 
-def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
+MEMO_ENTRIES = 256  # a memo's arrays: the bench's sweep space needs a few dozen per scene
+
+
+def quantize_format(design_struct, fmt: int) -> tuple:
+    """(signed, int bits, frac bits, rounding) of boundary format fmt under the design, as
+    spanfx_quantize takes them: its codes are a function of these and the values alone."""
+    out = np.zeros(4, np.int32)
+    err = native.errbuf()
+    native.check(native.lib().spanfx_quantize_format(design_struct, fmt, native.ptr(out), err, len(err)), err,
+                 "engine boundary")
+    return (fmt, *(int(v) for v in out))
+
+
+def _memo_put(memo: dict, key, value) -> None:
+    if len(memo) >= MEMO_ENTRIES:
+        memo.pop(next(iter(memo)))  # the oldest
+    memo[key] = value
+
+
+def quantise(design: dict, prims: ScreenPrims, design_struct, memo: dict | None = None) -> EngineStream:
     """Quantises the float primitives to the design's boundary formats (C quantiser), after
-    triangulating the polygons the engine would refuse on their codes (triangulate_nonconvex)."""
-    prims, split = triangulate_nonconvex(design_struct, prims)
+    triangulating the polygons the engine would refuse on their codes (triangulate_nonconvex).
+
+    `memo`: a dict the caller keeps across designs (FrameCache). Each array's codes, and the
+    triangulation, are kept in it by the primitives and the format (quantize_format) they came
+    from, so a design with the same format gets the same codes without quantising again. Every
+    array of a stream built with a memo is read-only: they are shared by later streams."""
+    source = None
+    if memo is not None:
+        pos = quantize_format(design_struct, native.FMT_POSITION)
+        source = (id(prims), pos)
+        hit = memo.get(("tri",) + source)
+        if hit is None:
+            # the entry holds the input primitives: their id stays theirs while keys name it
+            hit = (prims, *triangulate_nonconvex(design_struct, prims))
+            _memo_put(memo, ("tri",) + source, hit)
+        src_prims, prims, split = hit
+    else:
+        prims, split = triangulate_nonconvex(design_struct, prims)
     L = native.lib()
     P = int(prims.prim_offsets.size - 1)
     V = int(prims.x.size)
@@ -194,17 +233,37 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
         raise native.SpanfxError(f"engine boundary: material {bad[0]} has shininess {shin[bad[0]]}; "
                                  f"the power unit takes 1 to {MAX_SHININESS}")
     a["mat_shininess"] = np.ascontiguousarray(np.rint(shin), np.int32)
-    sat = np.zeros(1, np.uint64)
     err = native.errbuf()
     # each float array to its codes; 1/w over its primitive's largest (invw_normalised)
-    boundary = [(src, dst, fmt, a[src]) for src, dst, fmt in _QUANTISED]
-    boundary.append(("invw", "invw_q", native.FMT_INVW, invw_normalised(a["invw"], a["prim_offsets"])))
-    for src, dst, fmt, v in boundary:
+    boundary = [(src, dst, fmt, lambda src=src: a[src]) for src, dst, fmt in _QUANTISED]
+    boundary.append(("invw", "invw_q", native.FMT_INVW, lambda: invw_normalised(a["invw"], a["prim_offsets"])))
+    saturations = 0
+    fmts = {}
+    for src, dst, fmt, values in boundary:
+        key = None
+        if memo is not None:
+            if fmt not in fmts:
+                fmts[fmt] = quantize_format(design_struct, fmt)
+            key = ("codes", *source, src, fmts[fmt])
+            hit = memo.get(key)
+            if hit is not None:
+                a[dst], n = hit[1], hit[2]
+                saturations += n
+                continue
+        v = values()
         out = np.empty(v.shape, np.int64)
+        sat = np.zeros(1, np.uint64)
         cols = v.shape[-1] if v.ndim > 1 else 1
         native.check(L.spanfx_quantize(design_struct, fmt, v.size, cols, native.ptr(v), native.ptr(out),
                                        native.ptr(sat), src.encode(), err, len(err)), err, "engine boundary")
         a[dst] = out
+        saturations += int(sat[0])
+        if key is not None:
+            out.flags.writeable = False
+            _memo_put(memo, key, (src_prims, out, int(sat[0])))
+    if memo is not None:
+        for v in a.values():
+            v.flags.writeable = False
     formats = {
         "position_format": f"sQ{design_mod.coord_int_bits(design)}.{design['subpixel_bits']}",
         "color_format": f"uQ{design['color_int_bits']}.{design['color_frac_bits']}",
@@ -215,7 +274,7 @@ def quantise(design: dict, prims: ScreenPrims, design_struct) -> EngineStream:
     }
     if design.get("interp") == "perspective":
         formats["invw_format"] = f"uQ1.{design['persp_frac_bits']}"
-    return EngineStream(prims.width, prims.height, a, formats, int(sat[0]), split)
+    return EngineStream(prims.width, prims.height, a, formats, saturations, split, source)
 
 
 def atomic_write(path: str | Path, write) -> None:

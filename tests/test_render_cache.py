@@ -121,3 +121,59 @@ def test_a_silent_error_is_found_where_only_the_candidates_are_bounded(scene_nam
     assert row["silent_error_pixels"] == 1
     assert (row["silent_errors"][0]["x"], row["silent_errors"][0]["y"]) == (x, y)
     assert row["silent_errors"] == full["silent_errors"]
+
+
+def _same_stream(a, b) -> None:
+    assert (a.input_saturations, a.polygons_split, a.formats) == (b.input_saturations, b.polygons_split, b.formats)
+    assert set(a.arrays) == set(b.arrays)
+    for k, v in a.arrays.items():
+        assert v.dtype == b.arrays[k].dtype and np.array_equal(v, b.arrays[k], equal_nan=True), k
+
+
+@pytest.mark.parametrize("scene_name", ["teapot_phong", "sphere_grid", "corridor"])
+def test_a_stream_from_the_memo_is_the_stream_quantised_afresh(scene_name):
+    """quantise's memo keeps each array's codes by the format spanfx_quantize names: over random
+    designs (every field drawn), the stream it gives is the one quantised from nothing, and two
+    streams of one source have the same arrays wherever the reference reads them."""
+    cache = render.FrameCache()
+    scene = cache.scene(scene_name)
+    digests, hits = {}, 0
+    for seed in range(24):
+        d = draw_design(RngDraw(100 + seed), W, H)
+        ds = design.to_struct(d)
+        prims = cache.prims(scene, W, H, guard_band(d), d["interp"])
+        before = len(cache.codes)
+        try:
+            fresh = quantise(d, prims, ds)
+        except native.SpanfxError as e:
+            with pytest.raises(native.SpanfxError, match=str(e)[:40]):
+                quantise(d, prims, ds, cache.codes)
+            continue
+        kept = quantise(d, prims, ds, cache.codes)
+        hits += len(cache.codes) - before < 14
+        _same_stream(fresh, kept)
+        assert fresh.source is None and kept.source is not None
+        assert all(not v.flags.writeable for v in kept.arrays.values())
+        digests.setdefault(kept.source, set()).add(render.arrays_digest(kept))
+    assert all(len(v) == 1 for v in digests.values())
+    assert hits >= 12  # most designs share most formats with an earlier one
+
+
+def test_the_memo_keeps_a_triangulation_per_position_format():
+    """A polygon convex on codes of one precision and not of another: each precision's stream
+    from the memo is its own."""
+    from pyharness.geometry import ScreenPrims
+
+    # the second vertex just inside the chord of its neighbours: a reflex corner at 2 bits
+    xs = np.array([10.0, 21.3725, 30.0, 20.0])
+    ys = np.array([10.2026, 12.1629, 13.66, 40.0])
+    sp = ScreenPrims(W, H, np.array([0, 4]), np.array([1], np.uint8), xs, ys, np.full(4, 0.5),
+                     np.full((4, 3), 0.5), np.full((1, 3), 0.5), np.tile([0.0, 0.0, 1.0], (4, 1)))
+    memo, split = {}, set()
+    for bits in (4, 8, 4, 2, 8):
+        d = design.resolve({"width": W, "height": H, "subpixel_bits": bits})
+        ds = design.to_struct(d)
+        kept, fresh = quantise(d, sp, ds, memo), quantise(d, sp, ds)
+        _same_stream(fresh, kept)
+        split.add(kept.polygons_split)
+    assert split == {0, 1}

@@ -209,8 +209,14 @@ def _interp_terms(d: dict, stream, codes: np.ndarray, frac: int, dda_frac: int, 
 def _interp_at(t: _Interp, prim: np.ndarray, px: np.ndarray, py: np.ndarray, reach=0.0) -> np.ndarray:
     """(M, C) error of the channels at pixel centres (px, py) of primitives prim, or anywhere
     within `reach` pixels of them along the row."""
-    return (t.c[prim] + t.ax[prim] * (np.abs(px - t.x0[prim]) + reach)[:, None]
-            + t.ay[prim] * np.abs(py - t.y0[prim])[:, None])
+    take = lambda v: np.take(v, prim, axis=0)  # noqa: E731  (np.take: a third of fancy indexing's time)
+    out = take(t.ax)
+    out *= (np.abs(px - take(t.x0)) + reach)[:, None]
+    out += take(t.c)
+    dy = take(t.ay)
+    dy *= np.abs(py - take(t.y0))[:, None]
+    out += dy
+    return out
 
 
 def _per_prim(v: np.ndarray, offs: np.ndarray, op) -> np.ndarray:
@@ -467,17 +473,13 @@ def pixel_bounds(d: dict, stream, ys: np.ndarray, xs: np.ndarray, prim: np.ndarr
                                 q_col, prim[g], px[g], py[g])
     ph = shading == 2
     if ph.any():
-        col[ph], gate[ph] = _phong(d, stream, prim[ph], px[ph], py[ph],
-                                   shade_aux[ys[ph], xs[ph]] if shade_aux is not None else None)
+        aux = None
+        if shade_aux is not None:
+            H, W, A = shade_aux.shape
+            aux = np.take(shade_aux.reshape(H * W, A), ys[ph] * W + xs[ph], axis=0)
+        col[ph], gate[ph] = _phong(d, stream, prim[ph], px[ph], py[ph], aux)
     col = np.where(np.isnan(col), np.inf, col)
     return col * S + min_bound(d), gate
-
-
-def _mul(c: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """c e for a coefficient c >= 0 and an error e that may be inf: a zero coefficient (a term
-    the material does not have) contributes nothing, whatever e."""
-    with np.errstate(invalid="ignore"):
-        return np.where(c == 0, 0.0, c * e)
 
 
 def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
@@ -490,7 +492,8 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
     q_col = q_round(d["color_frac_bits"], d["color_round"])
     q_pf = q_round(pf, d["shade_round"]) if 2 * fu > pf else 0.0
     q_o = q_round(fo, d["shade_round"])
-    vec = lambda e3: np.sqrt(np.sum(e3 * e3, axis=1))
+    # the norm of (M, 3) errors, the squares added in order (as np.sum does, at a third of its time)
+    vec = lambda e3: np.sqrt(e3[:, 0] * e3[:, 0] + e3[:, 1] * e3[:, 1] + e3[:, 2] * e3[:, 2])  # noqa: E731
     nd = (nf, d["normal_dda_frac_bits"], d["normal_dda_int_bits"], q_n)
     sc = persp_scale_rel(d)
     dN = vec(_channel_error(d, stream, a["normal_q"], *nd, prim, px, py, common=True))
@@ -500,10 +503,15 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
     q_unit = math.sqrt(3) * q_round(fu, d["color_round"])
     mat = a["prim_material"][prim]
     shin = a["mat_shininess"]
-    err = np.zeros((M, 3)) + q_col + q_o
+    # the colour error a channel at a time, and each material's pixels with its own scalars (a
+    # scene has a material or a few: its coefficients gathered per pixel cost more than the sums)
+    err = [np.zeros(M) + q_col + q_o for _ in range(3)]
     gate_any = np.zeros(M, bool)
     V = a["normal_q"].shape[0]
-    has_spec = bool(np.any(np.asarray(a["mat_specular"]) != 0))
+    dif_tab, spe_tab = np.asarray(a["mat_diffuse"]), np.asarray(a["mat_specular"])
+    has_spec = bool(np.any(spe_tab != 0))
+    mats = np.flatnonzero(np.bincount(mat)) if M else np.zeros(0, np.int64)
+    groups = [(int(m), slice(None) if mats.size == 1 else np.nonzero(mat == m)[0]) for m in mats]
     for k in range(K):
         dk = aux[:, 1 + 4 * k].astype(np.float64)
         xk = aux[:, 2 + 4 * k].astype(np.float64)
@@ -524,28 +532,31 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
             dx = eN + eH + eN * eH + q_pf
         x_eff = np.maximum(xk, 0.0)
         x_hi = np.minimum(1.0, x_eff + dx)
-        y_ref = np.where(dk > 0, x_eff ** shin[mat], 0.0) if M else np.zeros(0)
-        y_err = np.zeros(M)
-        y_max = np.zeros(M)
-        for m in np.unique(mat):
-            sel = mat == m
-            pe, slope = power_error(d, int(shin[m]), x_hi[sel])
-            y_err[sel] = pe + slope * dx[sel]
-            y_max[sel] = np.minimum(1.0, x_hi[sel] ** int(shin[m]) + pe)
         # the gate N.L > 0 compares the exact product of N' and L: uncertain within its error
         # (and the float32 of the reference's N.L)
         uncertain = np.abs(dk) <= dd_raw + 1e-6
         off = (dk < 0) & ~uncertain
-        gate_any |= uncertain & (np.asarray(a["mat_specular"])[mat, k].max(axis=1) > 0)
-        dif = a["mat_diffuse"][mat, k]   # (M, 3) float
-        spe = a["mat_specular"][mat, k]
         d_pos = np.maximum(dk, 0.0)
-        e_dif = _mul(dif, dd[:, None]) + q_col * (d_pos + dd)[:, None]
-        e_spe = _mul(spe, np.where(uncertain, np.maximum(y_err, y_max), y_err)[:, None])
-        if has_spec:
-            e_spe = e_spe + q_col * (y_ref + y_err)[:, None]
-        err += np.where(off[:, None], 0.0, e_dif + e_spe)
-    return err, gate_any
+        for m, sel in groups:
+            n = int(shin[m])
+            pe, slope = power_error(d, n, x_hi[sel])
+            y_err = pe + slope * dx[sel]
+            y_max = np.minimum(1.0, x_hi[sel] ** n + pe)
+            y_ref = np.where(dk[sel] > 0, x_eff[sel] ** n, 0.0)
+            unc, dd_m = uncertain[sel], dd[sel]
+            if spe_tab[m, k].max() > 0:
+                gate_any[sel] |= unc
+            y_spe = np.where(unc, np.maximum(y_err, y_max), y_err)
+            q_dif = q_col * (d_pos[sel] + dd_m)
+            q_spe = q_col * (y_ref + y_err) if has_spec else None
+            for c in range(3):
+                # a coefficient the material does not have contributes nothing, whatever the error
+                e_dif = (0.0 if dif_tab[m, k, c] == 0 else dif_tab[m, k, c] * dd_m) + q_dif
+                e_spe = 0.0 if spe_tab[m, k, c] == 0 else spe_tab[m, k, c] * y_spe
+                if q_spe is not None:
+                    e_spe = e_spe + q_spe
+                err[c][sel] += np.where(off[sel], 0.0, e_dif + e_spe)
+    return np.stack(err, axis=1), gate_any
 
 
 def check(f, fb: FrameBounds) -> dict:
@@ -591,12 +602,15 @@ def _silent(f, ys: np.ndarray, xs: np.ndarray, bnd: np.ndarray, exc: np.ndarray)
     from . import metrics
 
     bits = f.design["out_bits"]
-    _, code = metrics.reference_codes(f.ref_rgb[ys, xs], bits)
-    model = f.model_rgb[ys, xs]
+    H, W = f.model_id.shape
+    flat = ys * W + xs
+    _, code = metrics.reference_codes(np.take(f.ref_rgb.reshape(H * W, 3), flat, axis=0), bits)
+    model = np.take(f.model_rgb.reshape(H * W, 3), flat, axis=0)
     err = np.abs(model.astype(np.float64) - code)
     over = err > bnd + 1e-9
     silent = over & ~exc[:, None]
-    pix = silent.any(axis=1)
+    any3 = lambda b: b[:, 0] | b[:, 1] | b[:, 2]  # noqa: E731  (.any(axis=1) takes ten times as long)
+    pix = any3(silent)
     listed = []
     for k in np.nonzero(pix)[0][:SILENT_LISTED]:
         ch = int(np.argmax(np.where(silent[k], err[k] - bnd[k], -np.inf)))
@@ -604,7 +618,7 @@ def _silent(f, ys: np.ndarray, xs: np.ndarray, bnd: np.ndarray, exc: np.ndarray)
         listed.append({"x": x, "y": y, "primitive": int(f.model_id[y, x]), "channel": "rgb"[ch],
                        "model_code": int(model[k, ch]), "reference": float(f.ref_rgb[y, x, ch]),
                        "error_lsb": int(err[k, ch]), "bound_lsb": round(float(bnd[k, ch]), 3)})
-    return {"silent_error_pixels": int(pix.sum()), "silent_errors": listed}, over.any(axis=1)
+    return {"silent_error_pixels": int(pix.sum()), "silent_errors": listed}, any3(over)
 
 
 def silent_errors(f, candidates: np.ndarray) -> dict:

@@ -212,3 +212,30 @@ def test_power_input_wider_than_dot_products():
          for pf in (12, 16)}
     assert m[16]["mean_abs_lsb"] <= m[12]["mean_abs_lsb"] + 0.1
     assert m[16]["max_abs_lsb"] <= m[12]["max_abs_lsb"] + 2
+
+
+def test_a_pixels_bound_is_its_own_whichever_pixels_are_bounded_with_it(tmp_path):
+    """The Phong bound takes each material's pixels with that material's coefficients: on two
+    Phong spheres of different materials and shininess, one with a highlight, a pixel's bound
+    is the same bounded with every pixel, with its own material's alone, or with a random
+    third of the frame."""
+    from pyharness import bounds
+    from pyharness.scene import SCENES_DIR
+
+    text = (SCENES_DIR / "two_spheres.toml").read_text().replace('shading = "gouraud"', 'shading = "phong"')
+    text = text.replace("specular = [0.0, 0.0, 0.0]\nshininess = 8", "specular = [0.6, 0.5, 0.4]\nshininess = 40", 1)
+    p = tmp_path / "two.toml"
+    p.write_text(text)
+    f = render(str(p), {"norm_method": "taylor2", "power_method": "lut_lerp", "unit_frac_bits": 9}, gouraud=False)
+    ys, xs = np.nonzero(f.model_id >= 0)
+    prim = f.model_id[ys, xs]
+    mat = f.stream.arrays["prim_material"][prim]
+    assert set(np.unique(mat)) == {0, 1} and np.all(f.stream.arrays["prim_shading"] == 2)
+    whole, gate = bounds.pixel_bounds(f.design, f.stream, ys, xs, prim, f.shade_aux)
+    assert np.all(np.isfinite(whole)) and gate.any()
+    rng = np.random.default_rng(3)
+    for sel in (mat == 0, mat == 1, rng.random(mat.size) < 0.3):
+        part, g = bounds.pixel_bounds(f.design, f.stream, ys[sel], xs[sel], prim[sel], f.shade_aux)
+        assert np.array_equal(part, whole[sel]) and np.array_equal(g, gate[sel])
+    # and the materials differ where it shows: the specular one's bound is the larger
+    assert np.median(whole[mat == 0]) > np.median(whole[mat == 1])

@@ -113,7 +113,31 @@ def default() -> dict:
     return from_struct(buf)
 
 
+# A sweep row converts its design between dict and struct a few times: each conversion is
+# dozens of calls into the library, so both are kept by what they were made from (a valid
+# design's struct by its fields, values and their types: True and 1 are one key to a dict, and
+# only one of them is a valid bool).
+_MEMO_ENTRIES = 512
+_to_struct_memo: dict = {}
+_from_struct_memo: dict = {}
+
+
+def _memo_put(memo: dict, key, value) -> None:
+    if len(memo) >= _MEMO_ENTRIES:
+        memo.pop(next(iter(memo)))
+    memo[key] = value
+
+
 def from_struct(buf) -> dict:
+    key = bytes(buf)
+    hit = _from_struct_memo.get(key)
+    if hit is None:
+        hit = _from_struct(buf)
+        _memo_put(_from_struct_memo, key, hit)
+    return dict(hit)
+
+
+def _from_struct(buf) -> dict:
     L = native.lib()
     out = {}
     val = ctypes.c_double()
@@ -126,7 +150,21 @@ def from_struct(buf) -> dict:
 
 def to_struct(design: dict, where: str = "design"):
     """Packs a full or partial design dict (missing fields take defaults) into the C struct and
-    validates the whole point. Returns the ctypes buffer."""
+    validates the whole point. Returns the ctypes buffer, the caller's own."""
+    try:
+        key = tuple((k, type(v), v) for k, v in design.items())
+        hit = _to_struct_memo.get(key)
+    except TypeError:  # a value no key can hold (a table): refused below
+        key = hit = None
+    if hit is None:
+        buf = _to_struct(design, where)
+        if key is not None:
+            _memo_put(_to_struct_memo, key, bytes(buf))
+        return buf
+    return ctypes.create_string_buffer(hit, len(hit))
+
+
+def _to_struct(design: dict, where: str) -> ctypes.Array:
     L = native.lib()
     table = fields()
     buf = ctypes.create_string_buffer(L.spanfx_design_size())

@@ -79,3 +79,24 @@ def test_field_table_of_the_docs_matches_the_model():
                                                                       else str(v))
         assert (kind, meaning) == (f.kind, f.doc), name
         assert default.strip('"') == shown.strip('"'), (name, default, shown)
+
+
+def test_the_kept_conversions_are_the_conversions_made_afresh():
+    """to_struct and from_struct keep what they made: the same bytes and dicts as made afresh,
+    each caller its own copy, and a value of another type still refused where the kept one
+    was valid (True and 1, 20 and 20.0 are one key to a dict)."""
+    from pyharness.corpus import RngDraw, draw_design
+
+    for seed in range(20):
+        d = draw_design(RngDraw(seed), 64, 48)
+        a, b = design.to_struct(d), design.to_struct(d)
+        assert bytes(a) == bytes(b) == bytes(design._to_struct(d, "design")) and a is not b
+        x = design.from_struct(a)
+        assert x == design._from_struct(a) == d
+        x["dda_frac_bits"] = -1
+        assert design.from_struct(a) == d
+    design.to_struct({"prestep": True, "dda_frac_bits": 20})
+    with pytest.raises(design.DesignError, match="here: prestep = 1; expected true or false"):
+        design.to_struct({"prestep": 1, "dda_frac_bits": 20}, "here")
+    with pytest.raises(design.DesignError, match="dda_frac_bits = 20.0; expected an integer"):
+        design.to_struct({"prestep": True, "dda_frac_bits": 20.0})

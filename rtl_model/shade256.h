@@ -1,5 +1,5 @@
 /* The shader eight pixels at a time with AVX2, for the usual chip: the lights the frame's
- * constants, the Blinn model, the power unit's table (or no specular term), and formats whose
+ * constants, the Blinn model, the power unit's table (lut or lut_lerp, or no specular term), and formats whose
  * sums fit 32 bits. Picked when the unit is set up (spanfx_shader_init sets u->kernel) and per
  * call from the material (shade256_fits); SPANFX_SHADE256=0 in the environment keeps the block
  * loops.
@@ -35,11 +35,15 @@ static inline int spanfx_shade256_usable(const spanfx_shader_unit *u)
 }
 
 /* Whether this call's lights, material and power unit are the kernel's: constant lights, the
- * table or no specular term, and the colour sum with its rounding bias below 2^31 */
+ * table (lut, or lut_lerp with its interpolation's product (b - a) frac, below 2^(2 pf - k) in
+ * magnitude, within 31 bits) or no specular term, and the colour sum with its rounding bias
+ * below 2^31 */
 static inline int shade256_fits(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
                                 const spanfx_material_regs *mat, const spanfx_light_vectors *lights)
 {
-    if (mat->has_specular && pw->method != SPANFX_POW_LUT) return 0;
+    if (mat->has_specular && pw->method != SPANFX_POW_LUT &&
+        !(pw->method == SPANFX_POW_LUT_LERP && 2 * pw->f - pw->k <= 31))
+        return 0;
     int64_t bound = INT64_C(1) << (u->cf + u->pf - u->fo);
     for (int ch = 0; ch < u->channels; ch++) {
         int64_t b = mat->ambient[ch] < 0 ? -mat->ambient[ch] : mat->ambient[ch];
@@ -106,9 +110,23 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
             events += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(xsat)) & live);
             const __m256i x = _mm256_min_epi32(xp, one);
             const int sh = pw->f - pw->k;
-            const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
-                                                 _mm_cvtsi32_si128(sh));
-            y = _mm256_and_si256(_mm256_i32gather_epi32((const int *)pw->table, idx, 4), lit);
+            const int *table = (const int *)pw->table;
+            if (pw->method == SPANFX_POW_LUT) {
+                const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
+                                                     _mm_cvtsi32_si128(sh));
+                y = _mm256_i32gather_epi32(table, idx, 4);
+            } else {
+                /* lut_lerp: a + ((b - a) frac) >> sh between entries i = x >> sh and i + 1; at
+                 * x = 1 (i = 2^k) and where sh = 0, frac is 0 and the entry is the value */
+                const __m128i s = _mm_cvtsi32_si128(sh);
+                const __m256i i = _mm256_srl_epi32(x, s);
+                const __m256i frac = _mm256_and_si256(x, _mm256_set1_epi32((1 << sh) - 1));
+                const __m256i i1 = _mm256_min_epi32(_mm256_add_epi32(i, _mm256_set1_epi32(1)),
+                                                    _mm256_set1_epi32(1 << pw->k));
+                const __m256i a = _mm256_i32gather_epi32(table, i, 4), b = _mm256_i32gather_epi32(table, i1, 4);
+                y = _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(b, a), frac), s));
+            }
+            y = _mm256_and_si256(y, lit);
         }
 #undef DOT
         for (int ch = 0; ch < nch; ch++) {

@@ -265,7 +265,7 @@ static void shader(int kernel)
 {
     static int32_t nv[3][N], lv[SPANFX_MAX_LIGHTS][6][N];
     static int64_t out[3][N];
-    int mismatched = 0, designs = 0, kernel_calls = 0;
+    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0;
     if (kernel)
         unsetenv("SPANFX_SHADE256");
     else
@@ -282,14 +282,15 @@ static void shader(int kernel)
         d.shade_frac_bits = pick(8, 20);
         d.shade_model = pick(0, 1);
         d.shade_round = pick(0, 2);
-        /* a third of the trials the usual chip: Blinn, the power table, the lights constant,
-         * formats whose colour sums fit 32 bits (the kernel's calls, where it runs) */
+        /* a third of the trials the usual chip: Blinn, the power table (looked up or
+         * interpolated), the lights constant, formats whose colour sums fit 32 bits (the
+         * kernel's calls, where it runs) */
         const int usual = trial % 3 == 0;
         if (usual) {
             d.unit_frac_bits = pick(6, 13);
             d.power_frac_bits = pick(8, 12);
             d.power_lut_bits = pick(2, d.power_frac_bits - 1);
-            d.power_method = SPANFX_POW_LUT;
+            d.power_method = trial % 2 ? SPANFX_POW_LUT_LERP : SPANFX_POW_LUT;
             d.color_frac_bits = pick(4, 12);
             d.shade_model = 0;
         }
@@ -342,7 +343,9 @@ static void shader(int kernel)
         memset(&c, 0, sizeof c);
         spanfx_shader_run(&u, &pw, &m, np, interp ? &vec : NULL, n, op, &c);
 #if SPANFX_SHADE256
-        kernel_calls += u.kernel && shade256_fits(&u, &pw, &m, interp ? &vec : NULL);
+        const int in_kernel = u.kernel && shade256_fits(&u, &pw, &m, interp ? &vec : NULL);
+        kernel_calls += in_kernel;
+        lerp_calls += in_kernel && m.has_specular && d.power_method == SPANFX_POW_LUT_LERP;
 #endif
         uint64_t sat = 0;
         int bad = 0;
@@ -381,10 +384,13 @@ static void shader(int kernel)
             CHECK(!bad, "shader block = pixel");
     }
     CHECK(designs > 1000, "random shader designs valid (%d)", designs);
-    if (kernel && cpu_avx2())
+    if (kernel && cpu_avx2()) {
         CHECK(kernel_calls > designs / 5, "shader kernel shaded %d of %d calls", kernel_calls, designs);
-    else
+        CHECK(lerp_calls > designs / 20, "shader kernel interpolated the power table in %d of %d calls", lerp_calls,
+              designs);
+    } else {
         CHECK(kernel_calls == 0, "shader kernel off: %d calls shaded with it", kernel_calls);
+    }
 }
 
 /* ---- span DDA and quantiser, one pixel ---- */

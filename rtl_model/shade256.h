@@ -1,5 +1,5 @@
 /* The shader eight pixels at a time with AVX2, for the usual chip: the lights the frame's
- * constants, the Blinn model, the power unit's table (lut or lut_lerp, or no specular term), and formats whose
+ * constants, the Blinn model, the power unit's table (lut or lut_lerp), squaring or no specular term, and formats whose
  * sums fit 32 bits. Picked when the unit is set up (spanfx_shader_init sets u->kernel) and per
  * call from the material (shade256_fits); SPANFX_SHADE256=0 in the environment keeps the block
  * loops.
@@ -36,13 +36,14 @@ static inline int spanfx_shade256_usable(const spanfx_shader_unit *u)
 
 /* Whether this call's lights, material and power unit are the kernel's: constant lights, the
  * table (lut, or lut_lerp with its interpolation's product (b - a) frac, below 2^(2 pf - k) in
- * magnitude, within 31 bits) or no specular term, and the colour sum with its rounding bias
- * below 2^31 */
+ * magnitude, within 31 bits), squaring with pf <= 15 (its products at most 2^(2 pf)), or no
+ * specular term, and the colour sum with its rounding bias below 2^31 */
 static inline int shade256_fits(const spanfx_shader_unit *u, const spanfx_power_unit *pw,
                                 const spanfx_material_regs *mat, const spanfx_light_vectors *lights)
 {
     if (mat->has_specular && pw->method != SPANFX_POW_LUT &&
-        !(pw->method == SPANFX_POW_LUT_LERP && 2 * pw->f - pw->k <= 31))
+        !(pw->method == SPANFX_POW_LUT_LERP && 2 * pw->f - pw->k <= 31) &&
+        !(pw->method == SPANFX_POW_SQUARING && pw->f <= 15))
         return 0;
     int64_t bound = INT64_C(1) << (u->cf + u->pf - u->fo);
     for (int ch = 0; ch < u->channels; ch++) {
@@ -115,6 +116,16 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
                 const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
                                                      _mm_cvtsi32_si128(sh));
                 y = _mm256_i32gather_epi32(table, idx, 4);
+            } else if (pw->method == SPANFX_POW_SQUARING) {
+                /* square-and-multiply by the bits of the material's n, each product truncated
+                 * to pf bits (spanfx_power_squaring) */
+                const __m128i s = _mm_cvtsi32_si128(pw->f);
+                __m256i p = one, base = x;
+                for (int m = pw->n; m > 0; m >>= 1) {
+                    if (m & 1) p = _mm256_srl_epi32(_mm256_mullo_epi32(p, base), s);
+                    if (m > 1) base = _mm256_srl_epi32(_mm256_mullo_epi32(base, base), s);
+                }
+                y = p;
             } else {
                 /* lut_lerp: a + ((b - a) frac) >> sh between entries i = x >> sh and i + 1; at
                  * x = 1 (i = 2^k) and where sh = 0, frac is 0 and the entry is the value */

@@ -28,6 +28,7 @@ CASES = [
         ("taylor1", "squaring", "half_up", "phong"), ("taylor2", "schlick", "half_even", "blinn"),
         ("lut", "lut", "half_up", "blinn"), ("lut_lerp", "lut_lerp", "trunc", "phong"),
         ("lut_nr", "lut_lerp", "half_even", "blinn"), ("lut_nr", "exact", "trunc", "phong"),
+        ("lut", "squaring", "half_even", "blinn"),
     ]
 ] + [
     # narrow formats: a left-shifted scaling in the normaliser, a scaled-up N.L in the shader

@@ -265,7 +265,7 @@ static void shader(int kernel)
 {
     static int32_t nv[3][N], lv[SPANFX_MAX_LIGHTS][6][N];
     static int64_t out[3][N];
-    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0;
+    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0, squaring_calls = 0;
     if (kernel)
         unsetenv("SPANFX_SHADE256");
     else
@@ -290,7 +290,8 @@ static void shader(int kernel)
             d.unit_frac_bits = pick(6, 13);
             d.power_frac_bits = pick(8, 12);
             d.power_lut_bits = pick(2, d.power_frac_bits - 1);
-            d.power_method = trial % 2 ? SPANFX_POW_LUT_LERP : SPANFX_POW_LUT;
+            static const int usual_power[3] = {SPANFX_POW_LUT, SPANFX_POW_LUT_LERP, SPANFX_POW_SQUARING};
+            d.power_method = usual_power[trial / 3 % 3];
             d.color_frac_bits = pick(4, 12);
             d.shade_model = 0;
         }
@@ -346,6 +347,7 @@ static void shader(int kernel)
         const int in_kernel = u.kernel && shade256_fits(&u, &pw, &m, interp ? &vec : NULL);
         kernel_calls += in_kernel;
         lerp_calls += in_kernel && m.has_specular && d.power_method == SPANFX_POW_LUT_LERP;
+        squaring_calls += in_kernel && m.has_specular && d.power_method == SPANFX_POW_SQUARING;
 #endif
         uint64_t sat = 0;
         int bad = 0;
@@ -388,6 +390,7 @@ static void shader(int kernel)
         CHECK(kernel_calls > designs / 5, "shader kernel shaded %d of %d calls", kernel_calls, designs);
         CHECK(lerp_calls > designs / 20, "shader kernel interpolated the power table in %d of %d calls", lerp_calls,
               designs);
+        CHECK(squaring_calls > designs / 20, "shader kernel squared in %d of %d calls", squaring_calls, designs);
     } else {
         CHECK(kernel_calls == 0, "shader kernel off: %d calls shaded with it", kernel_calls);
     }

@@ -1,11 +1,12 @@
-/* The normaliser's table methods (lut, lut_nr) eight pixels at a time with AVX2, for a block
+/* The normaliser's table methods (lut, lut_lerp, lut_nr) eight pixels at a time with AVX2, for a block
  * whose normals lie inside sQ1.fn and whose N.N fits uQ2.fs (normalise.c, norm_loop: the
  * interpolated unit normals of a mesh). Picked when the unit is set up (spanfx_norm_init sets
  * u->kernel); SPANFX_NORM256=0 in the environment keeps the block loops.
  *
  * The contract is normalise.h's, the block loops' own: S = (x^2 + y^2 + z^2) >> (2 fn - fs),
- * q = ceil(bitlen(S') / 2) for S' = max(S, 1), the table entry of the top k bits of S' / 4^q,
- * Newton steps y <- y (3 - M y^2) / 2 with truncated products, then each N_i R >> (base + q)
+ * q = ceil(bitlen(S') / 2) for S' = max(S, 1), the table entry of the top k bits of S' / 4^q
+ * (lut_lerp: a + floor((b - a) frac / 2^sh) towards the next entry b by the sh = 2q - k bits of
+ * S' below them), Newton steps y <- y (3 - M y^2) / 2 with truncated products, then each N_i R >> (base + q)
  * with the rounding mode, clamped to sQ1.fu, and zero where S = 0. Why the lanes stay 32 bits
  * wide and each product 32 x 32 -> 64: normalise.c's note on the block stages. AVX2 has no
  * 64-bit arithmetic shift, so the scaling shifts N_i R + 2^62 logically and takes 2^(62 - sh)
@@ -30,7 +31,7 @@
  * AVX2; `up` is norm_loop's exact pre-scaling of R */
 static inline int spanfx_norm256_usable(const spanfx_norm_unit *u, int up)
 {
-    if (u->method != SPANFX_NORM_LUT && u->method != SPANFX_NORM_LUT_NR) return 0;
+    if (u->method != SPANFX_NORM_LUT && u->method != SPANFX_NORM_LUT_LERP && u->method != SPANFX_NORM_LUT_NR) return 0;
     if (u->fs > 22 || u->fn > 28 || u->fr + 3 + up > 30 || 2 * u->fn < u->fs) return 0;
     return spanfx_kernel_allowed("SPANFX_NORM256") && spanfx_cpu_avx2();
 }
@@ -69,12 +70,40 @@ NORM256_TARGET __attribute__((always_inline)) static inline __m256i norm256_pack
     return _mm256_blend_epi32(_mm256_permutevar8x32_epi32(a, idx), _mm256_permutevar8x32_epi32(b, idx), 0xF0);
 }
 
+/* floor(d f / 2^s) of the 32-bit lanes, d signed, 0 <= f < 2^31, s in [0, 31], for results
+ * within 32 bits: the products 64 bits wide, shifted logically. For a negative product that is
+ * floor(p / 2^s) + 2^(64 - s), whose low 32 bits are the floor's while s <= 32. */
+NORM256_TARGET __attribute__((always_inline)) static inline __m256i norm256_mul_floor(__m256i d, __m256i f, __m256i s)
+{
+    const __m256i se = _mm256_and_si256(s, _mm256_set1_epi64x(0xffffffff)), so = _mm256_srli_epi64(s, 32);
+    const __m256i pe = _mm256_mul_epi32(d, f), po = _mm256_mul_epi32(_mm256_srli_epi64(d, 32), _mm256_srli_epi64(f, 32));
+    return _mm256_blend_epi32(_mm256_srlv_epi64(pe, se), _mm256_slli_epi64(_mm256_srlv_epi64(po, so), 32), 0xAA);
+}
+
 /* What a group needs of its unit, set up once per block */
 typedef struct norm256_consts {
     __m256i ilo, ihi, shi, olo, ohi; /* the input, N.N and output formats' bounds, 64-bit lanes */
     __m256i tab[8];                  /* the table in runs of eight, when it has at most 64 entries */
     int nrun, use_tab, up, base;
 } norm256_consts;
+
+/* The table's entries at indices j: from registers when it has at most 64 entries (the entry
+ * of j within each run of eight, kept where j is in that run: a gather's latency is the longest
+ * step otherwise), else gathered with j clamped into the table */
+NORM256_TARGET __attribute__((always_inline)) static inline __m256i norm256_entry(const spanfx_norm_unit *u,
+                                                                                 const norm256_consts *kc, __m256i j)
+{
+    if (kc->use_tab) {
+        const __m256i run = _mm256_srli_epi32(j, 3);
+        __m256i R = _mm256_permutevar8x32_epi32(kc->tab[0], j);
+        for (int c = 1; c < kc->nrun; c++)
+            R = _mm256_blendv_epi8(R, _mm256_permutevar8x32_epi32(kc->tab[c], j),
+                                   _mm256_cmpeq_epi32(run, _mm256_set1_epi32(c)));
+        return R;
+    }
+    const __m256i jc = _mm256_min_epi32(_mm256_max_epi32(j, _mm256_setzero_si256()), _mm256_set1_epi32(u->lut_entries - 1));
+    return _mm256_i32gather_epi32((const int *)u->lut, jc, 4);
+}
 
 /* Eight pixels: the registers x[i][0..8) -> o[i][0..8). Sets lanes of *bad where a register lies
  * outside sQ1.fn, N.N outside uQ2.fs or an output saturates (the block loops clamp and count
@@ -115,18 +144,13 @@ norm256_group(const spanfx_norm_unit *u, fx_round rnd, const norm256_consts *kc,
     const __m256i top = _mm256_srlv_epi32(_mm256_sllv_epi32(Sr, _mm256_max_epi32(_mm256_sub_epi32(vk, q2), zero)),
                                           _mm256_max_epi32(_mm256_sub_epi32(q2, vk), zero));
     const __m256i j = _mm256_sub_epi32(top, _mm256_set1_epi32(1 << (k - 2)));
-    __m256i R;
-    if (kc->use_tab) {
-        /* a table of up to 64 entries from registers: the entry of j within each run of eight,
-         * kept where j is in that run (a gather's latency is the longest step otherwise) */
-        const __m256i run = _mm256_srli_epi32(j, 3);
-        R = _mm256_permutevar8x32_epi32(kc->tab[0], j);
-        for (int c = 1; c < kc->nrun; c++)
-            R = _mm256_blendv_epi8(R, _mm256_permutevar8x32_epi32(kc->tab[c], j),
-                                   _mm256_cmpeq_epi32(run, _mm256_set1_epi32(c)));
-    } else {
-        const __m256i jc = _mm256_min_epi32(_mm256_max_epi32(j, zero), _mm256_set1_epi32(u->lut_entries - 1));
-        R = _mm256_i32gather_epi32((const int *)u->lut, jc, 4);
+    __m256i R = norm256_entry(u, kc, j);
+    if (u->method == SPANFX_NORM_LUT_LERP) {
+        const __m256i sh = _mm256_max_epi32(_mm256_sub_epi32(q2, vk), zero);
+        const __m256i frac = _mm256_and_si256(Sr, _mm256_sub_epi32(_mm256_sllv_epi32(_mm256_set1_epi32(1), sh),
+                                                                   _mm256_set1_epi32(1)));
+        const __m256i b = norm256_entry(u, kc, _mm256_add_epi32(j, _mm256_set1_epi32(1)));
+        R = _mm256_add_epi32(R, norm256_mul_floor(_mm256_sub_epi32(b, R), frac, sh));
     }
     if (u->method == SPANFX_NORM_LUT_NR && u->iterations > 0) {
         const __m256i M = _mm256_srlv_epi32(_mm256_sllv_epi32(Sr, _mm256_max_epi32(_mm256_sub_epi32(vg, q2), zero)),

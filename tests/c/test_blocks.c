@@ -150,7 +150,7 @@ static void normaliser(int kernel)
 {
     static int64_t in[3][N];
     static int32_t out[3][N];
-    int mismatched = 0, designs = 0, kernel_designs = 0;
+    int mismatched = 0, designs = 0, kernel_designs = 0, lerp_designs = 0;
     if (kernel)
         unsetenv("SPANFX_NORM256");
     else
@@ -163,6 +163,7 @@ static void normaliser(int kernel)
         spanfx_norm_unit u;
         spanfx_norm_init(&u, &d);
         kernel_designs += u.kernel;
+        lerp_designs += u.kernel && d.norm_method == SPANFX_NORM_LUT_LERP;
         const int n = pick(1, N);
         /* the kinds of every pixel mixed; all unit-ish (blocks inside the input and N.N
          * formats, which skip the clamps); unit-ish with one pixel of any kind (a rare event in
@@ -206,10 +207,12 @@ static void normaliser(int kernel)
     }
     CHECK(designs > 1500, "random normaliser designs valid (%d)", designs);
     /* the kernel takes the table methods' designs with N.N at most 22 fraction bits */
-    if (kernel && cpu_avx2())
+    if (kernel && cpu_avx2()) {
         CHECK(kernel_designs > designs / 5, "normaliser kernel drew %d of %d designs", kernel_designs, designs);
-    else
+        CHECK(lerp_designs > designs / 30, "normaliser kernel interpolated in %d of %d designs", lerp_designs, designs);
+    } else {
         CHECK(kernel_designs == 0, "normaliser kernel off: %d designs drew with it", kernel_designs);
+    }
 }
 
 /* ---- shader, one pixel ---- */

@@ -50,9 +50,8 @@ class EngineStream:
     formats: dict = field(default_factory=dict)
     input_saturations: int = 0
     polygons_split: int = 0            # kept polygons triangulated because their codes are not convex
-    # set by quantise from a memo: streams with equal `source` have equal arrays wherever neither
-    # the array nor its format is a boundary format other than positions' (the primitives, their
-    # positions' codes, the float side); None otherwise
+    # set by quantise from a memo: streams of one source come from the same primitives and
+    # position codes, so every array but the other formats' codes is equal in them; else None
     source: tuple | None = None
 
     def __getattr__(self, name):

@@ -1,10 +1,11 @@
 """One scene's frame rendered by the model over and over, for a profiler:
 
     perf record -g .venv/bin/python bench/profile_frame.py teapot 8
+    perf record -g .venv/bin/python bench/profile_frame.py bunny 6 3840 2160
     perf report --no-children --sort symbol
 
-Renders SCENE at 1920x1080 (Phong scenes with the power lut, as make bench's case) for SECONDS
-and prints the frames and the time of one. The stream is built before the clock starts: only
+Renders SCENE at W x H (1920x1080 unless given; Phong scenes with the power lut, as make bench's
+case) for SECONDS and prints the frames and the time of one. The stream is built before the clock starts: only
 spanfx_render is in the loop.
 """
 
@@ -41,4 +42,5 @@ def main(scene: str, seconds: float, W: int = 1920, H: int = 1080) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "teapot", float(sys.argv[2]) if len(sys.argv) > 2 else 5.0)
+    a = sys.argv[1:]
+    main(a[0] if a else "teapot", float(a[1]) if len(a) > 1 else 5.0, *(int(v) for v in a[2:4]))

@@ -548,12 +548,12 @@ def _phong(d: dict, stream, prim, px, py, aux) -> tuple[np.ndarray, np.ndarray]:
                 gate_any[sel] |= unc
             y_spe = np.where(unc, np.maximum(y_err, y_max), y_err)
             q_dif = q_col * (d_pos[sel] + dd_m)
-            q_spe = q_col * (y_ref + y_err) if has_spec else None
+            q_spe = q_col * (y_ref + y_err)
             for c in range(3):
                 # a coefficient the material does not have contributes nothing, whatever the error
                 e_dif = (0.0 if dif_tab[m, k, c] == 0 else dif_tab[m, k, c] * dd_m) + q_dif
                 e_spe = 0.0 if spe_tab[m, k, c] == 0 else spe_tab[m, k, c] * y_spe
-                if q_spe is not None:
+                if has_spec:
                     e_spe = e_spe + q_spe
                 err[c][sel] += np.where(off[sel], 0.0, e_dif + e_spe)
     return np.stack(err, axis=1), gate_any

@@ -122,8 +122,9 @@ _to_struct_memo: dict = {}
 _from_struct_memo: dict = {}
 
 
-def _memo_put(memo: dict, key, value) -> None:
-    if len(memo) >= _MEMO_ENTRIES:
+def memo_put(memo: dict, key, value, entries: int = _MEMO_ENTRIES) -> None:
+    """memo[key] = value, the oldest entry dropped first where the memo holds `entries`."""
+    if len(memo) >= entries:
         memo.pop(next(iter(memo)))
     memo[key] = value
 
@@ -133,7 +134,7 @@ def from_struct(buf) -> dict:
     hit = _from_struct_memo.get(key)
     if hit is None:
         hit = _from_struct(buf)
-        _memo_put(_from_struct_memo, key, hit)
+        memo_put(_from_struct_memo, key, hit)
     return dict(hit)
 
 
@@ -159,7 +160,7 @@ def to_struct(design: dict, where: str = "design"):
     if hit is None:
         buf = _to_struct(design, where)
         if key is not None:
-            _memo_put(_to_struct_memo, key, bytes(buf))
+            memo_put(_to_struct_memo, key, bytes(buf))
         return buf
     return ctypes.create_string_buffer(hit, len(hit))
 

@@ -176,12 +176,6 @@ def quantize_format(design_struct, fmt: int) -> tuple:
     return (fmt, *(int(v) for v in out))
 
 
-def _memo_put(memo: dict, key, value) -> None:
-    if len(memo) >= MEMO_ENTRIES:
-        memo.pop(next(iter(memo)))  # the oldest
-    memo[key] = value
-
-
 def quantise(design: dict, prims: ScreenPrims, design_struct, memo: dict | None = None) -> EngineStream:
     """Quantises the float primitives to the design's boundary formats (C quantiser), after
     triangulating the polygons the engine would refuse on their codes (triangulate_nonconvex).
@@ -198,7 +192,7 @@ def quantise(design: dict, prims: ScreenPrims, design_struct, memo: dict | None 
         if hit is None:
             # the entry holds the input primitives: their id stays theirs while keys name it
             hit = (prims, *triangulate_nonconvex(design_struct, prims))
-            _memo_put(memo, ("tri",) + source, hit)
+            design_mod.memo_put(memo, ("tri",) + source, hit, MEMO_ENTRIES)
         src_prims, prims, split = hit
     else:
         prims, split = triangulate_nonconvex(design_struct, prims)
@@ -234,11 +228,9 @@ def quantise(design: dict, prims: ScreenPrims, design_struct, memo: dict | None 
     a["mat_shininess"] = np.ascontiguousarray(np.rint(shin), np.int32)
     err = native.errbuf()
     # each float array to its codes; 1/w over its primitive's largest (invw_normalised)
-    boundary = [(src, dst, fmt, lambda src=src: a[src]) for src, dst, fmt in _QUANTISED]
-    boundary.append(("invw", "invw_q", native.FMT_INVW, lambda: invw_normalised(a["invw"], a["prim_offsets"])))
     saturations = 0
     fmts = {}
-    for src, dst, fmt, values in boundary:
+    for src, dst, fmt in _QUANTISED + (("invw", "invw_q", native.FMT_INVW),):
         key = None
         if memo is not None:
             if fmt not in fmts:
@@ -249,7 +241,7 @@ def quantise(design: dict, prims: ScreenPrims, design_struct, memo: dict | None 
                 a[dst], n = hit[1], hit[2]
                 saturations += n
                 continue
-        v = values()
+        v = invw_normalised(a["invw"], a["prim_offsets"]) if src == "invw" else a[src]
         out = np.empty(v.shape, np.int64)
         sat = np.zeros(1, np.uint64)
         cols = v.shape[-1] if v.ndim > 1 else 1
@@ -259,7 +251,7 @@ def quantise(design: dict, prims: ScreenPrims, design_struct, memo: dict | None 
         saturations += int(sat[0])
         if key is not None:
             out.flags.writeable = False
-            _memo_put(memo, key, (src_prims, out, int(sat[0])))
+            design_mod.memo_put(memo, key, (src_prims, out, int(sat[0])), MEMO_ENTRIES)
     if memo is not None:
         for v in a.values():
             v.flags.writeable = False

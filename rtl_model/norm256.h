@@ -1,13 +1,13 @@
-/* The normaliser's table methods (lut, lut_lerp, lut_nr) eight pixels at a time with AVX2, for a block
- * whose normals lie inside sQ1.fn and whose N.N fits uQ2.fs (normalise.c, norm_loop: the
+/* The normaliser's table methods (lut, lut_lerp, lut_nr) eight pixels at a time with AVX2, for a
+ * block whose normals lie inside sQ1.fn and whose N.N fits uQ2.fs (normalise.c, norm_loop: the
  * interpolated unit normals of a mesh). Picked when the unit is set up (spanfx_norm_init sets
  * u->kernel); SPANFX_NORM256=0 in the environment keeps the block loops.
  *
  * The contract is normalise.h's, the block loops' own: S = (x^2 + y^2 + z^2) >> (2 fn - fs),
  * q = ceil(bitlen(S') / 2) for S' = max(S, 1), the table entry of the top k bits of S' / 4^q
  * (lut_lerp: a + floor((b - a) frac / 2^sh) towards the next entry b by the sh = 2q - k bits of
- * S' below them), Newton steps y <- y (3 - M y^2) / 2 with truncated products, then each N_i R >> (base + q)
- * with the rounding mode, clamped to sQ1.fu, and zero where S = 0. Why the lanes stay 32 bits
+ * S' below them), Newton steps y <- y (3 - M y^2) / 2 with truncated products, then each N_i R
+ * >> (base + q) with the rounding mode, clamped to sQ1.fu, and zero where S = 0. Why the lanes stay 32 bits
  * wide and each product 32 x 32 -> 64: normalise.c's note on the block stages. AVX2 has no
  * 64-bit arithmetic shift, so the scaling shifts N_i R + 2^62 logically and takes 2^(62 - sh)
  * off (|N_i R| < 2^59, sh <= 54: the same floor). bitlen(S') comes from the exponent of S' as
@@ -141,16 +141,15 @@ norm256_group(const spanfx_norm_unit *u, fx_round rnd, const norm256_consts *kc,
     const __m256i q2 = _mm256_andnot_si256(_mm256_set1_epi32(1), _mm256_add_epi32(bl, _mm256_set1_epi32(1)));
     /* floor(S' 2^(k - 2q)) and floor(S' 2^(g - 2q)), below 2^k and 2^g: a left shift or a right one */
     const __m256i vk = _mm256_set1_epi32(k), vg = _mm256_set1_epi32(g);
-    const __m256i top = _mm256_srlv_epi32(_mm256_sllv_epi32(Sr, _mm256_max_epi32(_mm256_sub_epi32(vk, q2), zero)),
-                                          _mm256_max_epi32(_mm256_sub_epi32(q2, vk), zero));
+    const __m256i below = _mm256_max_epi32(_mm256_sub_epi32(q2, vk), zero); /* S' bits under the index */
+    const __m256i top = _mm256_srlv_epi32(_mm256_sllv_epi32(Sr, _mm256_max_epi32(_mm256_sub_epi32(vk, q2), zero)), below);
     const __m256i j = _mm256_sub_epi32(top, _mm256_set1_epi32(1 << (k - 2)));
     __m256i R = norm256_entry(u, kc, j);
     if (u->method == SPANFX_NORM_LUT_LERP) {
-        const __m256i sh = _mm256_max_epi32(_mm256_sub_epi32(q2, vk), zero);
-        const __m256i frac = _mm256_and_si256(Sr, _mm256_sub_epi32(_mm256_sllv_epi32(_mm256_set1_epi32(1), sh),
+        const __m256i frac = _mm256_and_si256(Sr, _mm256_sub_epi32(_mm256_sllv_epi32(_mm256_set1_epi32(1), below),
                                                                    _mm256_set1_epi32(1)));
         const __m256i b = norm256_entry(u, kc, _mm256_add_epi32(j, _mm256_set1_epi32(1)));
-        R = _mm256_add_epi32(R, norm256_mul_floor(_mm256_sub_epi32(b, R), frac, sh));
+        R = _mm256_add_epi32(R, norm256_mul_floor(_mm256_sub_epi32(b, R), frac, below));
     }
     if (u->method == SPANFX_NORM_LUT_NR && u->iterations > 0) {
         const __m256i M = _mm256_srlv_epi32(_mm256_sllv_epi32(Sr, _mm256_max_epi32(_mm256_sub_epi32(vg, q2), zero)),

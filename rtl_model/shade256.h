@@ -1,12 +1,14 @@
 /* The shader eight pixels at a time with AVX2, for the usual chip: the lights the frame's
- * constants, the Blinn model, the power unit's table (lut or lut_lerp), squaring or no specular term, and formats whose
- * sums fit 32 bits. Picked when the unit is set up (spanfx_shader_init sets u->kernel) and per
+ * constants, the Blinn model, the power unit's table (lut or lut_lerp), squaring or no specular
+ * term, and formats whose sums fit 32 bits. Picked when the unit is set up (spanfx_shader_init sets u->kernel) and per
  * call from the material (shade256_fits); SPANFX_SHADE256=0 in the environment keeps the block
  * loops.
  *
  * The contract is shader.h's, the block loops' own: per light d = max(0, N'.L) and x =
- * max(0, N'.H) narrowed to uQ1.pf with the rounding mode and saturating at 1, y = table[(x +
- * 2^(pf-k-1)) >> (pf-k)] where N'.L > 0 (else 0), c = A 2^pf + sum D d + S y narrowed to sQ2.fo
+ * max(0, N'.H) narrowed to uQ1.pf with the rounding mode and saturating at 1, y = x^n by the
+ * power unit's method (power.h, spanfx_power_eval: lut table[(x + 2^(pf-k-1)) >> (pf-k)],
+ * lut_lerp between table[x >> (pf-k)] and the next entry, squaring with each product truncated)
+ * where N'.L > 0 (else 0), c = A 2^pf + sum D d + S y narrowed to sQ2.fo
  * with the rounding mode, saturating; each saturated d, each saturated x of a lit pixel and each
  * saturated colour counted once. The values stay 32 bits wide: N' and the vectors are sQ1.fu
  * with fu <= 13, so a dot product is below 2^30 in magnitude; the colour sum's bound (the

@@ -137,12 +137,11 @@ def test_a_stream_from_the_memo_is_the_stream_quantised_afresh(scene_name):
     streams of one source have the same arrays wherever the reference reads them."""
     cache = render.FrameCache()
     scene = cache.scene(scene_name)
-    digests, hits = {}, 0
+    digests, hits, earlier = {}, 0, []  # earlier: the code arrays of the streams before (kept alive)
     for seed in range(24):
         d = draw_design(RngDraw(100 + seed), W, H)
         ds = design.to_struct(d)
         prims = cache.prims(scene, W, H, guard_band(d), d["interp"])
-        before = len(cache.codes)
         try:
             fresh = quantise(d, prims, ds)
         except native.SpanfxError as e:
@@ -150,7 +149,10 @@ def test_a_stream_from_the_memo_is_the_stream_quantised_afresh(scene_name):
                 quantise(d, prims, ds, cache.codes)
             continue
         kept = quantise(d, prims, ds, cache.codes)
-        hits += len(cache.codes) - before < 14
+        codes = [v for k, v in kept.arrays.items() if k.endswith("q")]  # xq .. zq and the *_q
+        seen = {id(v) for v in earlier}
+        hits += sum(id(v) in seen for v in codes) > 2  # more than the positions shared
+        earlier += codes
         _same_stream(fresh, kept)
         assert fresh.source is None and kept.source is not None
         assert all(not v.flags.writeable for v in kept.arrays.values())

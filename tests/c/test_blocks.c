@@ -286,8 +286,8 @@ static void shader(int kernel)
         d.shade_model = pick(0, 1);
         d.shade_round = pick(0, 2);
         /* a third of the trials the usual chip: Blinn, the power table (looked up or
-         * interpolated), the lights constant, formats whose colour sums fit 32 bits (the
-         * kernel's calls, where it runs) */
+         * interpolated) or squaring in turn, the lights constant, formats whose colour sums
+         * fit 32 bits (the kernel's calls, where it runs) */
         const int usual = trial % 3 == 0;
         if (usual) {
             d.unit_frac_bits = pick(6, 13);

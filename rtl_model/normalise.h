@@ -82,7 +82,8 @@ typedef struct spanfx_norm_unit {
     fx_round rnd;
     int lut_entries;
     uint32_t lut[SPANFX_NORM_MAX_LUT];  /* uQ1.fr */
-    int kernel;           /* 1: the table methods' clean blocks eight pixels at a time (norm256.h) */
+    int kernel;           /* the table methods' clean blocks eight pixels at a time (norm256.h):
+                             0 no, else the kernel's scaling (NORM256_DOUBLE or NORM256_WIDE) */
 } spanfx_norm_unit;
 
 void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d);

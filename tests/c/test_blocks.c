@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../../rtl_model/norm256.h"
 #include "../../rtl_model/normalise.h"
 #include "../../rtl_model/quant.h"
 #include "../../rtl_model/shade256.h"
@@ -116,17 +117,23 @@ static spanfx_design random_norm_design(int method)
         d.unit_frac_bits = pick(14, 16);
         d.norm_sq_frac_bits = 16;
         d.norm_lut_bits = pick(2, 8);
+    } else if (check_rand() % 6 == 0) {
+        /* the widest input and mantissa: N_i R beyond 2^52, where the kernel scales in 64-bit
+         * integer lanes instead of doubles */
+        d.normal_dda_frac_bits = pick(26, 28);
+        d.norm_frac_bits = pick(23, 24);
     }
     return d;
 }
 
-/* random normal-register values: unit-ish, long, saturating, short (a few LSB of N.N),
- * tiny (degenerate), zero */
+/* random normal-register values: unit-ish, long, saturating, beyond 32 bits (a register's
+ * integer bits; its low 32 bits anything), short (a few LSB of N.N), tiny (degenerate), zero */
 static int64_t random_component(int fn, int fs)
 {
     const int64_t one = INT64_C(1) << fn, few = INT64_C(1) << (fn - fs / 2 + 2);
-    switch (check_rand() % 8) {
+    switch (check_rand() % 9) {
     case 0: return (int64_t)(check_rand() % (unsigned long long)(8 * one)) - 4 * one;
+    case 8: return (check_rand() % 2 ? 1 : -1) * ((INT64_C(1) << 32) + (int64_t)(check_rand() % (unsigned long long)one));
     case 1: return (int64_t)(check_rand() % 5) - 2;
     case 2: return 0;
     case 3: return (int64_t)(check_rand() % (unsigned long long)(2 * few + 1)) - few;
@@ -150,7 +157,7 @@ static void normaliser(int kernel)
 {
     static int64_t in[3][N];
     static int32_t out[3][N];
-    int mismatched = 0, designs = 0, kernel_designs = 0, lerp_designs = 0;
+    int mismatched = 0, designs = 0, kernel_designs = 0, lerp_designs = 0, wide_designs = 0;
     if (kernel)
         unsetenv("SPANFX_NORM256");
     else
@@ -162,14 +169,19 @@ static void normaliser(int kernel)
         designs++;
         spanfx_norm_unit u;
         spanfx_norm_init(&u, &d);
-        kernel_designs += u.kernel;
+        kernel_designs += u.kernel != 0;
         lerp_designs += u.kernel && d.norm_method == SPANFX_NORM_LUT_LERP;
+#if SPANFX_NORM256
+        wide_designs += u.kernel == NORM256_WIDE;
+#endif
         const int n = pick(1, N);
         /* the kinds of every pixel mixed; all unit-ish (blocks inside the input and N.N
          * formats, which skip the clamps); unit-ish with one pixel of any kind (a rare event in
          * an otherwise clean block); long but inside sQ1.fn (N.N saturates alone); unit-ish with
-         * a third of the pixels zero (degenerate pixels anywhere in a clean block) */
-        const int profile = trial / 7 % 5;
+         * a third of the pixels zero (degenerate pixels anywhere in a clean block); small odd
+         * numbers times powers of two (N_i R then often lands halfway between two codes, at
+         * any shift: the rounding modes' ties) */
+        const int profile = trial / 7 % 6;
         const int64_t one = INT64_C(1) << u.fn;
         for (int p = 0; p < n; p++)
             for (int i = 0; i < 3; i++)
@@ -184,6 +196,12 @@ static void normaliser(int kernel)
             for (int p = 0; p < n; p++)
                 if (check_rand() % 3 == 0)
                     for (int i = 0; i < 3; i++) in[i][p] = 0;
+        if (profile == 5)
+            for (int p = 0; p < n; p++)
+                for (int i = 0; i < 3; i++) {
+                    const int64_t mag = (int64_t)(2 * (check_rand() % 4) + 1) << pick(0, u.fn - 2);
+                    in[i][p] = check_rand() % 2 ? mag : -mag;
+                }
         const int64_t *const ip[3] = {in[0], in[1], in[2]};
         int32_t *const op[3] = {out[0], out[1], out[2]};
         spanfx_counters c;
@@ -210,6 +228,8 @@ static void normaliser(int kernel)
     if (kernel && cpu_avx2()) {
         CHECK(kernel_designs > designs / 5, "normaliser kernel drew %d of %d designs", kernel_designs, designs);
         CHECK(lerp_designs > designs / 30, "normaliser kernel interpolated in %d of %d designs", lerp_designs, designs);
+        CHECK(wide_designs > designs / 60 && wide_designs < kernel_designs / 2,
+              "normaliser kernel scaled %d of its %d designs in 64-bit lanes", wide_designs, kernel_designs);
     } else {
         CHECK(kernel_designs == 0, "normaliser kernel off: %d designs drew with it", kernel_designs);
     }

@@ -123,10 +123,11 @@ def test_an_altered_rtl_rounding_fails(tmp_path):
 
 # the C normaliser's rounding of N' made a truncation whatever norm_round says, in the block
 # loops (drawn with the AVX2 kernel put aside) or in the kernel (rtl_model/norm256.h, which draws
-# the scene's clean blocks where the processor has AVX2)
+# the scene's clean blocks where the processor has AVX2, scaling the scene's formats in doubles)
 ALTERED_C_ROUNDINGS = {
     "loops": ("normalise.c", "bias[p] = fx_round_bias(sh[p], rnd);", "bias[p] = 0;", {"SPANFX_NORM256": "0"}),
-    "kernel": ("norm256.h", "    if (rnd != FX_TRUNC) {", "    if (0) {", {}),
+    "kernel": ("norm256.h", "norm256_round_pd(__m256d x, fx_round rnd)\n{\n",
+               "norm256_round_pd(__m256d x, fx_round rnd)\n{\n    if (1) return _mm256_floor_pd(x);\n", {}),
 }
 
 

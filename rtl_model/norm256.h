@@ -16,7 +16,7 @@
  * gives the contract's rounding of it (norm256_round_pd). The widest formats keep 64-bit
  * integer lanes: AVX2 has no 64-bit arithmetic shift, so that scaling shifts N_i R + 2^62
  * logically and takes 2^(62 - sh) off (|N_i R| < 2^59, sh <= 54: the same floor). Range checks
- * are or-ed or kept as extremes across the block and read once at its end. bitlen(S') comes
+ * are or-ed or kept as extremes across the block and read once per pass that makes them. bitlen(S') comes
  * from the exponent of S' as a float, exact for S' < 2^24 (fs <= 22). The same codes as the
  * block loops (tests/c/test_blocks.c holds spanfx_norm_run to a pixel-at-a-time reading of the
  * contract with the kernel and without, in both scalings). */
@@ -211,7 +211,7 @@ NORM256_TARGET __attribute__((always_inline)) static inline unsigned norm256_rsq
     return (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(degenerate));
 }
 
-/* The scaling: each N_i R_ rounded at base + q bits, the registers x[i][0..8) -> o[i][0..8) */
+/* The scaling: each N_i R rounded at base + q bits, the registers x[i][0..8) -> o[i][0..8) */
 NORM256_TARGET __attribute__((always_inline)) static inline void
 norm256_scale(fx_round rnd, int scaling, const norm256_consts *kc, const int64_t *const x[3],
               const int32_t *R_in, const int32_t *Q, int32_t *const o[3], norm256_seen *seen)
@@ -308,6 +308,9 @@ NORM256_TARGET __attribute__((unused)) static int norm256_block(const spanfx_nor
         norm256_square(u, &kc, x, S + p, &seen);
     }
     if (rest) norm256_square(u, &kc, xr, S + full, &seen);
+    /* a register outside sQ1.fn or N.N outside uQ2.fs: the loops draw the block, from here */
+    const __m256i inside_in = _mm256_set1_epi64x(~(ihi - ilo));
+    if (!_mm256_testz_si256(seen.in, inside_in) || !_mm256_testz_si256(seen.sq, seen.sq)) return 1;
     uint64_t degen = 0;
     for (int p = 0; p < full; p += 8) degen += (uint64_t)__builtin_popcount(norm256_rsqrt(u, &kc, S + p, R + p, Q + p));
     if (rest) degen += (uint64_t)__builtin_popcount(norm256_rsqrt(u, &kc, S + full, R + full, Q + full) & ((1u << rest) - 1u));
@@ -326,8 +329,7 @@ NORM256_TARGET __attribute__((unused)) static int norm256_block(const spanfx_nor
 #undef NORM256_SCALE
     for (int i = 0; i < 3; i++)
         for (int l = 0; l < rest; l++) out[i][p0 + full + l] = ot[i][l];
-    const __m256i inside_in = _mm256_set1_epi64x(~(ihi - ilo)), inside_out = _mm256_set1_epi64x(~(ohi - olo));
-    if (!_mm256_testz_si256(seen.in, inside_in) || !_mm256_testz_si256(seen.sq, seen.sq)) return 1;
+    const __m256i inside_out = _mm256_set1_epi64x(~(ohi - olo));
     if (u->kernel == NORM256_DOUBLE) {
         const __m256d out_lo = _mm256_cmp_pd(seen.lo, _mm256_set1_pd((double)olo), _CMP_LT_OQ),
                       out_hi = _mm256_cmp_pd(seen.hi, _mm256_set1_pd((double)ohi), _CMP_GT_OQ);

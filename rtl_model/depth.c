@@ -123,12 +123,13 @@ int64_t spanfx_depth_write(const spanfx_depth_unit *u, const int64_t *z, int reg
  * reach 0 or the largest code is counted value by value, as spanfx_depth_write counts each run);
  * then the runs' tests and writes. */
 FX_ALWAYS_INLINE int64_t depth_segs_loop(const spanfx_depth_unit *u, int func, const int32_t *zc,
-                                         const spanfx_depth_seg *seg, int nseg, const uint16_t *codes, int32_t prim,
-                                         uint16_t *rgb, int32_t *ids, int64_t W)
+                                         const spanfx_depth_seg *seg, int nseg, const uint16_t *codes, uint16_t *rgb,
+                                         int32_t *ids, int64_t W)
 {
     int64_t passed = 0, off = 0;
     for (int s = 0; s < nseg; s++) {
         const int64_t j = seg[s].j, i0 = seg[s].i0, m = seg[s].m;
+        const int32_t prim = seg[s].prim;
         int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + j * W + i0;
         uint16_t *px = rgb + (j * W + i0) * 3;
         const int32_t *zs = zc + off;
@@ -152,7 +153,7 @@ FX_ALWAYS_INLINE int64_t depth_segs_loop(const spanfx_depth_unit *u, int func, c
 
 SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, const int64_t *z, int reg_frac,
                                                   const spanfx_depth_seg *seg, int nseg, const uint16_t *codes,
-                                                  int32_t prim, uint16_t *rgb, int32_t *ids, int64_t W, uint64_t *sat)
+                                                  uint16_t *rgb, int32_t *ids, int64_t W, uint64_t *sat)
 {
     enum { MAXN = 4096 };
     int32_t zc[MAXN];
@@ -163,7 +164,7 @@ SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, co
         int64_t passed = 0, off = 0;
         for (int s = 0; s < nseg; s++) {
             const int64_t at = seg[s].j * W + seg[s].i0;
-            passed += spanfx_depth_write(u, z + off, reg_frac, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, prim,
+            passed += spanfx_depth_write(u, z + off, reg_frac, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, seg[s].prim,
                                          rgb + at * 3, ids + at, sat);
             off += seg[s].m;
         }
@@ -184,13 +185,13 @@ SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, co
         *sat += events;
     }
 #if SPANFX_DEPTH256
-    if (u->kernel) return spanfx_depth256(u, zc, n, seg, nseg, codes, prim, rgb, ids, W);
+    if (u->kernel) return spanfx_depth256(u, zc, n, seg, nseg, codes, rgb, ids, W);
 #endif
     switch (u->func) {
-    case 0: return depth_segs_loop(u, 0, zc, seg, nseg, codes, prim, rgb, ids, W);
-    case 1: return depth_segs_loop(u, 1, zc, seg, nseg, codes, prim, rgb, ids, W);
-    case 2: return depth_segs_loop(u, 2, zc, seg, nseg, codes, prim, rgb, ids, W);
-    case 3: return depth_segs_loop(u, 3, zc, seg, nseg, codes, prim, rgb, ids, W);
-    default: return depth_segs_loop(u, 4, zc, seg, nseg, codes, prim, rgb, ids, W);
+    case 0: return depth_segs_loop(u, 0, zc, seg, nseg, codes, rgb, ids, W);
+    case 1: return depth_segs_loop(u, 1, zc, seg, nseg, codes, rgb, ids, W);
+    case 2: return depth_segs_loop(u, 2, zc, seg, nseg, codes, rgb, ids, W);
+    case 3: return depth_segs_loop(u, 3, zc, seg, nseg, codes, rgb, ids, W);
+    default: return depth_segs_loop(u, 4, zc, seg, nseg, codes, rgb, ids, W);
     }
 }

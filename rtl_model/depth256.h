@@ -3,9 +3,9 @@
  * SPANFX_DEPTH256=0 in the environment keeps the fragment loop.
  *
  * The contract is the loop's: fragment k of a run passes the compare `func` of its code zc[k]
- * against the buffer's, and a passing fragment writes its code, prim and its three colour codes;
- * runs in order, fragments in order (the fragments of a run are distinct pixels, so eight at once
- * are the eight in turn). A group of eight that all pass stores whole; any other group blends
+ * against the buffer's, and a passing fragment writes its code, its run's prim and its three
+ * colour codes; runs in order, fragments in order (the fragments of a run are distinct pixels,
+ * so eight at once are the eight in turn). A group of eight that all pass stores whole; any other group blends
  * its passing fragments into the eight pixels' codes, ids and colours as read and stores them
  * whole, where the row has room for eight (the pixels past the run are the frame's or the band's
  * own and are rewritten unchanged), else writes its passing fragments one by one. Codes past a
@@ -34,9 +34,9 @@ static inline int spanfx_depth256_usable(void)
 /* The runs of a block: zc their n codes (run after run), codes their 3 n colour codes */
 DEPTH256_TARGET __attribute__((always_inline)) static inline int64_t
 depth256_loop(const spanfx_depth_unit *u, int func, const int32_t *zc, int64_t n, const spanfx_depth_seg *seg,
-              int nseg, const uint16_t *codes, int32_t prim, uint16_t *rgb, int32_t *ids, int64_t W)
+              int nseg, const uint16_t *codes, uint16_t *rgb, int32_t *ids, int64_t W)
 {
-    const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), pid = _mm256_set1_epi32(prim);
+    const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
     /* word w of a group's 24 colour words belongs to fragment w / 3: its bit of the pass mask */
     const __m128i wbit[3] = {_mm_setr_epi16(1, 1, 1, 2, 2, 2, 4, 4), _mm_setr_epi16(4, 8, 8, 8, 16, 16, 16, 32),
                              _mm_setr_epi16(32, 32, 64, 64, 64, 128, 128, 128)};
@@ -44,6 +44,8 @@ depth256_loop(const spanfx_depth_unit *u, int func, const int32_t *zc, int64_t n
     int64_t passed = 0, off = 0;
     for (int s = 0; s < nseg; s++) {
         const int64_t j = seg[s].j, i0 = seg[s].i0, m = seg[s].m, room = rowlen - i0;
+        const int32_t prim = seg[s].prim;
+        const __m256i pid = _mm256_set1_epi32(prim);
         int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + j * W + i0;
         uint16_t *px = rgb + (j * W + i0) * 3;
         const int32_t *zs = zc + off;
@@ -103,14 +105,14 @@ depth256_loop(const spanfx_depth_unit *u, int func, const int32_t *zc, int64_t n
 /* not always_inline: depth_write_segs's versions for other processors keep a call they never make */
 DEPTH256_TARGET static inline int64_t spanfx_depth256(const spanfx_depth_unit *u, const int32_t *zc, int64_t n,
                                                       const spanfx_depth_seg *seg, int nseg, const uint16_t *codes,
-                                                      int32_t prim, uint16_t *rgb, int32_t *ids, int64_t W)
+                                                      uint16_t *rgb, int32_t *ids, int64_t W)
 {
     switch (u->func) {
-    case 0: return depth256_loop(u, 0, zc, n, seg, nseg, codes, prim, rgb, ids, W);
-    case 1: return depth256_loop(u, 1, zc, n, seg, nseg, codes, prim, rgb, ids, W);
-    case 2: return depth256_loop(u, 2, zc, n, seg, nseg, codes, prim, rgb, ids, W);
-    case 3: return depth256_loop(u, 3, zc, n, seg, nseg, codes, prim, rgb, ids, W);
-    default: return depth256_loop(u, 4, zc, n, seg, nseg, codes, prim, rgb, ids, W);
+    case 0: return depth256_loop(u, 0, zc, n, seg, nseg, codes, rgb, ids, W);
+    case 1: return depth256_loop(u, 1, zc, n, seg, nseg, codes, rgb, ids, W);
+    case 2: return depth256_loop(u, 2, zc, n, seg, nseg, codes, rgb, ids, W);
+    case 3: return depth256_loop(u, 3, zc, n, seg, nseg, codes, rgb, ids, W);
+    default: return depth256_loop(u, 4, zc, n, seg, nseg, codes, rgb, ids, W);
     }
 }
 #else

@@ -284,12 +284,15 @@ typedef struct fit_limits {
     double lo[4], hi[4];
 } fit_limits;
 
-/* The fragments of a primitive's spans gathered into one block for the normaliser, shader and
- * quantiser: a short span keeps the units' loops at a few pixels, and their fixed cost per call
- * would be paid per span. The units are per-pixel functions, so the codes are those of a span at
- * a time; the block is drawn (depth test and writes in fragment order, that is stream order)
- * when full and at the end of its primitive, before the primitive's events are read. Traced
- * frames draw span by span, so that the records keep their order. */
+/* The fragments of Phong spans gathered into one block for the normaliser, shader and quantiser:
+ * a short span keeps the units' loops at a few pixels, and their fixed cost per call would be
+ * paid per span, or per primitive for a mesh's small triangles. The units are per-pixel
+ * functions, so the codes are those of a span at a time; the block is drawn (depth test and
+ * writes in fragment order, that is stream order, each run with its primitive's id) when full,
+ * before a primitive that is not Phong or is of another material (whose material registers the
+ * units would read), at the end of the band, and at the end of each primitive when the caller
+ * asks for each primitive's events (read after its fragments are drawn). Traced frames draw span
+ * by span, so that the records keep their order. */
 typedef struct frag_block {
     int64_t n;
     int nseg;
@@ -433,8 +436,8 @@ static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j
     return (uint64_t)written;
 }
 
-/* Draws the gathered fragments of primitive `prim` (frag_block). */
-static void flush_block(raster_ctx *x, int32_t prim)
+/* Draws the gathered fragments (frag_block). */
+static void flush_block(raster_ctx *x)
 {
     frag_block *b = x->blk;
     if (!b || b->n == 0) return;
@@ -445,7 +448,7 @@ static void flush_block(raster_ctx *x, int32_t prim)
     const int64_t W = x->d->width;
     if (x->depth) {
         const uint64_t written = (uint64_t)spanfx_depth_write_segs(x->depth, b->vals[x->zch], x->reg.frac_bits, b->seg,
-                                                                   b->nseg, codes, prim, x->rgb, x->prim_id, W,
+                                                                   b->nseg, codes, x->rgb, x->prim_id, W,
                                                                    &c->sat[SPANFX_UNIT_DEPTH]);
         SPANFX_COUNT(c->pixels_shaded, written);
         SPANFX_COUNT(c->depth_failed, (uint64_t)b->n - written);
@@ -871,10 +874,11 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                 blk->seg[blk->nseg].j = j;
                 blk->seg[blk->nseg].i0 = a + k0;
                 blk->seg[blk->nseg].m = m;
+                blk->seg[blk->nseg].prim = prim;
                 blk->nseg++;
                 blk->n += m;
                 k0 += m;
-                if (blk->n == SPAN_CHUNK) flush_block(x, prim);
+                if (blk->n == SPAN_CHUNK) flush_block(x);
             }
             if (!x->depth) {
                 int32_t *ids = x->prim_id + j * W + a;
@@ -1007,10 +1011,11 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         blk->seg[blk->nseg].j = j;
         blk->seg[blk->nseg].i0 = a + k0;
         blk->seg[blk->nseg].m = m;
+        blk->seg[blk->nseg].prim = prim;
         blk->nseg++;
         blk->n += m;
         k0 += m;
-        if (blk->n == SPAN_CHUNK) flush_block(x, prim);
+        if (blk->n == SPAN_CHUNK) flush_block(x);
     }
     int one_pass = fused && depth && !x->tr && wraps == 0;
     for (int ch = 0; one_pass && ch < x->ncol; ch++)
@@ -1623,9 +1628,12 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     const int64_t v = rec ? 0 : s->prim_offsets[p];
     const int nv = rec ? 3 : (int)(s->prim_offsets[p + 1] - v);
     const uint64_t spans_before = w->own.spans;
+    const int mode = rec ? rec->mode : s->prim_shading[p];
+    /* the block goes on gathering the runs of consecutive Phong primitives of one material; any
+     * other primitive draws after those runs */
+    if (x->blk && x->blk->n && (mode != SPANFX_SHADE_PHONG || s->prim_material[p] != ph->material)) flush_block(x);
     spanfx_counters *cs = setup_own ? x->own : x->scratch;
     x->c = cs;
-    const int mode = rec ? rec->mode : s->prim_shading[p];
     x->prim = p;
     const int64_t *attr = NULL, *xv = rec ? rec->x : s->xq + v, *yv = rec ? rec->y : s->yq + v;
     const int64_t *flat = rec ? rec->attr : s->flat_q + p * 3;
@@ -1726,7 +1734,7 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
             raster += segment(x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
         }
     }
-    flush_block(x, (int32_t)p);
+    if (sh->visit_events) flush_block(x); /* the visit's events are read next */
     if (setup_own) sh->setup_cycles[p] = setup;
     sh->visit_raster[bi] = raster;
     sh->visit_drew[bi] = w->own.spans > spans_before;
@@ -1792,6 +1800,7 @@ static void *engine_thread_run(void *arg)
 #endif
             draw_prim(&x, &ph, w, bi);
         }
+        flush_block(&x);
     }
     free(x.blk);
     return NULL;

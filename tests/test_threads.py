@@ -28,6 +28,13 @@ def _same_on_threads(d: dict, stream, W: int, H: int, threads=(2, 3, 4, 7)) -> N
     rgb_1, ids_1, raw_1 = _traced(ds, stream, W, H)
     assert np.array_equal(rgb, rgb_1) and np.array_equal(ids, ids_1), "bands draw another frame than one band"
     assert native.counters_to_dict(raw) == native.counters_to_dict(raw_1), "bands count otherwise than one band"
+    # without per-primitive events a block gathers the runs of many primitives
+    for t in (1,) + tuple(threads[:1]):
+        rgb_n, ids_n, raw_n = render.run_model(ds, stream, W, H, threads=t)
+        assert np.array_equal(rgb, rgb_n) and np.array_equal(ids, ids_n), \
+            f"{t} thread(s) without events: another frame"
+        assert native.counters_to_dict(raw) == native.counters_to_dict(raw_n), \
+            f"{t} thread(s) without events: other counters"
     for t in threads:
         rgb_t, ids_t, raw_t, ev_t = render.run_model(ds, stream, W, H, events=True, threads=t)
         assert np.array_equal(rgb, rgb_t), f"{t} threads: another frame"

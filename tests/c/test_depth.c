@@ -186,6 +186,7 @@ static void block_write_is_runs(int kernel)
                     seg[nseg].j = (int64_t)((state >> 40) % HT);
                     seg[nseg].i0 = i0;
                     seg[nseg].m = m;
+                    seg[nseg].prim = 64 * round + nseg; /* runs of several primitives in one block */
                     for (int k = 0; k < m; k++) {
                         state = state * 6364136223846793005u + 1442695040888963407u;
                         /* odd rounds: some z beyond either end (saturating); even: within */
@@ -199,11 +200,11 @@ static void block_write_is_runs(int kernel)
                 int64_t na = 0, off = 0;
                 for (int s = 0; s < nseg; s++) {
                     const int64_t at = seg[s].j * WD + seg[s].i0;
-                    na += spanfx_depth_write(&a, z + off, 26, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, round,
+                    na += spanfx_depth_write(&a, z + off, 26, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, seg[s].prim,
                                              rgb_a + at * 3, ids_a + at, &sa);
                     off += seg[s].m;
                 }
-                const int64_t nb = spanfx_depth_write_segs(&b, z, 26, seg, nseg, codes, round, rgb_b, ids_b, WD, &sb);
+                const int64_t nb = spanfx_depth_write_segs(&b, z, 26, seg, nseg, codes, rgb_b, ids_b, WD, &sb);
                 CHECK(na == nb && sa == sb, "func %d bits %d round %d: %lld passed, %llu saturated; block %lld, %llu", f,
                       bits, round, (long long)na, (unsigned long long)sa, (long long)nb, (unsigned long long)sb);
             }

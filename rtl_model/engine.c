@@ -854,6 +854,14 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                   rden = rw->e->den;
     uint64_t cyc = 0, lanes = 0, spans = 0;
     const uint64_t rows = (uint64_t)(end - j);
+    /* local copies, which the block's stores cannot alias; a row's step chosen by its carry as an
+     * index, not a branch (the carries of a mesh's edges follow no pattern a predictor learns) */
+    int64_t c[SPANFX_MAX_CHANNELS], step[2][SPANFX_MAX_CHANNELS];
+    for (int ch = 0; ch < nch; ch++) {
+        c[ch] = cl[ch];
+        step[0][ch] = step_a[ch];
+        step[1][ch] = step_b[ch];
+    }
     for (; j < end; j++) {
         const int64_t a = li < 0 ? 0 : li, b = ri > W ? W : ri;
         uint64_t sc = 0;
@@ -863,13 +871,31 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                 const int64_t m = n - k0 < SPAN_CHUNK - blk->n ? n - k0 : SPAN_CHUNK - blk->n;
                 for (int ch = 0; ch < nch; ch++) {
                     const int64_t g = gx[ch];
-                    int64_t v = a - li + k0 == 0 ? cl[ch] : fx_add_wrap(cl[ch], fx_mul_wrap(g, a - li + k0, reg), reg);
+                    int64_t v = a - li + k0 == 0 ? c[ch] : fx_add_wrap(c[ch], fx_mul_wrap(g, a - li + k0, reg), reg);
                     int64_t *dst = blk->vals[ch] + blk->n;
-                    /* a short span inline, a long one by the adder's vector loop: the same values */
-                    if (m >= 32)
+                    /* a short span inline, a long one by the adder's vector loop: the same values.
+                     * Where the channel's row has room, four values at a time (one vector store),
+                     * the last group's values past the span left for the next span to overwrite
+                     * (no unit reads past a block's n); in unsigned arithmetic, as those values
+                     * may leave the register. A span of up to 16 takes 16 whatever its length: no
+                     * branch on it */
+                    if (m >= 32) {
                         spanfx_span_run(v, g, m, reg, dst);
-                    else
+                    } else if (m <= 16 && blk->n + 16 <= SPAN_CHUNK) {
+                        const uint64_t ug = (uint64_t)g;
+                        for (int k = 0; k < 16; k++) dst[k] = fx_u2s((uint64_t)v + (uint64_t)k * ug);
+                    } else if (blk->n + m + 3 <= SPAN_CHUNK) {
+                        const uint64_t ug = (uint64_t)g, ug4 = 4 * ug;
+                        uint64_t u0 = (uint64_t)v, u1 = u0 + ug, u2 = u1 + ug, u3 = u2 + ug;
+                        for (int64_t k = 0; k < m; k += 4, u0 += ug4, u1 += ug4, u2 += ug4, u3 += ug4) {
+                            dst[k] = fx_u2s(u0);
+                            dst[k + 1] = fx_u2s(u1);
+                            dst[k + 2] = fx_u2s(u2);
+                            dst[k + 3] = fx_u2s(u3);
+                        }
+                    } else {
                         for (int64_t k = 0; k < m; k++, v += g) dst[k] = v;
+                    }
                 }
                 blk->seg[blk->nseg].j = j;
                 blk->seg[blk->nseg].i0 = a + k0;
@@ -890,42 +916,42 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
             spans++;
         }
         cyc += sc > walk ? sc : walk;
+        /* both walkers a row on (spanfx_walk_step) */
         li += lqs;
         lr -= lrs;
         const int carry = lr < 0;
-        if (carry) {
-            lr += lden;
-            li += 1;
-        }
+        lr += carry ? lden : 0;
+        li += carry;
         ri += rqs;
         rr -= rrs;
-        if (rr < 0) {
-            rr += rden;
-            ri += 1;
-        }
-        for (int ch = 0; ch < nch; ch++) cl[ch] = fx_add_wrap(cl[ch], carry ? step_b[ch] : step_a[ch], reg);
+        const int rcarry = rr < 0;
+        rr += rcarry ? rden : 0;
+        ri += rcarry;
+        for (int ch = 0; ch < nch; ch++) c[ch] = fx_add_wrap(c[ch], step[carry][ch], reg);
     }
+    for (int ch = 0; ch < nch; ch++) cl[ch] = c[ch];
     lw->i = li;
     lw->r = lr;
     rw->i = ri;
     rw->r = rr;
-    spanfx_counters *c = x->own;
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_NORMALISE], lanes * (uint64_t)ph->ii_vectors);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_SHADER], lanes);
-    if (ph->mat->has_specular) SPANFX_COUNT(c->busy[SPANFX_UNIT_POWER], lanes * (uint64_t)ph->ii_power);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_SPAN_DDA], lanes);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_OUTPUT], lanes);
-    if (x->depth) SPANFX_COUNT(c->busy[SPANFX_UNIT_DEPTH], lanes);
-    SPANFX_COUNT(c->spans, spans);
-    SPANFX_COUNT(c->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
-    SPANFX_COUNT(c->scanlines, rows);
+    spanfx_counters *cn = x->own;
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_NORMALISE], lanes * (uint64_t)ph->ii_vectors);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_SHADER], lanes);
+    if (ph->mat->has_specular) SPANFX_COUNT(cn->busy[SPANFX_UNIT_POWER], lanes * (uint64_t)ph->ii_power);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_SPAN_DDA], lanes);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_OUTPUT], lanes);
+    if (x->depth) SPANFX_COUNT(cn->busy[SPANFX_UNIT_DEPTH], lanes);
+    SPANFX_COUNT(cn->spans, spans);
+    SPANFX_COUNT(cn->busy[SPANFX_UNIT_EDGE_WALK], walk * rows);
+    SPANFX_COUNT(cn->scanlines, rows);
     return cyc;
 }
 
 /* fit_rows_phong_loop for the usual channel counts: a normal with z, or without. */
-static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw, spanfx_walk_edge *rw,
-                               int64_t *cl, const int64_t *step_a, const int64_t *step_b, int64_t j, int64_t end,
-                               int32_t prim, uint64_t walk)
+SPANFX_VECTORISED static uint64_t fit_rows_phong(raster_ctx *x, const spanfx_setup_out *o, spanfx_walk_edge *lw,
+                                                 spanfx_walk_edge *rw, int64_t *cl, const int64_t *step_a,
+                                                 const int64_t *step_b, int64_t j, int64_t end, int32_t prim,
+                                                 uint64_t walk)
 {
     switch (o->nch) {
     case 4: return fit_rows_phong_loop(x, 4, o, lw, rw, cl, step_a, step_b, j, end, prim, walk);

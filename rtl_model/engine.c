@@ -651,12 +651,12 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
     const int shift = x->reg.frac_bits - u->bits;
     const fx_fmt reg = x->reg;
     /* channel k of the kernel: colour k (the one colour thrice on a grey chip), then z */
-    int64_t c[4], sa[4], sb[4], gx[4];
+    int64_t c[4], step[2][4], gx[4];
     for (int k = 0; k < 4; k++) {
         const int ch = k == 3 ? nc : k < nc ? k : 0;
         c[k] = cl[ch];
-        sa[k] = step_a[ch];
-        sb[k] = step_b[ch];
+        step[0][k] = step_a[ch];
+        step[1][k] = step_b[ch];
         gx[k] = o->gx[ch];
     }
     const uint64_t G0 = (uint64_t)gx[0] * (uint64_t)max, G1 = (uint64_t)gx[1] * (uint64_t)max,
@@ -742,21 +742,19 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
         }
         cyc += sc > walk ? sc : walk;
         /* both walkers a row on (spanfx_walk_step), and the left edge's values with the left
-         * walker's carry */
+         * walker's carry: the step chosen by index, not by a branch (a mesh's carries follow no
+         * pattern a predictor learns) */
         li += lqs;
         lr -= lrs;
         const int carry = lr < 0;
-        if (carry) {
-            lr += lden;
-            li += 1;
-        }
+        lr += carry ? lden : 0;
+        li += carry;
         ri += rqs;
         rr -= rrs;
-        if (rr < 0) {
-            rr += rden;
-            ri += 1;
-        }
-        for (int k = 0; k < 4; k++) c[k] = fx_add_wrap(c[k], carry ? sb[k] : sa[k], reg);
+        const int rcarry = rr < 0;
+        rr += rcarry ? rden : 0;
+        ri += rcarry;
+        for (int k = 0; k < 4; k++) c[k] = fx_add_wrap(c[k], step[carry][k], reg);
     }
     lw->i = li;
     lw->r = lr;

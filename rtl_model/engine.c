@@ -872,25 +872,19 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                     int64_t v = a - li + k0 == 0 ? c[ch] : fx_add_wrap(c[ch], fx_mul_wrap(g, a - li + k0, reg), reg);
                     int64_t *dst = blk->vals[ch] + blk->n;
                     /* a short span inline, a long one by the adder's vector loop: the same values.
-                     * Where the channel's row has room, four values at a time (one vector store),
-                     * the last group's values past the span left for the next span to overwrite
-                     * (no unit reads past a block's n); in unsigned arithmetic, as those values
-                     * may leave the register. A span of up to 16 takes 16 whatever its length: no
-                     * branch on it */
+                     * Where the channel's row has room, a span takes 16 or 32 stores whatever its
+                     * length (no branch on it); the values past the span, in wrapping uint64 sums
+                     * (they may leave the register), are left for the next span to overwrite, as
+                     * no unit reads past a block's n. (A loop four at a time up to the span's
+                     * length, gcc 12 -O3 vectorised wrongly for SSE2: tests/test_bitexact.py draws
+                     * spans of every length up to 32 in every build.) */
+                    const uint64_t ug = (uint64_t)g;
                     if (m >= 32) {
                         spanfx_span_run(v, g, m, reg, dst);
                     } else if (m <= 16 && blk->n + 16 <= SPAN_CHUNK) {
-                        const uint64_t ug = (uint64_t)g;
                         for (int k = 0; k < 16; k++) dst[k] = fx_u2s((uint64_t)v + (uint64_t)k * ug);
-                    } else if (blk->n + m + 3 <= SPAN_CHUNK) {
-                        const uint64_t ug = (uint64_t)g, ug4 = 4 * ug;
-                        uint64_t u0 = (uint64_t)v, u1 = u0 + ug, u2 = u1 + ug, u3 = u2 + ug;
-                        for (int64_t k = 0; k < m; k += 4, u0 += ug4, u1 += ug4, u2 += ug4, u3 += ug4) {
-                            dst[k] = fx_u2s(u0);
-                            dst[k + 1] = fx_u2s(u1);
-                            dst[k + 2] = fx_u2s(u2);
-                            dst[k + 3] = fx_u2s(u3);
-                        }
+                    } else if (blk->n + 32 <= SPAN_CHUNK) {
+                        for (int k = 0; k < 32; k++) dst[k] = fx_u2s((uint64_t)v + (uint64_t)k * ug);
                     } else {
                         for (int64_t k = 0; k < m; k++, v += g) dst[k] = v;
                     }

@@ -2,9 +2,10 @@
 out of every build, bit for bit, and from repeated runs. The Phong stage loops are vector code
 built once per x86-64 level and picked when the library loads (SPANFX_VECTORISED in
 rtl_model/fixed.h), so besides -O0 the test builds each level alone (-DSPANFX_PORTABLE) for the
-levels this processor runs, and renders Gouraud scenes and Phong scenes under every normaliser
-method, power method, rounding mode and specular model, with frame-constant and per-pixel
-lights."""
+levels this processor runs, the baseline among them at -O3 (where gcc 12 once vectorised a loop
+wrongly), and renders Gouraud scenes and Phong scenes under every normaliser method, power
+method, rounding mode and specular model, with frame-constant and per-pixel lights, and a mesh
+large enough for spans of every length up to past a block's vector paths."""
 
 import hashlib
 import os
@@ -35,6 +36,9 @@ CASES = [
     ("teapot_phong", {"normal_frac_bits": 8, "normal_dda_frac_bits": 9, "norm_frac_bits": 8, "unit_frac_bits": 16,
                       "norm_sq_frac_bits": 16, "power_frac_bits": 16}, 96, 54),
     ("teapot_phong", {"unit_frac_bits": 6, "power_frac_bits": 16, "color_frac_bits": 16, "shade_frac_bits": 8}, 96, 54),
+    # a mesh's spans of every length from 1 to past 32, gathered into blocks of many primitives
+    ("teapot_phong", {"depth_test": "on"}, 480, 270),
+    ("teapot", {}, 480, 270),
 ]
 
 PROBE = (
@@ -79,7 +83,8 @@ def digest(lib: Path, threads: int = 1) -> str:
 
 
 def test_same_frames_from_every_build(tmp_path):
-    flags = {"-O0 baseline": ["-O0", "-DSPANFX_PORTABLE"], "-O3 -march=native": ["-O3", "-march=native"]}
+    flags = {"-O0 baseline": ["-O0", "-DSPANFX_PORTABLE"], "-O3 baseline": ["-O3", "-DSPANFX_PORTABLE"],
+             "-O3 -march=native": ["-O3", "-march=native"]}
     flags.update({level: ["-O3", "-DSPANFX_PORTABLE", f"-march={level}"] for level in cpu_levels()})
     with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
         built = dict(zip(flags, pool.map(lambda f: build(tmp_path, f), flags.values())))

@@ -833,7 +833,7 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 
 /* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge
  * walk, and each span's adder values, which stay within the register, appended to the fragment
- * block (drawn when full and at the primitive's end), for nch channels (nc > 0: that many, known
+ * block (drawn when full, and when frag_block says), for nch channels (nc > 0: that many, known
  * to the compiler; 0: o->nch). The same values, cycles and counts as span() row by row. Returns
  * the rows' raster cycles. */
 FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanfx_setup_out *o, spanfx_walk_edge *lw,

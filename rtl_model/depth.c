@@ -164,8 +164,8 @@ SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, co
         int64_t passed = 0, off = 0;
         for (int s = 0; s < nseg; s++) {
             const int64_t at = seg[s].j * W + seg[s].i0;
-            passed += spanfx_depth_write(u, z + off, reg_frac, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, seg[s].prim,
-                                         rgb + at * 3, ids + at, sat);
+            passed += spanfx_depth_write(u, z + off, reg_frac, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3,
+                                         seg[s].prim, rgb + at * 3, ids + at, sat);
             off += seg[s].m;
         }
         return passed;

@@ -5,13 +5,14 @@
  * The contract is the loop's: fragment k of a run passes the compare `func` of its code zc[k]
  * against the buffer's, and a passing fragment writes its code, its run's prim and its three
  * colour codes; runs in order, fragments in order (the fragments of a run are distinct pixels,
- * so eight at once are the eight in turn). A group of eight that all pass stores whole; any other group blends
- * its passing fragments into the eight pixels' codes, ids and colours as read and stores them
- * whole, where the row has room for eight (the pixels past the run are the frame's or the band's
- * own and are rewritten unchanged), else writes its passing fragments one by one. Codes past a
- * run are read with masked loads, or from a copy, never past the caller's arrays. Integer
- * operations only: the same buffer, frame and count as the loop (tests/c/test_depth.c compares
- * the block writes with the fragment-at-a-time writes, with the kernel and without). */
+ * so eight at once are the eight in turn). A group of eight that all pass stores whole; any
+ * other group blends its passing fragments into the eight pixels' codes, ids and colours as read
+ * and stores them whole, where the row has room for eight (the pixels past the run are the
+ * frame's or the band's own and are rewritten unchanged), else writes its passing fragments one
+ * by one. Codes past a run are read with masked loads, or from a copy, never past the caller's
+ * arrays. Integer operations only: the same buffer, frame and count as the loop
+ * (tests/c/test_depth.c compares the block writes with the fragment-at-a-time writes, with the
+ * kernel and without, over blocks of runs of several primitives). */
 #ifndef SPANFX_DEPTH256_H
 #define SPANFX_DEPTH256_H
 

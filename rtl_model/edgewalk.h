@@ -38,17 +38,23 @@ static inline void spanfx_walk_init(spanfx_walk_edge *w, const spanfx_edge *e, i
     w->r = w->i * e->den - n;
 }
 
+/* A walker's step held in the caller's registers (i, r; the edge's qs, rs and den): the next
+ * scanline's column and remainder, and 1 when the column carried (i advanced by qs + 1). No
+ * branch: a mesh's carries follow no pattern a predictor learns. */
+static inline int spanfx_walk_step_regs(int64_t *i, int64_t *r, int64_t qs, int64_t rs, int64_t den)
+{
+    *i += qs;
+    *r -= rs;
+    const int carry = *r < 0;
+    *r += carry ? den : 0;
+    *i += carry;
+    return carry;
+}
+
 /* Steps to the next scanline; returns 1 when the column carried (i advanced by qs + 1). */
 static inline int spanfx_walk_step(spanfx_walk_edge *w)
 {
-    w->i += w->e->qs;
-    w->r -= w->e->rs;
-    if (w->r < 0) {
-        w->r += w->e->den;
-        w->i += 1;
-        return 1;
-    }
-    return 0;
+    return spanfx_walk_step_regs(&w->i, &w->r, w->e->qs, w->e->rs, w->e->den);
 }
 
 #endif

@@ -741,19 +741,10 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
             frags += (uint64_t)n;
         }
         cyc += sc > walk ? sc : walk;
-        /* both walkers a row on (spanfx_walk_step), and the left edge's values with the left
-         * walker's carry: the step chosen by index, not by a branch (a mesh's carries follow no
-         * pattern a predictor learns) */
-        li += lqs;
-        lr -= lrs;
-        const int carry = lr < 0;
-        lr += carry ? lden : 0;
-        li += carry;
-        ri += rqs;
-        rr -= rrs;
-        const int rcarry = rr < 0;
-        rr += rcarry ? rden : 0;
-        ri += rcarry;
+        /* both walkers a row on, and the left edge's values with the left walker's carry: the
+         * step chosen by index, not by a branch */
+        const int carry = spanfx_walk_step_regs(&li, &lr, lqs, lrs, lden);
+        spanfx_walk_step_regs(&ri, &rr, rqs, rrs, rden);
         for (int k = 0; k < 4; k++) c[k] = fx_add_wrap(c[k], step[carry][k], reg);
     }
     lw->i = li;
@@ -853,7 +844,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
     uint64_t cyc = 0, lanes = 0, spans = 0;
     const uint64_t rows = (uint64_t)(end - j);
     /* local copies, which the block's stores cannot alias; a row's step chosen by its carry as an
-     * index, not a branch (the carries of a mesh's edges follow no pattern a predictor learns) */
+     * index, not a branch */
     int64_t c[SPANFX_MAX_CHANNELS], step[2][SPANFX_MAX_CHANNELS];
     for (int ch = 0; ch < nch; ch++) {
         c[ch] = cl[ch];
@@ -877,7 +868,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                      * (they may leave the register), are left for the next span to overwrite, as
                      * no unit reads past a block's n. (A loop four at a time up to the span's
                      * length, gcc 12 -O3 vectorised wrongly for SSE2: tests/test_bitexact.py draws
-                     * spans of every length up to 32 in every build.) */
+                     * spans of every length from 1 to 40 in every build.) */
                     const uint64_t ug = (uint64_t)g;
                     if (m >= 32) {
                         spanfx_span_run(v, g, m, reg, dst);
@@ -908,17 +899,8 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
             spans++;
         }
         cyc += sc > walk ? sc : walk;
-        /* both walkers a row on (spanfx_walk_step) */
-        li += lqs;
-        lr -= lrs;
-        const int carry = lr < 0;
-        lr += carry ? lden : 0;
-        li += carry;
-        ri += rqs;
-        rr -= rrs;
-        const int rcarry = rr < 0;
-        rr += rcarry ? rden : 0;
-        ri += rcarry;
+        const int carry = spanfx_walk_step_regs(&li, &lr, lqs, lrs, lden);
+        spanfx_walk_step_regs(&ri, &rr, rqs, rrs, rden);
         for (int ch = 0; ch < nch; ch++) c[ch] = fx_add_wrap(c[ch], step[carry][ch], reg);
     }
     for (int ch = 0; ch < nch; ch++) cl[ch] = c[ch];

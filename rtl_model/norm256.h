@@ -16,10 +16,10 @@
  * gives the contract's rounding of it (norm256_round_pd). The widest formats keep 64-bit
  * integer lanes: AVX2 has no 64-bit arithmetic shift, so that scaling shifts N_i R + 2^62
  * logically and takes 2^(62 - sh) off (|N_i R| < 2^59, sh <= 54: the same floor). Range checks
- * are or-ed or kept as extremes across the block and read once per pass that makes them. bitlen(S') comes
- * from the exponent of S' as a float, exact for S' < 2^24 (fs <= 22). The same codes as the
- * block loops (tests/c/test_blocks.c holds spanfx_norm_run to a pixel-at-a-time reading of the
- * contract with the kernel and without, in both scalings). */
+ * are or-ed or kept as extremes across the block and read once after the pass that makes them.
+ * bitlen(S') comes from the exponent of S' as a float, exact for S' < 2^24 (fs <= 22). The same
+ * codes as the block loops (tests/c/test_blocks.c holds spanfx_norm_run to a pixel-at-a-time
+ * reading of the contract with the kernel and without, in both scalings). */
 #ifndef SPANFX_NORM256_H
 #define SPANFX_NORM256_H
 

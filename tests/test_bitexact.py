@@ -36,8 +36,9 @@ CASES = [
     ("teapot_phong", {"normal_frac_bits": 8, "normal_dda_frac_bits": 9, "norm_frac_bits": 8, "unit_frac_bits": 16,
                       "norm_sq_frac_bits": 16, "power_frac_bits": 16}, 96, 54),
     ("teapot_phong", {"unit_frac_bits": 6, "power_frac_bits": 16, "color_frac_bits": 16, "shade_frac_bits": 8}, 96, 54),
-    # a mesh's spans of every length from 1 to past 32, gathered into blocks of many primitives
-    ("teapot_phong", {"depth_test": "on"}, 480, 270),
+    # a mesh's spans of every length from 1 to 40 (visible runs of one id: 1 to 45), gathered
+    # into blocks of many primitives
+    ("teapot_phong", {"depth_test": "on"}, 960, 540),
     ("teapot", {}, 480, 270),
 ]
 

@@ -200,8 +200,8 @@ static void block_write_is_runs(int kernel)
                 int64_t na = 0, off = 0;
                 for (int s = 0; s < nseg; s++) {
                     const int64_t at = seg[s].j * WD + seg[s].i0;
-                    na += spanfx_depth_write(&a, z + off, 26, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3, seg[s].prim,
-                                             rgb_a + at * 3, ids_a + at, &sa);
+                    na += spanfx_depth_write(&a, z + off, 26, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3,
+                                             seg[s].prim, rgb_a + at * 3, ids_a + at, &sa);
                     off += seg[s].m;
                 }
                 const int64_t nb = spanfx_depth_write_segs(&b, z, 26, seg, nseg, codes, rgb_b, ids_b, WD, &sb);

@@ -130,8 +130,8 @@ FX_ALWAYS_INLINE int64_t depth_segs_loop(const spanfx_depth_unit *u, int func, c
     for (int s = 0; s < nseg; s++) {
         const int64_t j = seg[s].j, i0 = seg[s].i0, m = seg[s].m;
         const int32_t prim = seg[s].prim;
-        int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + j * W + i0;
-        uint16_t *px = rgb + (j * W + i0) * 3;
+        int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + (j - u->row0) * W + i0;
+        uint16_t *px = rgb + ((j - u->row0) * W + i0) * 3;
         const int32_t *zs = zc + off;
         const uint16_t *cs = codes + off * 3;
         for (int64_t k = 0; k < m; k++) {
@@ -163,7 +163,7 @@ SPANFX_VECTORISED int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, co
         /* more than a block: run by run */
         int64_t passed = 0, off = 0;
         for (int s = 0; s < nseg; s++) {
-            const int64_t at = seg[s].j * W + seg[s].i0;
+            const int64_t at = (seg[s].j - u->row0) * W + seg[s].i0;
             passed += spanfx_depth_write(u, z + off, reg_frac, seg[s].m, seg[s].j, seg[s].i0, codes + off * 3,
                                          seg[s].prim, rgb + at * 3, ids + at, sat);
             off += seg[s].m;

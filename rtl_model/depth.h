@@ -75,9 +75,10 @@ typedef struct spanfx_depth_seg {
 
 /* spanfx_depth_write over the nseg runs of a block of fragments (their z and colour codes
  * consecutive in z and codes, run after run; each run of its own primitive, so that a block may
- * gather several primitives' runs in stream order), rgb and ids the frame's rows of width W: the
- * same buffer, frame and count as spanfx_depth_write run by run (tests/c/test_depth.c). Returns
- * the number that passed. */
+ * gather several primitives' runs in stream order), rgb and ids rows of width W from the
+ * buffer's first, row0 (they hold the same band of rows as the buffer): the same buffer, frame
+ * and count as spanfx_depth_write run by run (tests/c/test_depth.c). Returns the number that
+ * passed. */
 int64_t spanfx_depth_write_segs(const spanfx_depth_unit *u, const int64_t *z, int reg_frac, const spanfx_depth_seg *seg,
                                 int nseg, const uint16_t *codes, uint16_t *rgb, int32_t *ids, int64_t W, uint64_t *sat);
 

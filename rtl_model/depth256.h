@@ -47,8 +47,8 @@ depth256_loop(const spanfx_depth_unit *u, int func, const int32_t *zc, int64_t n
         const int64_t j = seg[s].j, i0 = seg[s].i0, m = seg[s].m, room = rowlen - i0;
         const int32_t prim = seg[s].prim;
         const __m256i pid = _mm256_set1_epi32(prim);
-        int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + j * W + i0;
-        uint16_t *px = rgb + (j * W + i0) * 3;
+        int32_t *zb = u->zbuf + (j - u->row0) * u->width + i0, *id = ids + (j - u->row0) * W + i0;
+        uint16_t *px = rgb + ((j - u->row0) * W + i0) * 3;
         const int32_t *zs = zc + off;
         const uint16_t *cs = codes + off * 3;
         for (int64_t k = 0; k < m; k += 8) {

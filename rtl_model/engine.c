@@ -3,10 +3,14 @@
 
 #include <pthread.h>
 #include <stdatomic.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include "area.h"
 #include "cycles.h"
 #include "depth.h"
@@ -249,8 +253,12 @@ typedef struct raster_ctx {
     const spanfx_setup_unit *su;       /* the setup of the current primitive's attribute set */
     spanfx_quant_unit q;
     fx_fmt reg;
+    /* The colour codes and ids of rows row0 onwards (rgb_at, id_at): the band's rows in the
+     * thread's own buffers, copied to the frame when the band is done (engine_thread_run), or the
+     * frame itself (row0 0) */
     uint16_t *rgb;
     int32_t *prim_id;
+    int64_t row0;
     spanfx_counters *c;
     phong_ctx *ph;                     /* non-null while a Phong primitive is drawn */
     spanfx_trace *tr;                  /* non-null when unit-boundary records are wanted */
@@ -316,6 +324,16 @@ static int64_t band_rows(const spanfx_design *d)
     int64_t rows = 64;
     while (rows > 8 && rows * d->width > SPANFX_BAND_PIXELS) rows /= 2;
     return rows;
+}
+
+static inline uint16_t *rgb_at(const raster_ctx *x, int64_t j, int64_t i)
+{
+    return x->rgb + ((j - x->row0) * x->d->width + i) * 3;
+}
+
+static inline int32_t *id_at(const raster_ctx *x, int64_t j, int64_t i)
+{
+    return x->prim_id + (j - x->row0) * x->d->width + i;
 }
 
 static inline int row_owned(const raster_ctx *x, int64_t j)
@@ -409,17 +427,16 @@ static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, u
 static uint64_t depth_test(raster_ctx *x, const int64_t *z, int64_t m, int64_t j, int64_t i0, const uint16_t *codes,
                            int32_t prim)
 {
-    const int64_t W = x->d->width;
     if (!x->tr)
         return (uint64_t)spanfx_depth_write(x->depth, z, x->reg.frac_bits, m, j, i0, codes, prim,
-                                            x->rgb + (j * W + i0) * 3, x->prim_id + j * W + i0,
+                                            rgb_at(x, j, i0), id_at(x, j, i0),
                                             &x->c->sat[SPANFX_UNIT_DEPTH]);
     int64_t zc[SPAN_CHUNK], old[SPAN_CHUNK];
     uint8_t pass[SPAN_CHUNK];
     const int64_t written = spanfx_depth_run(x->depth, z, x->reg.frac_bits, m, j, i0, zc, old, pass,
                                              &x->c->sat[SPANFX_UNIT_DEPTH]);
-    uint16_t *out = x->rgb + (j * W + i0) * 3;
-    int32_t *ids = x->prim_id + j * W + i0;
+    uint16_t *out = rgb_at(x, j, i0);
+    int32_t *ids = id_at(x, j, i0);
     for (int64_t k = 0; k < m; k++) {
         if (!pass[k]) continue;
         ids[k] = prim;
@@ -448,7 +465,8 @@ static void flush_block(raster_ctx *x)
     const int64_t W = x->d->width;
     if (x->depth) {
         const uint64_t written = (uint64_t)spanfx_depth_write_segs(x->depth, b->vals[x->zch], x->reg.frac_bits, b->seg,
-                                                                   b->nseg, codes, x->rgb, x->prim_id, W,
+                                                                   b->nseg, codes, rgb_at(x, x->depth->row0, 0),
+                                                                   id_at(x, x->depth->row0, 0), W,
                                                                    &c->sat[SPANFX_UNIT_DEPTH]);
         SPANFX_COUNT(c->pixels_shaded, written);
         SPANFX_COUNT(c->depth_failed, (uint64_t)b->n - written);
@@ -456,7 +474,7 @@ static void flush_block(raster_ctx *x)
         int64_t off = 0;
         for (int k = 0; k < b->nseg; k++) {
             const int64_t j = b->seg[k].j, i0 = b->seg[k].i0, m = b->seg[k].m;
-            memcpy(x->rgb + (j * W + i0) * 3, codes + off * 3, (size_t)(m * 3) * sizeof *codes);
+            memcpy(rgb_at(x, j, i0), codes + off * 3, (size_t)(m * 3) * sizeof *codes);
             off += m;
         }
         SPANFX_COUNT(c->pixels_shaded, (uint64_t)b->n);
@@ -476,7 +494,7 @@ FX_ALWAYS_INLINE uint64_t gouraud_depth_loop(raster_ctx *x, fx_round rnd, int fu
                                              const int64_t *gx, int64_t n, int64_t j, int64_t a, int32_t prim)
 {
     const spanfx_depth_unit *u = x->depth;
-    const int64_t W = x->d->width, max = x->q.max_code;
+    const int64_t max = x->q.max_code;
     const int f = x->q.frac_bits, nc = x->ncol, zch = x->zch;
     uint64_t t[3] = {0, 0, 0}, G[3] = {0, 0, 0};
     for (int ch = 0; ch < nc; ch++) {
@@ -484,8 +502,8 @@ FX_ALWAYS_INLINE uint64_t gouraud_depth_loop(raster_ctx *x, fx_round rnd, int fu
         G[ch] = (uint64_t)gx[ch] * (uint64_t)max;
     }
     int32_t *zb = u->zbuf + (j - u->row0) * u->width + a;
-    uint16_t *rgb = x->rgb + (j * W + a) * 3;
-    int32_t *ids = x->prim_id + j * W + a;
+    uint16_t *rgb = rgb_at(x, j, a);
+    int32_t *ids = id_at(x, j, a);
     const fx_fmt zf = fx_uq(0, u->bits);
     const int shift = x->reg.frac_bits - u->bits;
     const int64_t z0 = start[zch], gz = gx[zch];
@@ -673,8 +691,8 @@ FX_ALWAYS_INLINE uint64_t fit_rows_loop(raster_ctx *x, fx_round rnd, int func, i
     int64_t li = lw->i, lr = lw->r, ri = rw->i, rr = rw->r;
     const int64_t lqs = lw->e->qs, lrs = lw->e->rs, lden = lw->e->den, rqs = rw->e->qs, rrs = rw->e->rs,
                   rden = rw->e->den;
-    int32_t *zrow = u->zbuf + (j - u->row0) * u->width, *idrow = x->prim_id + j * W;
-    uint16_t *rgbrow = x->rgb + j * W * 3;
+    int32_t *zrow = u->zbuf + (j - u->row0) * u->width, *idrow = id_at(x, j, 0);
+    uint16_t *rgbrow = rgb_at(x, j, 0);
     uint64_t cyc = 0, lanes = 0, spans = 0, frags = 0, passed = 0, clamped = 0;
     const uint64_t rows = (uint64_t)(end - j);
     for (; j < end; j++, zrow += u->width, idrow += W, rgbrow += W * 3) {
@@ -890,7 +908,7 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                 if (blk->n == SPAN_CHUNK) flush_block(x);
             }
             if (!x->depth) {
-                int32_t *ids = x->prim_id + j * W + a;
+                int32_t *ids = id_at(x, j, a);
                 for (int64_t k = 0; k < n; k++) ids[k] = prim;
             }
             const uint64_t l = spanfx_cycles_span(n, ppc);
@@ -969,7 +987,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
             return lanes;
         }
     }
-    uint16_t *row = x->rgb + (j * W + a) * 3;
+    uint16_t *row = rgb_at(x, j, a);
     int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
     int64_t start[SPANFX_MAX_CHANNELS];
     const int nv = span_channels(x, o);
@@ -1086,7 +1104,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         if (depth) written += depth_test(x, vals[x->zch], m, j, a + k0, chunk, prim);
     }
     if (!depth) {
-        int32_t *ids = x->prim_id + j * W + a;
+        int32_t *ids = id_at(x, j, a);
         for (int64_t k = 0; k < n; k++) ids[k] = prim;
     }
     if (x->tr && !depth) /* with a depth unit, the test emits the writes that pass */
@@ -1519,6 +1537,10 @@ typedef struct engine_thread {
     const engine_shared *sh;
     spanfx_counters own, scratch;
     spanfx_depth_unit depth;          /* a band of rows of z-buffer, when the chip has the unit */
+    /* a band of rows of colour codes and ids, copied to the frame when the band is done (NULL:
+     * the band is drawn in the frame) */
+    uint16_t *band_rgb;
+    int32_t *band_ids;
 } engine_thread;
 
 /* The bands [*b0, *b1] primitive p may reach (its rows, whose pixel centres lie within its y
@@ -1741,6 +1763,28 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     if (sh->visit_events) sh->visit_events[bi] = events_since(&before, &w->own);
 }
 
+/* A band's rows from the thread's buffers to the frame. The frame is written once and read by
+ * nothing here, so, where the processor has them, with streaming stores, which do not fetch the
+ * frame's old lines into the cache as plain stores do (a third of the time of a frame's
+ * clear and copy at 1920x1080, where the frame is larger than the cache): the
+ * head up to a cache line's boundary and the tail with memcpy, the whole lines between. */
+static void band_copy_out(void *dst, const void *src, size_t bytes)
+{
+    char *d = dst;
+    const char *s = src;
+#if defined(__SSE2__)
+    const size_t head = (size_t)(-(uintptr_t)d & 63u) < bytes ? (size_t)(-(uintptr_t)d & 63u) : bytes;
+    memcpy(d, s, head);
+    d += head;
+    s += head;
+    bytes -= head;
+    for (; bytes >= 64; bytes -= 64, d += 64, s += 64)
+        for (int k = 0; k < 64; k += 16)
+            _mm_stream_si128((__m128i *)(void *)(d + k), _mm_loadu_si128((const __m128i *)(const void *)(s + k)));
+#endif
+    memcpy(d, s, bytes);
+}
+
 static void *engine_thread_run(void *arg)
 {
     engine_thread *w = arg;
@@ -1751,8 +1795,9 @@ static void *engine_thread_run(void *arg)
     raster_ctx x;
     x.d = d;
     x.span_kernel = spanfx_engine_span_kernel();
-    x.rgb = sh->rgb;
-    x.prim_id = sh->prim_id;
+    x.rgb = w->band_rgb ? w->band_rgb : sh->rgb;
+    x.prim_id = w->band_rgb ? w->band_ids : sh->prim_id;
+    x.row0 = 0;
     x.own = &w->own;
     x.scratch = &w->scratch;
     x.c = x.own;
@@ -1780,8 +1825,10 @@ static void *engine_thread_run(void *arg)
     for (int64_t band; (band = (int64_t)atomic_fetch_add(sh->next_band, 1)) < sh->n_bands;) {
         x.y0 = band * sh->band_rows;
         x.y1 = x.y0 + sh->band_rows < H ? x.y0 + sh->band_rows : H;
-        memset(x.rgb + x.y0 * W * 3, 0, (size_t)((x.y1 - x.y0) * W * 3) * sizeof *x.rgb);
-        for (int64_t k = x.y0 * W; k < x.y1 * W; k++) x.prim_id[k] = -1;
+        if (w->band_rgb) x.row0 = x.y0;
+        const size_t npix = (size_t)((x.y1 - x.y0) * W);
+        memset(rgb_at(&x, x.y0, 0), 0, npix * 3 * sizeof *x.rgb);
+        memset(id_at(&x, x.y0, 0), 0xff, npix * sizeof *x.prim_id); /* -1, every byte set */
         if (x.depth) {
             w->depth.row0 = x.y0;
             spanfx_depth_clear(x.depth, x.y0, x.y1);
@@ -1801,7 +1848,14 @@ static void *engine_thread_run(void *arg)
             draw_prim(&x, &ph, w, bi);
         }
         flush_block(&x);
+        if (w->band_rgb) {
+            band_copy_out(sh->rgb + x.y0 * W * 3, x.rgb, npix * 3 * sizeof *x.rgb);
+            band_copy_out(sh->prim_id + x.y0 * W, x.prim_id, npix * sizeof *x.prim_id);
+        }
     }
+#if defined(__SSE2__)
+    _mm_sfence(); /* the streaming stores of band_copy_out reach the frame before the thread ends */
+#endif
     free(x.blk);
     return NULL;
 }
@@ -1886,6 +1940,15 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
+        if (sh.band_rows < d->height) {
+            /* without them, in the frame: the same frame, more slowly */
+            w[t].band_rgb = malloc((size_t)(sh.band_rows * d->width * 3) * sizeof *w[t].band_rgb);
+            w[t].band_ids = w[t].band_rgb ? malloc((size_t)(sh.band_rows * d->width) * sizeof *w[t].band_ids) : NULL;
+            if (!w[t].band_ids) {
+                free(w[t].band_rgb);
+                w[t].band_rgb = NULL;
+            }
+        }
         if (pr.depth && spanfx_depth_alloc(&w[t].depth, d, sh.band_rows) != 0) {
             snprintf(err, errlen, "engine: out of memory for a %dx%lld depth buffer", d->width,
                      (long long)sh.band_rows);
@@ -1977,6 +2040,8 @@ done:
     if (w)
         for (int t = 0; t < nt; t++) {
             spanfx_depth_free(&w[t].depth);
+            free(w[t].band_rgb);
+            free(w[t].band_ids);
         }
     free(w);
     free(setup_cycles);

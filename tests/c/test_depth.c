@@ -141,7 +141,8 @@ static void fused_write_is_run_then_writes(void)
 
 /* A block of runs on several rows in one call against spanfx_depth_write run by run: the same
  * buffer, frame, passes and saturation count, runs overlapping one another within a block, z
- * within range or beyond either end, blocks of 1 to 300 fragments, runs at the row's end. With
+ * within range or beyond either end, blocks of 1 to 300 fragments, runs at the row's end, the
+ * block's unit holding a band of rows that starts below the frame's first. With
  * `kernel` the block writes take the AVX2 kernel (depth256.h) where the processor has it;
  * without, SPANFX_DEPTH256=0 keeps the fragment loop. */
 static void block_write_is_runs(int kernel)
@@ -157,7 +158,7 @@ static void block_write_is_runs(int kernel)
     const int avx2 = 0;
 #endif
     uint64_t state = 777;
-    enum { WD = 48, HT = 4 };
+    enum { WD = 48, HT = 4, B0 = 5 };
     for (int f = LESS; f <= ALWAYS; f++)
         for (int bits = 6; bits <= 24; bits += 9) {
             spanfx_design d;
@@ -169,6 +170,7 @@ static void block_write_is_runs(int kernel)
             spanfx_depth_unit a, b;
             CHECK(spanfx_depth_init(&a, &d) == 0 && spanfx_depth_init(&b, &d) == 0, "init");
             CHECK(b.kernel == (kernel && avx2), "the depth kernel %s", kernel && avx2 ? "on" : "off");
+            b.row0 = B0;
             static uint16_t rgb_a[WD * HT * 3], rgb_b[WD * HT * 3];
             int32_t ids_a[WD * HT], ids_b[WD * HT];
             memset(rgb_a, 0, sizeof rgb_a);
@@ -204,7 +206,13 @@ static void block_write_is_runs(int kernel)
                                              seg[s].prim, rgb_a + at * 3, ids_a + at, &sa);
                     off += seg[s].m;
                 }
-                const int64_t nb = spanfx_depth_write_segs(&b, z, 26, seg, nseg, codes, rgb_b, ids_b, WD, &sb);
+                /* b holds a band of rows from frame row B0: its buffer's, rgb_b's and ids_b's first */
+                spanfx_depth_seg segb[64];
+                for (int s = 0; s < nseg; s++) {
+                    segb[s] = seg[s];
+                    segb[s].j += B0;
+                }
+                const int64_t nb = spanfx_depth_write_segs(&b, z, 26, segb, nseg, codes, rgb_b, ids_b, WD, &sb);
                 CHECK(na == nb && sa == sb, "func %d bits %d round %d: %lld passed, %llu saturated; block %lld, %llu", f,
                       bits, round, (long long)na, (unsigned long long)sa, (long long)nb, (unsigned long long)sb);
             }

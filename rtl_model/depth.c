@@ -6,9 +6,9 @@
 #include "depth256.h"
 #include "fixed.h"
 
-int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t rows)
+void spanfx_depth_on(spanfx_depth_unit *u, const spanfx_design *d, int32_t *zbuf)
 {
-    const int64_t npix = (int64_t)d->width * rows;
+    u->zbuf = zbuf;
     u->width = d->width;
     u->row0 = 0;
     u->bits = spanfx_depth_bits(d);
@@ -17,7 +17,11 @@ int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t row
 #if SPANFX_DEPTH256
     u->kernel = spanfx_depth256_usable();
 #endif
-    u->zbuf = malloc((size_t)npix * sizeof *u->zbuf);
+}
+
+int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t rows)
+{
+    spanfx_depth_on(u, d, malloc((size_t)((int64_t)d->width * rows) * sizeof *u->zbuf));
     return u->zbuf ? 0 : -1;
 }
 

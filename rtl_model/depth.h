@@ -37,9 +37,12 @@ typedef struct spanfx_depth_unit {
 /* Allocates and clears the buffer for the design's frame. 0, or -1 when memory runs out. */
 int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d);
 
-/* Allocates a buffer of `rows` rows (row0 = 0) without clearing it: the engine keeps one band
- * of rows per thread, set to each band in turn (row0) and cleared for it. */
+/* Allocates a buffer of `rows` rows (row0 = 0) without clearing it. */
 int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t rows);
+
+/* The unit on the caller's buffer zbuf (row0 = 0), not cleared and not the unit's to free: the
+ * engine keeps a band of rows per thread, set to each band in turn (row0) and cleared for it. */
+void spanfx_depth_on(spanfx_depth_unit *u, const spanfx_design *d, int32_t *zbuf);
 
 /* Clears frame rows [j0, j1), which the buffer holds. */
 void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1);

@@ -1483,16 +1483,21 @@ static uint16_t events_since(const event_snap *before, const spanfx_counters *no
     return (uint16_t)m;
 }
 
-/* Runs fn on each of n items (stride bytes apart): item 0 on the calling thread, the others on
- * threads of their own. A thread that cannot be had runs its item here after the others: the
- * frame is the same whoever draws which rows. */
+/* Runs fn on each of n items (stride bytes apart): one item on the calling thread, several each
+ * on a thread of its own. A thread that cannot be had runs its item here: the frame is the same
+ * whoever draws which rows. */
 static void spanfx_threads_run(void *(*fn)(void *), void *items, size_t stride, int n)
 {
+    if (n == 1) {
+        fn(items);
+        return;
+    }
+    /* every item on a thread of its own while the caller waits: with the caller's thread as one
+     * of them, the other drew its bands 1.5x as slowly (the teapot at 1920x1080 on two cores) */
     pthread_t tid[SPANFX_MAX_THREADS];
     int started[SPANFX_MAX_THREADS] = {0};
-    for (int t = 1; t < n; t++) started[t] = pthread_create(&tid[t], NULL, fn, (char *)items + (size_t)t * stride) == 0;
-    fn(items);
-    for (int t = 1; t < n; t++) {
+    for (int t = 0; t < n; t++) started[t] = pthread_create(&tid[t], NULL, fn, (char *)items + (size_t)t * stride) == 0;
+    for (int t = 0; t < n; t++) {
         if (started[t])
             pthread_join(tid[t], NULL);
         else
@@ -1541,7 +1546,58 @@ typedef struct engine_thread {
      * the band is drawn in the frame) */
     uint16_t *band_rgb;
     int32_t *band_ids;
+    void *mem;                        /* band memory (mem_take): colour codes, ids, z */
+    size_t mem_bytes;
 } engine_thread;
+
+/* The threads' band memory, kept from frame to frame. Memory the process has just mapped costs a
+ * page fault at the first touch of each page: a frame's threads touching fresh band buffers
+ * spent 0.3 ms (one thread) and 1.7 ms (a second thread) in the first band of the teapot at
+ * 1920x1080, a frame of 6 ms. At most MEM_KEEP blocks of at most MEM_KEEP_BYTES are kept (a
+ * band's are below 2 MB; a traced frame's one band may be the whole frame) and reused by any
+ * frame of any caller; the rest are freed. */
+enum { MEM_KEEP = 8 };
+#define MEM_KEEP_BYTES ((size_t)8 << 20)
+static pthread_mutex_t mem_lock = PTHREAD_MUTEX_INITIALIZER;
+static struct {
+    void *p;
+    size_t bytes;
+} mem_kept[MEM_KEEP];
+static int mem_n;
+
+/* A block of at least `bytes`, 64-byte aligned, or NULL when memory runs out; *got its size. */
+static void *mem_take(size_t bytes, size_t *got)
+{
+    pthread_mutex_lock(&mem_lock);
+    for (int k = 0; k < mem_n; k++)
+        if (mem_kept[k].bytes >= bytes) {
+            void *p = mem_kept[k].p;
+            *got = mem_kept[k].bytes;
+            mem_kept[k] = mem_kept[--mem_n];
+            pthread_mutex_unlock(&mem_lock);
+            return p;
+        }
+    pthread_mutex_unlock(&mem_lock);
+    const size_t n = (bytes + 63) & ~(size_t)63;
+    void *p = aligned_alloc(64, n ? n : 64);
+    *got = p ? n : 0;
+    return p;
+}
+
+static void mem_give(void *p, size_t bytes)
+{
+    if (!p) return;
+    if (bytes <= MEM_KEEP_BYTES) {
+        pthread_mutex_lock(&mem_lock);
+        if (mem_n < MEM_KEEP) {
+            mem_kept[mem_n].p = p;
+            mem_kept[mem_n++].bytes = bytes;
+            p = NULL;
+        }
+        pthread_mutex_unlock(&mem_lock);
+    }
+    free(p);
+}
 
 /* The bands [*b0, *b1] primitive p may reach (its rows, whose pixel centres lie within its y
  * extent), and the band that counts its setup, *bown: that of the first of those rows within
@@ -1617,18 +1673,27 @@ static void prim_rec_fill(prim_rec *r, const spanfx_stream *s, int64_t p, int nc
         for (int ch = 0; ch < 3; ch++) r->attr[ch] = s->flat_q[p * 3 + ch];
 }
 
-/* Records [p0, p1) of a frame's, on one of its threads. */
-typedef struct rec_share {
+/* Primitives [p0, p1) of a frame's, on one of its threads: the bands each may reach and the one
+ * that counts its setup (prim_bands: band[3 p ..]), each band's count of them (count[b]), and
+ * their records when recs is not NULL. */
+typedef struct prim_share {
     prim_rec *recs;
+    const spanfx_design *d;
     const spanfx_stream *s;
-    int64_t p0, p1;
+    int64_t p0, p1, rows;
+    int64_t *band, *count;
     int ncol, depth;
-} rec_share;
+} prim_share;
 
-static void *rec_fill_run(void *arg)
+static void *prim_share_run(void *arg)
 {
-    const rec_share *r = arg;
-    for (int64_t p = r->p0; p < r->p1; p++) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth);
+    const prim_share *r = arg;
+    for (int64_t p = r->p0; p < r->p1; p++) {
+        int64_t *b = r->band + 3 * p;
+        prim_bands(r->d, r->s, p, r->rows, &b[0], &b[1], &b[2]);
+        for (int64_t k = b[0]; k <= b[1]; k++) r->count[k]++;
+        if (r->recs) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth);
+    }
     return NULL;
 }
 
@@ -1901,7 +1966,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
-    int64_t *bin_start = NULL, *bin = NULL, *setup_band = NULL;
+    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *count = NULL;
     uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
     uint64_t *visit_raster = NULL, *raster_p = NULL;
     uint16_t *visit_events = NULL;
@@ -1938,39 +2003,56 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         sh.pu_normal = &pu_normal;
     }
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
+    /* a thread's band memory: colour codes and ids when the band is not the frame, z with the
+     * depth unit, each part on a cache line's boundary */
+    const size_t band_px = (size_t)(sh.band_rows * d->width), line = 64;
+    const size_t rgb_bytes = sh.band_rows < d->height ? (band_px * 3 * sizeof(uint16_t) + line - 1) & ~(line - 1) : 0;
+    const size_t ids_bytes = rgb_bytes ? (band_px * sizeof(int32_t) + line - 1) & ~(line - 1) : 0;
+    const size_t z_bytes = pr.depth ? band_px * sizeof(int32_t) : 0;
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;
-        if (sh.band_rows < d->height) {
-            /* without them, in the frame: the same frame, more slowly */
-            w[t].band_rgb = malloc((size_t)(sh.band_rows * d->width * 3) * sizeof *w[t].band_rgb);
-            w[t].band_ids = w[t].band_rgb ? malloc((size_t)(sh.band_rows * d->width) * sizeof *w[t].band_ids) : NULL;
-            if (!w[t].band_ids) {
-                free(w[t].band_rgb);
-                w[t].band_rgb = NULL;
-            }
-        }
-        if (pr.depth && spanfx_depth_alloc(&w[t].depth, d, sh.band_rows) != 0) {
-            snprintf(err, errlen, "engine: out of memory for a %dx%lld depth buffer", d->width,
-                     (long long)sh.band_rows);
+        w[t].mem = mem_take(rgb_bytes + ids_bytes + z_bytes, &w[t].mem_bytes);
+        if (!w[t].mem) {
+            snprintf(err, errlen, "engine: out of memory for a %dx%lld band", d->width, (long long)sh.band_rows);
             goto done;
         }
+        char *m = w[t].mem;
+        if (rgb_bytes) {
+            w[t].band_rgb = (uint16_t *)(void *)m;
+            w[t].band_ids = (int32_t *)(void *)(m + rgb_bytes);
+        }
+        if (pr.depth) spanfx_depth_on(&w[t].depth, d, (int32_t *)(void *)(m + rgb_bytes + ids_bytes));
     }
     if (prim_events) memset(prim_events, 0, (size_t)s->n_prims * sizeof *prim_events);
-    /* each band's primitives, by a counting sort on the bands each may reach */
+    /* each band's primitives, by a counting sort on the bands each may reach, the primitives
+     * shared out among the threads in runs of the stream, whose counts per band give each run's
+     * place in each band: the visits of a band stay in stream order */
     sh.n_bands = (d->height + sh.band_rows - 1) / sh.band_rows;
-    bin_start = calloc((size_t)sh.n_bands + 2, sizeof *bin_start);
-    setup_band = malloc((size_t)np * sizeof *setup_band);
-    if (!bin_start || !setup_band) {
+    bin_start = calloc((size_t)sh.n_bands + 1, sizeof *bin_start);
+    pband = malloc((size_t)np * 3 * sizeof *pband);
+    count = calloc((size_t)(nt * sh.n_bands), sizeof *count);
+    recs = !tr && !pr.persp ? malloc((size_t)np * sizeof *recs) : NULL;
+    if (!bin_start || !pband || !count || (!tr && !pr.persp && !recs)) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
-    for (int64_t p = 0; p < s->n_prims; p++) {
-        int64_t b0, b1;
-        prim_bands(d, s, p, sh.band_rows, &b0, &b1, &setup_band[p]);
-        for (int64_t b = b0; b <= b1; b++) bin_start[b + 2]++;
+    prim_share share[SPANFX_MAX_THREADS];
+    for (int t = 0; t < nt; t++)
+        share[t] = (prim_share){recs, d, s, s->n_prims * t / nt, s->n_prims * (t + 1) / nt, sh.band_rows, pband,
+                               count + t * sh.n_bands, pr.color_channels, pr.depth};
+    spanfx_threads_run(prim_share_run, share, sizeof *share, nt);
+    sh.recs = recs;
+    int64_t nvis = 0;
+    for (int64_t b = 0; b < sh.n_bands; b++) {
+        bin_start[b] = nvis;
+        for (int t = 0; t < nt; t++) {
+            const int64_t k = count[t * sh.n_bands + b];
+            count[t * sh.n_bands + b] = nvis; /* where run t's visits of band b begin */
+            nvis += k;
+        }
     }
-    for (int64_t b = 0; b < sh.n_bands; b++) bin_start[b + 2] += bin_start[b + 1];
-    const int64_t nvis = bin_start[sh.n_bands + 1] > 0 ? bin_start[sh.n_bands + 1] : 1;
+    bin_start[sh.n_bands] = nvis;
+    if (nvis < 1) nvis = 1;
     bin = malloc((size_t)nvis * sizeof *bin);
     visit_own = malloc((size_t)nvis * sizeof *visit_own);
     visit_raster = malloc((size_t)nvis * sizeof *visit_raster);
@@ -1982,32 +2064,21 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
-    for (int64_t p = 0; p < s->n_prims; p++) {
-        int64_t b0, b1, bown;
-        prim_bands(d, s, p, sh.band_rows, &b0, &b1, &bown);
-        for (int64_t b = b0; b <= b1; b++) {
-            visit_own[bin_start[b + 1]] = b == setup_band[p];
-            bin[bin_start[b + 1]++] = p;
+    for (int t = 0; t < nt; t++)
+        for (int64_t p = share[t].p0; p < share[t].p1; p++) {
+            const int64_t *pb = pband + 3 * p;
+            for (int64_t b = pb[0]; b <= pb[1]; b++) {
+                const int64_t k = count[t * sh.n_bands + b]++;
+                visit_own[k] = b == pb[2];
+                bin[k] = p;
+            }
         }
-    }
     sh.bin_start = bin_start;
     sh.bin = bin;
     sh.visit_own = visit_own;
     sh.visit_raster = visit_raster;
     sh.visit_drew = visit_drew;
     sh.visit_events = visit_events;
-    if (!tr && !pr.persp) {
-        recs = malloc((size_t)np * sizeof *recs);
-        if (!recs) {
-            snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
-            goto done;
-        }
-        rec_share part[SPANFX_MAX_THREADS];
-        for (int t = 0; t < nt; t++)
-            part[t] = (rec_share){recs, s, s->n_prims * t / nt, s->n_prims * (t + 1) / nt, pr.color_channels, pr.depth};
-        spanfx_threads_run(rec_fill_run, part, sizeof *part, nt);
-        sh.recs = recs;
-    }
     atomic_llong next_band;
     atomic_init(&next_band, 0);
     sh.next_band = &next_band;
@@ -2038,16 +2109,13 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     rc = 0;
 done:
     if (w)
-        for (int t = 0; t < nt; t++) {
-            spanfx_depth_free(&w[t].depth);
-            free(w[t].band_rgb);
-            free(w[t].band_ids);
-        }
+        for (int t = 0; t < nt; t++) mem_give(w[t].mem, w[t].mem_bytes);
     free(w);
     free(setup_cycles);
     free(bin_start);
     free(bin);
-    free(setup_band);
+    free(pband);
+    free(count);
     free(visit_own);
     free(visit_raster);
     free(visit_drew);

@@ -1493,7 +1493,8 @@ static void spanfx_threads_run(void *(*fn)(void *), void *items, size_t stride, 
         return;
     }
     /* every item on a thread of its own while the caller waits: with the caller's thread as one
-     * of them, the other drew its bands 1.5x as slowly (the teapot at 1920x1080 on two cores) */
+     * of them, a clock around each band showed the other drawing its bands 1.5x as slowly (the
+     * teapot at 1920x1080 on two cores) */
     pthread_t tid[SPANFX_MAX_THREADS];
     int started[SPANFX_MAX_THREADS] = {0};
     for (int t = 0; t < n; t++) started[t] = pthread_create(&tid[t], NULL, fn, (char *)items + (size_t)t * stride) == 0;
@@ -1551,12 +1552,12 @@ typedef struct engine_thread {
 } engine_thread;
 
 /* The threads' band memory, kept from frame to frame. Memory the process has just mapped costs a
- * page fault at the first touch of each page: a frame's threads touching fresh band buffers
- * spent 0.3 ms (one thread) and 1.7 ms (a second thread) in the first band of the teapot at
- * 1920x1080, a frame of 6 ms. At most MEM_KEEP blocks of at most MEM_KEEP_BYTES are kept (a
+ * page fault at the first touch of each page: with fresh band buffers each frame, a clock around
+ * each band showed 0.3 ms (one thread) and 1.7 ms (a second thread) more in the first band of
+ * the teapot at 1920x1080, a frame of 6 ms. At most MEM_KEEP blocks of at most MEM_KEEP_BYTES are kept (a
  * band's are below 2 MB; a traced frame's one band may be the whole frame) and reused by any
  * frame of any caller; the rest are freed. */
-enum { MEM_KEEP = 8 };
+enum { MEM_KEEP = 8, CACHE_LINE = 64 };
 #define MEM_KEEP_BYTES ((size_t)8 << 20)
 static pthread_mutex_t mem_lock = PTHREAD_MUTEX_INITIALIZER;
 static struct {
@@ -1565,7 +1566,14 @@ static struct {
 } mem_kept[MEM_KEEP];
 static int mem_n;
 
-/* A block of at least `bytes`, 64-byte aligned, or NULL when memory runs out; *got its size. */
+/* bytes rounded up to whole cache lines */
+static size_t cache_lines(size_t bytes)
+{
+    return (bytes + CACHE_LINE - 1) & ~(size_t)(CACHE_LINE - 1);
+}
+
+/* A block of at least `bytes`, on a cache line's boundary, or NULL when memory runs out; *got
+ * its size. */
 static void *mem_take(size_t bytes, size_t *got)
 {
     pthread_mutex_lock(&mem_lock);
@@ -1578,8 +1586,8 @@ static void *mem_take(size_t bytes, size_t *got)
             return p;
         }
     pthread_mutex_unlock(&mem_lock);
-    const size_t n = (bytes + 63) & ~(size_t)63;
-    void *p = aligned_alloc(64, n ? n : 64);
+    const size_t n = bytes ? cache_lines(bytes) : CACHE_LINE;
+    void *p = aligned_alloc(CACHE_LINE, n);
     *got = p ? n : 0;
     return p;
 }
@@ -1838,13 +1846,13 @@ static void band_copy_out(void *dst, const void *src, size_t bytes)
     char *d = dst;
     const char *s = src;
 #if defined(__SSE2__)
-    const size_t head = (size_t)(-(uintptr_t)d & 63u) < bytes ? (size_t)(-(uintptr_t)d & 63u) : bytes;
+    const size_t to_line = (size_t)(-(uintptr_t)d & (CACHE_LINE - 1)), head = to_line < bytes ? to_line : bytes;
     memcpy(d, s, head);
     d += head;
     s += head;
     bytes -= head;
-    for (; bytes >= 64; bytes -= 64, d += 64, s += 64)
-        for (int k = 0; k < 64; k += 16)
+    for (; bytes >= CACHE_LINE; bytes -= CACHE_LINE, d += CACHE_LINE, s += CACHE_LINE)
+        for (int k = 0; k < CACHE_LINE; k += 16)
             _mm_stream_si128((__m128i *)(void *)(d + k), _mm_loadu_si128((const __m128i *)(const void *)(s + k)));
 #endif
     memcpy(d, s, bytes);
@@ -2005,9 +2013,9 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
     /* a thread's band memory: colour codes and ids when the band is not the frame, z with the
      * depth unit, each part on a cache line's boundary */
-    const size_t band_px = (size_t)(sh.band_rows * d->width), line = 64;
-    const size_t rgb_bytes = sh.band_rows < d->height ? (band_px * 3 * sizeof(uint16_t) + line - 1) & ~(line - 1) : 0;
-    const size_t ids_bytes = rgb_bytes ? (band_px * sizeof(int32_t) + line - 1) & ~(line - 1) : 0;
+    const size_t band_px = (size_t)(sh.band_rows * d->width);
+    const size_t rgb_bytes = sh.band_rows < d->height ? cache_lines(band_px * 3 * sizeof(uint16_t)) : 0;
+    const size_t ids_bytes = rgb_bytes ? cache_lines(band_px * sizeof(int32_t)) : 0;
     const size_t z_bytes = pr.depth ? band_px * sizeof(int32_t) : 0;
     for (int t = 0; t < nt; t++) {
         w[t].sh = &sh;

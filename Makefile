@@ -125,8 +125,21 @@ build/san/spanfx-sim: $(SIM_SRC) $(SAN_OBJ) $(HEADERS)
 build/san/libspanfx.so: $(SAN_OBJ)
 	$(CC) $(SAN_FLAGS) -shared -o $@ $(SAN_OBJ) -lm -pthread
 
-sanitize: venv $(SAN_TESTS) build/san/spanfx-sim build/san/libspanfx.so
+# The threaded renderer's test under ThreadSanitizer as well: it draws frames on one to four
+# threads (tests/c/test_threads_render.c). TSan cannot be loaded into Python.
+TSAN_FLAGS = -std=c11 -Wall -Wextra -O1 -g -fno-omit-frame-pointer -fsanitize=thread
+TSAN_OBJ   = $(patsubst %.c,build/tsan/obj/%.o,$(LIB_SRC))
+
+build/tsan/obj/%.o: %.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(TSAN_FLAGS) -c -o $@ $<
+
+build/tsan/test_threads_render: tests/c/test_threads_render.c $(TSAN_OBJ) $(HEADERS) $(wildcard tests/c/*.h)
+	$(CC) $(TSAN_FLAGS) -o $@ $< $(TSAN_OBJ) -lm -pthread
+
+sanitize: venv $(SAN_TESTS) build/san/spanfx-sim build/san/libspanfx.so build/tsan/test_threads_render
 	@for t in $(SAN_TESTS); do ./$$t || exit 1; done
+	TSAN_OPTIONS=halt_on_error=1:exitcode=66 ./build/tsan/test_threads_render
 	@for d in vectors/*/; do ./build/san/spanfx-sim $$d || exit 1; done
 	SPANFX_LIB=build/san/libspanfx.so LD_PRELOAD=$$($(CC) -print-file-name=libasan.so) \
 	  ASAN_OPTIONS=detect_leaks=0 $(VPY) -m pyharness stability --out build/san/stability

@@ -36,9 +36,10 @@ enum { REF_INTERP_PERSPECTIVE = 1 };
 #endif
 
 /* Row loops built for the baseline, AVX2 and AVX-512, picked at load time; IEEE operations
- * without contraction (ISO C mode), so each version computes the same doubles. */
+ * without contraction (ISO C mode), so each version computes the same doubles. One version under
+ * the conditions of SPANFX_VECTORISED (rtl_model/fixed.h). */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE) && \
-    !defined(__AVX__)
+    !defined(__AVX__) && !defined(__SANITIZE_THREAD__)
 #define REF_VECTORISED __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #else
 #define REF_VECTORISED

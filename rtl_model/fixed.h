@@ -266,9 +266,10 @@ static inline int fx_bitlen(uint64_t x)
  * -DSPANFX_PORTABLE builds the one version the flags give. So do flags that already choose an
  * instruction set (-march=native, -mavx2: __AVX__ defined): helpers compiled for such flags
  * cannot be inlined into a clone of another level, and the clones would call them out of line
- * (2.6 times slower on Phong). */
+ * (2.6 times slower on Phong). So does ThreadSanitizer: the loader runs a clone's resolver before
+ * the sanitizer's runtime is up, and the instrumented resolver crashes. */
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__) && !defined(SPANFX_PORTABLE) && \
-    !defined(__AVX__)
+    !defined(__AVX__) && !defined(__SANITIZE_THREAD__)
 #define SPANFX_VECTORISED __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #else
 #define SPANFX_VECTORISED

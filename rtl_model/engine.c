@@ -598,12 +598,13 @@ SPANFX_VECTORISED static uint64_t gouraud_depth_span(raster_ctx *x, const int64_
 static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_t *cl, int64_t i, int64_t j)
 {
     const spanfx_edge *e0 = &o->edge[0], *e2 = &o->edge[2];
-    const double u = (double)(INT64_C(2) << x->d->subpixel_bits);
+    /* 1 / 2^(sp + 1), exact: the products by it are the quotients, without six divisions */
+    const double inv_u = 1.0 / (double)(INT64_C(2) << x->d->subpixel_bits);
     /* the vertices (doubled units) in pixel coordinates relative to (i, j): centre (i, j) is 0 */
-    const double vx[3] = {(double)e0->xa / u - 0.5 - (double)i, (double)e2->xa / u - 0.5 - (double)i,
-                          (double)(e0->xa + e0->dx) / u - 0.5 - (double)i};
-    const double vy[3] = {(double)e0->ya / u - 0.5 - (double)j, (double)e2->ya / u - 0.5 - (double)j,
-                          (double)e0->yb / u - 0.5 - (double)j};
+    const double vx[3] = {(double)e0->xa * inv_u - 0.5 - (double)i, (double)e2->xa * inv_u - 0.5 - (double)i,
+                          (double)(e0->xa + e0->dx) * inv_u - 0.5 - (double)i};
+    const double vy[3] = {(double)e0->ya * inv_u - 0.5 - (double)j, (double)e2->ya * inv_u - 0.5 - (double)j,
+                          (double)e0->yb * inv_u - 0.5 - (double)j};
     const fit_limits *lim = x->lim;
     int level = x->q.rnd == FX_HALF_EVEN ? 0 : 2; /* the row loop has the output's two roundings */
     for (int ch = 0; level && ch < o->nch; ch++) {
@@ -1824,7 +1825,8 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
                 L1 = &o.edge[2];
             }
             spanfx_walk_edge lw = {NULL, 0, 0}, rw = {NULL, 0, 0};
-            int64_t cl[SPANFX_MAX_CHANNELS] = {0};
+            /* not cleared (29 words a visit): the first segment with rows loads it, lw.e NULL until then */
+            int64_t cl[SPANFX_MAX_CHANNELS];
             raster = segment(x, &o, L0, R0, o.row_top, o.row_mid, 1, &lw, &rw, cl, (int32_t)p);
             raster += segment(x, &o, L1, R1, o.row_mid, o.row_end, 0, &lw, &rw, cl, (int32_t)p);
         }

@@ -53,6 +53,7 @@ typedef struct spanfx_power_unit {
     int f;        /* power_frac_bits */
     int k;        /* power_lut_bits */
     int n;        /* shininess currently loaded */
+    int zeros;    /* the table's leading entries that are 0 (small x, large n) */
     uint32_t table[(1 << SPANFX_POWER_MAX_LUT_BITS) + 1];
 } spanfx_power_unit;
 

@@ -117,7 +117,10 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
             if (pw->method == SPANFX_POW_LUT) {
                 const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
                                                      _mm_cvtsi32_si128(sh));
-                y = _mm256_i32gather_epi32(table, idx, 4);
+                /* a group of pixels lit only where the table is 0 (away from the highlight: most
+                 * of a mesh) reads nothing: the gather is the kernel's slowest instruction */
+                const __m256i used = _mm256_and_si256(lit, _mm256_cmpgt_epi32(idx, _mm256_set1_epi32(pw->zeros - 1)));
+                y = _mm256_testz_si256(used, used) ? zero : _mm256_i32gather_epi32(table, idx, 4);
             } else if (pw->method == SPANFX_POW_SQUARING) {
                 /* square-and-multiply by the bits of the material's n, each product truncated
                  * to pf bits (spanfx_power_squaring) */

@@ -139,8 +139,12 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
                 const __m256i frac = _mm256_and_si256(x, _mm256_set1_epi32((1 << sh) - 1));
                 const __m256i i1 = _mm256_min_epi32(_mm256_add_epi32(i, _mm256_set1_epi32(1)),
                                                     _mm256_set1_epi32(1 << pw->k));
-                const __m256i a = _mm256_i32gather_epi32(table, i, 4), b = _mm256_i32gather_epi32(table, i1, 4);
-                y = _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(b, a), frac), s));
+                /* both entries 0 wherever the group is lit: y is 0 without the gathers, as for lut */
+                const __m256i used = _mm256_and_si256(lit, _mm256_cmpgt_epi32(i1, _mm256_set1_epi32(pw->zeros - 1)));
+                if (!_mm256_testz_si256(used, used)) {
+                    const __m256i a = _mm256_i32gather_epi32(table, i, 4), b = _mm256_i32gather_epi32(table, i1, 4);
+                    y = _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(b, a), frac), s));
+                }
             }
             y = _mm256_and_si256(y, lit);
         }

@@ -38,7 +38,7 @@ void spanfx_power_load(spanfx_power_unit *u, int n)
     if (u->method != SPANFX_POW_LUT && u->method != SPANFX_POW_LUT_LERP) return;
     /* entry i = (i / 2^k)^n, computed at f bits from x = i 2^(f-k) (exact for k <= f) */
     for (int i = 0; i <= (1 << u->k); i++) u->table[i] = (uint32_t)spanfx_power_exact((int64_t)i << (u->f - u->k), u->f, n);
-    for (u->zeros = 0; u->zeros <= (1 << u->k) && u->table[u->zeros] == 0; u->zeros++) continue;
+    while (u->zeros <= (1 << u->k) && u->table[u->zeros] == 0) u->zeros++;
 }
 
 int spanfx_power_latency(const spanfx_power_unit *u, int max_n)

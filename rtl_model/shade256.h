@@ -84,6 +84,17 @@ SHADE256_TARGET __attribute__((always_inline)) static inline __m256i shade256_po
 
 /* Eight pixels of N' (nrm, padded by the caller when the pixels run out) to their colours in
  * col[0 .. channels), sQ2.fo; returns the events of the lanes in `live` */
+
+/* Whether a lit lane indexes the power table past its leading zeros: a group lit only where the
+ * table is 0 (away from the highlight, most of a mesh) has y = 0 without reading it, and the
+ * gather is the kernel's slowest instruction */
+SHADE256_TARGET __attribute__((always_inline)) static inline int
+shade256_table_used(__m256i lit, __m256i idx, int zeros)
+{
+    const __m256i used = _mm256_and_si256(lit, _mm256_cmpgt_epi32(idx, _mm256_set1_epi32(zeros - 1)));
+    return !_mm256_testz_si256(used, used);
+}
+
 SHADE256_TARGET __attribute__((always_inline)) static inline unsigned
 shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw, const spanfx_material_regs *mat,
                const int32_t *const nrm[3], __m256i col[3], unsigned live)
@@ -117,10 +128,7 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
             if (pw->method == SPANFX_POW_LUT) {
                 const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
                                                      _mm_cvtsi32_si128(sh));
-                /* a group of pixels lit only where the table is 0 (away from the highlight: most
-                 * of a mesh) reads nothing: the gather is the kernel's slowest instruction */
-                const __m256i used = _mm256_and_si256(lit, _mm256_cmpgt_epi32(idx, _mm256_set1_epi32(pw->zeros - 1)));
-                y = _mm256_testz_si256(used, used) ? zero : _mm256_i32gather_epi32(table, idx, 4);
+                y = shade256_table_used(lit, idx, pw->zeros) ? _mm256_i32gather_epi32(table, idx, 4) : zero;
             } else if (pw->method == SPANFX_POW_SQUARING) {
                 /* square-and-multiply by the bits of the material's n, each product truncated
                  * to pf bits (spanfx_power_squaring) */
@@ -139,9 +147,8 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
                 const __m256i frac = _mm256_and_si256(x, _mm256_set1_epi32((1 << sh) - 1));
                 const __m256i i1 = _mm256_min_epi32(_mm256_add_epi32(i, _mm256_set1_epi32(1)),
                                                     _mm256_set1_epi32(1 << pw->k));
-                /* both entries 0 wherever the group is lit: y is 0 without the gathers, as for lut */
-                const __m256i used = _mm256_and_si256(lit, _mm256_cmpgt_epi32(i1, _mm256_set1_epi32(pw->zeros - 1)));
-                if (!_mm256_testz_si256(used, used)) {
+                /* i <= i1: both entries 0 where i1 indexes a leading zero */
+                if (shade256_table_used(lit, i1, pw->zeros)) {
                     const __m256i a = _mm256_i32gather_epi32(table, i, 4), b = _mm256_i32gather_epi32(table, i1, 4);
                     y = _mm256_add_epi32(a, _mm256_sra_epi32(_mm256_mullo_epi32(_mm256_sub_epi32(b, a), frac), s));
                 }

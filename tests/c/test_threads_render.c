@@ -4,9 +4,8 @@
  * thread, and so does the traced path, which draws the whole frame as one band without the
  * threads' own buffers. A round with the scalar loops alone gives them again, and so does a
  * last round with the kernels (the kept band memory reused, its blocks holding the last frame's
- * pixels). This is the threaded renderer's test
- * under ThreadSanitizer: make sanitize builds it with -fsanitize=thread as well as with ASan and
- * UBSan. */
+ * pixels). This is the threaded renderer's test under ThreadSanitizer: make sanitize builds it
+ * with -fsanitize=thread as well as with ASan and UBSan. */
 #define _POSIX_C_SOURCE 200809L /* setenv */
 #include <math.h>
 #include <stdint.h>

@@ -311,12 +311,13 @@ typedef struct frag_block {
 /* Rows of a band: the frame is drawn a band at a time, each band's primitives in stream order,
  * so that the band's colours, ids and z stay in cache while its primitives are drawn; the threads
  * take bands in turn. A band is the power of two of rows, 8 to 64, that keeps it within
- * SPANFX_BAND_PIXELS (1.7 MB of colour, id and z: a core's L2 on the machines measured; 64 rows
- * at 1920 pixels, 32 at 3840). A primitive reaching several bands is set up in each, so taller
- * bands set up less. The frame is the same for any band (tests/test_threads.py). A traced
- * frame is one band. */
+ * SPANFX_BAND_PIXELS (3.4 MB of colour, id and z; 64 rows up to 4096 pixels, 32 at 7680). A
+ * primitive reaching several bands is set up in each, so taller bands set up less: at 3840 and
+ * 7680 pixels, where a band is larger than a core's L2 either way, 64 and 32 rows drew the bunny
+ * 1.06x and 1.16x as fast as the half of that (Zen 4, L2 1 MB, L3 32 MB; the same frames). The
+ * frame is the same for any band (tests/test_threads.py). A traced frame is one band. */
 #ifndef SPANFX_BAND_PIXELS
-#define SPANFX_BAND_PIXELS (INT64_C(1) << 17)
+#define SPANFX_BAND_PIXELS (INT64_C(1) << 18)
 #endif
 
 static int64_t band_rows(const spanfx_design *d)

@@ -27,8 +27,16 @@ int spanfx_depth_alloc(spanfx_depth_unit *u, const spanfx_design *d, int64_t row
 
 void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1)
 {
+    spanfx_depth_clear_cols(u, j0, j1, 0, u->width);
+}
+
+void spanfx_depth_clear_cols(const spanfx_depth_unit *u, int64_t j0, int64_t j1, int64_t i0, int64_t i1)
+{
     const int32_t clear = u->func == 2 || u->func == 3 ? -1 : INT32_C(1) << u->bits;
-    for (int64_t k = (j0 - u->row0) * u->width; k < (j1 - u->row0) * u->width; k++) u->zbuf[k] = clear;
+    for (int64_t j = j0; j < j1; j++) {
+        int32_t *z = u->zbuf + (j - u->row0) * u->width;
+        for (int64_t i = i0; i < i1; i++) z[i] = clear;
+    }
 }
 
 int spanfx_depth_init(spanfx_depth_unit *u, const spanfx_design *d)

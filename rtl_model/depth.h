@@ -47,6 +47,9 @@ void spanfx_depth_on(spanfx_depth_unit *u, const spanfx_design *d, int32_t *zbuf
 /* Clears frame rows [j0, j1), which the buffer holds. */
 void spanfx_depth_clear(const spanfx_depth_unit *u, int64_t j0, int64_t j1);
 
+/* Clears columns [i0, i1) of frame rows [j0, j1), which the buffer holds. */
+void spanfx_depth_clear_cols(const spanfx_depth_unit *u, int64_t j0, int64_t j1, int64_t i0, int64_t i1);
+
 void spanfx_depth_free(spanfx_depth_unit *u);
 
 /* Tests the m fragments of row j from column i0 with z accumulators z (reg_frac fraction bits):

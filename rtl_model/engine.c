@@ -1525,6 +1525,7 @@ typedef struct engine_shared {
     int nt;
     int64_t band_rows, n_bands;
     const int64_t *bin_start;         /* n_bands + 1: band b's primitives are bin[bin_start[b] ..) */
+    const int64_t *band_cols;         /* 2 n_bands: band b's primitives may draw columns [[2 b], [2 b + 1]) */
     /* A visit is a primitive drawn on one band's rows; a band's visits are consecutive, and
      * what each visit reads and writes besides the stream lies in these arrays in that order, so
      * that a band walks them front to back (its primitives lie scattered over the stream) */
@@ -1631,6 +1632,22 @@ static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p
     *b1 = jlo <= jhi ? jhi / rows : *bown;
 }
 
+/* The columns [*c0, *c1) within the frame that primitive p may draw: a pixel is drawn where its
+ * centre lies within the primitive, so within its x extent, widened here by two pixels a side */
+static void prim_columns(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t *c0, int64_t *c1)
+{
+    const int64_t v = s->prim_offsets[p], nv = s->prim_offsets[p + 1] - v, h = INT64_C(1) << d->subpixel_bits;
+    int64_t xmin = s->xq[v], xmax = s->xq[v];
+    for (int64_t k = 1; k < nv; k++) {
+        xmin = s->xq[v + k] < xmin ? s->xq[v + k] : xmin;
+        xmax = s->xq[v + k] > xmax ? s->xq[v + k] : xmax;
+    }
+    /* floor(x / h), for x of either sign */
+    const int64_t lo = (xmin - ((xmin % h + h) % h)) / h - 2, hi = (xmax - ((xmax % h + h) % h)) / h + 3;
+    *c0 = lo < 0 ? 0 : lo > d->width ? d->width : lo;
+    *c1 = hi < 0 ? 0 : hi > d->width ? d->width : hi;
+}
+
 /* The boundary codes setup takes from a Gouraud or flat primitive p (vertices v.., nv of them):
  * the colour rows (one grey channel, or three), then z when the chip has the depth unit, where a
  * flat primitive's constant colour rides as channels of their own; *nch and *zch (-1 without z)
@@ -1684,8 +1701,9 @@ static void prim_rec_fill(prim_rec *r, const spanfx_stream *s, int64_t p, int nc
 }
 
 /* Primitives [p0, p1) of a frame's, on one of its threads: the bands each may reach and the one
- * that counts its setup (prim_bands: band[3 p ..]), each band's count of them (count[b]), and
- * their records when recs is not NULL. */
+ * that counts its setup (prim_bands: band[5 p ..]) and the columns it may draw (prim_columns:
+ * band[5 p + 3 ..]), each band's count of them (count[b]), and their records when recs is not
+ * NULL. */
 typedef struct prim_share {
     prim_rec *recs;
     const spanfx_design *d;
@@ -1699,8 +1717,9 @@ static void *prim_share_run(void *arg)
 {
     const prim_share *r = arg;
     for (int64_t p = r->p0; p < r->p1; p++) {
-        int64_t *b = r->band + 3 * p;
+        int64_t *b = r->band + 5 * p;
         prim_bands(r->d, r->s, p, r->rows, &b[0], &b[1], &b[2]);
+        prim_columns(r->d, r->s, p, &b[3], &b[4]);
         for (int64_t k = b[0]; k <= b[1]; k++) r->count[k]++;
         if (r->recs) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth);
     }
@@ -1861,6 +1880,53 @@ static void band_copy_out(void *dst, const void *src, size_t bytes)
     memcpy(d, s, bytes);
 }
 
+/* bytes of the frame set to the byte c, with band_copy_out's streaming stores */
+static void band_fill_out(void *dst, int c, size_t bytes)
+{
+    char *d = dst;
+#if defined(__SSE2__)
+    const size_t to_line = (size_t)(-(uintptr_t)d & (CACHE_LINE - 1)), head = to_line < bytes ? to_line : bytes;
+    memset(d, c, head);
+    d += head;
+    bytes -= head;
+    const __m128i v = _mm_set1_epi8((char)c);
+    for (; bytes >= CACHE_LINE; bytes -= CACHE_LINE, d += CACHE_LINE)
+        for (int k = 0; k < CACHE_LINE; k += 16) _mm_stream_si128((__m128i *)(void *)(d + k), v);
+#endif
+    memset(d, c, bytes);
+}
+
+/* A band's rows of the thread's buffers to the frame: columns [c0, c1) copied, the rest (where
+ * none of the band's primitives reaches) the clear colour 0 and id -1, which the buffers there
+ * were not given */
+static void band_out(const engine_shared *sh, const raster_ctx *x, int64_t c0, int64_t c1)
+{
+    const int64_t W = sh->d->width, rows = x->y1 - x->y0;
+    uint16_t *rgb = sh->rgb + x->y0 * W * 3;
+    int32_t *ids = sh->prim_id + x->y0 * W;
+    const size_t px = sizeof *rgb * 3, pi = sizeof *ids;
+    if (c1 <= c0) {
+        band_fill_out(rgb, 0, (size_t)(rows * W) * px);
+        band_fill_out(ids, 0xff, (size_t)(rows * W) * pi);
+    } else if (c0 == 0 && c1 == W) {
+        band_copy_out(rgb, x->rgb, (size_t)(rows * W) * px);
+        band_copy_out(ids, x->prim_id, (size_t)(rows * W) * pi);
+    } else {
+        for (int64_t r = 0; r < rows; r++) {
+            uint16_t *fr = rgb + r * W * 3;
+            const uint16_t *br = x->rgb + r * W * 3;
+            band_fill_out(fr, 0, (size_t)c0 * px);
+            band_copy_out(fr + c0 * 3, br + c0 * 3, (size_t)(c1 - c0) * px);
+            band_fill_out(fr + c1 * 3, 0, (size_t)(W - c1) * px);
+            int32_t *fi = ids + r * W;
+            const int32_t *bi = x->prim_id + r * W;
+            band_fill_out(fi, 0xff, (size_t)c0 * pi);
+            band_copy_out(fi + c0, bi + c0, (size_t)(c1 - c0) * pi);
+            band_fill_out(fi + c1, 0xff, (size_t)(W - c1) * pi);
+        }
+    }
+}
+
 static void *engine_thread_run(void *arg)
 {
     engine_thread *w = arg;
@@ -1902,12 +1968,25 @@ static void *engine_thread_run(void *arg)
         x.y0 = band * sh->band_rows;
         x.y1 = x.y0 + sh->band_rows < H ? x.y0 + sh->band_rows : H;
         if (w->band_rgb) x.row0 = x.y0;
-        const size_t npix = (size_t)((x.y1 - x.y0) * W);
-        memset(rgb_at(&x, x.y0, 0), 0, npix * 3 * sizeof *x.rgb);
-        memset(id_at(&x, x.y0, 0), 0xff, npix * sizeof *x.prim_id); /* -1, every byte set */
+        /* In the thread's own buffers, only the columns the band's primitives may draw are
+         * cleared, and copied out (band_out): a band of a mesh is mostly background, and clearing
+         * and copying whole rows were a tenth of the bunny's frame at 3840x2160. Nothing reads
+         * the buffers' other columns but the depth block writes, which put back what they read. */
+        const int cols = w->band_rgb != NULL;
+        const int64_t c0 = cols ? sh->band_cols[2 * band] : 0, c1 = cols ? sh->band_cols[2 * band + 1] : W;
+        if (cols) {
+            for (int64_t j = x.y0; j < x.y1 && c0 < c1; j++) {
+                memset(rgb_at(&x, j, c0), 0, (size_t)(c1 - c0) * 3 * sizeof *x.rgb);
+                memset(id_at(&x, j, c0), 0xff, (size_t)(c1 - c0) * sizeof *x.prim_id);
+            }
+        } else {
+            const size_t npix = (size_t)((x.y1 - x.y0) * W);
+            memset(rgb_at(&x, x.y0, 0), 0, npix * 3 * sizeof *x.rgb);
+            memset(id_at(&x, x.y0, 0), 0xff, npix * sizeof *x.prim_id); /* -1, every byte set */
+        }
         if (x.depth) {
             w->depth.row0 = x.y0;
-            spanfx_depth_clear(x.depth, x.y0, x.y1);
+            spanfx_depth_clear_cols(x.depth, x.y0, x.y1, c0, c1 > c0 ? c1 : c0);
         }
         const int64_t bend = sh->bin_start[band + 1];
         for (int64_t bi = sh->bin_start[band]; bi < bend; bi++) {
@@ -1924,10 +2003,7 @@ static void *engine_thread_run(void *arg)
             draw_prim(&x, &ph, w, bi);
         }
         flush_block(&x);
-        if (w->band_rgb) {
-            band_copy_out(sh->rgb + x.y0 * W * 3, x.rgb, npix * 3 * sizeof *x.rgb);
-            band_copy_out(sh->prim_id + x.y0 * W, x.prim_id, npix * sizeof *x.prim_id);
-        }
+        if (w->band_rgb) band_out(sh, &x, c0, c1);
     }
 #if defined(__SSE2__)
     _mm_sfence(); /* the streaming stores of band_copy_out reach the frame before the thread ends */
@@ -1977,7 +2053,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
-    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *count = NULL;
+    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *band_cols = NULL, *count = NULL;
     uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
     uint64_t *visit_raster = NULL, *raster_p = NULL;
     uint16_t *visit_events = NULL;
@@ -2040,10 +2116,11 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
      * place in each band: the visits of a band stay in stream order */
     sh.n_bands = (d->height + sh.band_rows - 1) / sh.band_rows;
     bin_start = calloc((size_t)sh.n_bands + 1, sizeof *bin_start);
-    pband = malloc((size_t)np * 3 * sizeof *pband);
+    pband = malloc((size_t)np * 5 * sizeof *pband);
+    band_cols = malloc((size_t)sh.n_bands * 2 * sizeof *band_cols);
     count = calloc((size_t)(nt * sh.n_bands), sizeof *count);
     recs = !tr && !pr.persp ? malloc((size_t)np * sizeof *recs) : NULL;
-    if (!bin_start || !pband || !count || (!tr && !pr.persp && !recs)) {
+    if (!bin_start || !pband || !band_cols || !count || (!tr && !pr.persp && !recs)) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
@@ -2075,15 +2152,22 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
+    for (int64_t b = 0; b < sh.n_bands; b++) {
+        band_cols[2 * b] = d->width;
+        band_cols[2 * b + 1] = 0;
+    }
     for (int t = 0; t < nt; t++)
         for (int64_t p = share[t].p0; p < share[t].p1; p++) {
-            const int64_t *pb = pband + 3 * p;
+            const int64_t *pb = pband + 5 * p;
             for (int64_t b = pb[0]; b <= pb[1]; b++) {
                 const int64_t k = count[t * sh.n_bands + b]++;
                 visit_own[k] = b == pb[2];
                 bin[k] = p;
+                if (pb[3] < band_cols[2 * b]) band_cols[2 * b] = pb[3];
+                if (pb[4] > band_cols[2 * b + 1]) band_cols[2 * b + 1] = pb[4];
             }
         }
+    sh.band_cols = band_cols;
     sh.bin_start = bin_start;
     sh.bin = bin;
     sh.visit_own = visit_own;
@@ -2126,6 +2210,7 @@ done:
     free(bin_start);
     free(bin);
     free(pband);
+    free(band_cols);
     free(count);
     free(visit_own);
     free(visit_raster);

@@ -37,7 +37,9 @@ from pyharness.stream import quantise  # noqa: E402
 
 QUICK = os.environ.get("SPANFX_BENCH_QUICK") == "1"
 REPS = 3 if QUICK else 5
-PEER_ROUNDS = 1 if QUICK else 5
+# the host's speed swings by up to 2x between rounds of under a second (teapot_phong's ratio ran
+# from 0.94 to 1.87 in one bench of five rounds): a median of more of them
+PEER_ROUNDS = 1 if QUICK else 9
 PEER_SECONDS = 0.1 if QUICK else 0.4  # each side's frames in a round, at least
 NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
 
@@ -497,9 +499,10 @@ def markdown(r: dict) -> str:
                     "normalises N and evaluates Blinn-Phong with the stream's lights, depth test on), in the same "
                     "run, one thread each. The ratio is llvmpipe's frame time over the model's (counters on, "
                     "bit-exact), the median of rounds in which the two take turns (the machine's speed drifts "
-                    "between seconds); the targets are the issue's.", "",
-                  "| case | model Mpix/s | llvmpipe Mpix/s | ratio | target | met | frames agree (within 2 codes) |",
-                  "|---|---|---|---|---|---|---|"]
+                    "between seconds, and the rounds' range says by how much); the targets are the issue's.", "",
+                  "| case | model Mpix/s | llvmpipe Mpix/s | ratio | rounds' range | target | met "
+                  "| frames agree (within 2 codes) |",
+                  "|---|---|---|---|---|---|---|---|"]
         targets = {"full-screen pair 1920x1080, Gouraud": 2.0,
                    "full-screen pair 1920x1080, Phong lut_nr, Blinn, power lut": 1.5,
                    "teapot 1920x1080, Gouraud": 1.5, "teapot 1920x1080, Phong lut_nr, power lut": 1.5,
@@ -508,11 +511,12 @@ def markdown(r: dict) -> str:
             g = c["llvmpipe"]
             t = targets.get(c["case"])
             if "error" in g:
-                lines.append(f"| {c['case']} | {c['model_mpix_s']:.1f} | {g['error']} | - | {t or '-'} | - | - |")
+                lines.append(f"| {c['case']} | {c['model_mpix_s']:.1f} | {g['error']} | - | - | {t or '-'} | - | - |")
                 continue
             ratio = c["ratio_to_llvmpipe"]
+            rr = c.get("ratio_rounds", [ratio])
             lines.append(f"| {c['case']} | {c['model_mpix_s']:.1f} | {g['mpix_s']:.1f} | {ratio:.2f} | "
-                         f"{'>= %.1f' % t if t else '-'} | {'yes' if t and ratio >= t else 'no' if t else '-'} | "
+                         f"{min(rr):.2f} to {max(rr):.2f} ({len(rr)}) | {'>= %.1f' % t if t else '-'} | {'yes' if t and ratio >= t else 'no' if t else '-'} | "
                          f"{100 * g.get('agree_within_2_codes', 0):.2f} % |")
         lines.append("")
     if "threads" in r:

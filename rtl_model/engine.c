@@ -1675,25 +1675,40 @@ static const int64_t *color_attr(const spanfx_stream *s, int64_t p, int64_t v, i
     return rows;
 }
 
-/* A Gouraud or flat triangle's stream codes in one place (kind 1; 0: any other primitive, read
- * from the stream at its visit): a band's primitives lie scattered over the stream, whose arrays
- * would each be read at another place per visit. Built once a frame in stream order. */
+/* A triangle's stream codes in one place (kind 1; 0: any other primitive, read from the stream
+ * at its visit): a band's primitives lie scattered over the stream, whose arrays would each be
+ * read at another place per visit. Built once a frame in stream order. A Phong triangle has one
+ * when no light's vectors are interpolated (its rows are the normal and z). */
 typedef struct prim_rec {
     int kind, mode;
+    int32_t material;                 /* a Phong triangle's */
     int64_t x[3], y[3];
-    int64_t attr[3 * 4];              /* color_attr's rows; a flat triangle's colour without depth */
+    int64_t attr[3 * 4];              /* color_attr's rows, or a Phong triangle's normal and z (when
+                                       * the chip has the depth unit); a flat triangle's colour
+                                       * without depth */
 } prim_rec;
 
-static void prim_rec_fill(prim_rec *r, const spanfx_stream *s, int64_t p, int ncol, int depth)
+/* phong_nch: the Phong units' channels (phong_ctx), 0 without Phong primitives */
+static void prim_rec_fill(prim_rec *r, const spanfx_stream *s, int64_t p, int ncol, int depth, int phong_nch)
 {
     const int64_t v = s->prim_offsets[p];
     const int nv = (int)(s->prim_offsets[p + 1] - v), mode = s->prim_shading[p];
-    r->kind = nv == 3 && mode != SPANFX_SHADE_PHONG;
+    r->kind = nv == 3 && (mode != SPANFX_SHADE_PHONG || phong_nch == 3);
     r->mode = mode;
+    r->material = mode == SPANFX_SHADE_PHONG ? s->prim_material[p] : 0;
     if (!r->kind) return;
     for (int k = 0; k < 3; k++) {
         r->x[k] = s->xq[v + k];
         r->y[k] = s->yq[v + k];
+    }
+    if (mode == SPANFX_SHADE_PHONG) {
+        /* phong_attr's rows, z last (draw_prim) */
+        const int w = 3 + (depth != 0);
+        for (int k = 0; k < 3; k++) {
+            for (int i = 0; i < 3; i++) r->attr[k * w + i] = s->normal_q[(v + k) * 3 + i];
+            if (depth) r->attr[k * w + 3] = s->zq[v + k];
+        }
+        return;
     }
     int nch, zch;
     if (!color_attr(s, p, v, 3, mode, ncol, depth, 1, r->attr, &nch, &zch))
@@ -1710,7 +1725,7 @@ typedef struct prim_share {
     const spanfx_stream *s;
     int64_t p0, p1, rows;
     int64_t *band, *count;
-    int ncol, depth;
+    int ncol, depth, phong_nch;
 } prim_share;
 
 static void *prim_share_run(void *arg)
@@ -1721,7 +1736,7 @@ static void *prim_share_run(void *arg)
         prim_bands(r->d, r->s, p, r->rows, &b[0], &b[1], &b[2]);
         prim_columns(r->d, r->s, p, &b[3], &b[4]);
         for (int64_t k = b[0]; k <= b[1]; k++) r->count[k]++;
-        if (r->recs) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth);
+        if (r->recs) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth, r->phong_nch);
     }
     return NULL;
 }
@@ -1747,14 +1762,19 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     const int mode = rec ? rec->mode : s->prim_shading[p];
     /* the block goes on gathering the runs of consecutive Phong primitives of one material; any
      * other primitive draws after those runs */
-    if (x->blk && x->blk->n && (mode != SPANFX_SHADE_PHONG || s->prim_material[p] != ph->material)) flush_block(x);
+    const int32_t material = mode != SPANFX_SHADE_PHONG ? 0 : rec ? rec->material : s->prim_material[p];
+    if (x->blk && x->blk->n && (mode != SPANFX_SHADE_PHONG || material != ph->material)) flush_block(x);
     spanfx_counters *cs = setup_own ? x->own : x->scratch;
     x->c = cs;
     x->prim = p;
     const int64_t *attr = NULL, *xv = rec ? rec->x : s->xq + v, *yv = rec ? rec->y : s->yq + v;
     const int64_t *flat = rec ? rec->attr : s->flat_q + p * 3;
     int nch = 0, zch = -1;
-    if (mode == SPANFX_SHADE_PHONG) {
+    if (mode == SPANFX_SHADE_PHONG && rec) {
+        nch = ph->nch + (x->depth != NULL);
+        zch = x->depth ? ph->nch : -1;
+        attr = rec->attr;
+    } else if (mode == SPANFX_SHADE_PHONG) {
         phong_attr(ph, s, v, nv, phong_rows);
         attr = phong_rows;
         nch = ph->nch;
@@ -1805,7 +1825,7 @@ static void draw_prim(raster_ctx *x, phong_ctx *ph, engine_thread *w, int64_t bi
     x->ph = NULL;
     x->one_pass = !x->tr && !x->pu && x->depth && mode != SPANFX_SHADE_PHONG;
     if (mode == SPANFX_SHADE_PHONG) {
-        const int32_t m = s->prim_material[p];
+        const int32_t m = material;
         ph->mat = &sh->mats[m];
         ph->pw = &ph->power[m];
         ph->material = m;
@@ -2127,7 +2147,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     prim_share share[SPANFX_MAX_THREADS];
     for (int t = 0; t < nt; t++)
         share[t] = (prim_share){recs, d, s, s->n_prims * t / nt, s->n_prims * (t + 1) / nt, sh.band_rows, pband,
-                               count + t * sh.n_bands, pr.color_channels, pr.depth};
+                               count + t * sh.n_bands, pr.color_channels, pr.depth, sh.ph ? sh.ph->nch : 0};
     spanfx_threads_run(prim_share_run, share, sizeof *share, nt);
     sh.recs = recs;
     int64_t nvis = 0;

@@ -1525,7 +1525,7 @@ typedef struct engine_shared {
     int nt;
     int64_t band_rows, n_bands;
     const int64_t *bin_start;         /* n_bands + 1: band b's primitives are bin[bin_start[b] ..) */
-    const int64_t *band_cols;         /* 2 n_bands: band b's primitives may draw columns [[2 b], [2 b + 1]) */
+    const int64_t *band_cols;         /* 2 n_bands: band b's primitives may draw from column [2 b] up to [2 b + 1] */
     /* A visit is a primitive drawn on one band's rows; a band's visits are consecutive, and
      * what each visit reads and writes besides the stream lies in these arrays in that order, so
      * that a band walks them front to back (its primitives lie scattered over the stream) */
@@ -1614,15 +1614,23 @@ static void mem_give(void *p, size_t bytes)
  * extent), and the band that counts its setup, *bown: that of the first of those rows within
  * the frame, or of the frame's edge row nearest a primitive wholly outside (then the primitive is
  * binned in that band alone). */
+/* The least and greatest of primitive p's vertex coordinates q (the stream's xq or yq) */
+static void prim_extent(const spanfx_stream *s, const int64_t *q, int64_t p, int64_t *lo, int64_t *hi)
+{
+    const int64_t v = s->prim_offsets[p], nv = s->prim_offsets[p + 1] - v;
+    *lo = *hi = q[v];
+    for (int64_t k = 1; k < nv; k++) {
+        *lo = q[v + k] < *lo ? q[v + k] : *lo;
+        *hi = q[v + k] > *hi ? q[v + k] : *hi;
+    }
+}
+
 static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t rows, int64_t *b0,
                        int64_t *b1, int64_t *bown)
 {
-    const int64_t v = s->prim_offsets[p], nv = s->prim_offsets[p + 1] - v, H = d->height;
-    int64_t ymin = s->yq[v], ymax = s->yq[v];
-    for (int64_t k = 1; k < nv; k++) {
-        ymin = s->yq[v + k] < ymin ? s->yq[v + k] : ymin;
-        ymax = s->yq[v + k] > ymax ? s->yq[v + k] : ymax;
-    }
+    const int64_t H = d->height;
+    int64_t ymin, ymax;
+    prim_extent(s, s->yq, p, &ymin, &ymax);
     /* the rows setup gives it, [lo, hi] (triangles and polygons alike: setup.h, polygon.h) */
     const int64_t h = INT64_C(1) << d->subpixel_bits;
     const int64_t lo = spanfx_row_at_or_below(2 * ymin, h, 2 * h), hi = spanfx_row_at_or_below(2 * ymax, h, 2 * h) - 1;
@@ -1636,14 +1644,9 @@ static void prim_bands(const spanfx_design *d, const spanfx_stream *s, int64_t p
  * centre lies within the primitive, so within its x extent, widened here by two pixels a side */
 static void prim_columns(const spanfx_design *d, const spanfx_stream *s, int64_t p, int64_t *c0, int64_t *c1)
 {
-    const int64_t v = s->prim_offsets[p], nv = s->prim_offsets[p + 1] - v, h = INT64_C(1) << d->subpixel_bits;
-    int64_t xmin = s->xq[v], xmax = s->xq[v];
-    for (int64_t k = 1; k < nv; k++) {
-        xmin = s->xq[v + k] < xmin ? s->xq[v + k] : xmin;
-        xmax = s->xq[v + k] > xmax ? s->xq[v + k] : xmax;
-    }
-    /* floor(x / h), for x of either sign */
-    const int64_t lo = (xmin - ((xmin % h + h) % h)) / h - 2, hi = (xmax - ((xmax % h + h) % h)) / h + 3;
+    int64_t xmin, xmax;
+    prim_extent(s, s->xq, p, &xmin, &xmax);
+    const int64_t lo = fx_floor_shr(xmin, d->subpixel_bits) - 2, hi = fx_floor_shr(xmax, d->subpixel_bits) + 3;
     *c0 = lo < 0 ? 0 : lo > d->width ? d->width : lo;
     *c1 = hi < 0 ? 0 : hi > d->width ? d->width : hi;
 }
@@ -2006,7 +2009,7 @@ static void *engine_thread_run(void *arg)
         }
         if (x.depth) {
             w->depth.row0 = x.y0;
-            spanfx_depth_clear_cols(x.depth, x.y0, x.y1, c0, c1 > c0 ? c1 : c0);
+            spanfx_depth_clear_cols(x.depth, x.y0, x.y1, c0, c1); /* nothing where c1 <= c0 */
         }
         const int64_t bend = sh->bin_start[band + 1];
         for (int64_t bi = sh->bin_start[band]; bi < bend; bi++) {

@@ -2,6 +2,7 @@
 #include "engine.h"
 
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -1485,29 +1486,6 @@ static uint16_t events_since(const event_snap *before, const spanfx_counters *no
     return (uint16_t)m;
 }
 
-/* Runs fn on each of n items (stride bytes apart): one item on the calling thread, several each
- * on a thread of its own. A thread that cannot be had runs its item here: the frame is the same
- * whoever draws which rows. */
-static void spanfx_threads_run(void *(*fn)(void *), void *items, size_t stride, int n)
-{
-    if (n == 1) {
-        fn(items);
-        return;
-    }
-    /* every item on a thread of its own while the caller waits: with the caller's thread as one
-     * of them, a clock around each band showed the other drawing its bands 1.5x as slowly (the
-     * teapot at 1920x1080 on two cores) */
-    pthread_t tid[SPANFX_MAX_THREADS];
-    int started[SPANFX_MAX_THREADS] = {0};
-    for (int t = 0; t < n; t++) started[t] = pthread_create(&tid[t], NULL, fn, (char *)items + (size_t)t * stride) == 0;
-    for (int t = 0; t < n; t++) {
-        if (started[t])
-            pthread_join(tid[t], NULL);
-        else
-            fn((char *)items + (size_t)t * stride);
-    }
-}
-
 /* What every thread of a frame reads, and the per-primitive setup cycles each primitive's
  * owner writes. */
 typedef struct engine_shared {
@@ -1742,6 +1720,181 @@ static void *prim_share_run(void *arg)
         if (r->recs) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth, r->phong_nch);
     }
     return NULL;
+}
+
+/* The threads of a frame meet here between its stages. They spin: each has a core of its own
+ * when there are no more threads than cores, and a thread put to sleep took 50 to 90 us to wake
+ * on two cores, against stages of tens of us. After a while they yield, for more threads than
+ * cores. */
+typedef struct frame_barrier {
+    atomic_int arrived, gen;
+    int n;
+} frame_barrier;
+
+static void spin_pause(unsigned *k)
+{
+    if (++*k > 4096) {
+        sched_yield();
+        return;
+    }
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+    __builtin_ia32_pause();
+#endif
+}
+
+static void frame_barrier_wait(frame_barrier *b)
+{
+    const int g = atomic_load_explicit(&b->gen, memory_order_acquire);
+    if (atomic_fetch_add_explicit(&b->arrived, 1, memory_order_acq_rel) == b->n - 1) {
+        atomic_store_explicit(&b->arrived, 0, memory_order_relaxed);
+        atomic_store_explicit(&b->gen, g + 1, memory_order_release);
+        return;
+    }
+    for (unsigned k = 0; atomic_load_explicit(&b->gen, memory_order_acquire) == g;) spin_pause(&k);
+}
+
+/* A frame's work before its bands, shared out among its threads: the primitives in chunks of
+ * the stream, taken as they come, each chunk's counts per band (count + c n_bands) and columns
+ * per band (cols + 2 c n_bands) its own; then each band's visits, in stream order: band b's of
+ * chunk c begin where those of the chunks before it end. Whoever takes which chunk, the bins
+ * are the same. */
+typedef struct frame_job {
+    engine_shared *sh;
+    engine_thread *w;
+    prim_share chunk;                 /* the fields every chunk shares (p0, p1, count: per chunk) */
+    int64_t n_chunks;
+    int64_t *count, *cols;            /* n_chunks n_bands and 2 n_chunks n_bands */
+    int64_t *bin_start, *bin, *band_cols;
+    uint8_t *visit_own, *visit_drew;
+    uint64_t *visit_raster;
+    uint16_t *visit_events;
+    int events, failed, live;
+    atomic_llong next_chunk[2];       /* of the counting pass and of the filling one */
+    atomic_int go;                    /* the helper threads start: live is set */
+    frame_barrier bar;
+} frame_job;
+
+typedef struct frame_part {
+    frame_job *job;
+    int t;
+} frame_part;
+
+static void chunk_range(const frame_job *j, int64_t c, int64_t *p0, int64_t *p1)
+{
+    const int64_t n = j->sh->s->n_prims;
+    *p0 = n * c / j->n_chunks;
+    *p1 = n * (c + 1) / j->n_chunks;
+}
+
+static void chunk_count(frame_job *j, int64_t c)
+{
+    const int64_t nb = j->sh->n_bands;
+    prim_share r = j->chunk;
+    chunk_range(j, c, &r.p0, &r.p1);
+    r.count = j->count + c * nb;
+    prim_share_run(&r);
+    int64_t *cols = j->cols + 2 * c * nb;
+    for (int64_t b = 0; b < nb; b++) {
+        cols[2 * b] = j->sh->d->width;
+        cols[2 * b + 1] = 0;
+    }
+    for (int64_t p = r.p0; p < r.p1; p++) {
+        const int64_t *pb = r.band + 5 * p;
+        for (int64_t b = pb[0]; b <= pb[1]; b++) {
+            if (pb[3] < cols[2 * b]) cols[2 * b] = pb[3];
+            if (pb[4] > cols[2 * b + 1]) cols[2 * b + 1] = pb[4];
+        }
+    }
+}
+
+/* Between the two passes, on one thread: where each chunk's visits of each band begin, the
+ * bands' columns, and the visit arrays. Returns -1 out of memory. */
+static int frame_bins(frame_job *j)
+{
+    engine_shared *sh = j->sh;
+    const int64_t nb = sh->n_bands, nc = j->n_chunks;
+    int64_t nvis = 0;
+    for (int64_t b = 0; b < nb; b++) {
+        j->bin_start[b] = nvis;
+        int64_t c0 = sh->d->width, c1 = 0;
+        for (int64_t c = 0; c < nc; c++) {
+            const int64_t k = j->count[c * nb + b];
+            j->count[c * nb + b] = nvis; /* where chunk c's visits of band b begin */
+            nvis += k;
+            c0 = j->cols[2 * (c * nb + b)] < c0 ? j->cols[2 * (c * nb + b)] : c0;
+            c1 = j->cols[2 * (c * nb + b) + 1] > c1 ? j->cols[2 * (c * nb + b) + 1] : c1;
+        }
+        j->band_cols[2 * b] = c0;
+        j->band_cols[2 * b + 1] = c1;
+    }
+    j->bin_start[nb] = nvis;
+    const size_t n = (size_t)(nvis > 0 ? nvis : 1);
+    j->bin = malloc(n * sizeof *j->bin);
+    j->visit_own = malloc(n * sizeof *j->visit_own);
+    j->visit_raster = malloc(n * sizeof *j->visit_raster);
+    j->visit_drew = malloc(n * sizeof *j->visit_drew);
+    j->visit_events = j->events ? malloc(n * sizeof *j->visit_events) : NULL;
+    if (!j->bin || !j->visit_own || !j->visit_raster || !j->visit_drew || (j->events && !j->visit_events)) return -1;
+    sh->bin_start = j->bin_start;
+    sh->band_cols = j->band_cols;
+    sh->bin = j->bin;
+    sh->visit_own = j->visit_own;
+    sh->visit_raster = j->visit_raster;
+    sh->visit_drew = j->visit_drew;
+    sh->visit_events = j->visit_events;
+    return 0;
+}
+
+static void chunk_fill(frame_job *j, int64_t c)
+{
+    const int64_t nb = j->sh->n_bands;
+    const int64_t *pband = j->chunk.band;
+    int64_t *at = j->count + c * nb, p0, p1;
+    chunk_range(j, c, &p0, &p1);
+    for (int64_t p = p0; p < p1; p++) {
+        const int64_t *pb = pband + 5 * p;
+        for (int64_t b = pb[0]; b <= pb[1]; b++) {
+            const int64_t k = at[b]++;
+            j->visit_own[k] = b == pb[2];
+            j->bin[k] = p;
+        }
+    }
+}
+
+static void *engine_thread_run(void *arg);
+
+/* Thread t of a frame: the counting pass, the bins (thread 0), the filling pass, the bands */
+static void *frame_thread_run(void *arg)
+{
+    const frame_part *fp = arg;
+    frame_job *j = fp->job;
+    for (unsigned k = 0; !atomic_load_explicit(&j->go, memory_order_acquire);) spin_pause(&k);
+    for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[0], 1)) < j->n_chunks;) chunk_count(j, c);
+    frame_barrier_wait(&j->bar);
+    if (fp->t == 0) j->failed = frame_bins(j) != 0;
+    frame_barrier_wait(&j->bar);
+    if (j->failed) return NULL;
+    for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[1], 1)) < j->n_chunks;) chunk_fill(j, c);
+    frame_barrier_wait(&j->bar);
+    return engine_thread_run(&j->w[fp->t]);
+}
+
+/* The frame on `nt` threads of its own while the caller waits. A thread the caller makes starts
+ * on the caller's core: with the caller as one of the frame's threads, the two shared one core
+ * in four frames of ten until the scheduler moved one (the teapot at 1920x1080 on two cores,
+ * 1.4x as slow). A thread that cannot be had leaves the work to those that could, or to the
+ * caller: the frame is the same whoever draws what. */
+static void frame_threads(frame_job *j, int nt)
+{
+    pthread_t tid[SPANFX_MAX_THREADS];
+    frame_part part[SPANFX_MAX_THREADS];
+    int live = 0;
+    for (int t = 0; t < nt; t++) part[t] = (frame_part){j, t};
+    while (nt > 1 && live < nt && pthread_create(&tid[live], NULL, frame_thread_run, &part[live]) == 0) live++;
+    j->live = j->bar.n = live > 0 ? live : 1;
+    atomic_store_explicit(&j->go, 1, memory_order_release);
+    if (live == 0) frame_thread_run(&part[0]);
+    for (int t = 0; t < live; t++) pthread_join(tid[t], NULL);
 }
 
 /* Visit bi, primitive p on the rows of the current band: setup (counted here when the visit owns
@@ -2076,7 +2229,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
-    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *band_cols = NULL, *count = NULL;
+    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *band_cols = NULL, *count = NULL, *cols = NULL;
     uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
     uint64_t *visit_raster = NULL, *raster_p = NULL;
     uint16_t *visit_events = NULL;
@@ -2134,78 +2287,57 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         if (pr.depth) spanfx_depth_on(&w[t].depth, d, (int32_t *)(void *)(m + rgb_bytes + ids_bytes));
     }
     if (prim_events) memset(prim_events, 0, (size_t)s->n_prims * sizeof *prim_events);
-    /* each band's primitives, by a counting sort on the bands each may reach, the primitives
-     * shared out among the threads in runs of the stream, whose counts per band give each run's
-     * place in each band: the visits of a band stay in stream order */
+    /* each band's primitives, by a counting sort on the bands each may reach (frame_job): the
+     * visits of a band stay in stream order */
     sh.n_bands = (d->height + sh.band_rows - 1) / sh.band_rows;
+    frame_job job;
+    memset(&job, 0, sizeof job);
+    job.sh = &sh;
+    job.w = w;
+    job.events = prim_events != NULL;
+    job.n_chunks = nt == 1 || s->n_prims < 1 ? 1 : s->n_prims < 8 * nt ? s->n_prims : 8 * nt;
     bin_start = calloc((size_t)sh.n_bands + 1, sizeof *bin_start);
     pband = malloc((size_t)np * 5 * sizeof *pband);
     band_cols = malloc((size_t)sh.n_bands * 2 * sizeof *band_cols);
-    count = calloc((size_t)(nt * sh.n_bands), sizeof *count);
+    count = calloc((size_t)(job.n_chunks * sh.n_bands), sizeof *count);
+    cols = malloc((size_t)(job.n_chunks * sh.n_bands) * 2 * sizeof *cols);
     recs = !tr && !pr.persp ? malloc((size_t)np * sizeof *recs) : NULL;
-    if (!bin_start || !pband || !band_cols || !count || (!tr && !pr.persp && !recs)) {
-        snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
-        goto done;
-    }
-    prim_share share[SPANFX_MAX_THREADS];
-    for (int t = 0; t < nt; t++)
-        share[t] = (prim_share){recs, d, s, s->n_prims * t / nt, s->n_prims * (t + 1) / nt, sh.band_rows, pband,
-                               count + t * sh.n_bands, pr.color_channels, pr.depth, sh.ph ? sh.ph->nch : 0};
-    spanfx_threads_run(prim_share_run, share, sizeof *share, nt);
-    sh.recs = recs;
-    int64_t nvis = 0;
-    for (int64_t b = 0; b < sh.n_bands; b++) {
-        bin_start[b] = nvis;
-        for (int t = 0; t < nt; t++) {
-            const int64_t k = count[t * sh.n_bands + b];
-            count[t * sh.n_bands + b] = nvis; /* where run t's visits of band b begin */
-            nvis += k;
-        }
-    }
-    bin_start[sh.n_bands] = nvis;
-    if (nvis < 1) nvis = 1;
-    bin = malloc((size_t)nvis * sizeof *bin);
-    visit_own = malloc((size_t)nvis * sizeof *visit_own);
-    visit_raster = malloc((size_t)nvis * sizeof *visit_raster);
-    visit_drew = malloc((size_t)nvis * sizeof *visit_drew);
-    visit_events = prim_events ? malloc((size_t)nvis * sizeof *visit_events) : NULL;
     raster_p = calloc((size_t)np, sizeof *raster_p);
     drew_p = calloc((size_t)np, sizeof *drew_p);
-    if (!bin || !visit_own || !visit_raster || !visit_drew || (prim_events && !visit_events) || !raster_p || !drew_p) {
+    if (!bin_start || !pband || !band_cols || !count || !cols || (!tr && !pr.persp && !recs) || !raster_p || !drew_p) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
-    for (int64_t b = 0; b < sh.n_bands; b++) {
-        band_cols[2 * b] = d->width;
-        band_cols[2 * b + 1] = 0;
-    }
-    for (int t = 0; t < nt; t++)
-        for (int64_t p = share[t].p0; p < share[t].p1; p++) {
-            const int64_t *pb = pband + 5 * p;
-            for (int64_t b = pb[0]; b <= pb[1]; b++) {
-                const int64_t k = count[t * sh.n_bands + b]++;
-                visit_own[k] = b == pb[2];
-                bin[k] = p;
-                if (pb[3] < band_cols[2 * b]) band_cols[2 * b] = pb[3];
-                if (pb[4] > band_cols[2 * b + 1]) band_cols[2 * b + 1] = pb[4];
-            }
-        }
-    sh.band_cols = band_cols;
-    sh.bin_start = bin_start;
-    sh.bin = bin;
-    sh.visit_own = visit_own;
-    sh.visit_raster = visit_raster;
-    sh.visit_drew = visit_drew;
-    sh.visit_events = visit_events;
+    job.chunk = (prim_share){recs, d, s, 0, 0, sh.band_rows, pband, NULL, pr.color_channels, pr.depth,
+                             sh.ph ? sh.ph->nch : 0};
+    job.count = count;
+    job.cols = cols;
+    job.bin_start = bin_start;
+    job.band_cols = band_cols;
+    sh.recs = recs;
     atomic_llong next_band;
     atomic_init(&next_band, 0);
     sh.next_band = &next_band;
-    spanfx_threads_run(engine_thread_run, w, sizeof *w, nt);
+    atomic_init(&job.next_chunk[0], 0);
+    atomic_init(&job.next_chunk[1], 0);
+    atomic_init(&job.go, 0);
+    atomic_init(&job.bar.arrived, 0);
+    atomic_init(&job.bar.gen, 0);
+    frame_threads(&job, nt);
+    bin = job.bin;
+    visit_own = job.visit_own;
+    visit_raster = job.visit_raster;
+    visit_drew = job.visit_drew;
+    visit_events = job.visit_events;
+    if (job.failed) {
+        snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
+        goto done;
+    }
 
     /* Every count was made once, by the thread owning it: the frame's are their sums. The
      * cycles compose in stream order, each primitive's raster cycles summed over the threads. */
     uint64_t *sum = (uint64_t *)c;
-    for (int t = 0; t < nt; t++) {
+    for (int t = 0; t < job.live; t++) {
         const uint64_t *part = (const uint64_t *)&w[t].own;
         for (size_t k = 0; k < sizeof *c / sizeof *sum; k++) sum[k] += part[k];
     }
@@ -2235,6 +2367,7 @@ done:
     free(pband);
     free(band_cols);
     free(count);
+    free(cols);
     free(visit_own);
     free(visit_raster);
     free(visit_drew);

@@ -139,7 +139,7 @@ build/tsan/test_threads_render: tests/c/test_threads_render.c $(TSAN_OBJ) $(HEAD
 
 sanitize: venv $(SAN_TESTS) build/san/spanfx-sim build/san/libspanfx.so build/tsan/test_threads_render
 	@for t in $(SAN_TESTS); do ./$$t || exit 1; done
-	TSAN_OPTIONS=halt_on_error=1:exitcode=66 ./build/tsan/test_threads_render
+	TSAN_OPTIONS=halt_on_error=1:exitcode=66:die_after_fork=0 ./build/tsan/test_threads_render
 	@for d in vectors/*/; do ./build/san/spanfx-sim $$d || exit 1; done
 	SPANFX_LIB=build/san/libspanfx.so LD_PRELOAD=$$($(CC) -print-file-name=libasan.so) \
 	  ASAN_OPTIONS=detect_leaks=0 $(VPY) -m pyharness stability --out build/san/stability

@@ -1722,15 +1722,9 @@ static void *prim_share_run(void *arg)
     return NULL;
 }
 
-/* The threads of a frame meet here between its stages. They spin: each has a core of its own
- * when there are no more threads than cores, and a thread put to sleep took 50 to 90 us to wake
- * on two cores, against stages of tens of us. After a while they yield, for more threads than
- * cores. */
-typedef struct frame_barrier {
-    atomic_int arrived, gen;
-    int n;
-} frame_barrier;
-
+/* A thread waiting for another spins: each has a core of its own when there are no more
+ * threads than cores, and a thread put to sleep takes 50 us and more to wake, against stages of
+ * tens of us. After a while it yields, for more threads than cores. */
 static void spin_pause(unsigned *k)
 {
     if (++*k > 4096) {
@@ -1742,36 +1736,28 @@ static void spin_pause(unsigned *k)
 #endif
 }
 
-static void frame_barrier_wait(frame_barrier *b)
-{
-    const int g = atomic_load_explicit(&b->gen, memory_order_acquire);
-    if (atomic_fetch_add_explicit(&b->arrived, 1, memory_order_acq_rel) == b->n - 1) {
-        atomic_store_explicit(&b->arrived, 0, memory_order_relaxed);
-        atomic_store_explicit(&b->gen, g + 1, memory_order_release);
-        return;
-    }
-    for (unsigned k = 0; atomic_load_explicit(&b->gen, memory_order_acquire) == g;) spin_pause(&k);
-}
-
 /* A frame's work before its bands, shared out among its threads: the primitives in chunks of
- * the stream, taken as they come, each chunk's counts per band (count + c n_bands) and columns
- * per band (cols + 2 c n_bands) its own; then each band's visits, in stream order: band b's of
- * chunk c begin where those of the chunks before it end. Whoever takes which chunk, the bins
- * are the same. */
+ * the stream, taken as they come, each chunk with its own counts and columns per band
+ * (chunk_counts, chunk_cols); then each band's visits, in stream order: band b's of chunk c
+ * begin where those of the chunks before it end. Whoever takes which chunk, the bins are the
+ * same. */
 typedef struct frame_job {
     engine_shared *sh;
     engine_thread *w;
     prim_share chunk;                 /* the fields every chunk shares (p0, p1, count: per chunk) */
-    int64_t n_chunks;
-    int64_t *count, *cols;            /* n_chunks n_bands and 2 n_chunks n_bands */
+    int64_t n_chunks, chunk_stride;
+    /* chunk c's counts per band, then its columns per band (2 n_bands), at c chunk_stride: each
+     * chunk's on cache lines of its own, which the threads write as they count */
+    int64_t *chunk_mem;
     int64_t *bin_start, *bin, *band_cols;
     uint8_t *visit_own, *visit_drew;
     uint64_t *visit_raster;
     uint16_t *visit_events;
     int events, failed, live;
     atomic_llong next_chunk[2];       /* of the counting pass and of the filling one */
-    atomic_int go;                    /* the helper threads start: live is set */
-    frame_barrier bar;
+    atomic_llong chunks_done[2];
+    atomic_llong stage;               /* 1 counting, 2 filling, 3 drawing, -1 out of memory */
+    atomic_int inside;                /* helpers drawing the frame */
 } frame_job;
 
 typedef struct frame_part {
@@ -1786,14 +1772,25 @@ static void chunk_range(const frame_job *j, int64_t c, int64_t *p0, int64_t *p1)
     *p1 = n * (c + 1) / j->n_chunks;
 }
 
+static int64_t *chunk_counts(const frame_job *j, int64_t c)
+{
+    return j->chunk_mem + c * j->chunk_stride;
+}
+
+static int64_t *chunk_cols(const frame_job *j, int64_t c)
+{
+    return chunk_counts(j, c) + j->sh->n_bands;
+}
+
 static void chunk_count(frame_job *j, int64_t c)
 {
     const int64_t nb = j->sh->n_bands;
     prim_share r = j->chunk;
     chunk_range(j, c, &r.p0, &r.p1);
-    r.count = j->count + c * nb;
+    r.count = chunk_counts(j, c);
+    memset(r.count, 0, (size_t)nb * sizeof *r.count);
     prim_share_run(&r);
-    int64_t *cols = j->cols + 2 * c * nb;
+    int64_t *cols = chunk_cols(j, c);
     for (int64_t b = 0; b < nb; b++) {
         cols[2 * b] = j->sh->d->width;
         cols[2 * b + 1] = 0;
@@ -1818,11 +1815,12 @@ static int frame_bins(frame_job *j)
         j->bin_start[b] = nvis;
         int64_t c0 = sh->d->width, c1 = 0;
         for (int64_t c = 0; c < nc; c++) {
-            const int64_t k = j->count[c * nb + b];
-            j->count[c * nb + b] = nvis; /* where chunk c's visits of band b begin */
+            int64_t *count = chunk_counts(j, c) + b;
+            const int64_t k = *count, *cols = chunk_cols(j, c) + 2 * b;
+            *count = nvis; /* where chunk c's visits of band b begin */
             nvis += k;
-            c0 = j->cols[2 * (c * nb + b)] < c0 ? j->cols[2 * (c * nb + b)] : c0;
-            c1 = j->cols[2 * (c * nb + b) + 1] > c1 ? j->cols[2 * (c * nb + b) + 1] : c1;
+            c0 = cols[0] < c0 ? cols[0] : c0;
+            c1 = cols[1] > c1 ? cols[1] : c1;
         }
         j->band_cols[2 * b] = c0;
         j->band_cols[2 * b + 1] = c1;
@@ -1847,9 +1845,8 @@ static int frame_bins(frame_job *j)
 
 static void chunk_fill(frame_job *j, int64_t c)
 {
-    const int64_t nb = j->sh->n_bands;
     const int64_t *pband = j->chunk.band;
-    int64_t *at = j->count + c * nb, p0, p1;
+    int64_t *at = chunk_counts(j, c), p0, p1;
     chunk_range(j, c, &p0, &p1);
     for (int64_t p = p0; p < p1; p++) {
         const int64_t *pb = pband + 5 * p;
@@ -1863,38 +1860,143 @@ static void chunk_fill(frame_job *j, int64_t c)
 
 static void *engine_thread_run(void *arg);
 
-/* Thread t of a frame: the counting pass, the bins (thread 0), the filling pass, the bands */
+/* Thread t of a frame: the counting pass, the bins (the caller's thread), the filling pass, the
+ * bands. Each pass is taken in chunks as they come, and a thread that comes late (a helper takes
+ * 50 us and more to wake) finds the chunks of a pass it missed all taken and goes on: no thread
+ * waits for another but for the chunks it has taken. */
+static void wait_for(atomic_llong *v, int64_t at_least)
+{
+    for (unsigned k = 0; atomic_load_explicit(v, memory_order_acquire) < at_least;) spin_pause(&k);
+}
+
 static void *frame_thread_run(void *arg)
 {
     const frame_part *fp = arg;
     frame_job *j = fp->job;
-    for (unsigned k = 0; !atomic_load_explicit(&j->go, memory_order_acquire);) spin_pause(&k);
-    for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[0], 1)) < j->n_chunks;) chunk_count(j, c);
-    frame_barrier_wait(&j->bar);
-    if (fp->t == 0) j->failed = frame_bins(j) != 0;
-    frame_barrier_wait(&j->bar);
-    if (j->failed) return NULL;
-    for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[1], 1)) < j->n_chunks;) chunk_fill(j, c);
-    frame_barrier_wait(&j->bar);
+    const int64_t nc = j->n_chunks;
+    for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[0], 1)) < nc;) {
+        chunk_count(j, c);
+        atomic_fetch_add_explicit(&j->chunks_done[0], 1, memory_order_release);
+    }
+    if (fp->t == 0) {
+        wait_for(&j->chunks_done[0], nc);
+        j->failed = frame_bins(j) != 0;
+        atomic_store_explicit(&j->stage, j->failed ? -1 : 2, memory_order_release);
+    }
+    for (unsigned k = 0; atomic_load_explicit(&j->stage, memory_order_acquire) == 1;) spin_pause(&k);
+    if (atomic_load_explicit(&j->stage, memory_order_acquire) < 0) return NULL;
+    for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[1], 1)) < nc;) {
+        chunk_fill(j, c);
+        atomic_fetch_add_explicit(&j->chunks_done[1], 1, memory_order_release);
+    }
+    if (fp->t == 0) {
+        wait_for(&j->chunks_done[1], nc);
+        atomic_store_explicit(&j->stage, 3, memory_order_release);
+    }
+    for (unsigned k = 0; atomic_load_explicit(&j->stage, memory_order_acquire) == 2;) spin_pause(&k);
     return engine_thread_run(&j->w[fp->t]);
 }
 
-/* The frame on `nt` threads of its own while the caller waits. A thread the caller makes starts
- * on the caller's core: with the caller as one of the frame's threads, the two shared one core
- * in four frames of ten until the scheduler moved one (the teapot at 1920x1080 on two cores,
- * 1.4x as slow). A thread that cannot be had leaves the work to those that could, or to the
- * caller: the frame is the same whoever draws what. */
+/* The helper threads, kept from frame to frame: a frame's thread 0 is its caller and threads
+ * 1 .. want are helpers woken for it. Made per frame, a thread started 50 us after it was made,
+ * on its maker's core: with the caller drawing too, the two shared one core in four frames of
+ * ten until the scheduler moved one (the teapot at 1920x1080 on two cores, 1.4x as slow). A woken
+ * thread goes back to the core it left when that core is idle. One frame at a time has the
+ * helpers; a frame that finds them taken, or that cannot have a thread, is drawn by those it
+ * has, down to its caller alone: the frame is the same whoever draws what. A forked child has
+ * none of its parent's threads and starts without helpers. */
+static struct {
+    pthread_mutex_t lock;             /* guards the fields below */
+    pthread_cond_t wake;
+    int n;                            /* helpers alive */
+    int want;                         /* helpers 1 .. want draw the frame of generation gen */
+    int busy;                         /* a frame has the helpers */
+    uint64_t gen;
+    frame_job *job;
+    uint64_t made[SPANFX_MAX_THREADS]; /* helper t's first generation is the one after made[t] */
+} pool = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER, 0, 0, 0, 0, NULL, {0}};
+
+static void pool_forked(void)
+{
+    pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+    pthread_cond_t wake = PTHREAD_COND_INITIALIZER;
+    pool.lock = lock;
+    pool.wake = wake;
+    pool.n = pool.want = pool.busy = 0;
+    pool.job = NULL;
+}
+
+static void pool_once(void)
+{
+    pthread_atfork(NULL, NULL, pool_forked);
+}
+
+static void *pool_helper(void *arg)
+{
+    const int t = (int)(intptr_t)arg;
+    pthread_mutex_lock(&pool.lock);
+    uint64_t seen = pool.made[t];
+    for (;;) {
+        while (pool.gen == seen) pthread_cond_wait(&pool.wake, &pool.lock);
+        seen = pool.gen;
+        frame_job *j = pool.job;
+        if (!j || t > pool.want) continue; /* the frame is done, or is not this helper's */
+        atomic_fetch_add_explicit(&j->inside, 1, memory_order_relaxed);
+        pthread_mutex_unlock(&pool.lock);
+        const frame_part part = {j, t};
+        frame_thread_run((void *)&part);
+        atomic_fetch_sub_explicit(&j->inside, 1, memory_order_release); /* the last touch of the frame */
+        pthread_mutex_lock(&pool.lock);
+    }
+    return NULL;
+}
+
+/* The frame on `nt` threads, the caller's the first */
 static void frame_threads(frame_job *j, int nt)
 {
-    pthread_t tid[SPANFX_MAX_THREADS];
-    frame_part part[SPANFX_MAX_THREADS];
-    int live = 0;
-    for (int t = 0; t < nt; t++) part[t] = (frame_part){j, t};
-    while (nt > 1 && live < nt && pthread_create(&tid[live], NULL, frame_thread_run, &part[live]) == 0) live++;
-    j->live = j->bar.n = live > 0 ? live : 1;
-    atomic_store_explicit(&j->go, 1, memory_order_release);
-    if (live == 0) frame_thread_run(&part[0]);
-    for (int t = 0; t < live; t++) pthread_join(tid[t], NULL);
+    static pthread_once_t once = PTHREAD_ONCE_INIT;
+    int want = 0;
+    if (nt > 1) {
+        pthread_once(&once, pool_once);
+        pthread_mutex_lock(&pool.lock);
+        if (!pool.busy) {
+            pthread_attr_t attr;
+            if (pool.n < nt - 1 && pthread_attr_init(&attr) == 0) {
+                pthread_attr_setdetachstate(&attr, PTHREAD_CREATE_DETACHED);
+                for (pthread_t tid; pool.n < nt - 1;) {
+                    pool.made[pool.n + 1] = pool.gen;
+                    if (pthread_create(&tid, &attr, pool_helper, (void *)(intptr_t)(pool.n + 1)) != 0) break;
+                    pool.n++;
+                }
+                pthread_attr_destroy(&attr);
+            }
+            want = pool.n < nt - 1 ? pool.n : nt - 1;
+            if (want > 0) {
+                pool.busy = 1;
+                pool.job = j;
+                pool.want = want;
+            }
+        }
+        j->live = 1 + want;
+        if (want > 0) {
+            pool.gen++;
+            pthread_cond_broadcast(&pool.wake);
+        }
+        pthread_mutex_unlock(&pool.lock);
+    } else {
+        j->live = 1;
+    }
+    const frame_part part = {j, 0};
+    frame_thread_run((void *)&part);
+    if (want == 0) return;
+    /* no helper enters the frame from here; those inside are drawing their last band */
+    pthread_mutex_lock(&pool.lock);
+    pool.job = NULL;
+    pthread_mutex_unlock(&pool.lock);
+    for (unsigned k = 0; atomic_load_explicit(&j->inside, memory_order_acquire) > 0;) spin_pause(&k);
+    pthread_mutex_lock(&pool.lock);
+    pool.busy = 0;
+    pthread_mutex_unlock(&pool.lock);
 }
 
 /* Visit bi, primitive p on the rows of the current band: setup (counted here when the visit owns
@@ -2229,7 +2331,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
-    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *band_cols = NULL, *count = NULL, *cols = NULL;
+    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *band_cols = NULL, *chunk_mem = NULL;
     uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
     uint64_t *visit_raster = NULL, *raster_p = NULL;
     uint16_t *visit_events = NULL;
@@ -2299,19 +2401,18 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     bin_start = calloc((size_t)sh.n_bands + 1, sizeof *bin_start);
     pband = malloc((size_t)np * 5 * sizeof *pband);
     band_cols = malloc((size_t)sh.n_bands * 2 * sizeof *band_cols);
-    count = calloc((size_t)(job.n_chunks * sh.n_bands), sizeof *count);
-    cols = malloc((size_t)(job.n_chunks * sh.n_bands) * 2 * sizeof *cols);
+    job.chunk_stride = (3 * sh.n_bands + 7) / 8 * 8;
+    chunk_mem = aligned_alloc(CACHE_LINE, (size_t)(job.n_chunks * job.chunk_stride) * sizeof *chunk_mem);
     recs = !tr && !pr.persp ? malloc((size_t)np * sizeof *recs) : NULL;
     raster_p = calloc((size_t)np, sizeof *raster_p);
     drew_p = calloc((size_t)np, sizeof *drew_p);
-    if (!bin_start || !pband || !band_cols || !count || !cols || (!tr && !pr.persp && !recs) || !raster_p || !drew_p) {
+    if (!bin_start || !pband || !band_cols || !chunk_mem || (!tr && !pr.persp && !recs) || !raster_p || !drew_p) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
     job.chunk = (prim_share){recs, d, s, 0, 0, sh.band_rows, pband, NULL, pr.color_channels, pr.depth,
                              sh.ph ? sh.ph->nch : 0};
-    job.count = count;
-    job.cols = cols;
+    job.chunk_mem = chunk_mem;
     job.bin_start = bin_start;
     job.band_cols = band_cols;
     sh.recs = recs;
@@ -2320,9 +2421,10 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     sh.next_band = &next_band;
     atomic_init(&job.next_chunk[0], 0);
     atomic_init(&job.next_chunk[1], 0);
-    atomic_init(&job.go, 0);
-    atomic_init(&job.bar.arrived, 0);
-    atomic_init(&job.bar.gen, 0);
+    atomic_init(&job.chunks_done[0], 0);
+    atomic_init(&job.chunks_done[1], 0);
+    atomic_init(&job.stage, 1);
+    atomic_init(&job.inside, 0);
     frame_threads(&job, nt);
     bin = job.bin;
     visit_own = job.visit_own;
@@ -2366,8 +2468,7 @@ done:
     free(bin);
     free(pband);
     free(band_cols);
-    free(count);
-    free(cols);
+    free(chunk_mem);
     free(visit_own);
     free(visit_raster);
     free(visit_drew);

@@ -87,7 +87,9 @@ int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *
  * (engine.c) as it comes for them: the same frame, primitive ids, events and counters as one
  * thread, bit for bit (every count is made once, in the band owning its row or, for a
  * primitive's setup, the band of its first row; the cycles compose in stream order after the
- * threads join). A trace is drawn on one thread whatever `threads` says. */
+ * threads are done). The calling thread is one of them; the others are helper threads kept
+ * from frame to frame (one frame at a time has them: a frame drawn while another has them is
+ * drawn by its caller alone). A trace is drawn on one thread whatever `threads` says. */
 #define SPANFX_MAX_THREADS 64
 int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
                               spanfx_counters *c, spanfx_trace *tr, uint16_t *prim_events, int threads, char *err,

@@ -6,8 +6,12 @@
  * last round with the kernels (the kept band memory reused, its blocks holding the last frame's
  * pixels). This is the threaded renderer's test under ThreadSanitizer: make sanitize builds it
  * with -fsanitize=thread as well as with ASan and UBSan. */
-#define _POSIX_C_SOURCE 200809L /* setenv */
+#define _POSIX_C_SOURCE 200809L /* setenv, fork */
 #include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,8 +21,8 @@
 #include "../../rtl_model/engine.h"
 #include "../../rtl_model/presence.h"
 
-/* 1000 x 750: bands of 2^17 pixels are 131 rows, six of them, more than the threads; a band's
- * colour codes are no whole number of cache lines (its copy to the frame has a tail) */
+/* 1000 x 750: bands of 64 rows, twelve of them, more than the threads; a band's colour codes
+ * are no whole number of cache lines (its copy to the frame has a tail) */
 enum { W = 1000, H = 750, CELL = 9, NX = W / CELL + 1, NY = H / CELL + 1, LAYERS = 2 };
 enum { NG = LAYERS * (NX + 1) * (NY + 1), NP = LAYERS * NX * NY * 2, NV = 3 * NP, RUNS = 8 };
 
@@ -115,6 +119,57 @@ static int same_run(int a, int b)
            !memcmp(events[a], events[b], sizeof events[a]) && !memcmp(&cnt[a], &cnt[b], sizeof cnt[a]);
 }
 
+/* Two callers drawing at once, each on two threads: one has the kept helper threads, the other
+ * draws with what it can have (engine.c, frame_threads); both draw run 0's frame. */
+typedef struct caller {
+    const spanfx_design *d;
+    const spanfx_stream *s;
+    int run, rc;
+} caller;
+
+static void *caller_run(void *arg)
+{
+    caller *c = arg;
+    char err[256];
+    for (int k = 0; k < 3 && c->rc == 0; k++)
+        c->rc = spanfx_render_threads(c->d, c->s, rgb[c->run], ids[c->run], &cnt[c->run], events[c->run], 2, err,
+                                      sizeof err);
+    return NULL;
+}
+
+static void two_callers(const spanfx_design *d, const spanfx_stream *s)
+{
+    caller c[2] = {{d, s, 1, 0}, {d, s, 2, 0}};
+    pthread_t tid[2];
+    for (int k = 0; k < 2; k++) CHECK(pthread_create(&tid[k], NULL, caller_run, &c[k]) == 0, "caller %d", k);
+    for (int k = 0; k < 2; k++) pthread_join(tid[k], NULL);
+    for (int k = 0; k < 2; k++) {
+        CHECK(c[k].rc == 0, "caller %d failed", k);
+        CHECK(same_run(0, c[k].run), "caller %d drew another frame than one thread", k);
+    }
+}
+
+/* A child forked after frames on several threads has none of its parent's helper threads: its
+ * frames on several threads make their own, and are the same (a hang is the alarm's) */
+static void forked_child(const spanfx_design *d, const spanfx_stream *s)
+{
+    const pid_t pid = fork();
+    CHECK(pid >= 0, "fork");
+    if (pid == 0) {
+        alarm(60);
+        char err[256];
+        int ok = 1;
+        for (int t = 2; t <= 4 && ok; t++)
+            ok = spanfx_render_threads(d, s, rgb[3], ids[3], &cnt[3], events[3], t, err, sizeof err) == 0 &&
+                 same_run(0, 3);
+        _exit(ok ? 0 : 1);
+    }
+    int status = 0;
+    CHECK(waitpid(pid, &status, 0) == pid, "waitpid");
+    CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0, "the forked child's frames on 2 to 4 threads: status %d",
+          status);
+}
+
 int main(void)
 {
     spanfx_design d;
@@ -207,5 +262,7 @@ int main(void)
                   !memcmp(events0, events[0], sizeof events0) && !memcmp(&cnt0, &cnt[0], sizeof cnt0),
               "round %d draws another frame than round 0", round);
     }
+    two_callers(&d, &s);
+    forked_child(&d, &s);
     return check_report("test_threads_render");
 }

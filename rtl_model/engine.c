@@ -1,4 +1,7 @@
 /* engine.c: the span engine pipeline (contract in engine.h, cycle model in cycles.h). */
+#if defined(__linux__)
+#define _GNU_SOURCE /* sched_getcpu, sched_setaffinity: frame_threads */
+#endif
 #include "engine.h"
 
 #include <pthread.h>
@@ -1754,6 +1757,7 @@ typedef struct frame_job {
     uint64_t *visit_raster;
     uint16_t *visit_events;
     int events, failed, live;
+    int caller_core;                  /* the core the caller was on when it woke the helpers, or -1 */
     atomic_llong next_chunk[2];       /* of the counting pass and of the filling one */
     atomic_llong chunks_done[2];
     atomic_llong stage;               /* 1 counting, 2 filling, 3 drawing, -1 out of memory */
@@ -1931,6 +1935,26 @@ static void pool_once(void)
     pthread_atfork(NULL, NULL, pool_forked);
 }
 
+/* A helper woken on its caller's core moves off it. The scheduler puts a woken thread on the
+ * core it left when that core is idle, else often on its waker's: a helper that once landed
+ * there stayed, sharing the caller's core frame after frame while the other core idled (the
+ * teapot at 1920x1080 on two cores drew as slowly on two threads as on one). Leaving the caller's
+ * core out of its cores moves it; its cores are then given back. */
+static void leave_core(int core)
+{
+#if defined(__linux__)
+    if (core < 0 || sched_getcpu() != core) return;
+    const size_t c = (size_t)core;
+    cpu_set_t all, other;
+    if (c >= CPU_SETSIZE || sched_getaffinity(0, sizeof all, &all) != 0 || !CPU_ISSET(c, &all)) return;
+    other = all;
+    CPU_CLR(c, &other);
+    if (CPU_COUNT(&other) > 0 && sched_setaffinity(0, sizeof other, &other) == 0) sched_setaffinity(0, sizeof all, &all);
+#else
+    (void)core;
+#endif
+}
+
 static void *pool_helper(void *arg)
 {
     const int t = (int)(intptr_t)arg;
@@ -1943,6 +1967,7 @@ static void *pool_helper(void *arg)
         if (!j || t > pool.want) continue; /* the frame is done, or is not this helper's */
         atomic_fetch_add_explicit(&j->inside, 1, memory_order_relaxed);
         pthread_mutex_unlock(&pool.lock);
+        leave_core(j->caller_core);
         const frame_part part = {j, t};
         frame_thread_run((void *)&part);
         atomic_fetch_sub_explicit(&j->inside, 1, memory_order_release); /* the last touch of the frame */
@@ -1978,6 +2003,11 @@ static void frame_threads(frame_job *j, int nt)
             }
         }
         j->live = 1 + want;
+#if defined(__linux__)
+        j->caller_core = sched_getcpu();
+#else
+        j->caller_core = -1;
+#endif
         if (want > 0) {
             pool.gen++;
             pthread_cond_broadcast(&pool.wake);

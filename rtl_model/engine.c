@@ -1936,10 +1936,12 @@ static void pool_once(void)
 }
 
 /* A helper woken on its caller's core moves off it. The scheduler puts a woken thread on the
- * core it left when that core is idle, else often on its waker's: a helper that once landed
- * there stayed, sharing the caller's core frame after frame while the other core idled (the
- * teapot at 1920x1080 on two cores drew as slowly on two threads as on one). Leaving the caller's
- * core out of its cores moves it; its cores are then given back. */
+ * core it left when that core is idle, else often on its waker's: while another process kept
+ * the other core busy, a helper that once landed on the caller's core stayed there frame after
+ * frame, and two threads drew the teapot at 1920x1080 no faster than one. On another core the
+ * helper has at least its share of that core. Leaving the caller's core out of its cores moves
+ * it; its cores are then given back. On an idle machine the helper is never on the caller's
+ * core, and this does nothing. */
 static void leave_core(int core)
 {
 #if defined(__linux__)

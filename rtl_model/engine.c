@@ -466,8 +466,8 @@ static void flush_block(raster_ctx *x)
     spanfx_counters *c = x->own;
     x->c = c;
     uint16_t codes[SPAN_CHUNK * 3];
-    phong_chunk(x, b->vals, b->n, codes);
     const int64_t W = x->d->width;
+    phong_chunk(x, b->vals, b->n, codes);
     if (x->depth) {
         const uint64_t written = (uint64_t)spanfx_depth_write_segs(x->depth, b->vals[x->zch], x->reg.frac_bits, b->seg,
                                                                    b->nseg, codes, rgb_at(x, x->depth->row0, 0),
@@ -846,6 +846,23 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 #undef FR_LOOP
 #undef FR_ARGS
 
+/* dst[k] = v + k g for k in [0, 4 quads), in wrapping uint64 sums: a short span's run of 16 or
+ * 32 stores. Four lanes at a time in the compiler's vectors, since gcc 12 -O3 left the plain loop
+ * one scalar store a value (in every target clone), and the stores were most of the edge walk's
+ * time on a mesh. */
+FX_ALWAYS_INLINE void ramp_store(int64_t *dst, int64_t v, int64_t g, int quads)
+{
+    const uint64_t uv = (uint64_t)v, ug = (uint64_t)g;
+#if defined(__GNUC__)
+    typedef uint64_t u64x4 __attribute__((vector_size(32)));
+    u64x4 r = {uv, uv + ug, uv + 2 * ug, uv + 3 * ug};
+    const u64x4 step = {4 * ug, 4 * ug, 4 * ug, 4 * ug};
+    for (int q = 0; q < quads; q++, r += step) memcpy(dst + 4 * q, &r, sizeof r);
+#else
+    for (int k = 0; k < 4 * quads; k++) dst[k] = fx_u2s(uv + (uint64_t)k * ug);
+#endif
+}
+
 /* Rows [j, end) of a Phong triangle's segment that rows_fit admits, untraced and affine: the edge
  * walk, and each span's adder values, which stay within the register, appended to the fragment
  * block (drawn when full, and when frag_block says), for nch channels (nc > 0: that many, known
@@ -893,13 +910,12 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                      * no unit reads past a block's n. (A loop four at a time up to the span's
                      * length, gcc 12 -O3 vectorised wrongly for SSE2: tests/test_bitexact.py draws
                      * spans of every length from 1 to 40 in every build.) */
-                    const uint64_t ug = (uint64_t)g;
                     if (m >= 32) {
                         spanfx_span_run(v, g, m, reg, dst);
                     } else if (m <= 16 && blk->n + 16 <= SPAN_CHUNK) {
-                        for (int k = 0; k < 16; k++) dst[k] = fx_u2s((uint64_t)v + (uint64_t)k * ug);
+                        ramp_store(dst, v, g, 4);
                     } else if (blk->n + 32 <= SPAN_CHUNK) {
-                        for (int k = 0; k < 32; k++) dst[k] = fx_u2s((uint64_t)v + (uint64_t)k * ug);
+                        ramp_store(dst, v, g, 8);
                     } else {
                         for (int64_t k = 0; k < m; k++, v += g) dst[k] = v;
                     }
@@ -1712,9 +1728,8 @@ typedef struct prim_share {
     int ncol, depth, phong_nch;
 } prim_share;
 
-static void *prim_share_run(void *arg)
+static void prim_share_run(const prim_share *r)
 {
-    const prim_share *r = arg;
     for (int64_t p = r->p0; p < r->p1; p++) {
         int64_t *b = r->band + 5 * p;
         prim_bands(r->d, r->s, p, r->rows, &b[0], &b[1], &b[2]);
@@ -1722,7 +1737,6 @@ static void *prim_share_run(void *arg)
         for (int64_t k = b[0]; k <= b[1]; k++) r->count[k]++;
         if (r->recs) prim_rec_fill(&r->recs[p], r->s, p, r->ncol, r->depth, r->phong_nch);
     }
-    return NULL;
 }
 
 /* A thread waiting for another spins: each has a core of its own when there are no more
@@ -1862,7 +1876,7 @@ static void chunk_fill(frame_job *j, int64_t c)
     }
 }
 
-static void *engine_thread_run(void *arg);
+static void engine_thread_run(engine_thread *w);
 
 /* Thread t of a frame: the counting pass, the bins (the caller's thread), the filling pass, the
  * bands. Each pass is taken in chunks as they come, and a thread that comes late (a helper takes
@@ -1873,9 +1887,8 @@ static void wait_for(atomic_llong *v, int64_t at_least)
     for (unsigned k = 0; atomic_load_explicit(v, memory_order_acquire) < at_least;) spin_pause(&k);
 }
 
-static void *frame_thread_run(void *arg)
+static void frame_thread_run(const frame_part *fp)
 {
-    const frame_part *fp = arg;
     frame_job *j = fp->job;
     const int64_t nc = j->n_chunks;
     for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[0], 1)) < nc;) {
@@ -1888,7 +1901,7 @@ static void *frame_thread_run(void *arg)
         atomic_store_explicit(&j->stage, j->failed ? -1 : 2, memory_order_release);
     }
     for (unsigned k = 0; atomic_load_explicit(&j->stage, memory_order_acquire) == 1;) spin_pause(&k);
-    if (atomic_load_explicit(&j->stage, memory_order_acquire) < 0) return NULL;
+    if (atomic_load_explicit(&j->stage, memory_order_acquire) < 0) return;
     for (int64_t c; (c = (int64_t)atomic_fetch_add(&j->next_chunk[1], 1)) < nc;) {
         chunk_fill(j, c);
         atomic_fetch_add_explicit(&j->chunks_done[1], 1, memory_order_release);
@@ -1898,7 +1911,7 @@ static void *frame_thread_run(void *arg)
         atomic_store_explicit(&j->stage, 3, memory_order_release);
     }
     for (unsigned k = 0; atomic_load_explicit(&j->stage, memory_order_acquire) == 2;) spin_pause(&k);
-    return engine_thread_run(&j->w[fp->t]);
+    engine_thread_run(&j->w[fp->t]);
 }
 
 /* The helper threads, kept from frame to frame: a frame's thread 0 is its caller and threads
@@ -1971,7 +1984,7 @@ static void *pool_helper(void *arg)
         pthread_mutex_unlock(&pool.lock);
         leave_core(j->caller_core);
         const frame_part part = {j, t};
-        frame_thread_run((void *)&part);
+        frame_thread_run(&part);
         atomic_fetch_sub_explicit(&j->inside, 1, memory_order_release); /* the last touch of the frame */
         pthread_mutex_lock(&pool.lock);
     }
@@ -2019,7 +2032,7 @@ static void frame_threads(frame_job *j, int nt)
         j->live = 1;
     }
     const frame_part part = {j, 0};
-    frame_thread_run((void *)&part);
+    frame_thread_run(&part);
     if (want == 0) return;
     /* no helper enters the frame from here; those inside are drawing their last band */
     pthread_mutex_lock(&pool.lock);
@@ -2237,9 +2250,8 @@ static void band_out(const engine_shared *sh, const raster_ctx *x, int64_t c0, i
     }
 }
 
-static void *engine_thread_run(void *arg)
+static void engine_thread_run(engine_thread *w)
 {
-    engine_thread *w = arg;
     const engine_shared *sh = w->sh;
     const spanfx_design *d = sh->d;
     const int64_t W = d->width, H = d->height;
@@ -2319,7 +2331,6 @@ static void *engine_thread_run(void *arg)
     _mm_sfence(); /* the streaming stores of band_copy_out reach the frame before the thread ends */
 #endif
     free(x.blk);
-    return NULL;
 }
 
 int spanfx_engine_run(const spanfx_design *d, const spanfx_stream *s, uint16_t *rgb, int32_t *prim_id,
@@ -2363,12 +2374,14 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     spanfx_material_regs *mats = NULL;
     ph.power = NULL;
     uint64_t *setup_cycles = calloc((size_t)np, sizeof *setup_cycles);
-    int64_t *bin_start = NULL, *bin = NULL, *pband = NULL, *band_cols = NULL, *chunk_mem = NULL;
-    uint8_t *visit_own = NULL, *visit_drew = NULL, *drew_p = NULL;
-    uint64_t *visit_raster = NULL, *raster_p = NULL;
-    uint16_t *visit_events = NULL;
+    int64_t *pband = NULL;
+    uint8_t *drew_p = NULL;
+    uint64_t *raster_p = NULL;
     prim_rec *recs = NULL;
     engine_thread *w = calloc((size_t)nt, sizeof *w);
+    /* the frame's bins and visits, which its threads make and done: frees */
+    frame_job job;
+    memset(&job, 0, sizeof job);
     int rc = -1;
     if (!setup_cycles || !w) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
@@ -2424,29 +2437,24 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     /* each band's primitives, by a counting sort on the bands each may reach (frame_job): the
      * visits of a band stay in stream order */
     sh.n_bands = (d->height + sh.band_rows - 1) / sh.band_rows;
-    frame_job job;
-    memset(&job, 0, sizeof job);
     job.sh = &sh;
     job.w = w;
     job.events = prim_events != NULL;
     job.n_chunks = nt == 1 || s->n_prims < 1 ? 1 : s->n_prims < 8 * nt ? s->n_prims : 8 * nt;
-    bin_start = calloc((size_t)sh.n_bands + 1, sizeof *bin_start);
+    job.bin_start = calloc((size_t)sh.n_bands + 1, sizeof *job.bin_start);
     pband = malloc((size_t)np * 5 * sizeof *pband);
-    band_cols = malloc((size_t)sh.n_bands * 2 * sizeof *band_cols);
+    job.band_cols = malloc((size_t)sh.n_bands * 2 * sizeof *job.band_cols);
     job.chunk_stride = (3 * sh.n_bands + 7) / 8 * 8;
-    chunk_mem = aligned_alloc(CACHE_LINE, (size_t)(job.n_chunks * job.chunk_stride) * sizeof *chunk_mem);
+    job.chunk_mem = aligned_alloc(CACHE_LINE, (size_t)(job.n_chunks * job.chunk_stride) * sizeof *job.chunk_mem);
     recs = !tr && !pr.persp ? malloc((size_t)np * sizeof *recs) : NULL;
     raster_p = calloc((size_t)np, sizeof *raster_p);
     drew_p = calloc((size_t)np, sizeof *drew_p);
-    if (!bin_start || !pband || !band_cols || !chunk_mem || (!tr && !pr.persp && !recs) || !raster_p || !drew_p) {
+    if (!job.bin_start || !pband || !job.band_cols || !job.chunk_mem || (!tr && !pr.persp && !recs) || !raster_p || !drew_p) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
     }
     job.chunk = (prim_share){recs, d, s, 0, 0, sh.band_rows, pband, NULL, pr.color_channels, pr.depth,
                              sh.ph ? sh.ph->nch : 0};
-    job.chunk_mem = chunk_mem;
-    job.bin_start = bin_start;
-    job.band_cols = band_cols;
     sh.recs = recs;
     atomic_llong next_band;
     atomic_init(&next_band, 0);
@@ -2458,11 +2466,6 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     atomic_init(&job.stage, 1);
     atomic_init(&job.inside, 0);
     frame_threads(&job, nt);
-    bin = job.bin;
-    visit_own = job.visit_own;
-    visit_raster = job.visit_raster;
-    visit_drew = job.visit_drew;
-    visit_events = job.visit_events;
     if (job.failed) {
         snprintf(err, errlen, "engine: out of memory for %lld primitives", (long long)s->n_prims);
         goto done;
@@ -2477,11 +2480,11 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
     }
     c->prims_in = (uint64_t)s->n_prims;
     c->prims_drawn = 0;
-    for (int64_t bi = 0; bi < bin_start[sh.n_bands]; bi++) {
-        const int64_t p = bin[bi];
-        raster_p[p] += visit_raster[bi];
-        drew_p[p] |= visit_drew[bi];
-        if (prim_events) prim_events[p] |= visit_events[bi];
+    for (int64_t bi = 0; bi < job.bin_start[sh.n_bands]; bi++) {
+        const int64_t p = job.bin[bi];
+        raster_p[p] += job.visit_raster[bi];
+        drew_p[p] |= job.visit_drew[bi];
+        if (prim_events) prim_events[p] |= job.visit_events[bi];
     }
     spanfx_cycle_acc acc;
     spanfx_cycles_begin(&acc, d);
@@ -2496,15 +2499,15 @@ done:
         for (int t = 0; t < nt; t++) mem_give(w[t].mem, w[t].mem_bytes);
     free(w);
     free(setup_cycles);
-    free(bin_start);
-    free(bin);
+    free(job.bin_start);
+    free(job.bin);
     free(pband);
-    free(band_cols);
-    free(chunk_mem);
-    free(visit_own);
-    free(visit_raster);
-    free(visit_drew);
-    free(visit_events);
+    free(job.band_cols);
+    free(job.chunk_mem);
+    free(job.visit_own);
+    free(job.visit_raster);
+    free(job.visit_drew);
+    free(job.visit_events);
     free(raster_p);
     free(drew_p);
     free(recs);

@@ -82,9 +82,6 @@ SHADE256_TARGET __attribute__((always_inline)) static inline __m256i shade256_po
     return fu2 >= pf ? shade256_shr(v, fu2 - pf, rnd) : _mm256_sll_epi32(v, _mm_cvtsi32_si128(pf - fu2));
 }
 
-/* Eight pixels of N' (nrm, padded by the caller when the pixels run out) to their colours in
- * col[0 .. channels), sQ2.fo; returns the events of the lanes in `live` */
-
 /* Whether a lit lane indexes the power table past its leading zeros: a group lit only where the
  * table is 0 (away from the highlight, most of a mesh) has y = 0 without reading it, and the
  * gather is the kernel's slowest instruction */
@@ -95,41 +92,62 @@ shade256_table_used(__m256i lit, __m256i idx, int zeros)
     return !_mm256_testz_si256(used, used);
 }
 
-SHADE256_TARGET __attribute__((always_inline)) static inline unsigned
-shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw, const spanfx_material_regs *mat,
-               const int32_t *const nrm[3], __m256i col[3], unsigned live)
+/* An event mask's live lanes added to the per-lane counts *ev (a true lane is -1): counted in
+ * the vector unit and summed once a call, since a mask moved to a general register per event
+ * kind and group cost more than the dot products */
+SHADE256_TARGET __attribute__((always_inline)) static inline void shade256_count(__m256i *ev, __m256i mask, __m256i live)
 {
-    const int pf = u->pf, fu2 = 2 * u->fu, nch = u->channels;
+    *ev = _mm256_sub_epi32(*ev, _mm256_and_si256(mask, live));
+}
+
+/* The sum of the per-lane counts, each below 2^31 (a call counts at most a few events a pixel) */
+SHADE256_TARGET __attribute__((always_inline)) static inline uint64_t shade256_total(__m256i ev)
+{
+    _Alignas(32) uint32_t l[8];
+    _mm256_store_si256((__m256i *)l, ev);
+    uint64_t t = 0;
+    for (int i = 0; i < 8; i++) t += l[i];
+    return t;
+}
+
+/* Eight pixels of N' (nrm, padded by the caller when the pixels run out) to their colours in
+ * col[0 .. nch), sQ2.fo, the events of the lanes in `live` (all ones or zeros) added to *ev.
+ * nch, nl, spec and method are the unit's channels and lights, the material's specular term and
+ * the power unit's method, passed apart so that a caller naming them as constants gets a body
+ * without their loops and branches. */
+SHADE256_TARGET __attribute__((always_inline)) static inline void
+shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw, const spanfx_material_regs *mat,
+               const int32_t *const nrm[3], __m256i col[3], __m256i live, __m256i *ev, int nch, int nl, int spec,
+               spanfx_power_method method)
+{
+    const int pf = u->pf, fu2 = 2 * u->fu;
     const __m256i one = _mm256_set1_epi32(1 << pf), zero = _mm256_setzero_si256();
     const __m256i nx = _mm256_loadu_si256((const __m256i *)nrm[0]), ny = _mm256_loadu_si256((const __m256i *)nrm[1]),
                   nz = _mm256_loadu_si256((const __m256i *)nrm[2]);
     __m256i acc[3];
-    unsigned events = 0;
     for (int ch = 0; ch < nch; ch++) acc[ch] = _mm256_set1_epi32((int32_t)(mat->ambient[ch] * (INT64_C(1) << pf)));
-    for (int k = 0; k < u->n_lights; k++) {
+    for (int k = 0; k < nl; k++) {
 #define DOT(V)                                                                                                    \
     _mm256_add_epi32(_mm256_add_epi32(_mm256_mullo_epi32(nx, _mm256_set1_epi32((int32_t)(V)[0])),                  \
                                       _mm256_mullo_epi32(ny, _mm256_set1_epi32((int32_t)(V)[1]))),                 \
                      _mm256_mullo_epi32(nz, _mm256_set1_epi32((int32_t)(V)[2])))
-        const __m256i nl = DOT(u->L[k]);
-        const __m256i dp = shade256_positive(nl, fu2, pf, rnd);
-        const __m256i dsat = _mm256_cmpgt_epi32(dp, one);
-        events += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(dsat)) & live);
+        const __m256i nl_dot = DOT(u->L[k]);
+        const __m256i dp = shade256_positive(nl_dot, fu2, pf, rnd);
+        shade256_count(ev, _mm256_cmpgt_epi32(dp, one), live);
         const __m256i d = _mm256_min_epi32(dp, one);
         __m256i y = zero;
-        if (mat->has_specular) {
-            const __m256i lit = _mm256_cmpgt_epi32(nl, zero);
+        if (spec) {
+            const __m256i lit = _mm256_cmpgt_epi32(nl_dot, zero);
             const __m256i xp = shade256_positive(DOT(u->H[k]), fu2, pf, rnd);
-            const __m256i xsat = _mm256_and_si256(_mm256_cmpgt_epi32(xp, one), lit);
-            events += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(xsat)) & live);
+            shade256_count(ev, _mm256_and_si256(_mm256_cmpgt_epi32(xp, one), lit), live);
             const __m256i x = _mm256_min_epi32(xp, one);
             const int sh = pw->f - pw->k;
             const int *table = (const int *)pw->table;
-            if (pw->method == SPANFX_POW_LUT) {
+            if (method == SPANFX_POW_LUT) {
                 const __m256i idx = _mm256_srl_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(1 << (sh - 1))),
                                                      _mm_cvtsi32_si128(sh));
                 y = shade256_table_used(lit, idx, pw->zeros) ? _mm256_i32gather_epi32(table, idx, 4) : zero;
-            } else if (pw->method == SPANFX_POW_SQUARING) {
+            } else if (method == SPANFX_POW_SQUARING) {
                 /* square-and-multiply by the bits of the material's n, each product truncated
                  * to pf bits (spanfx_power_squaring) */
                 const __m128i s = _mm_cvtsi32_si128(pw->f);
@@ -158,7 +176,7 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
 #undef DOT
         for (int ch = 0; ch < nch; ch++) {
             acc[ch] = _mm256_add_epi32(acc[ch], _mm256_mullo_epi32(d, _mm256_set1_epi32((int32_t)mat->diffuse[k][ch])));
-            if (mat->has_specular)
+            if (spec)
                 acc[ch] = _mm256_add_epi32(acc[ch], _mm256_mullo_epi32(y, _mm256_set1_epi32((int32_t)mat->specular[k][ch])));
         }
     }
@@ -166,12 +184,15 @@ shade256_group(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_uni
     const __m256i hi = _mm256_set1_epi32((1 << (u->fo + 2)) - 1), lo = _mm256_set1_epi32(-(1 << (u->fo + 2)));
     for (int ch = 0; ch < nch; ch++) {
         const __m256i r = shade256_shr(acc[ch], shift, rnd);
-        const __m256i above = _mm256_cmpgt_epi32(r, hi), below = _mm256_cmpgt_epi32(lo, r);
-        events += (unsigned)__builtin_popcount(
-            (unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(_mm256_or_si256(above, below))) & live);
+        shade256_count(ev, _mm256_or_si256(_mm256_cmpgt_epi32(r, hi), _mm256_cmpgt_epi32(lo, r)), live);
         col[ch] = _mm256_max_epi32(_mm256_min_epi32(r, hi), lo);
     }
-    return events;
+}
+
+/* The live-lane mask of the first n lanes, n in [0, 8] */
+SHADE256_TARGET __attribute__((always_inline)) static inline __m256i shade256_live(int64_t n)
+{
+    return _mm256_cmpgt_epi32(_mm256_set1_epi32((int32_t)n), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
 }
 
 SHADE256_TARGET __attribute__((always_inline)) static inline void shade256_store(int64_t *o, __m256i c)
@@ -185,13 +206,14 @@ SHADE256_TARGET static inline void shade256_run(const spanfx_shader_unit *u, fx_
                                                 const spanfx_material_regs *mat, const int32_t *const nrm[3], int64_t n,
                                                 int64_t *const out[3], uint64_t *sat)
 {
-    uint64_t events = 0;
+    const int nch = u->channels, nl = u->n_lights, spec = mat->has_specular;
+    const __m256i all = _mm256_set1_epi32(-1);
+    __m256i ev = _mm256_setzero_si256(), col[3];
     int64_t p = 0;
-    __m256i col[3];
     for (; p + 8 <= n; p += 8) {
         const int32_t *const x[3] = {nrm[0] + p, nrm[1] + p, nrm[2] + p};
-        events += shade256_group(u, rnd, pw, mat, x, col, 0xffu);
-        for (int ch = 0; ch < u->channels; ch++) shade256_store(out[ch] + p, col[ch]);
+        shade256_group(u, rnd, pw, mat, x, col, all, &ev, nch, nl, spec, pw->method);
+        for (int ch = 0; ch < nch; ch++) shade256_store(out[ch] + p, col[ch]);
     }
     if (p < n) {
         /* the last pixels, padded with copies of the first of them */
@@ -200,13 +222,13 @@ SHADE256_TARGET static inline void shade256_run(const spanfx_shader_unit *u, fx_
         for (int i = 0; i < 3; i++)
             for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (p + l < n ? l : 0)];
         const int32_t *const x[3] = {xt[0], xt[1], xt[2]};
-        events += shade256_group(u, rnd, pw, mat, x, col, (1u << (n - p)) - 1u);
-        for (int ch = 0; ch < u->channels; ch++) {
+        shade256_group(u, rnd, pw, mat, x, col, shade256_live(n - p), &ev, nch, nl, spec, pw->method);
+        for (int ch = 0; ch < nch; ch++) {
             shade256_store(ot, col[ch]);
             for (int l = 0; p + l < n; l++) out[ch][p + l] = ot[l];
         }
     }
-    SPANFX_COUNT(*sat, events);
+    SPANFX_COUNT(*sat, shade256_total(ev));
 }
 
 /* Whether the output quantiser q can take the kernel's colours in 32-bit lanes: the colour
@@ -216,51 +238,95 @@ static inline int shade256_quant_fits(const spanfx_shader_unit *u, const spanfx_
     return q->frac_bits == u->fo && q->frac_bits >= 1 && u->fo + 2 + q->out_bits <= 30;
 }
 
+/* Byte b of the shuffle that moves channel c's codes to their places in the v-th 16 bytes of
+ * eight interleaved pixels (code o = 8 v + b / 2 of 24 is pixel o / 3's channel o % 3; -128 a
+ * byte of another channel's) */
+#define SHADE256_IL(v, c, b) \
+    (char)((8 * (v) + (b) / 2) % 3 == (c) ? 2 * ((8 * (v) + (b) / 2) / 3) + (b) % 2 : -128)
+#define SHADE256_IL_MASK(v, c)                                                                                    \
+    _mm_setr_epi8(SHADE256_IL(v, c, 0), SHADE256_IL(v, c, 1), SHADE256_IL(v, c, 2), SHADE256_IL(v, c, 3),          \
+                  SHADE256_IL(v, c, 4), SHADE256_IL(v, c, 5), SHADE256_IL(v, c, 6), SHADE256_IL(v, c, 7),          \
+                  SHADE256_IL(v, c, 8), SHADE256_IL(v, c, 9), SHADE256_IL(v, c, 10), SHADE256_IL(v, c, 11),        \
+                  SHADE256_IL(v, c, 12), SHADE256_IL(v, c, 13), SHADE256_IL(v, c, 14), SHADE256_IL(v, c, 15))
+
+/* Eight pixels' codes, eight to a channel, to o[0 .. 24) as r g b r g b ... */
+SHADE256_TARGET __attribute__((always_inline)) static inline void shade256_interleave(uint16_t *o, __m128i r, __m128i g,
+                                                                                     __m128i b)
+{
+#define SHADE256_IL_PART(v)                                                                                       \
+    _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(r, SHADE256_IL_MASK(v, 0)), _mm_shuffle_epi8(g, SHADE256_IL_MASK(v, 1))), \
+                 _mm_shuffle_epi8(b, SHADE256_IL_MASK(v, 2)))
+    _mm_storeu_si128((__m128i *)o, SHADE256_IL_PART(0));
+    _mm_storeu_si128((__m128i *)(o + 8), SHADE256_IL_PART(1));
+    _mm_storeu_si128((__m128i *)(o + 16), SHADE256_IL_PART(2));
+#undef SHADE256_IL_PART
+}
+
+/* Eight pixels' colours to their codes, eight to a channel (a grey chip's one code in all
+ * three), the clamped lanes of `live` added to *qev */
+SHADE256_TARGET __attribute__((always_inline)) static inline void
+shade256_quantise(const spanfx_quant_unit *q, const __m256i col[3], int nch, __m256i live, __m256i *qev, __m128i code[3])
+{
+    const __m256i cmax = _mm256_set1_epi32((int32_t)q->max_code), zero = _mm256_setzero_si256();
+    for (int ch = 0; ch < nch; ch++) {
+        const __m256i t = _mm256_sub_epi32(_mm256_sll_epi32(col[ch], _mm_cvtsi32_si128(q->out_bits)), col[ch]);
+        const __m256i r = shade256_shr(t, q->frac_bits, q->rnd);
+        shade256_count(qev, _mm256_or_si256(_mm256_cmpgt_epi32(zero, r), _mm256_cmpgt_epi32(r, cmax)), live);
+        const __m256i c = _mm256_max_epi32(_mm256_min_epi32(r, cmax), zero);
+        code[ch] = _mm_packus_epi32(_mm256_castsi256_si128(c), _mm256_extracti128_si256(c, 1));
+    }
+    for (int ch = nch; ch < 3; ch++) code[ch] = code[0];
+}
+
+/* shade256_codes_run's body, for the channels, lights, specular term and power method given */
+SHADE256_TARGET __attribute__((always_inline)) static inline void
+shade256_codes_body(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw,
+                    const spanfx_material_regs *mat, const int32_t *const nrm[3], int64_t n, const spanfx_quant_unit *q,
+                    uint16_t *rgb, uint64_t *sat, uint64_t *qsat, int nch, int nl, int spec, spanfx_power_method method)
+{
+    const __m256i all = _mm256_set1_epi32(-1);
+    __m256i ev = _mm256_setzero_si256(), qev = _mm256_setzero_si256(), col[3];
+    __m128i code[3];
+    int64_t p = 0;
+    for (; p + 8 <= n; p += 8) {
+        const int32_t *const x[3] = {nrm[0] + p, nrm[1] + p, nrm[2] + p};
+        shade256_group(u, rnd, pw, mat, x, col, all, &ev, nch, nl, spec, method);
+        shade256_quantise(q, col, nch, all, &qev, code);
+        shade256_interleave(rgb + 3 * p, code[0], code[1], code[2]);
+    }
+    if (p < n) {
+        /* the last pixels, padded with copies of the first of them */
+        const int64_t live_n = n - p;
+        int32_t xt[3][8];
+        for (int i = 0; i < 3; i++)
+            for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (l < live_n ? l : 0)];
+        const int32_t *const x[3] = {xt[0], xt[1], xt[2]};
+        const __m256i live = shade256_live(live_n);
+        shade256_group(u, rnd, pw, mat, x, col, live, &ev, nch, nl, spec, method);
+        shade256_quantise(q, col, nch, live, &qev, code);
+        uint16_t ot[24];
+        shade256_interleave(ot, code[0], code[1], code[2]);
+        for (int64_t l = 0; l < 3 * live_n; l++) rgb[3 * p + l] = ot[l];
+    }
+    SPANFX_COUNT(*sat, shade256_total(ev));
+    SPANFX_COUNT(*qsat, shade256_total(qev));
+}
+
 /* shade256_run and the output quantiser in one pass (quant.h: code = round(c (2^n - 1) / 2^fo)
  * clamped to [0, 2^n - 1], each clamped value counted in *qsat): the codes into rgb, interleaved,
- * a grey chip's one code on all three channels, as spanfx_quant_rgb writes them */
+ * a grey chip's one code on all three channels, as spanfx_quant_rgb writes them. A colour chip
+ * with one light and the power table (the usual Phong design) has a body of its own. */
 SHADE256_TARGET static inline void shade256_codes_run(const spanfx_shader_unit *u, fx_round rnd,
                                                       const spanfx_power_unit *pw, const spanfx_material_regs *mat,
                                                       const int32_t *const nrm[3], int64_t n,
                                                       const spanfx_quant_unit *q, uint16_t *rgb, uint64_t *sat,
                                                       uint64_t *qsat)
 {
-    const int nch = u->channels, ob = q->out_bits, fb = q->frac_bits;
-    const __m256i cmax = _mm256_set1_epi32((int32_t)q->max_code), zero = _mm256_setzero_si256();
-    uint64_t events = 0, qevents = 0;
-    for (int64_t p = 0; p < n; p += 8) {
-        const int live_n = n - p < 8 ? (int)(n - p) : 8;
-        const unsigned live = (1u << live_n) - 1u;
-        int32_t xt[3][8];
-        const int32_t *x[3] = {nrm[0] + p, nrm[1] + p, nrm[2] + p};
-        if (live_n < 8) {
-            /* the last pixels, padded with copies of the first of them */
-            for (int i = 0; i < 3; i++) {
-                for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (l < live_n ? l : 0)];
-                x[i] = xt[i];
-            }
-        }
-        __m256i col[3];
-        events += shade256_group(u, rnd, pw, mat, x, col, live);
-        uint16_t code[3][8];
-        for (int ch = 0; ch < nch; ch++) {
-            const __m256i t = _mm256_sub_epi32(_mm256_sll_epi32(col[ch], _mm_cvtsi32_si128(ob)), col[ch]);
-            const __m256i r = shade256_shr(t, fb, q->rnd);
-            const __m256i over = _mm256_or_si256(_mm256_cmpgt_epi32(zero, r), _mm256_cmpgt_epi32(r, cmax));
-            qevents += (unsigned)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(over)) & live);
-            const __m256i c = _mm256_max_epi32(_mm256_min_epi32(r, cmax), zero);
-            _mm_storeu_si128((__m128i *)code[ch], _mm_packus_epi32(_mm256_castsi256_si128(c), _mm256_extracti128_si256(c, 1)));
-        }
-        const uint16_t *c1 = code[nch > 1 ? 1 : 0], *c2 = code[nch > 1 ? 2 : 0];
-        uint16_t *o = rgb + 3 * p;
-        for (int l = 0; l < live_n; l++) {
-            o[3 * l] = code[0][l];
-            o[3 * l + 1] = c1[l];
-            o[3 * l + 2] = c2[l];
-        }
-    }
-    SPANFX_COUNT(*sat, events);
-    SPANFX_COUNT(*qsat, qevents);
+    if (u->channels == 3 && u->n_lights == 1 && mat->has_specular && pw->method == SPANFX_POW_LUT)
+        shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, 3, 1, 1, SPANFX_POW_LUT);
+    else
+        shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, u->channels, u->n_lights, mat->has_specular,
+                            pw->method);
 }
 #else
 #define SPANFX_SHADE256 0

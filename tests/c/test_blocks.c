@@ -288,7 +288,7 @@ static void shader(int kernel)
 {
     static int32_t nv[3][N], lv[SPANFX_MAX_LIGHTS][6][N];
     static int64_t out[3][N];
-    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0, squaring_calls = 0;
+    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0, squaring_calls = 0, usual_calls = 0;
     if (kernel)
         unsetenv("SPANFX_SHADE256");
     else
@@ -371,6 +371,8 @@ static void shader(int kernel)
         kernel_calls += in_kernel;
         lerp_calls += in_kernel && m.has_specular && d.power_method == SPANFX_POW_LUT_LERP;
         squaring_calls += in_kernel && m.has_specular && d.power_method == SPANFX_POW_SQUARING;
+        /* the usual Phong chip's body of its own in the kernel's codes (shade256_codes_run) */
+        usual_calls += in_kernel && channels == 3 && nl == 1 && m.has_specular && d.power_method == SPANFX_POW_LUT;
 #endif
         uint64_t sat = 0;
         int bad = 0;
@@ -414,6 +416,7 @@ static void shader(int kernel)
         CHECK(lerp_calls > designs / 20, "shader kernel interpolated the power table in %d of %d calls", lerp_calls,
               designs);
         CHECK(squaring_calls > designs / 20, "shader kernel squared in %d of %d calls", squaring_calls, designs);
+        CHECK(usual_calls > designs / 200, "shader kernel drew the usual chip in %d of %d calls", usual_calls, designs);
     } else {
         CHECK(kernel_calls == 0, "shader kernel off: %d calls shaded with it", kernel_calls);
     }

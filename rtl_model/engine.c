@@ -319,15 +319,25 @@ typedef struct frag_block {
  * primitive reaching several bands is set up in each, so taller bands set up less: at 3840 and
  * 7680 pixels, where a band is larger than a core's L2 either way, 64 and 32 rows drew the bunny
  * 1.06x and 1.16x as fast as the half of that (Zen 4, L2 1 MB, L3 32 MB; the same frames). The
- * frame is the same for any band (tests/test_threads.py). A traced frame is one band. */
+ * frame is the same for any band (tests/test_threads.py). A traced frame is one band.
+ *
+ * A frame with Phong primitives takes a quarter of that (SPANFX_BAND_PIXELS_PHONG: 32 rows at
+ * 1920, about 0.9 MB), which keeps a band within L2: a Phong pixel costs several times a Gouraud
+ * one, so the set-up the thinner bands repeat weighs less than the depth unit's misses on a band
+ * out of L2. bench/ab.py teapot_phong at 1920x1080 drew 1.02x to 1.10x as fast as with 64 rows
+ * in six runs, one thread and two; the teapot's Gouraud frame 0.95x, so it keeps the taller band. */
 #ifndef SPANFX_BAND_PIXELS
 #define SPANFX_BAND_PIXELS (INT64_C(1) << 18)
 #endif
+#ifndef SPANFX_BAND_PIXELS_PHONG
+#define SPANFX_BAND_PIXELS_PHONG (INT64_C(1) << 16)
+#endif
 
-static int64_t band_rows(const spanfx_design *d)
+static int64_t band_rows(const spanfx_design *d, int any_phong)
 {
+    const int64_t budget = any_phong ? SPANFX_BAND_PIXELS_PHONG : SPANFX_BAND_PIXELS;
     int64_t rows = 64;
-    while (rows > 8 && rows * d->width > SPANFX_BAND_PIXELS) rows /= 2;
+    while (rows > 8 && rows * d->width > budget) rows /= 2;
     return rows;
 }
 
@@ -2412,7 +2422,7 @@ int spanfx_engine_run_threads(const spanfx_design *d, const spanfx_stream *s, ui
         sh.pu_color = &pu_color;
         sh.pu_normal = &pu_normal;
     }
-    sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d);
+    sh.band_rows = tr ? (d->height > 0 ? d->height : 1) : band_rows(d, any_phong);
     /* a thread's band memory: colour codes and ids when the band is not the frame, z with the
      * depth unit, each part on a cache line's boundary */
     const size_t band_px = (size_t)(sh.band_rows * d->width);

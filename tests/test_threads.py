@@ -67,7 +67,8 @@ def test_random_frames_draw_the_same_on_any_number_of_threads(seed):
     """The corpus's designs and streams: slivers, polygons past the frame, saturating and
     wrapping designs, frames from 16 rows (one band) to 300, every shading."""
     draw = RngDraw(1000 + seed)
-    # up to 5 bands of 64 rows; frames past 4096 pixels take bands of 32 rows (band_rows in engine.c)
+    # up to 5 bands of 64 rows; wider frames take bands of 32 rows and fewer, Phong frames past 2048
+    # pixels 16 and fewer (band_rows in engine.c)
     W, H = draw.integer(16, 400) if seed % 5 else draw.integer(2000, 4500), draw.integer(16, 300)
     d = draw_design(draw, W, H)
     ds = design.to_struct(d)

@@ -38,9 +38,10 @@ from pyharness.stream import quantise  # noqa: E402
 QUICK = os.environ.get("SPANFX_BENCH_QUICK") == "1"
 REPS = 3 if QUICK else 5
 # the host's speed swings by up to 2x between rounds of under a second (teapot_phong's ratio ran
-# from 0.94 to 1.87 in one bench of five rounds): a median of more of them
+# from 0.94 to 1.87 in one bench of five rounds of 0.4 s a side): a median of many short rounds
 PEER_ROUNDS = 1 if QUICK else 9
-PEER_SECONDS = 0.1 if QUICK else 0.4  # each side's frames in a round, at least
+PEER_SECONDS = 0.1 if QUICK else 0.4  # the rounds' time, at least PEER_ROUNDS times this
+PEER_BLOCK = 5  # each side's frames in a round, the first dropped
 NORM_METHODS = ("exact", "none", "taylor1", "taylor2", "lut", "lut_lerp", "lut_nr")
 
 
@@ -142,18 +143,19 @@ def timed(prims: ScreenPrims, overrides: dict, reps: int = REPS, reference: bool
             tr.append(time.perf_counter() - t0)
         out.update(reference_s=float(np.median(tr)), reference_mpix_s=shaded / np.median(tr) / 1e6)
     if peer:
-        # the machine's speed drifts over seconds (a shared host): the model and the peer take
-        # turns, and the ratio is the median of the rounds' ratios
-        g = peer_gl(prims, reps, PEER_SECONDS)
-        rounds = [g.get("seconds", math.nan) / float(np.median(model_times(reps, PEER_SECONDS)))]
-        for _ in range(PEER_ROUNDS - 1):
-            if "error" in g:
-                break
-            t_round = float(np.median(model_times(reps, PEER_SECONDS)))
-            g2 = peer_gl(prims, reps, PEER_SECONDS)
-            if "error" in g2:
-                break
-            rounds.append(g2["seconds"] / t_round)
+        # the machine's speed drifts within a second (a shared host): the model and the peer
+        # take turns block by block, the peer kept drawing in a process of its own, and the
+        # ratio is the median of the rounds' ratios; the first frame of each block is dropped
+        # (its caches are the other side's), as bench/ab.py does
+        with PeerSession(prims) as ps:
+            rounds, start = [], time.perf_counter()
+            while ps.ok and (len(rounds) < PEER_ROUNDS or time.perf_counter() - start < PEER_SECONDS * PEER_ROUNDS):
+                t_model = float(np.median(model_times(PEER_BLOCK)[1:]))
+                t_peer = ps.frames(PEER_BLOCK)
+                if t_peer is None:
+                    break
+                rounds.append(float(np.median(t_peer[1:])) / t_model)
+            g = ps.done()
         img = g.pop("image", None)
         if img is not None:
             # the same work: the peer's frame against the model's, in 8-bit codes
@@ -200,30 +202,84 @@ def thread_speedup(prims: ScreenPrims, overrides: dict, threads: int = 2, rounds
     return {"threads": threads, "one_thread_s": one, "threads_s": many, "speedup": one / many, "identical": same}
 
 
-def peer_gl(prims: ScreenPrims, reps: int = REPS, min_seconds: float = 0.0) -> dict:
-    """Mesa llvmpipe on one thread drawing the same screen-space stream (bench/peer_gl.py, run in
-    a process of its own so that its environment is set before Mesa loads)."""
+def peer_stream(prims: ScreenPrims, f: Path) -> None:
+    """The stream as bench/peer_gl.py reads it"""
     P = prims.prim_offsets.size - 1
     phong = bool(np.any(np.asarray(prims.prim_shading) == 2))
-    with tempfile.TemporaryDirectory() as tmp:
-        f = Path(tmp) / "stream.npz"
-        np.savez(f, width=prims.width, height=prims.height, phong=phong, prim_offsets=np.asarray(prims.prim_offsets),
-                 x=np.asarray(prims.x, float), y=np.asarray(prims.y, float), z=np.asarray(prims.z, float),
-                 color=np.asarray(prims.color, float), normal=np.asarray(prims.normal, float),
-                 prim_material=np.asarray(prims.prim_material if prims.prim_material is not None else np.zeros(P)),
-                 mat_ambient=np.asarray(prims.mat_ambient), mat_diffuse=np.asarray(prims.mat_diffuse),
-                 mat_specular=np.asarray(prims.mat_specular), mat_shininess=np.asarray(prims.mat_shininess, float),
-                 light_dir=np.asarray(prims.light_dir), light_half=np.asarray(prims.light_half))
-        env = {**os.environ, "LP_NUM_THREADS": "1", "GALLIUM_DRIVER": "llvmpipe", "LIBGL_ALWAYS_SOFTWARE": "1"}
-        r = subprocess.run([sys.executable, str(ROOT / "bench" / "peer_gl.py"), str(f), str(reps), str(min_seconds)],
-                           capture_output=True, text=True, env=env, timeout=900)
-        img = np.load(f.with_suffix(".image.npy")) if r.returncode == 0 else None
-    if r.returncode != 0:
-        return {"error": (r.stderr.strip().splitlines() or ["llvmpipe peer failed"])[-1]}
-    out = json.loads(r.stdout.strip().splitlines()[-1])
-    out["image"] = img
-    out["mpix_s"] = out["fragments"] / out["seconds"] / 1e6
-    return out
+    np.savez(f, width=prims.width, height=prims.height, phong=phong, prim_offsets=np.asarray(prims.prim_offsets),
+             x=np.asarray(prims.x, float), y=np.asarray(prims.y, float), z=np.asarray(prims.z, float),
+             color=np.asarray(prims.color, float), normal=np.asarray(prims.normal, float),
+             prim_material=np.asarray(prims.prim_material if prims.prim_material is not None else np.zeros(P)),
+             mat_ambient=np.asarray(prims.mat_ambient), mat_diffuse=np.asarray(prims.mat_diffuse),
+             mat_specular=np.asarray(prims.mat_specular), mat_shininess=np.asarray(prims.mat_shininess, float),
+             light_dir=np.asarray(prims.light_dir), light_half=np.asarray(prims.light_half))
+
+
+PEER_ENV = {"LP_NUM_THREADS": "1", "GALLIUM_DRIVER": "llvmpipe", "LIBGL_ALWAYS_SOFTWARE": "1"}
+
+
+class PeerSession:
+    """Mesa llvmpipe on one thread, kept drawing the same screen-space stream in a process of
+    its own (bench/peer_gl.py --serve: its environment is set before Mesa loads), a block of
+    frames at a time. `ok` turns false, with the error kept, when it fails; done() gives
+    the median and best frame times over every frame it drew, the fragments that passed its
+    depth test, its renderer and its image."""
+
+    def __init__(self, prims: ScreenPrims):
+        self._tmp = tempfile.TemporaryDirectory()
+        self.f = Path(self._tmp.name) / "stream.npz"
+        peer_stream(prims, self.f)
+        self.error = None
+        self.proc = subprocess.Popen([sys.executable, str(ROOT / "bench" / "peer_gl.py"), str(self.f), "--serve"],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     env={**os.environ, **PEER_ENV})
+        self._expect("ready")
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+    def _line(self) -> str | None:
+        line = self.proc.stdout.readline()
+        if not line:
+            err = self.proc.stderr.read().strip().splitlines()
+            self.error = err[-1] if err else "llvmpipe peer failed"
+            return None
+        return line.strip()
+
+    def _expect(self, word: str) -> None:
+        line = self._line()
+        if line is not None and line != word:
+            self.error = f"llvmpipe peer said {line!r}"
+
+    def frames(self, n: int) -> list[float] | None:
+        if not self.ok:
+            return None
+        self.proc.stdin.write(f"{n}\n")
+        self.proc.stdin.flush()
+        line = self._line()
+        return json.loads(line) if line is not None else None
+
+    def done(self) -> dict:
+        if self.ok:
+            self.proc.stdin.write("done\n")
+            self.proc.stdin.flush()
+            line = self._line()
+        if not self.ok:
+            return {"error": self.error}
+        out = json.loads(line)
+        out["image"] = np.load(self.f.with_suffix(".image.npy"))
+        out["mpix_s"] = out["fragments"] / out["seconds"] / 1e6
+        return out
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+        self._tmp.cleanup()
 
 
 def build_lib(name: str):
@@ -498,8 +554,9 @@ def markdown(r: dict) -> str:
                   + ", `LP_NUM_THREADS=1`, float, bench/peer_gl.py: Gouraud interpolates the colour, Phong "
                     "normalises N and evaluates Blinn-Phong with the stream's lights, depth test on), in the same "
                     "run, one thread each. The ratio is llvmpipe's frame time over the model's (counters on, "
-                    "bit-exact), the median of rounds in which the two take turns (the machine's speed drifts "
-                    "between seconds, and the rounds' range says by how much); the targets are the issue's.", "",
+                    "bit-exact), the median of rounds in which the two take turns, " + str(PEER_BLOCK) + " frames each "
+                    "(the first dropped), llvmpipe kept drawing in a process of its own: the machine's speed drifts "
+                    "within a second, and the rounds' range says by how much. The targets are the issue's.", "",
                   "| case | model Mpix/s | llvmpipe Mpix/s | ratio | rounds' range | target | met "
                   "| frames agree (within 2 codes) |",
                   "|---|---|---|---|---|---|---|---|"]

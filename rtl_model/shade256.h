@@ -314,19 +314,29 @@ shade256_codes_body(const spanfx_shader_unit *u, fx_round rnd, const spanfx_powe
 
 /* shade256_run and the output quantiser in one pass (quant.h: code = round(c (2^n - 1) / 2^fo)
  * clamped to [0, 2^n - 1], each clamped value counted in *qsat): the codes into rgb, interleaved,
- * a grey chip's one code on all three channels, as spanfx_quant_rgb writes them. A colour chip
- * with one light and the power table (the usual Phong design) has a body of its own. */
+ * a grey chip's one code on all three channels, as spanfx_quant_rgb writes them. The body is
+ * built for a grey chip and a colour one (whose one code array and three differ in the
+ * interleaving, where a channel count known only at run time cost the grey full-screen frame a
+ * third of its speed), and for each of them with one light and the power table (the usual Phong
+ * design) apart. */
 SHADE256_TARGET static inline void shade256_codes_run(const spanfx_shader_unit *u, fx_round rnd,
                                                       const spanfx_power_unit *pw, const spanfx_material_regs *mat,
                                                       const int32_t *const nrm[3], int64_t n,
                                                       const spanfx_quant_unit *q, uint16_t *rgb, uint64_t *sat,
                                                       uint64_t *qsat)
 {
-    if (u->channels == 3 && u->n_lights == 1 && mat->has_specular && pw->method == SPANFX_POW_LUT)
-        shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, 3, 1, 1, SPANFX_POW_LUT);
-    else
-        shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, u->channels, u->n_lights, mat->has_specular,
-                            pw->method);
+    const int usual = u->n_lights == 1 && mat->has_specular && pw->method == SPANFX_POW_LUT;
+    if (u->channels == 3) {
+        if (usual)
+            shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, 3, 1, 1, SPANFX_POW_LUT);
+        else
+            shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, 3, u->n_lights, mat->has_specular,
+                                pw->method);
+    } else if (usual) {
+        shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, 1, 1, 1, SPANFX_POW_LUT);
+    } else {
+        shade256_codes_body(u, rnd, pw, mat, nrm, n, q, rgb, sat, qsat, 1, u->n_lights, mat->has_specular, pw->method);
+    }
 }
 #else
 #define SPANFX_SHADE256 0

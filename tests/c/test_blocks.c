@@ -288,7 +288,7 @@ static void shader(int kernel)
 {
     static int32_t nv[3][N], lv[SPANFX_MAX_LIGHTS][6][N];
     static int64_t out[3][N];
-    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0, squaring_calls = 0, usual_calls = 0;
+    int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0, squaring_calls = 0, usual_calls = 0, usual_grey_calls = 0;
     if (kernel)
         unsetenv("SPANFX_SHADE256");
     else
@@ -373,6 +373,7 @@ static void shader(int kernel)
         squaring_calls += in_kernel && m.has_specular && d.power_method == SPANFX_POW_SQUARING;
         /* the usual Phong chip's body of its own in the kernel's codes (shade256_codes_run) */
         usual_calls += in_kernel && channels == 3 && nl == 1 && m.has_specular && d.power_method == SPANFX_POW_LUT;
+        usual_grey_calls += in_kernel && channels == 1 && nl == 1 && m.has_specular && d.power_method == SPANFX_POW_LUT;
 #endif
         uint64_t sat = 0;
         int bad = 0;
@@ -417,6 +418,8 @@ static void shader(int kernel)
               designs);
         CHECK(squaring_calls > designs / 20, "shader kernel squared in %d of %d calls", squaring_calls, designs);
         CHECK(usual_calls > designs / 200, "shader kernel drew the usual chip in %d of %d calls", usual_calls, designs);
+        CHECK(usual_grey_calls > designs / 1000, "shader kernel drew the usual grey chip in %d of %d calls",
+              usual_grey_calls, designs);
     } else {
         CHECK(kernel_calls == 0, "shader kernel off: %d calls shaded with it", kernel_calls);
     }

@@ -34,6 +34,9 @@
 
 /* Pixels the span DDA hands to the quantiser at a time. */
 #define SPAN_CHUNK 256
+/* A channel's row of values for a chunk, with room past it for the 32 a short span's ramp
+ * stores whatever its length (fit_rows_phong_loop) */
+#define CHUNK_ROW (SPAN_CHUNK + 32)
 
 const char *spanfx_unit_name(int unit)
 {
@@ -309,7 +312,7 @@ typedef struct frag_block {
     int64_t n;
     int nseg;
     spanfx_depth_seg seg[SPAN_CHUNK];
-    int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
+    int64_t vals[SPANFX_MAX_CHANNELS][CHUNK_ROW];
 } frag_block;
 
 /* Rows of a band: the frame is drawn a band at a time, each band's primitives in stream order,
@@ -374,7 +377,7 @@ static void grey_to_rgb(uint16_t *rgb, int64_t n)
 
 /* Phong pixels of a chunk: normal (channels 0-2) and interpolated light vectors (3 + 6 i ..)
  * -> normaliser -> shader -> quantiser. */
-static void phong_chunk(raster_ctx *x, int64_t (*vals)[SPAN_CHUNK], int64_t m, uint16_t *row)
+static void phong_chunk(raster_ctx *x, int64_t (*vals)[CHUNK_ROW], int64_t m, uint16_t *row)
 {
     phong_ctx *ph = x->ph;
     int32_t unit[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
@@ -856,20 +859,42 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 #undef FR_LOOP
 #undef FR_ARGS
 
+/* A channel's increment g as the ramp_store takes it: k g for k in [0, 4), and 4 g */
+#if defined(__GNUC__)
+typedef uint64_t ramp_u64x4 __attribute__((vector_size(32)));
+typedef struct ramp_step {
+    ramp_u64x4 k, four;
+} ramp_step;
+#else
+typedef struct ramp_step {
+    uint64_t g;
+} ramp_step;
+#endif
+
+static inline ramp_step ramp_step_of(int64_t g)
+{
+    const uint64_t ug = (uint64_t)g;
+    ramp_step r;
+#if defined(__GNUC__)
+    r.k = (ramp_u64x4){0, ug, 2 * ug, 3 * ug};
+    r.four = (ramp_u64x4){4 * ug, 4 * ug, 4 * ug, 4 * ug};
+#else
+    r.g = ug;
+#endif
+    return r;
+}
+
 /* dst[k] = v + k g for k in [0, 4 quads), in wrapping uint64 sums: a short span's run of 16 or
  * 32 stores. Four lanes at a time in the compiler's vectors, since gcc 12 -O3 left the plain loop
  * one scalar store a value (in every target clone), and the stores were most of the edge walk's
- * time on a mesh. */
-FX_ALWAYS_INLINE void ramp_store(int64_t *dst, int64_t v, int64_t g, int quads)
+ * time on a mesh; the lanes' k g made once a primitive (ramp_step_of). */
+FX_ALWAYS_INLINE void ramp_store(int64_t *dst, int64_t v, const ramp_step *g, int quads)
 {
-    const uint64_t uv = (uint64_t)v, ug = (uint64_t)g;
 #if defined(__GNUC__)
-    typedef uint64_t u64x4 __attribute__((vector_size(32)));
-    u64x4 r = {uv, uv + ug, uv + 2 * ug, uv + 3 * ug};
-    const u64x4 step = {4 * ug, 4 * ug, 4 * ug, 4 * ug};
-    for (int q = 0; q < quads; q++, r += step) memcpy(dst + 4 * q, &r, sizeof r);
+    ramp_u64x4 r = g->k + (uint64_t)v;
+    for (int q = 0; q < quads; q++, r += g->four) memcpy(dst + 4 * q, &r, sizeof r);
 #else
-    for (int k = 0; k < 4 * quads; k++) dst[k] = fx_u2s(uv + (uint64_t)k * ug);
+    for (int k = 0; k < 4 * quads; k++) dst[k] = fx_u2s((uint64_t)v + (uint64_t)k * g->g);
 #endif
 }
 
@@ -897,10 +922,12 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
     /* local copies, which the block's stores cannot alias; a row's step chosen by its carry as an
      * index, not a branch */
     int64_t c[SPANFX_MAX_CHANNELS], step[2][SPANFX_MAX_CHANNELS];
+    ramp_step rs[SPANFX_MAX_CHANNELS];
     for (int ch = 0; ch < nch; ch++) {
         c[ch] = cl[ch];
         step[0][ch] = step_a[ch];
         step[1][ch] = step_b[ch];
+        rs[ch] = ramp_step_of(gx[ch]);
     }
     for (; j < end; j++) {
         const int64_t a = li < 0 ? 0 : li, b = ri > W ? W : ri;
@@ -914,21 +941,17 @@ FX_ALWAYS_INLINE uint64_t fit_rows_phong_loop(raster_ctx *x, int nc, const spanf
                     int64_t v = a - li + k0 == 0 ? c[ch] : fx_add_wrap(c[ch], fx_mul_wrap(g, a - li + k0, reg), reg);
                     int64_t *dst = blk->vals[ch] + blk->n;
                     /* a short span inline, a long one by the adder's vector loop: the same values.
-                     * Where the channel's row has room, a span takes 16 or 32 stores whatever its
-                     * length (no branch on it); the values past the span, in wrapping uint64 sums
-                     * (they may leave the register), are left for the next span to overwrite, as
-                     * no unit reads past a block's n. (A loop four at a time up to the span's
-                     * length, gcc 12 -O3 vectorised wrongly for SSE2: tests/test_bitexact.py draws
-                     * spans of every length from 1 to 40 in every build.) */
-                    if (m >= 32) {
+                     * A short span takes 16 or 32 stores whatever its length (no branch on it;
+                     * the channel's row has room past the chunk, CHUNK_ROW); the values past the
+                     * span, in wrapping uint64 sums (they may leave the register), are left for
+                     * the next span to overwrite, as no unit reads past a block's n. (A loop four
+                     * at a time up to the span's length, gcc 12 -O3 vectorised wrongly for SSE2:
+                     * tests/test_bitexact.py draws spans of every length from 1 to 40 in every
+                     * build.) */
+                    if (m >= 32)
                         spanfx_span_run(v, g, m, reg, dst);
-                    } else if (m <= 16 && blk->n + 16 <= SPAN_CHUNK) {
-                        ramp_store(dst, v, g, 4);
-                    } else if (blk->n + 32 <= SPAN_CHUNK) {
-                        ramp_store(dst, v, g, 8);
-                    } else {
-                        for (int64_t k = 0; k < m; k++, v += g) dst[k] = v;
-                    }
+                    else
+                        ramp_store(dst, v, &rs[ch], m <= 16 ? 4 : 8);
                 }
                 blk->seg[blk->nseg].j = j;
                 blk->seg[blk->nseg].i0 = a + k0;
@@ -1020,7 +1043,7 @@ static uint64_t span(raster_ctx *x, const spanfx_setup_out *o, int64_t j, int64_
         }
     }
     uint16_t *row = rgb_at(x, j, a);
-    int64_t vals[SPANFX_MAX_CHANNELS][SPAN_CHUNK];
+    int64_t vals[SPANFX_MAX_CHANNELS][CHUNK_ROW];
     int64_t start[SPANFX_MAX_CHANNELS];
     const int nv = span_channels(x, o);
     int64_t *tspan = NULL;

@@ -77,14 +77,14 @@ static inline int64_t fx_u2s(uint64_t u)
     return u <= (uint64_t)INT64_MAX ? (int64_t)u : -(int64_t)(~u) - 1;
 }
 
-/* Two's complement wrap of v to a register of `width` bits (1..62), signed or not. */
+/* Two's complement wrap of v to a register of `width` bits (1..62), signed or not: the value
+ * in [-h, 2^width - h) congruent to v, h = 2^(width-1) signed and 0 unsigned. (v + h) mod
+ * 2^width, less h, in unsigned sums: no branch on the sign, whose direction follows the data
+ * (a normal's components change sign across a mesh). */
 static inline int64_t fx_wrap_bits(uint64_t v, int width, int is_signed)
 {
-    uint64_t mask = (UINT64_C(1) << width) - 1u;
-    uint64_t u = v & mask;
-    if (is_signed && ((u >> (width - 1)) & 1u))
-        return -(int64_t)((~u & mask) + 1u);
-    return (int64_t)u;
+    const uint64_t mask = (UINT64_C(1) << width) - 1u, h = is_signed ? UINT64_C(1) << (width - 1) : 0u;
+    return fx_u2s(((v + h) & mask) - h);
 }
 
 static inline int64_t fx_wrap(int64_t v, fx_fmt f)

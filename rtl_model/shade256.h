@@ -201,6 +201,15 @@ SHADE256_TARGET __attribute__((always_inline)) static inline void shade256_store
     _mm256_storeu_si256((__m256i *)(o + 4), _mm256_cvtepi32_epi64(_mm256_extracti128_si256(c, 1)));
 }
 
+/* The last live_n (< 8) pixels from p of nrm to xt, padded with copies of the first of them: the
+ * padded lanes shade a pixel of the call, so they raise no event of their own, and are masked
+ * out of the counts by shade256_live */
+static inline void shade256_pad(const int32_t *const nrm[3], int64_t p, int64_t live_n, int32_t xt[3][8])
+{
+    for (int i = 0; i < 3; i++)
+        for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (l < live_n ? l : 0)];
+}
+
 /* n pixels, the events added to *sat */
 SHADE256_TARGET static inline void shade256_run(const spanfx_shader_unit *u, fx_round rnd, const spanfx_power_unit *pw,
                                                 const spanfx_material_regs *mat, const int32_t *const nrm[3], int64_t n,
@@ -216,11 +225,9 @@ SHADE256_TARGET static inline void shade256_run(const spanfx_shader_unit *u, fx_
         for (int ch = 0; ch < nch; ch++) shade256_store(out[ch] + p, col[ch]);
     }
     if (p < n) {
-        /* the last pixels, padded with copies of the first of them */
         int32_t xt[3][8];
         int64_t ot[8];
-        for (int i = 0; i < 3; i++)
-            for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (p + l < n ? l : 0)];
+        shade256_pad(nrm, p, n - p, xt);
         const int32_t *const x[3] = {xt[0], xt[1], xt[2]};
         shade256_group(u, rnd, pw, mat, x, col, shade256_live(n - p), &ev, nch, nl, spec, pw->method);
         for (int ch = 0; ch < nch; ch++) {
@@ -295,11 +302,9 @@ shade256_codes_body(const spanfx_shader_unit *u, fx_round rnd, const spanfx_powe
         shade256_interleave(rgb + 3 * p, code[0], code[1], code[2]);
     }
     if (p < n) {
-        /* the last pixels, padded with copies of the first of them */
         const int64_t live_n = n - p;
         int32_t xt[3][8];
-        for (int i = 0; i < 3; i++)
-            for (int l = 0; l < 8; l++) xt[i][l] = nrm[i][p + (l < live_n ? l : 0)];
+        shade256_pad(nrm, p, live_n, xt);
         const int32_t *const x[3] = {xt[0], xt[1], xt[2]};
         const __m256i live = shade256_live(live_n);
         shade256_group(u, rnd, pw, mat, x, col, live, &ev, nch, nl, spec, method);

@@ -283,12 +283,9 @@ NORM256_TARGET __attribute__((unused)) static int norm256_block(const spanfx_nor
     kc.base = base;
     kc.nrun = (u->lut_entries + 7) / 8;
     kc.use_tab = kc.nrun <= 8;
+    /* the entries are below 2^31; past them the unit's table is zero (spanfx_norm_init) */
     if (kc.use_tab)
-        for (int c = 0; c < kc.nrun; c++) {
-            int32_t e[8];
-            for (int l = 0; l < 8; l++) e[l] = 8 * c + l < u->lut_entries ? (int32_t)u->lut[8 * c + l] : 0;
-            kc.tab[c] = _mm256_loadu_si256((const __m256i *)e);
-        }
+        for (int c = 0; c < kc.nrun; c++) kc.tab[c] = _mm256_loadu_si256((const __m256i *)(u->lut + 8 * c));
     norm256_seen seen;
     seen.in = seen.sq = seen.out = _mm256_setzero_si256();
     seen.lo = _mm256_set1_pd((double)olo);

@@ -2,6 +2,7 @@
 #include "normalise.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "norm256.h"
 
@@ -52,6 +53,8 @@ void spanfx_norm_init(spanfx_norm_unit *u, const spanfx_design *d)
     const int k = u->k, quarter = 1 << (k - 2);
     const int ends = u->method == SPANFX_NORM_LUT_LERP;
     u->lut_entries = 3 * quarter + ends;
+    /* zero past the entries: norm256_block loads the table in runs of eight */
+    memset(u->lut, 0, sizeof u->lut);
     for (int j = 0; j < u->lut_entries; j++) {
         /* m = (2^(k-2) + j + 1/2) / 2^k at the midpoint, or + 0 at the interval's start. */
         double m = ldexp((double)(quarter + j) + (ends ? 0.0 : 0.5), -k);

@@ -289,6 +289,7 @@ static void shader(int kernel)
     static int32_t nv[3][N], lv[SPANFX_MAX_LIGHTS][6][N];
     static int64_t out[3][N];
     int mismatched = 0, designs = 0, kernel_calls = 0, lerp_calls = 0, squaring_calls = 0, usual_calls = 0, usual_grey_calls = 0;
+    int shows[2] = {0, 0}; /* dim usual kernel calls, grey and colour, whose codes the specular term changed */
     if (kernel)
         unsetenv("SPANFX_SHADE256");
     else
@@ -321,7 +322,11 @@ static void shader(int kernel)
         char err[256];
         if (spanfx_design_check(&d, err, sizeof err) != 0) continue;
         designs++;
-        const int fu = d.unit_frac_bits, nl = pick(1, SPANFX_MAX_LIGHTS), n = pick(1, N);
+        /* half the usual trials one light and a dim material: each of its colours' terms at
+         * most a third, so that no clamp hides the specular term (a body that left it out
+         * would draw other codes) */
+        const int dim = usual && trial / 4 % 2 == 0;
+        const int fu = d.unit_frac_bits, nl = dim ? 1 : pick(1, SPANFX_MAX_LIGHTS), n = pick(1, N);
         int64_t L[SPANFX_MAX_LIGHTS][3], Hc[SPANFX_MAX_LIGHTS][3];
         for (int k = 0; k < nl; k++)
             for (int i = 0; i < 3; i++) L[k][i] = random_unit(fu), Hc[k][i] = random_unit(fu);
@@ -330,15 +335,17 @@ static void shader(int kernel)
         spanfx_shader_init(&u, &d, nl, &L[0][0], &Hc[0][0], channels);
         spanfx_power_unit pw;
         spanfx_power_init(&pw, &d);
-        spanfx_power_load(&pw, pick(1, 200));
+        spanfx_power_load(&pw, dim ? pick(1, 8) : pick(1, 200)); /* a dim material's highlight broad */
         spanfx_material_regs m;
         memset(&m, 0, sizeof m);
-        const int64_t cmax = (INT64_C(1) << (d.color_frac_bits + d.color_int_bits)) - 1;
+        const int64_t cmax = dim ? (INT64_C(1) << d.color_frac_bits) / 3
+                                 : (INT64_C(1) << (d.color_frac_bits + d.color_int_bits)) - 1;
         for (int ch = 0; ch < 3; ch++) {
             m.ambient[ch] = (int64_t)(check_rand() % (unsigned long long)(cmax + 1));
             for (int k = 0; k < nl; k++) {
                 m.diffuse[k][ch] = (int64_t)(check_rand() % (unsigned long long)(cmax + 1));
                 m.specular[k][ch] = trial % 5 ? (int64_t)(check_rand() % (unsigned long long)(cmax + 1)) : 0;
+                if (dim && m.specular[k][ch]) m.specular[k][ch] = cmax / 2 + m.specular[k][ch] / 2;
                 m.has_specular |= m.specular[k][ch] != 0;
             }
         }
@@ -403,6 +410,16 @@ static void shader(int kernel)
             spanfx_shade_codes(&u, &pw, &m, np, interp ? &vec : NULL, n, &q, rgb2, &c2);
             bad += memcmp(rgb1, rgb2, (size_t)(3 * n) * sizeof *rgb1) != 0;
             bad += c2.sat[SPANFX_UNIT_SHADER] != c.sat[SPANFX_UNIT_SHADER] || c2.sat[SPANFX_UNIT_OUTPUT] != qsat;
+#if SPANFX_SHADE256
+            if (dim && in_kernel && nl == 1 && m.has_specular && d.power_method == SPANFX_POW_LUT) {
+                spanfx_material_regs matte = m;
+                memset(matte.specular, 0, sizeof matte.specular);
+                matte.has_specular = 0;
+                static uint16_t rgb3[3 * N];
+                spanfx_shade_codes(&u, &pw, &matte, np, NULL, n, &q, rgb3, &c2);
+                shows[channels == 3] += memcmp(rgb3, rgb2, (size_t)(3 * n) * sizeof *rgb3) != 0;
+            }
+#endif
         }
         if (bad && mismatched++ < 5)
             CHECK(0, "shader kernel %d fu %d pf %d k %d power %d cf %d fo %d model %d round %d lights %d interp %d "
@@ -420,6 +437,9 @@ static void shader(int kernel)
         CHECK(usual_calls > designs / 200, "shader kernel drew the usual chip in %d of %d calls", usual_calls, designs);
         CHECK(usual_grey_calls > designs / 1000, "shader kernel drew the usual grey chip in %d of %d calls",
               usual_grey_calls, designs);
+        CHECK(shows[1] > designs / 100 && shows[0] > designs / 500,
+              "the specular term changed the usual chip's codes in %d colour and %d grey calls of %d", shows[1], shows[0],
+              designs);
     } else {
         CHECK(kernel_calls == 0, "shader kernel off: %d calls shaded with it", kernel_calls);
     }

@@ -4,6 +4,7 @@
 #endif
 #include "engine.h"
 
+#include <math.h>
 #include <pthread.h>
 #include <sched.h>
 #include <stdatomic.h>
@@ -623,20 +624,25 @@ static int rows_fit(const raster_ctx *x, const spanfx_setup_out *o, const int64_
                           (double)(e0->xa + e0->dx) * inv_u - 0.5 - (double)i};
     const double vy[3] = {(double)e0->ya * inv_u - 0.5 - (double)j, (double)e2->ya * inv_u - 0.5 - (double)j,
                           (double)e0->yb * inv_u - 0.5 - (double)j};
+    /* the largest offsets, for a bound on the terms' magnitudes shared by the channels */
+    double ax = 0, ay = 0;
+    for (int k = 0; k < 3; k++) {
+        ax = fabs(vx[k]) > ax ? fabs(vx[k]) : ax;
+        ay = fabs(vy[k]) > ay ? fabs(vy[k]) : ay;
+    }
     const fit_limits *lim = x->lim;
     int level = x->q.rnd == FX_HALF_EVEN ? 0 : 2; /* the row loop has the output's two roundings */
     for (int ch = 0; level && ch < o->nch; ch++) {
         const int kind = ch == x->zch ? 2 : ch < x->ncol && !x->ph ? 1 : 0;
         const double c = (double)cl[ch], gx = (double)o->gx[ch], gy = (double)o->gy[ch];
-        const double ac = c < 0 ? -c : c, agx = gx < 0 ? -gx : gx, agy = gy < 0 ? -gy : gy;
-        double vmin = c, vmax = c, mag = ac;
+        double vmin = c, vmax = c;
         for (int k = 0; k < 3; k++) {
             const double v = c + gx * vx[k] + gy * vy[k];
-            const double m = ac + agx * (vx[k] < 0 ? -vx[k] : vx[k]) + agy * (vy[k] < 0 ? -vy[k] : vy[k]);
             vmin = v < vmin ? v : vmin;
             vmax = v > vmax ? v : vmax;
-            mag = m > mag ? m : mag;
         }
+        /* at least each vertex's |c| + |gx vx| + |gy vy|, which bounds the sums' rounding */
+        const double mag = fabs(c) + fabs(gx) * ax + fabs(gy) * ay;
         const double margin = mag * 0x1p-40 + 4.0;
         if (vmin - margin >= lim->lo[kind] && vmax + margin < lim->hi[kind]) continue;
         /* a colour beyond the quantiser's range clamps there, counted, if its t = v (2^out - 1)

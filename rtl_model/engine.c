@@ -865,7 +865,7 @@ SPANFX_VECTORISED static uint64_t fit_rows(raster_ctx *x, const spanfx_setup_out
 #undef FR_LOOP
 #undef FR_ARGS
 
-/* A channel's increment g as the ramp_store takes it: k g for k in [0, 4), and 4 g */
+/* A channel's increment g as ramp_store takes it: k g for k in [0, 4), and 4 g */
 #if defined(__GNUC__)
 typedef uint64_t ramp_u64x4 __attribute__((vector_size(32)));
 typedef struct ramp_step {
@@ -893,7 +893,7 @@ static inline ramp_step ramp_step_of(int64_t g)
 /* dst[k] = v + k g for k in [0, 4 quads), in wrapping uint64 sums: a short span's run of 16 or
  * 32 stores. Four lanes at a time in the compiler's vectors, since gcc 12 -O3 left the plain loop
  * one scalar store a value (in every target clone), and the stores were most of the edge walk's
- * time on a mesh; the lanes' k g made once a primitive (ramp_step_of). */
+ * time on a mesh; the lanes' k g made once a call of the row loop (ramp_step_of), not a span. */
 FX_ALWAYS_INLINE void ramp_store(int64_t *dst, int64_t v, const ramp_step *g, int quads)
 {
 #if defined(__GNUC__)

@@ -81,7 +81,7 @@ typedef struct spanfx_norm_unit {
     int iterations;
     fx_round rnd;
     int lut_entries;
-    uint32_t lut[SPANFX_NORM_MAX_LUT];  /* uQ1.fr */
+    uint32_t lut[SPANFX_NORM_MAX_LUT];  /* uQ1.fr; zero past lut_entries (norm256_block loads it in runs of eight) */
     int kernel;           /* the table methods' clean blocks eight pixels at a time (norm256.h):
                              0 no, else the kernel's scaling (NORM256_DOUBLE or NORM256_WIDE) */
 } spanfx_norm_unit;

@@ -202,8 +202,7 @@ SHADE256_TARGET __attribute__((always_inline)) static inline void shade256_store
 }
 
 /* The last live_n (< 8) pixels from p of nrm to xt, padded with copies of the first of them: the
- * padded lanes shade a pixel of the call, so they raise no event of their own, and are masked
- * out of the counts by shade256_live */
+ * padded lanes shade a valid pixel, and shade256_live masks their events out of the counts */
 static inline void shade256_pad(const int32_t *const nrm[3], int64_t p, int64_t live_n, int32_t xt[3][8])
 {
     for (int i = 0; i < 3; i++)

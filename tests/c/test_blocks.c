@@ -416,7 +416,9 @@ static void shader(int kernel)
                 memset(matte.specular, 0, sizeof matte.specular);
                 matte.has_specular = 0;
                 static uint16_t rgb3[3 * N];
-                spanfx_shade_codes(&u, &pw, &matte, np, NULL, n, &q, rgb3, &c2);
+                spanfx_counters c3;
+                memset(&c3, 0, sizeof c3);
+                spanfx_shade_codes(&u, &pw, &matte, np, NULL, n, &q, rgb3, &c3);
                 shows[channels == 3] += memcmp(rgb3, rgb2, (size_t)(3 * n) * sizeof *rgb3) != 0;
             }
 #endif
